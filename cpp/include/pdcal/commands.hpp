@@ -1,0 +1,31 @@
+// The file-level commands shared by both CLIs (pdcal_cpp and the Python pdcal): each reads
+// its input files, runs the engine and writes its outputs whole, so that both CLIs have the
+// same flags, formats and numbers. Each throws pdcal::Error on bad input.
+#pragma once
+#include <functional>
+#include <string>
+
+#include "pdcal/kinematics.hpp"
+
+namespace pdcal {
+
+struct CommonOptions {
+  std::string mechanism;  // mechanism JSON; empty: the embedded reference
+  std::string errors;     // errors JSON; empty: none
+  std::string model = "paper";
+  int threads = 0;
+};
+Mechanism load_mechanism(const CommonOptions& o);
+ErrorVector load_errors(const CommonOptions& o);
+Kinematics load_kinematics(const CommonOptions& o, bool check_limits = true);
+
+// ik: poses (x_mm..beta_deg) -> adds gamma_deg, g1_mm..g5_mm.
+void command_ik(const CommonOptions& o, const std::string& in, const std::string& out);
+// fk: actuators (g1_mm..g5_mm) -> adds x_mm..gamma_deg and tool_x_mm..tool_gamma_deg.
+void command_fk(const CommonOptions& o, const std::string& in, const std::string& out);
+// workspace: checks the grid, returns the summary text; writes the grid table when out is set.
+std::string command_workspace(const CommonOptions& o, const std::string& out,
+                              const std::function<void(double)>& progress = nullptr);
+std::string format_workspace_summary(const WorkspaceSummary& s);
+
+}  // namespace pdcal

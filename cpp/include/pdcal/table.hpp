@@ -1,0 +1,35 @@
+// Numeric CSV tables with named columns (units in the names): reading with errors that
+// name the file, line and column; writing whole or not at all.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "pdcal/common.hpp"
+
+namespace pdcal {
+
+struct Table {
+  std::string source;                // file name for messages
+  std::vector<std::string> columns;  // header
+  MatrixXdR data;                    // rows x columns, as written (no unit conversion)
+  int column(const std::string& name) const;  // -1 when absent
+};
+
+Table parse_table(const std::string& text, const std::string& source);
+Table read_table(const std::string& path);
+// The named columns, in that order, converted to engine units (_deg -> rad). A missing
+// column is an error naming it and, when a column of the same quantity has another unit
+// (x_m for x_mm), saying which unit is expected.
+MatrixXdR table_columns(const Table& t, const std::vector<std::string>& names);
+// Sets (or adds) columns from engine units (_deg columns converted to degrees).
+void set_table_columns(Table* t, const std::vector<std::string>& names, const MatrixXdR& values);
+std::string format_table(const Table& t);
+void write_table(const std::string& path, const Table& t);
+
+// Column names used by the CLIs.
+const std::vector<std::string>& pose5_columns();   // x_mm y_mm z_mm alpha_deg beta_deg
+const std::vector<std::string>& q_columns();       // g1_mm .. g5_mm
+const std::vector<std::string>& pose6_columns();   // pose5 + gamma_deg
+const std::vector<std::string>& tool6_columns();   // tool_x_mm .. tool_gamma_deg
+
+}  // namespace pdcal
