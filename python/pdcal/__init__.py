@@ -1,0 +1,40 @@
+"""pdcal: kinematic calibration of the 5-DOF double-driven parallel mechanism PUU-2PR(RPRR)S.
+
+Units in the Python API are the engine's: millimetres and radians. Files and CLI flags use
+millimetres and degrees, said in the column or key name (``x_mm``, ``alpha_deg``).
+"""
+from __future__ import annotations
+
+from . import _core
+from ._core import PdcalError
+from .mechanism import (
+    ERROR_NAMES,
+    Mechanism,
+    error_keys,
+    errors_from_dict,
+    errors_to_dict,
+    load_errors,
+    random_errors,
+)
+from .kinematics import FkResult, IkResult, WorkspaceResult, fk, ik, tool_pose, workspace_check, workspace_grid
+
+__version__ = _core.__version__
+
+__all__ = [
+    "ERROR_NAMES",
+    "FkResult",
+    "IkResult",
+    "Mechanism",
+    "PdcalError",
+    "WorkspaceResult",
+    "error_keys",
+    "errors_from_dict",
+    "errors_to_dict",
+    "fk",
+    "ik",
+    "load_errors",
+    "random_errors",
+    "tool_pose",
+    "workspace_check",
+    "workspace_grid",
+]
