@@ -273,9 +273,12 @@ KinStatus Kinematics::fk_solve(const Vec5& q, const Vec6* start, FkResult* out) 
   for (; it < o_.max_iterations && !(r < o_.tolerance); ++it) {
     Eigen::PartialPivLU<Mat6> lu(J);
     Vec6 dx = lu.solve(-F);
-    if (!finite(dx.data(), 6) || lu.rcond() < 1e-14) {
+    // Singularity from the pivots (cheap; rcond() would cost more than the solve).
+    const auto piv = lu.matrixLU().diagonal().cwiseAbs();
+    const double pmin = piv.minCoeff(), pmax = piv.maxCoeff();
+    if (!finite(dx.data(), 6) || !(pmin > 1e-13 * pmax)) {
       st.code = KinCode::Singular;
-      st.value = 1.0 / std::max(lu.rcond(), 1e-300);
+      st.value = pmax / std::max(pmin, 1e-300);
       return st;
     }
     // Damped step: halve while the residual grows (far starts).
