@@ -114,16 +114,17 @@ void BindKinematics(py::module_& m) {
            }, py::arg("X"), py::arg("q"));
 
   m.def("workspace_grid", &workspace_grid, py::arg("mechanism"));
-  m.def("check_workspace", [](const Mechanism& mech, const std::string& model, int threads, std::function<void(double)> progress) {
+  m.def("check_workspace", [](const Mechanism& mech, const std::string& model, int threads,
+                              std::optional<std::function<void(double)>> progress) {
         WorkspaceCheck wc;
         {
           py::gil_scoped_release nogil;
           std::function<void(double)> cb;
-          if (progress) cb = [&](double f) { py::gil_scoped_acquire g; progress(f); };
+          if (progress) cb = [&](double f) { py::gil_scoped_acquire g; (*progress)(f); };
           wc = check_workspace(mech, structural_model_from_string(model), threads, cb);
         }
         return py::make_tuple(summary_dict(wc.summary), wc.table);
-      }, py::arg("mechanism"), py::arg("model") = "paper", py::arg("threads") = 0, py::arg("progress") = nullptr);
+      }, py::arg("mechanism"), py::arg("model") = "paper", py::arg("threads") = 0, py::arg("progress") = py::none());
 
   m.def("command_ik", [](const std::string& mech, const std::string& errors, const std::string& model, int threads,
                          const std::string& in, const std::string& out) {
@@ -136,12 +137,12 @@ void BindKinematics(py::module_& m) {
         command_fk(common(mech, errors, model, threads), in, out);
       }, py::arg("mechanism"), py::arg("errors"), py::arg("model"), py::arg("threads"), py::arg("input"), py::arg("output"));
   m.def("command_workspace", [](const std::string& mech, const std::string& model, int threads, const std::string& out,
-                                std::function<void(double)> progress) {
+                                std::optional<std::function<void(double)>> progress) {
         py::gil_scoped_release nogil;
         std::function<void(double)> cb;
-        if (progress) cb = [&](double f) { py::gil_scoped_acquire g; progress(f); };
+        if (progress) cb = [&](double f) { py::gil_scoped_acquire g; (*progress)(f); };
         return command_workspace(common(mech, "", model, threads), out, cb);
-      }, py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("output"), py::arg("progress") = nullptr);
+      }, py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("output"), py::arg("progress") = py::none());
 }
 
 pdcal_py::Register reg(10, &BindKinematics);
