@@ -1,0 +1,752 @@
+// Measurement configuration planning: observability indices, the exact incremental
+// evaluator with pruning bounds, and the SFFS / greedy / exchange searches.
+//
+// Notation. The current set's stacked Jacobian H (6m x k) has the SVD H = U S V^T; the
+// information matrix is M = H^T H = V diag(lambda) V^T, lambda = S^2 (descending, exactly
+// zero beyond the rank r). Adding candidate c with block J (6 x k) gives
+//     M' = M + J^T J = V (diag(lambda) + B^T B) V^T,      B = J V   (6 x k),
+// so the singular values of [H; J] are the square roots of the eigenvalues of the k x k
+// matrix C = diag(lambda) + B^T B. When r < k the null directions of M are compressed
+// away (see compress()), so C only ever holds the nonzero eigenvalues.
+//
+// Bounds (all on the eigenvalues lambda' of C, i.e. squared singular values):
+//   Rayleigh:     lambda'_min <= x^T C x <= lambda'_max for every unit x; with x = e_j,
+//                 C_jj = lambda_j + |B e_j|^2; with x an approximate smallest Ritz vector
+//                 of C on the span of the smallest eigenvectors of M, a tight bound
+//   Interlacing:  lambda'_min <= lambda_(7th smallest) (J^T J has rank <= 6), full rank only
+//   Peierls:      sum f(lambda'_i) >= sum f(C_jj) for convex f (f = x^-1/2 gives O5), and
+//                 sum log lambda'_i <= sum log C_jj (Hadamard, O1 when r < k)
+//   Determinant:  det M' = det M * det(I_6 + B diag(1/lambda) B^T) (O1, full rank, exact)
+// optimistic_index() turns them into a bound on each index that no exact value can beat;
+// candidates are evaluated exactly in order of that bound until it cannot beat the best.
+#include "pdcal/planning.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "pdcal/parallel.hpp"
+
+namespace pdcal {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Relative slack on the pruning test, covering rounding in bounds and exact values.
+constexpr double kBoundSlack = 1e-8;
+// Candidates evaluated exactly per parallel batch (fixed, so that the work done does
+// not depend on the thread count).
+constexpr int kBatch = 64;
+// Candidates per GEMM sub-chunk in the bound pass.
+constexpr int kChunk = 512;
+// Rayleigh-Ritz subspaces of the full-rank bound pass: this many smallest and largest
+// eigenvectors of M, and the inverse-iteration steps for the smallest Ritz vector.
+constexpr int kRitzLow = 12;
+constexpr int kRitzHigh = 2;
+constexpr int kInverseSteps = 6;
+
+using BlockMap = Eigen::Map<const MatrixXdR, 0, Eigen::OuterStride<>>;
+
+// A view of the (6N x k) candidate matrix.
+struct BlocksView {
+  const double* data;
+  Eigen::Index stride;
+  int n_candidates;
+  int k;
+  // Rows of candidates first .. first+count-1.
+  BlockMap rows(int first, int count) const {
+    return BlockMap(data + static_cast<Eigen::Index>(6) * first * stride, 6 * count, k,
+                    Eigen::OuterStride<>(stride));
+  }
+  BlockMap block(int i) const { return rows(i, 1); }
+};
+
+BlocksView view_of(const Eigen::Ref<const MatrixXdR>& blocks) {
+  return BlocksView{blocks.data(), blocks.outerStride(), static_cast<int>(blocks.rows() / 6),
+                    static_cast<int>(blocks.cols())};
+}
+
+Eigen::MatrixXd stack(const BlocksView& v, const std::vector<int>& set, int extra = -1) {
+  const int m = static_cast<int>(set.size()) + (extra >= 0 ? 1 : 0);
+  Eigen::MatrixXd H(6 * m, v.k);
+  for (std::size_t i = 0; i < set.size(); ++i) H.middleRows(6 * i, 6) = v.block(set[i]);
+  if (extra >= 0) H.bottomRows(6) = v.block(extra);
+  return H;
+}
+
+void check_indices(const std::vector<int>& set, int n_candidates, const char* what) {
+  for (int c : set)
+    if (c < 0 || c >= n_candidates)
+      throw Error(std::string("planning: ") + what + " holds candidate index " + std::to_string(c) +
+                  ", outside [0, " + std::to_string(n_candidates) + ")");
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// Names and index formulas
+// ---------------------------------------------------------------------------------------
+
+std::string to_string(ObservabilityIndex index) {
+  switch (index) {
+    case ObservabilityIndex::OT: return "OT";
+    case ObservabilityIndex::O1: return "O1";
+    case ObservabilityIndex::O2: return "O2";
+    case ObservabilityIndex::O3: return "O3";
+    case ObservabilityIndex::O4: return "O4";
+    case ObservabilityIndex::O5: return "O5";
+  }
+  return "?";
+}
+
+std::string to_string(PlanMethod method) {
+  switch (method) {
+    case PlanMethod::SFFS: return "SFFS";
+    case PlanMethod::Greedy: return "Greedy";
+    case PlanMethod::Exchange: return "Exchange";
+  }
+  return "?";
+}
+
+ObservabilityIndex observability_index_from_string(const std::string& name) {
+  for (auto i : {ObservabilityIndex::OT, ObservabilityIndex::O1, ObservabilityIndex::O2,
+                 ObservabilityIndex::O3, ObservabilityIndex::O4, ObservabilityIndex::O5})
+    if (to_string(i) == name) return i;
+  throw Error("unknown observability index '" + name + "' (expected OT, O1, O2, O3, O4 or O5)");
+}
+
+PlanMethod plan_method_from_string(const std::string& name) {
+  for (auto m : {PlanMethod::SFFS, PlanMethod::Greedy, PlanMethod::Exchange})
+    if (to_string(m) == name) return m;
+  throw Error("unknown planning method '" + name + "' (expected SFFS, Greedy or Exchange)");
+}
+
+bool minimised(ObservabilityIndex index) { return index == ObservabilityIndex::OT; }
+
+// The index formulas, on the nonzero singular values only.
+double observability(const Eigen::VectorXd& singular_values, ObservabilityIndex index, double tol) {
+  if (singular_values.size() == 0) return kNaN;
+  const double smax = singular_values.maxCoeff();
+  if (!(smax > 0.0) || !std::isfinite(smax)) return kNaN;
+  double smin = kInf, log_sum = 0.0, inv_sum = 0.0;
+  int s = 0;
+  for (Eigen::Index i = 0; i < singular_values.size(); ++i) {
+    const double v = singular_values(i);
+    if (!(v > tol * smax)) continue;
+    ++s;
+    smin = std::min(smin, v);
+    log_sum += std::log(v);
+    inv_sum += 1.0 / v;
+  }
+  switch (index) {
+    case ObservabilityIndex::OT: return smax / smin;
+    case ObservabilityIndex::O1: return std::exp(log_sum / s);
+    case ObservabilityIndex::O2: return smin / smax;
+    case ObservabilityIndex::O3: return smin;
+    case ObservabilityIndex::O4: return smin * smin / smax;
+    case ObservabilityIndex::O5: return 1.0 / inv_sum;
+  }
+  return kNaN;
+}
+
+SetScore score_from_singular_values(const Eigen::VectorXd& singular_values, ObservabilityIndex index,
+                                    double tol) {
+  SetScore s;
+  if (singular_values.size() == 0) return s;
+  const double smax = singular_values.maxCoeff();
+  if (!(smax > 0.0) || !std::isfinite(smax)) return s;
+  s.rank = static_cast<int>((singular_values.array() > tol * smax).count());
+  s.value = observability(singular_values, index, tol);
+  return s;
+}
+
+bool better(const SetScore& a, const SetScore& b, ObservabilityIndex index) {
+  if (a.rank != b.rank) return a.rank > b.rank;
+  if (std::isnan(a.value)) return false;
+  if (std::isnan(b.value)) return true;
+  return minimised(index) ? a.value < b.value : a.value > b.value;
+}
+
+SetScore set_score_svd(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
+                       ObservabilityIndex index, double tol) {
+  const BlocksView v = view_of(blocks);
+  check_indices(set, v.n_candidates, "set");
+  if (set.empty()) return SetScore{};
+  const Eigen::MatrixXd H = stack(v, set);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(H);
+  return score_from_singular_values(svd.singularValues(), index, tol);
+}
+
+double set_observability_svd(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
+                             ObservabilityIndex index, double tol) {
+  return set_score_svd(blocks, set, index, tol).value;
+}
+
+// ---------------------------------------------------------------------------------------
+// The incremental evaluator
+// ---------------------------------------------------------------------------------------
+
+// Everything that needs the scorer's internals.
+struct PlanningInternals {
+  static BlocksView view(const IncrementalScorer& s) {
+    return BlocksView{s.data_, s.stride_, s.n_candidates_, s.k_};
+  }
+  static double tol(const IncrementalScorer& s) { return s.tol_; }
+
+  // From B = J V (6 x k), the compressed update: Bt (6 x d) and lt (d) such that the
+  // nonzero eigenvalues of M' are the eigenvalues of diag(lt) + Bt^T Bt; returns d.
+  // Full rank: Bt = B, lt = lambda. Rank r < k: split B = [Br B0] (range / null columns of
+  // M), take the thin SVD B0 = U0 S0 W0^T with rho nonzero singular values; in the basis
+  // [V_r, V_0 W0_rho] the update is diag(lambda_r, 0) + [Br, U0 S0]^T [Br, U0 S0], and the
+  // rest of the null space stays null. So d = r + rho = rank of [H; J].
+  template <class BType>
+  static int compress(const IncrementalScorer& s, const BType& B, Eigen::MatrixXd& Bt,
+                      Eigen::VectorXd& lt) {
+    const int k = s.k_, r = s.rank_;
+    if (r == k) {
+      Bt = B;
+      lt = s.lambda_;
+      return k;
+    }
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(B.rightCols(k - r), Eigen::ComputeThinU);
+    const Eigen::VectorXd& sv = svd.singularValues();
+    // Nonzero relative to an estimate of the new sigma_max (the SVD reference's rule).
+    const double smax = std::sqrt(s.lambda_(0) + (sv.size() ? sv(0) * sv(0) : 0.0));
+    int rho = 0;
+    while (rho < sv.size() && sv(rho) > s.tol_ * smax) ++rho;
+    Bt.resize(6, r + rho);
+    Bt.leftCols(r) = B.leftCols(r);
+    Bt.rightCols(rho) = svd.matrixU().leftCols(rho) * sv.head(rho).asDiagonal();
+    lt.setZero(r + rho);
+    lt.head(r) = s.lambda_.head(r);
+    return r + rho;
+  }
+
+  // Exact singular values (descending) from the compressed update.
+  static Eigen::VectorXd exact(const Eigen::MatrixXd& Bt, const Eigen::VectorXd& lt) {
+    const Eigen::Index d = lt.size();
+    Eigen::VectorXd sv(d);
+    if (d == 0) return sv;
+    Eigen::MatrixXd C = Bt.transpose() * Bt;
+    C.diagonal() += lt;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C, Eigen::EigenvaluesOnly);
+    const Eigen::VectorXd& ev = es.eigenvalues();  // ascending
+    for (Eigen::Index j = 0; j < d; ++j) sv(j) = std::sqrt(std::max(ev(d - 1 - j), 0.0));
+    return sv;
+  }
+
+  static Eigen::VectorXd singular_values_with(const IncrementalScorer& s, int c) {
+    const BlocksView v = view(s);
+    const Eigen::MatrixXd B = v.block(c) * s.V_;
+    Eigen::MatrixXd Bt;
+    Eigen::VectorXd lt;
+    compress(s, B, Bt, lt);
+    return exact(Bt, lt);
+  }
+};
+
+IncrementalScorer::IncrementalScorer(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
+                                     double tol)
+    : data_(blocks.data()),
+      stride_(blocks.outerStride()),
+      n_candidates_(static_cast<int>(blocks.rows() / 6)),
+      k_(static_cast<int>(blocks.cols())),
+      rank_(0),
+      tol_(tol),
+      lambda_(Eigen::VectorXd::Zero(blocks.cols())),
+      V_(Eigen::MatrixXd::Identity(blocks.cols(), blocks.cols())) {
+  check_indices(set, n_candidates_, "set");
+  if (set.empty()) return;
+  const Eigen::MatrixXd H = stack(view_of(blocks), set);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeFullV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  V_ = svd.matrixV();
+  const double smax = sv.size() ? sv(0) : 0.0;
+  while (rank_ < sv.size() && smax > 0.0 && sv(rank_) > tol * smax) ++rank_;
+  for (int j = 0; j < rank_; ++j) lambda_(j) = sv(j) * sv(j);  // the rest stays exactly zero
+}
+
+Eigen::VectorXd IncrementalScorer::singular_values_with(int candidate) const {
+  if (candidate < 0 || candidate >= n_candidates_)
+    throw Error("planning: candidate index " + std::to_string(candidate) + " outside [0, " +
+                std::to_string(n_candidates_) + ")");
+  return PlanningInternals::singular_values_with(*this, candidate);
+}
+
+SetScore IncrementalScorer::score_with(int candidate, ObservabilityIndex index) const {
+  return score_from_singular_values(singular_values_with(candidate), index, tol_);
+}
+
+// ---------------------------------------------------------------------------------------
+// Bounds and the pruned best-addition pass
+// ---------------------------------------------------------------------------------------
+
+namespace {
+
+// What the bound pass knows about the eigenvalues lambda' of the updated (compressed) C.
+struct EigenBounds {
+  int count = 0;           // upper bound on the rank of the updated set
+  double lmin_ub = kInf;   // lambda'_min <= lmin_ub
+  double lmax_lb = 0.0;    // lambda'_max >= lmax_lb
+  double logdet_ub = kInf; // sum log lambda' <= logdet_ub
+  double inv_sqrt_lb = 0;  // sum lambda'^(-1/2) >= inv_sqrt_lb
+};
+
+// From bounds on the squared singular values to a bound on the index that no exact value
+// can beat (a lower bound for OT, an upper bound for O1..O5).
+double optimistic_index(ObservabilityIndex index, const EigenBounds& b) {
+  if (b.count == 0) return kNaN;
+  switch (index) {
+    case ObservabilityIndex::OT: return std::sqrt(b.lmax_lb / b.lmin_ub);
+    case ObservabilityIndex::O1: return std::exp(b.logdet_ub / (2.0 * b.count));
+    case ObservabilityIndex::O2: return std::sqrt(b.lmin_ub / b.lmax_lb);
+    case ObservabilityIndex::O3: return std::sqrt(b.lmin_ub);
+    case ObservabilityIndex::O4: return b.lmin_ub / std::sqrt(b.lmax_lb);
+    case ObservabilityIndex::O5: return b.inv_sqrt_lb > 0 ? 1.0 / b.inv_sqrt_lb : kInf;
+  }
+  return kNaN;
+}
+
+// Rayleigh / Peierls / Hadamard bounds from the diagonal of C.
+EigenBounds bounds_from_diagonal(const Eigen::Ref<const Eigen::VectorXd>& diag) {
+  EigenBounds b;
+  b.count = static_cast<int>(diag.size());
+  if (b.count == 0) return b;
+  b.lmin_ub = diag.minCoeff();
+  b.lmax_lb = diag.maxCoeff();
+  b.logdet_ub = diag.array().log().sum();
+  b.inv_sqrt_lb = diag.array().rsqrt().sum();
+  return b;
+}
+
+struct AddOutcome {
+  int candidate = -1;
+  SetScore score;
+  long long exact = 0;
+  long long pruned = 0;
+};
+
+// Can a candidate with rank bound `rank_ub` and optimistic index `bound` beat (or tie) `best`?
+bool can_beat(int rank_ub, double bound, const SetScore& best, bool have_best, ObservabilityIndex index) {
+  if (!have_best) return true;
+  if (rank_ub != best.rank) return rank_ub > best.rank;
+  if (std::isnan(bound) || std::isnan(best.value)) return true;
+  return minimised(index) ? bound <= best.value * (1.0 + kBoundSlack)
+                          : bound >= best.value * (1.0 - kBoundSlack);
+}
+
+// Ritz bounds for the full-rank bound pass. Yh = J [v_1 .. v_h] (largest eigenvectors):
+// the largest eigenvalue of diag(lambda_1..h) + Yh^T Yh (h <= 2, closed form) is <= lambda'_max.
+template <class Y>
+double ritz_max(const Y& Yh, const Eigen::VectorXd& lambda) {
+  const double a = lambda(0) + Yh.col(0).squaredNorm();
+  if (Yh.cols() < 2) return a;
+  const double c = lambda(1) + Yh.col(1).squaredNorm(), b = Yh.col(0).dot(Yh.col(1));
+  return 0.5 * (a + c) + std::sqrt(0.25 * (a - c) * (a - c) + b * b);
+}
+
+// Yl = J [v_k, v_k-1, ...] (smallest eigenvectors), lambda_low their eigenvalues: the
+// Rayleigh quotient of an approximate smallest eigenvector of A = diag(lambda_low) + Yl^T Yl
+// (inverse iteration from the smallest diagonal entry) is >= lambda_min(A) >= lambda'_min.
+template <class Y>
+double ritz_min_bound(const Y& Yl, const Eigen::VectorXd& lambda_low) {
+  using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kRitzLow, kRitzLow>;
+  using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kRitzLow, 1>;
+  const Eigen::Index p = Yl.cols();
+  Small A(p, p);
+  A.noalias() = Yl.transpose() * Yl;
+  A.diagonal() += lambda_low;
+  Eigen::Index j0 = 0;
+  const double dmin = A.diagonal().minCoeff(&j0);
+  Eigen::LLT<Small> llt(A);
+  if (llt.info() != Eigen::Success) return dmin;
+  SmallVec x = SmallVec::Unit(p, j0);
+  for (int step = 0; step < kInverseSteps; ++step) {
+    x = llt.solve(x);
+    x.normalize();
+  }
+  return std::min(dmin, x.dot(A * x));
+}
+
+// The best candidate c (not excluded) for set + c, strictly better than *incumbent when
+// given; ties go to the lowest index. Exact for the winner; others pruned by bounds.
+//
+// Bound pass (all candidates, one GEMM per chunk of candidates):
+//   full rank, OT/O2/O3/O4: Rayleigh-Ritz on the span of the kRitzLow smallest and the
+//     kRitzHigh largest eigenvectors of M. Any Rayleigh quotient of C bounds lambda'_min
+//     from above and lambda'_max from below, so an approximate smallest Ritz vector (a few
+//     inverse-iteration steps on the projected matrix) gives a valid, tight bound, capped
+//     by interlacing (lambda'_min <= 7th smallest lambda);
+//   full rank, O1 / O5: full B, exact determinant (O1) / Peierls (O5);
+//   rank deficient: full B; range columns give C_jj = lambda_j + |b_j|^2, the new
+//     directions come from the eigenvalues g of the 6 x 6 Gram B0 B0^T (the squared
+//     singular values of B0), inflated by their rounding so that they stay optimistic;
+//     the rank bound counts every g not clearly below the rank threshold.
+// Then exact evaluation in order of the bound until the bound cannot beat the best.
+AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& excluded,
+                         ObservabilityIndex index, const SetScore* incumbent, int threads) {
+  using PI = PlanningInternals;
+  const BlocksView v = PI::view(sc);
+  const int N = v.n_candidates, k = v.k, r = sc.rank();
+  const Eigen::VectorXd& lambda = sc.lambda();
+  const Eigen::MatrixXd& V = sc.basis();
+  const double tol = PI::tol(sc);
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+  const bool full_rank = r == k;
+  const bool probe = full_rank && k > kRitzHigh &&
+                     (index == ObservabilityIndex::OT || index == ObservabilityIndex::O2 ||
+                      index == ObservabilityIndex::O3 || index == ObservabilityIndex::O4);
+  // The columns of V the bound pass multiplies by, and their eigenvalue indices.
+  std::vector<int> p_index;
+  const int high = std::min(kRitzHigh, k), low = std::min(kRitzLow, k - high);
+  Eigen::VectorXd lambda_low;
+  if (probe) {
+    for (int t = 0; t < high; ++t) p_index.push_back(t);  // largest
+    for (int t = 0; t < low; ++t) p_index.push_back(k - 1 - t);  // smallest
+    lambda_low = lambda.tail(low).reverse();
+  } else {
+    p_index.resize(k);
+    std::iota(p_index.begin(), p_index.end(), 0);
+  }
+  Eigen::MatrixXd P(k, static_cast<Eigen::Index>(p_index.size()));
+  for (std::size_t j = 0; j < p_index.size(); ++j) P.col(j) = V.col(p_index[j]);
+  const double interlace = (full_rank && k >= 7) ? lambda(k - 7) : kInf;  // 7th smallest
+  double logdet_m = 0.0;
+  Eigen::VectorXd inv_lambda;
+  if (full_rank && index == ObservabilityIndex::O1) {
+    logdet_m = lambda.array().log().sum();
+    inv_lambda = lambda.cwiseInverse();
+  }
+
+  std::vector<int> rank_ub(N, -1);
+  std::vector<double> bound(N, kNaN);
+  parallel_chunks(static_cast<std::size_t>(N), threads, [&](std::size_t b, std::size_t e, int) {
+    Eigen::MatrixXd Y;
+    Eigen::VectorXd diag(k + 6);
+    for (std::size_t s = b; s < e; s += kChunk) {
+      const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
+      Y.noalias() = v.rows(static_cast<int>(s), len) * P;
+      for (int t = 0; t < len; ++t) {
+        const int c = static_cast<int>(s) + t;
+        if (excluded[c]) continue;
+        const auto Yc = Y.middleRows(6 * t, 6);
+        EigenBounds eb;
+        if (probe) {
+          eb.count = k;
+          eb.lmax_lb = ritz_max(Yc.leftCols(high), lambda);
+          eb.lmin_ub = std::min(interlace, ritz_min_bound(Yc.rightCols(low), lambda_low));
+        } else if (full_rank) {
+          diag.head(k) = lambda + Yc.colwise().squaredNorm().transpose();
+          eb = bounds_from_diagonal(diag.head(k));
+          if (index == ObservabilityIndex::O1) {  // exact: det(I + B diag(1/lambda) B^T)
+            Eigen::Matrix<double, 6, 6> G = Yc * inv_lambda.asDiagonal() * Yc.transpose();
+            G.diagonal().array() += 1.0;
+            Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
+            eb.logdet_ub = logdet_m + 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+          }
+        } else {
+          const int nn = k - r;
+          diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
+          const Eigen::Matrix<double, 6, 6> G = Yc.rightCols(nn) * Yc.rightCols(nn).transpose();
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(G, Eigen::EigenvaluesOnly);
+          const Eigen::Matrix<double, 6, 1>& g = es.eigenvalues();  // ascending
+          const double gmax = std::max(g(5), 0.0);
+          const double noise = 1e3 * kEps * gmax;
+          const double threshold = tol * tol * ((r > 0 ? lambda(0) : 0.0) + gmax);
+          int rho = 0;
+          for (int j = 5; j >= 0 && rho < std::min(nn, 6); --j)
+            if (g(j) + noise > threshold) diag(r + rho++) = std::max(g(j), 0.0) + noise;
+          eb = bounds_from_diagonal(diag.head(r + rho));
+        }
+        rank_ub[c] = eb.count;
+        bound[c] = optimistic_index(index, eb);
+      }
+    }
+  });
+
+  // Order: rank bound (higher first), then bound (most promising first, NaN first), index.
+  const bool mini = minimised(index);
+  auto key_less = [&](int a, int b) {
+    if (rank_ub[a] != rank_ub[b]) return rank_ub[a] > rank_ub[b];
+    const double x = bound[a], y = bound[b];
+    if (std::isnan(x) != std::isnan(y)) return std::isnan(x);
+    if (!std::isnan(x) && x != y) return mini ? x < y : x > y;
+    return a < b;
+  };
+
+  AddOutcome out;
+  SetScore best;
+  bool have_best = false;
+  if (incumbent) {
+    best = *incumbent;
+    have_best = true;
+  }
+  long long open = 0;
+  int first = -1;
+  for (int c = 0; c < N; ++c) {
+    if (rank_ub[c] < 0) continue;
+    ++open;
+    if (first < 0 || key_less(c, first)) first = c;
+  }
+  if (first < 0) return out;
+
+  std::vector<SetScore> scores(kBatch);
+  auto evaluate = [&](const std::vector<int>& batch) {
+    parallel_for(batch.size(), threads, [&](std::size_t i) {
+      scores[i] = score_from_singular_values(PI::singular_values_with(sc, batch[i]), index, PI::tol(sc));
+    });
+    out.exact += static_cast<long long>(batch.size());
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      const int c = batch[i];
+      const SetScore& s = scores[i];
+      const bool take = out.candidate < 0 ? (!have_best || better(s, best, index))
+                                          : (better(s, best, index) || (!better(best, s, index) && c < out.candidate));
+      if (take) {
+        out.candidate = c;
+        out.score = s;
+        best = s;
+        have_best = true;
+      }
+    }
+  };
+
+  // The most promising candidate first: its exact value prunes most of the rest.
+  if (can_beat(rank_ub[first], bound[first], best, have_best, index)) evaluate({first});
+  std::vector<int> order;
+  for (int c = 0; c < N; ++c)
+    if (rank_ub[c] >= 0 && c != first && can_beat(rank_ub[c], bound[c], best, have_best, index))
+      order.push_back(c);
+  std::sort(order.begin(), order.end(), key_less);
+  std::vector<int> batch;
+  for (std::size_t pos = 0; pos < order.size();) {
+    batch.clear();
+    while (pos < order.size() && static_cast<int>(batch.size()) < kBatch) {
+      const int c = order[pos];
+      if (!can_beat(rank_ub[c], bound[c], best, have_best, index)) {
+        pos = order.size();  // sorted: nothing later can beat it either
+        break;
+      }
+      batch.push_back(c);
+      ++pos;
+    }
+    if (!batch.empty()) evaluate(batch);
+  }
+  out.pruned = open - out.exact;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// The searches
+// ---------------------------------------------------------------------------------------
+
+// Best addition to `set` among candidates not excluded (strictly better than *incumbent).
+using AddFn = std::function<AddOutcome(const std::vector<int>& set, const std::vector<char>& excluded,
+                                       const SetScore* incumbent)>;
+
+void validate(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
+  if (blocks.cols() < 1) throw Error("planning: blocks have no columns (k = 0)");
+  if (blocks.rows() % 6 != 0)
+    throw Error("planning: blocks have " + std::to_string(blocks.rows()) +
+                " rows, not a multiple of 6 (one 6 x k block per candidate)");
+  if (blocks.rows() == 0) throw Error("planning: no candidate configurations (blocks have 0 rows)");
+  if (blocks.rows() / 6 > std::numeric_limits<int>::max())
+    throw Error("planning: too many candidates for int indices");
+  const int N = static_cast<int>(blocks.rows() / 6);
+  if (opt.n <= 0) throw Error("planning: n must be positive, got " + std::to_string(opt.n));
+  if (opt.n > N)
+    throw Error("planning: n = " + std::to_string(opt.n) + " is larger than the number of candidates N = " +
+                std::to_string(N));
+  if (!(opt.rank_tol > 0.0) || !std::isfinite(opt.rank_tol))
+    throw Error("planning: rank_tol must be positive and finite");
+  if (opt.max_cycles < 0) throw Error("planning: max_cycles must be >= 0");
+  // Non-finite entries: report the lowest offending candidate.
+  const BlocksView v = view_of(blocks);
+  const int t = resolve_threads(opt.threads);
+  std::vector<int> bad(std::max(t, 1), N);
+  parallel_chunks(static_cast<std::size_t>(N), t, [&](std::size_t b, std::size_t e, int th) {
+    for (std::size_t c = b; c < e; ++c)
+      if (!v.block(static_cast<int>(c)).allFinite()) {
+        bad[th] = static_cast<int>(c);
+        return;
+      }
+  });
+  const int first_bad = *std::min_element(bad.begin(), bad.end());
+  if (first_bad < N)
+    throw Error("planning: candidate " + std::to_string(first_bad) + " (block rows " + std::to_string(6 * first_bad) +
+                ".." + std::to_string(6 * first_bad + 5) + ") contains a non-finite value");
+  if (opt.method == PlanMethod::Exchange && !opt.initial.empty()) {
+    if (static_cast<int>(opt.initial.size()) != opt.n)
+      throw Error("planning: initial set has " + std::to_string(opt.initial.size()) + " configurations, expected n = " +
+                  std::to_string(opt.n));
+    check_indices(opt.initial, N, "initial set");
+    std::vector<char> seen(N, 0);
+    for (int c : opt.initial) {
+      if (seen[c]) throw Error("planning: initial set holds candidate " + std::to_string(c) + " twice");
+      seen[c] = 1;
+    }
+  }
+}
+
+PlanResult run_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt, const AddFn& add) {
+  validate(blocks, opt);
+  const int N = static_cast<int>(blocks.rows() / 6);
+  const ObservabilityIndex index = opt.index;
+  PlanResult res;
+  res.exact_evaluations = 0;
+  res.pruned = 0;
+  std::vector<int> set;
+  std::vector<char> excluded(N, 0);
+  auto score_of = [&](const std::vector<int>& s) { return set_score_svd(blocks, s, index, opt.rank_tol); };
+  auto report = [&](int cyc, const SetScore& s, const char* action) {
+    if (opt.progress) opt.progress(PlanProgress{cyc, static_cast<int>(set.size()), s.value, action});
+  };
+  auto count = [&](const AddOutcome& a) {
+    res.exact_evaluations += a.exact;
+    res.pruned += a.pruned;
+  };
+  int cycle = 0;
+
+  // Forward selection up to n, with SFFS conditional deletions when `floating`.
+  auto forward = [&](bool floating) {
+    std::vector<SetScore> best(opt.n + 1);  // best set value per size
+    std::vector<char> have_best(opt.n + 1, 0);
+    while (static_cast<int>(set.size()) < opt.n) {
+      ++cycle;
+      const AddOutcome a = add(set, excluded, nullptr);
+      count(a);
+      if (a.candidate < 0) throw Error("planning: no candidate left to add");
+      set.push_back(a.candidate);
+      excluded[a.candidate] = 1;
+      SetScore current = score_of(set);
+      const std::size_t size = set.size();
+      if (!have_best[size] || better(current, best[size], index)) {
+        best[size] = current;
+        have_best[size] = 1;
+      }
+      PlanCycle pc{cycle, static_cast<int>(size), current.value, kNaN, false};
+      report(cycle, current, "add");
+      bool first_try = true;
+      while (floating && cycle <= opt.max_cycles && set.size() > 2) {
+        // X-: the member (not the one just added) whose removal leaves the best set.
+        const std::size_t m = set.size();
+        std::vector<SetScore> rest(m);
+        parallel_for(m, opt.threads, [&](std::size_t p) {
+          if (set[p] == a.candidate) return;
+          std::vector<int> s2 = set;
+          s2.erase(s2.begin() + static_cast<std::ptrdiff_t>(p));
+          rest[p] = score_of(s2);
+        });
+        int bp = -1;
+        for (std::size_t p = 0; p < m; ++p) {
+          if (set[p] == a.candidate) continue;
+          if (bp < 0 || better(rest[p], rest[bp], index) ||
+              (!better(rest[bp], rest[p], index) && set[p] < set[bp]))
+            bp = static_cast<int>(p);
+        }
+        if (bp < 0) break;
+        if (first_try) pc.index_best_delete = rest[bp].value;
+        first_try = false;
+        // Sizes below the current one have all been reached, so best[m - 1] is set.
+        if (!better(rest[bp], best[m - 1], index)) break;
+        excluded[set[bp]] = 0;
+        set.erase(set.begin() + bp);
+        current = rest[bp];
+        best[m - 1] = current;
+        pc.deleted = true;
+        report(cycle, current, "delete");
+      }
+      pc.set_size = static_cast<int>(set.size());
+      res.cycles.push_back(pc);
+    }
+  };
+
+  if (opt.method == PlanMethod::Exchange) {
+    if (opt.initial.empty()) {
+      forward(false);
+    } else {
+      set = opt.initial;
+      for (int c : set) excluded[c] = 1;
+    }
+    SetScore current = score_of(set);
+    for (int step = 0; step < opt.max_cycles; ++step) {
+      // Best single exchange: remove member p, add the best other candidate.
+      int best_p = -1, best_c = -1;
+      SetScore best_s = current;
+      for (std::size_t p = 0; p < set.size(); ++p) {
+        std::vector<int> rest = set;
+        rest.erase(rest.begin() + static_cast<std::ptrdiff_t>(p));
+        const AddOutcome a = add(rest, excluded, &best_s);  // set[p] stays excluded
+        count(a);
+        if (a.candidate < 0) continue;
+        rest.push_back(a.candidate);
+        const SetScore s = score_of(rest);
+        if (better(s, best_s, index)) {
+          best_s = s;
+          best_p = static_cast<int>(p);
+          best_c = a.candidate;
+        }
+      }
+      if (best_p < 0) break;
+      ++cycle;
+      excluded[set[best_p]] = 0;
+      set.erase(set.begin() + best_p);
+      set.push_back(best_c);
+      excluded[best_c] = 1;
+      current = best_s;
+      res.cycles.push_back(PlanCycle{cycle, static_cast<int>(set.size()), current.value, kNaN, false});
+      report(cycle, current, "exchange");
+    }
+  } else {
+    forward(opt.method == PlanMethod::SFFS);
+  }
+
+  const SetScore final_score = score_of(set);
+  res.selected = set;
+  res.index_value = final_score.value;
+  res.rank = final_score.rank;
+  return res;
+}
+
+}  // namespace
+
+PlanResult plan_configurations(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
+  const double tol = opt.rank_tol;
+  AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded, const SetScore* incumbent) {
+    const IncrementalScorer sc(blocks, set, tol);
+    return best_addition(sc, excluded, opt.index, incumbent, opt.threads);
+  };
+  return run_search(blocks, opt, add);
+}
+
+PlanResult plan_configurations_naive(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
+  const BlocksView v = view_of(blocks);
+  AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded, const SetScore* incumbent) {
+    const int N = v.n_candidates;
+    std::vector<SetScore> scores(N);
+    parallel_for(static_cast<std::size_t>(N), opt.threads, [&](std::size_t c) {
+      if (excluded[c]) return;
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(stack(v, set, static_cast<int>(c)));
+      scores[c] = score_from_singular_values(svd.singularValues(), opt.index, opt.rank_tol);
+    });
+    AddOutcome out;
+    for (int c = 0; c < N; ++c) {
+      if (excluded[c]) continue;
+      ++out.exact;
+      const bool take = out.candidate < 0 ? (!incumbent || better(scores[c], *incumbent, opt.index))
+                                          : better(scores[c], out.score, opt.index);
+      if (take) {
+        out.candidate = c;
+        out.score = scores[c];
+      }
+    }
+    return out;
+  };
+  return run_search(blocks, opt, add);
+}
+
+}  // namespace pdcal
