@@ -1,0 +1,57 @@
+// File-level commands of the campaign shared by both CLIs (pdcal_cpp and the Python pdcal):
+// `simulate` (the virtual prototype) and `compensate`; and one case of the paper's study
+// (simulate -> identify -> compensate -> command on the true machine), the engine step the
+// Python `pdcal study` orchestrates.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "pdcal/commands.hpp"
+#include "pdcal/compensation.hpp"
+#include "pdcal/identification.hpp"
+#include "pdcal/simulation.hpp"
+
+namespace pdcal {
+
+struct SimulateCommand {
+  std::string identify, verify;  // CSVs with x_mm..beta_deg (e.g. a plan); empty: random from the grid
+  int n_identify = 30, n_verify = 20;
+  std::uint64_t seed = 1;        // errors (when CommonOptions::errors is empty), picks and noise
+  std::string tracker_pose;      // "x_mm,y_mm,z_mm,a_deg,b_deg,c_deg"; empty: default_tracker_pose()
+  std::string noise = "point";   // none | pose | point
+  int repeats = 3;
+  double point_a_mm = 0.015, point_b_mm_per_m = 0.0005;
+  double pose_sigma_mm = 0.020, pose_sigma_deg = 0.02;
+  std::string output;            // measurement CSV
+  std::string truth;             // truth JSON (optional)
+};
+// Builds the simulation the command describes (reads the files; no output).
+SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c);
+// Runs it and writes the outputs; returns a short summary text.
+std::string command_simulate(const CommonOptions& o, const SimulateCommand& c);
+
+struct CompensateCommand {
+  std::string calibration;  // calibration JSON
+  std::string targets;      // CSV with tool_x_mm,tool_y_mm,tool_z_mm,alpha_deg,beta_deg
+  std::string output;       // the targets plus g1_mm..g5_mm, gamma_deg
+  std::string method = "model";  // model | paper
+};
+// The mechanism: CommonOptions::mechanism when given, else the calibration's own, else the
+// reference. The structural model is the calibration's.
+void command_compensate(const CommonOptions& o, const CompensateCommand& c);
+// Column names of the targets file.
+const std::vector<std::string>& tool_target_columns();
+
+// One case of the study: identify from the simulated measurements, compensate the nominal
+// tool targets of every configuration (both methods), command them on the true machine and
+// measure the errors in the calibration's base frame.
+struct StudyCaseResult {
+  Calibration calibration;
+  PoseErrors before;       // the simulation's (nominal commands)
+  PoseErrors after_model;  // model-based compensation
+  PoseErrors after_paper;  // the paper's Q_a = Q_n - dQ'_n
+  double identify_time_s = 0;
+};
+StudyCaseResult run_study_case(const Mechanism& m, const SimulationResult& sim, const IdentifyOptions& io);
+
+}  // namespace pdcal

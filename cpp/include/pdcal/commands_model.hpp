@@ -1,0 +1,34 @@
+// File-level commands of the error-model area, shared by both CLIs (pdcal_cpp and the Python
+// pdcal): `identifiability` and `validate-model`. Each throws pdcal::Error on bad input.
+#pragma once
+#include <string>
+
+#include "pdcal/commands.hpp"
+#include "pdcal/identifiability.hpp"
+#include "pdcal/validation.hpp"
+
+namespace pdcal {
+
+struct IdentifiabilityArgs {
+  int n = 60;                  // configurations drawn from the grid (when no file is given)
+  unsigned seed = 1;
+  std::string configurations;  // CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg; empty: draw from the grid
+  std::string order;  // comma-separated error names; empty: the paper's order; "paper-reordered": paper_reordered_names()
+  std::string scaling = "none";
+  std::string method = "auto";  // auto | paper | exact
+  double relative_tolerance = 0;
+  std::string output;           // JSON file; empty: none
+};
+// Parses "b1y,b2y, l2" into names (spaces trimmed); throws Error on an empty name.
+std::vector<std::string> parse_name_list(const std::string& s, const std::string& what);
+// Runs the analysis; returns the terminal text; writes the JSON when args.output is set.
+ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
+std::string command_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
+
+// validate-model: runs validate_model and returns the terminal table; with out_dir writes
+// validation.json and one CSV per case (validation_<case>.csv) there (the directory is
+// created). The Python CLI adds the PNG plots.
+ValidationResult run_validate_model(const CommonOptions& o, unsigned seed);
+std::string command_validate_model(const CommonOptions& o, unsigned seed, const std::string& out_dir);
+
+}  // namespace pdcal

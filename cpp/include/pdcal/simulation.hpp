@@ -1,0 +1,107 @@
+// The virtual prototype (paper Section 5.1, and past it): a machine with given or random
+// geometric errors is commanded to target configurations with the nominal inverse
+// kinematics; the exact perturbed forward kinematics gives the poses it reaches; the
+// reflector centres of the tool are seen from a laser tracker placed where the user says,
+// with point-level tracker noise (15 um + 0.5 um/m on each coordinate), the paper's
+// pose-level noise (N(0, 20 um) on each position coordinate, N(0, 0.02 deg) on each Euler
+// angle of the tool pose), or none. The output is a measurement table (measurement.hpp)
+// and the truth (errors, tracker pose, true and target tool poses).
+//
+// Deterministic for a seed on every platform: std::mt19937_64 (fully specified by the
+// standard) and uniform/normal variates made here from its raw bits.
+#pragma once
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "pdcal/identification.hpp"
+#include "pdcal/kinematics.hpp"
+#include "pdcal/measurement.hpp"
+
+namespace pdcal {
+
+// ---- random numbers ------------------------------------------------------------------
+class Rng {
+ public:
+  // Stream `stream` of seed `seed` (independent streams for errors, picks and noise).
+  explicit Rng(std::uint64_t seed, std::uint64_t stream = 0);
+  std::uint64_t bits() { return g_(); }
+  double uniform();                       // [0, 1), 53 bits
+  double normal();                        // N(0, 1), Box-Muller
+  std::uint64_t below(std::uint64_t n);   // uniform in [0, n), exact (rejection); n > 0
+
+ private:
+  std::mt19937_64 g_;
+  bool has_spare_ = false;
+  double spare_ = 0;
+};
+
+// ---- configurations -------------------------------------------------------------------
+// `n_identify` + `n_verify` distinct configurations drawn uniformly from the mechanism's
+// workspace grid (workspace_grid order), seeded; the first n_identify rows are the
+// identification set. N x 5 (mm, rad).
+MatrixXdR random_grid_configurations(const Mechanism& m, int n, std::uint64_t seed);
+
+// ---- the simulation -----------------------------------------------------------------
+enum class NoiseKind { None, Pose, Point };
+std::string to_string(NoiseKind k);
+NoiseKind noise_kind_from_string(const std::string& s);  // "none" | "pose" | "point"
+
+// Where the shared data's tracker stands: about 3.2 m from the base, translation
+// (2500, -1800, 900) mm, rotation rot_xyz(0.3, -0.2, 2.4) rad (data/tracker-sim-A/truth.json).
+Eigen::Isometry3d default_tracker_pose();
+// x_mm, y_mm, z_mm, a_deg, b_deg, c_deg (R = rot_xyz(a, b, c)) -> the pose (engine units in,
+// i.e. mm and rad) and back.
+Eigen::Isometry3d pose_from_xyzabc(const Vec6& xyzabc_rad);
+// Parses "x,y,z,a,b,c" (mm, degrees); throws Error naming `what` on a bad string.
+Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string& what = "--tracker-pose");
+
+struct SimulationOptions {
+  StructuralModel model = StructuralModel::Paper;
+  NoiseKind noise = NoiseKind::Point;
+  TrackerNoise tracker;              // point-level noise: sigma = a + b * distance, each coordinate
+  double pose_sigma_mm = 0.020;      // pose-level noise (the paper's)
+  double pose_sigma_rad = 0.02 * kDeg;
+  int repeats = 3;
+  std::uint64_t seed = 1;            // noise stream; reported in the truth file
+  Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
+  bool check_limits = true;          // commands must be within the strokes
+};
+
+// One simulated configuration (engine units; poses in the base frame {O1'}).
+struct TruthPose {
+  std::string set;
+  int config = 0;
+  Vec5 target = Vec5::Zero();       // X' of {O2} in {O1} (the row's x..beta)
+  Vec5 q = Vec5::Zero();            // commands: nominal IK of the target
+  Vec6 X = Vec6::Zero();            // reached pose of {O2} in {O1} (exact perturbed FK)
+  Vec6 tool = Vec6::Zero();         // reached tool pose in {O1'}: P, Euler X-Y-Z
+  Vec6 target_tool = Vec6::Zero();  // nominal tool pose of the target (gamma of the nominal IK)
+};
+
+struct SimulationResult {
+  MeasurementTable table;          // rows: identify configs then verify, repeat-minor
+  ErrorVector errors = ErrorVector::Zero();
+  std::vector<TruthPose> poses;    // identify then verify, by config
+  PoseErrors before;               // reached vs target tool poses (noise-free), both sets
+  SimulationOptions options;
+};
+
+// Simulates the campaign. identify / verify: N x 5 targets X' (mm, rad). Throws Error naming
+// the set and configuration when a target is unreachable, outside the strokes, or the FK of
+// the perturbed machine fails.
+SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors, const MatrixXdR& identify,
+                                   const MatrixXdR& verify, const SimulationOptions& o);
+
+// The truth file (data/tracker-sim-A/truth.json format, plus "noise" and "repeats"):
+// structural_model, seed, noisy, errors, tracker_pose_in_base (4x4), poses [{set, config,
+// tool_position_mm, tool_euler_xyz_deg, target_tool_position_mm, target_tool_euler_xyz_deg}].
+std::string truth_to_json(const SimulationResult& r);
+
+// Position |dp| (mm), the paper's |dOmega| (Euler-angle differences incl. gamma) and
+// |(dalpha, dbeta)| of tool poses (N x 6: P, Euler X-Y-Z) against targets (N x 6).
+PoseErrors tool_pose_errors(const MatrixXdR& reached, const MatrixXdR& target, const std::vector<std::string>& set,
+                            const std::vector<int>& config);
+
+}  // namespace pdcal

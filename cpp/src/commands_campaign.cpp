@@ -1,0 +1,133 @@
+#include "pdcal/commands_campaign.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "pdcal/table.hpp"
+
+namespace pdcal {
+
+namespace {
+MatrixXdR read_targets(const std::string& path) {
+  Table t = read_table(path);
+  if (t.data.rows() == 0) throw Error(path + ": no data rows");
+  return table_columns(t, pose5_columns());
+}
+double mean(const Eigen::VectorXd& v) { return v.size() ? v.mean() : 0.0; }
+double maxv(const Eigen::VectorXd& v) { return v.size() ? v.maxCoeff() : 0.0; }
+}  // namespace
+
+SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c) {
+  if (c.seed > std::numeric_limits<unsigned>::max())
+    throw Error("--seed: must be in 0.." + std::to_string(std::numeric_limits<unsigned>::max()));
+  if (c.identify.empty() && c.n_identify < 1) throw Error("--n-identify: must be >= 1, got " + std::to_string(c.n_identify));
+  if (c.verify.empty() && c.n_verify < 0) throw Error("--n-verify: must be >= 0, got " + std::to_string(c.n_verify));
+  if (c.repeats < 1 || c.repeats > 1000) throw Error("--repeats: must be in 1..1000, got " + std::to_string(c.repeats));
+  Mechanism m = load_mechanism(o);
+  SimulationOptions so;
+  so.model = structural_model_from_string(o.model);
+  so.noise = noise_kind_from_string(c.noise);
+  so.tracker.a_mm = c.point_a_mm;
+  so.tracker.b_mm_per_m = c.point_b_mm_per_m;
+  so.pose_sigma_mm = c.pose_sigma_mm;
+  so.pose_sigma_rad = c.pose_sigma_deg * kDeg;
+  so.repeats = c.repeats;
+  so.seed = c.seed;
+  if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
+  const ErrorVector e = o.errors.empty() ? random_errors(static_cast<unsigned>(c.seed)) : read_errors(o.errors);
+  // random sets: drawn together so that they are distinct
+  const int n_rand = (c.identify.empty() ? c.n_identify : 0) + (c.verify.empty() ? c.n_verify : 0);
+  MatrixXdR rnd = random_grid_configurations(m, n_rand, c.seed);
+  MatrixXdR id = c.identify.empty() ? MatrixXdR(rnd.topRows(c.n_identify)) : read_targets(c.identify);
+  MatrixXdR ve = c.verify.empty() ? MatrixXdR(rnd.bottomRows(c.n_verify)) : read_targets(c.verify);
+  return simulate_campaign(m, e, id, ve, so);
+}
+
+std::string command_simulate(const CommonOptions& o, const SimulateCommand& c) {
+  if (c.output.empty()) throw Error("simulate: an output file (-o) is required");
+  SimulationResult r = simulate_from_command(o, c);
+  const std::string csv = format_measurements(r.table);
+  const std::string truth = c.truth.empty() ? std::string() : truth_to_json(r);
+  write_file_atomic(c.output, csv);
+  if (!c.truth.empty()) write_file_atomic(c.truth, truth);
+  std::ostringstream s;
+  int n_id = 0, n_ve = 0;
+  for (auto& p : r.poses) (p.set == "identify" ? n_id : n_ve)++;
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "simulated %d identification + %d verification configurations x %d repeats (noise: %s)\n"
+                "before calibration: mean position error %.4f mm (max %.4f), mean orientation error %.4f deg (max %.4f)\n",
+                n_id, n_ve, r.options.repeats, to_string(r.options.noise).c_str(), mean(r.before.position_mm),
+                maxv(r.before.position_mm), mean(r.before.orientation_deg), maxv(r.before.orientation_deg));
+  s << buf;
+  return s.str();
+}
+
+const std::vector<std::string>& tool_target_columns() {
+  static const std::vector<std::string> c{"tool_x_mm", "tool_y_mm", "tool_z_mm", "alpha_deg", "beta_deg"};
+  return c;
+}
+
+void command_compensate(const CommonOptions& o, const CompensateCommand& c) {
+  if (c.calibration.empty()) throw Error("compensate: a calibration file (--calibration) is required");
+  if (c.targets.empty()) throw Error("compensate: a targets file (--targets) is required");
+  if (c.output.empty()) throw Error("compensate: an output file (-o) is required");
+  CompensationOptions co;
+  co.method = compensation_method_from_string(c.method);
+  Calibration cal = read_calibration(c.calibration);
+  Mechanism m = !o.mechanism.empty()          ? Mechanism::from_file(o.mechanism)
+                : !cal.mechanism_json.empty() ? Mechanism::from_json(cal.mechanism_json, c.calibration + ": mechanism")
+                                              : Mechanism::reference();
+  Table t = read_table(c.targets);
+  if (t.data.rows() == 0) throw Error(c.targets + ": no data rows");
+  MatrixXdR T = table_columns(t, tool_target_columns());
+  Compensator comp(m, cal, co);
+  MatrixXdR out(T.rows(), 6);
+  for (Eigen::Index i = 0; i < T.rows(); ++i) {
+    CompensationDetail d;
+    KinStatus st = comp.solve(T.row(i).transpose(), &d);
+    if (!st.ok())
+      throw Error(c.targets + ": data row " + std::to_string(i + 1) + " (tool_x_mm=" + format_double(T(i, 0)) +
+                  "): cannot compensate: " + st.message());
+    out.block<1, 5>(i, 0) = d.q.transpose();
+    out(i, 5) = d.gamma;
+  }
+  std::vector<std::string> cols = q_columns();
+  cols.push_back("gamma_deg");
+  set_table_columns(&t, cols, out);
+  write_table(c.output, t);
+}
+
+StudyCaseResult run_study_case(const Mechanism& m, const SimulationResult& sim, const IdentifyOptions& io) {
+  StudyCaseResult r;
+  auto t0 = std::chrono::steady_clock::now();
+  r.calibration = identify(m, sim.table, io);
+  r.identify_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.before = sim.before;
+  const Eigen::Index n = static_cast<Eigen::Index>(sim.poses.size());
+  MatrixXdR targets(n, 6);
+  std::vector<std::string> set;
+  std::vector<int> config;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    targets.row(i) = sim.poses[i].target_tool.transpose();
+    set.push_back(sim.poses[i].set);
+    config.push_back(sim.poses[i].config);
+  }
+  TrueMachine truth;
+  truth.errors = sim.errors;
+  truth.model = sim.options.model;
+  truth.tracker_pose_in_base = sim.options.tracker_pose_in_base;
+  CompensationOptions co;
+  co.check_limits = false;  // the study measures accuracy; strokes are checked by the simulation
+  co.method = CompensationMethod::Model;
+  r.after_model = check_compensation(m, truth, Compensator(m, r.calibration, co), r.calibration.tracker_to_base, targets,
+                                     set, config).errors;
+  co.method = CompensationMethod::Paper;
+  r.after_paper = check_compensation(m, truth, Compensator(m, r.calibration, co), r.calibration.tracker_to_base, targets,
+                                     set, config).errors;
+  return r;
+}
+
+}  // namespace pdcal

@@ -1,0 +1,93 @@
+#include "pdcal/commands_model.hpp"
+
+#include <filesystem>
+#include <sstream>
+
+#include "pdcal/table.hpp"
+
+namespace pdcal {
+
+std::vector<std::string> parse_name_list(const std::string& s, const std::string& what) {
+  std::vector<std::string> names;
+  if (s.empty()) return names;
+  std::stringstream ss(s);
+  std::string item;
+  int k = 0;
+  while (std::getline(ss, item, ',')) {
+    ++k;
+    const auto b = item.find_first_not_of(" \t");
+    const auto e = item.find_last_not_of(" \t");
+    if (b == std::string::npos) throw Error(what + ": empty name at position " + std::to_string(k));
+    names.push_back(item.substr(b, e - b + 1));
+  }
+  if (!s.empty() && s.back() == ',') throw Error(what + ": empty name at position " + std::to_string(k + 1));
+  return names;
+}
+
+ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
+  const Mechanism m = load_mechanism(o);
+  ModelIdentifiabilityOptions mo;
+  mo.model = structural_model_from_string(o.model);
+  mo.threads = o.threads;
+  if (a.method != "auto" && a.method != "paper" && a.method != "exact")
+    throw Error("method: unknown value '" + a.method + "' (expected auto, paper or exact)");
+  mo.method = a.method;
+  mo.order = a.order == "paper-reordered" ? paper_reordered_names() : parse_name_list(a.order, "order");
+  // Check the names before any work, so that the message names the flag.
+  column_order_from_names(mo.order, error_names());
+  mo.analysis.scaling = column_scaling_from_string(a.scaling);
+  if (a.relative_tolerance < 0) throw Error("tolerance: must be >= 0");
+  mo.analysis.relative_tolerance = a.relative_tolerance;
+  MatrixXdR poses;
+  if (!a.configurations.empty()) {
+    const Table t = read_table(a.configurations);
+    poses = table_columns(t, pose5_columns());
+    if (poses.rows() < 1) throw Error(a.configurations + ": no configurations");
+    for (int i = 0; i < poses.rows(); ++i)
+      if (!poses.row(i).allFinite())
+        throw Error(a.configurations + ": row " + std::to_string(i + 1) + ": non-finite value");
+  } else {
+    poses = random_grid_poses(m, a.n, a.seed);
+  }
+  try {
+    return model_identifiability(m, poses, mo);
+  } catch (const Error& e) {
+    if (a.configurations.empty()) throw;
+    throw Error(a.configurations + ": " + e.what());
+  }
+}
+
+std::string command_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
+  const ModelIdentifiability r = run_identifiability(o, a);
+  std::ostringstream out;
+  out << "identifiability: model " << r.model << ", " << r.method << " Jacobian, " << r.n_configurations
+      << " configurations, scaling " << r.result.scaling << "\n";
+  out << r.result.summary();
+  if (!a.output.empty()) write_file_atomic(a.output, identifiability_to_json(r));
+  return out.str();
+}
+
+ValidationResult run_validate_model(const CommonOptions& o, unsigned seed) {
+  ValidationOptions vo;
+  vo.model = structural_model_from_string(o.model);
+  vo.seed = seed;
+  vo.threads = o.threads;
+  return validate_model(load_mechanism(o), vo);
+}
+
+std::string command_validate_model(const CommonOptions& o, unsigned seed, const std::string& out_dir) {
+  const ValidationResult r = run_validate_model(o, seed);
+  std::string text = r.summary();
+  if (!out_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(out_dir, ec);
+    if (ec) throw Error(out_dir + ": cannot create the directory (" + ec.message() + ")");
+    const std::filesystem::path dir(out_dir);
+    write_file_atomic((dir / "validation.json").string(), validation_to_json(r));
+    for (const auto& c : r.cases) write_file_atomic((dir / ("validation_" + c.name + ".csv")).string(), validation_case_csv(c));
+    text += "wrote " + (dir / "validation.json").string() + " and validation_<case>.csv\n";
+  }
+  return text;
+}
+
+}  // namespace pdcal

@@ -1,0 +1,281 @@
+#include "pdcal/compensation.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pdcal/errormodel.hpp"
+#include "pdcal/simulation.hpp"
+
+namespace pdcal {
+
+std::string to_string(CompensationMethod m) { return m == CompensationMethod::Model ? "model" : "paper"; }
+CompensationMethod compensation_method_from_string(const std::string& s) {
+  if (s == "model") return CompensationMethod::Model;
+  if (s == "paper") return CompensationMethod::Paper;
+  throw Error("compensation method: unknown '" + s + "' (expected model or paper)");
+}
+
+namespace {
+
+double wrap(double a) { return std::remainder(a, 2 * kPi); }
+
+bool finite5(const double* v) {
+  for (int k = 0; k < 5; ++k)
+    if (!std::isfinite(v[k])) return false;
+  return true;
+}
+
+// One evaluation: the identified machine at X' -> gamma, commands and the tool-pose residual.
+KinStatus evaluate(const Geometry& g, StructuralModel model, const Vec5& X5, const Vec5& target, Vec5* r,
+                   IkSolution* s, Vec6* tool) noexcept {
+  KinStatus st = ik_solve(g, X5, model, s, nullptr, nullptr);
+  if (!st.ok()) return st;
+  Vec6 X;
+  X << X5, s->gamma;
+  *tool = tool_pose6(g, X);
+  for (int k = 0; k < 3; ++k) (*r)[k] = (*tool)[k] - target[k];
+  (*r)[3] = wrap((*tool)[3] - target[3]);
+  (*r)[4] = wrap((*tool)[4] - target[4]);
+  if (!finite5(r->data())) {
+    st.code = KinCode::InvalidInput;
+    return st;
+  }
+  return st;
+}
+
+// A scalar size of a residual: 1 rad counts as 1000 mm.
+double size_of(const Vec5& r) {
+  Vec5 s = r;
+  s[3] *= 1000;
+  s[4] *= 1000;
+  return s.norm();
+}
+
+}  // namespace
+
+KinStatus tool_ik_solve(const Geometry& g, StructuralModel model, const Vec5& target, const CompensationOptions& o,
+                        const std::array<double, 5>* lo, const std::array<double, 5>* hi,
+                        CompensationDetail* out) noexcept {
+  KinStatus st;
+  if (!finite5(target.data())) {
+    st.code = KinCode::InvalidInput;
+    return st;
+  }
+  const int max_it = std::max(1, std::min(o.max_iterations, 100));
+  // Initial guess: the target mapped through the base errors and the tool offset, with
+  // gamma = 0 (gamma is small; Newton corrects the rest).
+  const Mat3 Rt = rot_xyz(target[3], target[4], 0.0);
+  const Mat3 R = g.R0 * Rt;
+  const Vec3 P(target[0], target[1], target[2]);
+  const Vec3 p = g.R0 * P + g.p0 - R * g.t;
+  const Vec3 eu = euler_xyz(R);
+  Vec5 X5;
+  X5 << p, eu[0], eu[1];
+
+  Vec5 r;
+  IkSolution s;
+  Vec6 tool;
+  st = evaluate(g, model, X5, target, &r, &s, &tool);
+  if (!st.ok()) return st;
+  double size = size_of(r);
+  auto converged = [&](const Vec5& res, double scale) {
+    return res.head<3>().cwiseAbs().maxCoeff() <= scale * o.tolerance_mm &&
+           res.tail<2>().cwiseAbs().maxCoeff() <= scale * o.tolerance_rad;
+  };
+  Eigen::PartialPivLU<Eigen::Matrix<double, 5, 5>> lu;
+  bool need_jacobian = true;
+  int it = 0;
+  for (; it < max_it && !converged(r, 1.0); ++it) {
+    if (need_jacobian) {
+      // forward differences; the map is near the identity, so a few digits suffice
+      Eigen::Matrix<double, 5, 5> J;
+      for (int k = 0; k < 5; ++k) {
+        const double h = k < 3 ? 1e-6 : 1e-8;
+        Vec5 Xh = X5;
+        Xh[k] += h;
+        Vec5 rh;
+        IkSolution sh;
+        Vec6 th;
+        st = evaluate(g, model, Xh, target, &rh, &sh, &th);
+        if (!st.ok()) return st;
+        J.col(k) = (rh - r) / h;
+      }
+      lu.compute(J);
+      if (!(lu.rcond() > 1e-14)) {
+        st.code = KinCode::Singular;
+        st.value = 1.0 / std::max(lu.rcond(), 1e-300);
+        return st;
+      }
+      need_jacobian = false;
+    }
+    const Vec5 dx = lu.solve(-r);
+    if (!finite5(dx.data())) {
+      st.code = KinCode::Singular;
+      return st;
+    }
+    // damped step: halve while the residual grows
+    double t = 1.0;
+    bool accepted = false;
+    Vec5 Xn, rn;
+    IkSolution sn;
+    Vec6 tn;
+    double sizen = 0;
+    for (int h = 0; h < 8; ++h, t *= 0.5) {
+      Xn = X5 + t * dx;
+      KinStatus sth = evaluate(g, model, Xn, target, &rn, &sn, &tn);
+      if (!sth.ok()) {
+        st = sth;
+        continue;
+      }
+      sizen = size_of(rn);
+      if (sizen < size || converged(rn, 1.0)) {
+        accepted = true;
+        break;
+      }
+    }
+    if (!accepted) {
+      if (!st.ok()) return st;
+      break;  // no progress: stop and judge the residual below
+    }
+    if (sizen > 0.25 * size) need_jacobian = true;  // slow: refresh the Jacobian
+    X5 = Xn;
+    r = rn;
+    s = sn;
+    tool = tn;
+    size = sizen;
+  }
+  st = KinStatus();
+  if (!converged(r, 100.0)) {
+    st.code = KinCode::NotConverged;
+    st.value = size;
+    return st;
+  }
+  // the commands, with the stroke check
+  if (lo && hi) {
+    for (int k = 0; k < 5; ++k) {
+      if (s.q[k] < (*lo)[k] || s.q[k] > (*hi)[k]) {
+        st.code = KinCode::ActuatorLimit;
+        st.actuator = k + 1;
+        st.value = s.q[k];
+        return st;
+      }
+    }
+  }
+  out->q = s.q;
+  out->gamma = tool[5];
+  out->X << X5, s.gamma;
+  out->iterations = it;
+  out->residual_mm = r.head<3>().cwiseAbs().maxCoeff();
+  out->residual_rad = r.tail<2>().cwiseAbs().maxCoeff();
+  return st;
+}
+
+Compensator::Compensator(const Mechanism& m, const ErrorVector& e, StructuralModel model, const CompensationOptions& o)
+    : nom_(m.nominal()), e_(e), model_(model), o_(o) {
+  if (!e.allFinite()) throw Error("compensation: the errors are not finite");
+  if (o.max_iterations < 1 || o.max_iterations > 100)
+    throw Error("compensation: max_iterations must be in 1..100, got " + std::to_string(o.max_iterations));
+  if (!(o.tolerance_mm > 0) || !(o.tolerance_rad > 0)) throw Error("compensation: tolerances must be > 0");
+  g_ = make_geometry(nom_, e_);
+  gn_ = make_geometry(nom_, ErrorVector::Zero());
+}
+
+Compensator::Compensator(const Mechanism& m, const Calibration& c, const CompensationOptions& o)
+    : Compensator(m, c.errors, c.model, o) {}
+
+KinStatus Compensator::solve(const Vec5& target, CompensationDetail* out) const noexcept {
+  const std::array<double, 5>* lo = o_.check_limits ? &nom_.q_lo : nullptr;
+  const std::array<double, 5>* hi = o_.check_limits ? &nom_.q_hi : nullptr;
+  if (o_.method == CompensationMethod::Model) return tool_ik_solve(g_, model_, target, o_, lo, hi, out);
+  // The paper's method: Q_a = Q_n - H_n dW', then the nominal inverse kinematics.
+  CompensationDetail dn;
+  KinStatus st = tool_ik_solve(gn_, model_, target, o_, nullptr, nullptr, &dn);
+  if (!st.ok()) return st;
+  const IdJacobian H = paper_identification_jacobian(gn_, dn.X, dn.q);
+  const Vec6 dQ = H * e_;
+  const Vec5 adjusted = target - dQ.head<5>();
+  CompensationDetail da;
+  st = tool_ik_solve(gn_, model_, adjusted, o_, lo, hi, &da);
+  if (!st.ok()) return st;
+  *out = da;
+  out->gamma = da.gamma + dQ[5];  // the linear model's prediction of the tool gamma
+  return st;
+}
+
+int Compensator::compensate(const double target[5], double q_out[5], double* gamma_out) const noexcept {
+  if (!target || !q_out) return static_cast<int>(KinCode::InvalidInput);
+  Vec5 t;
+  for (int k = 0; k < 5; ++k) t[k] = target[k];
+  CompensationDetail d;
+  KinStatus st = solve(t, &d);
+  if (!st.ok()) return static_cast<int>(st.code);
+  for (int k = 0; k < 5; ++k) q_out[k] = d.q[k];
+  if (gamma_out) *gamma_out = d.gamma;
+  return 0;
+}
+
+MatrixXdR Compensator::compensate_batch(const MatrixXdR& targets, const std::string& what) const {
+  if (targets.cols() != 5) throw Error(what + ": expected N x 5 targets (tool x, y, z, alpha, beta)");
+  MatrixXdR out(targets.rows(), 6);
+  for (Eigen::Index i = 0; i < targets.rows(); ++i) {
+    CompensationDetail d;
+    KinStatus st = solve(targets.row(i).transpose(), &d);
+    if (!st.ok()) throw Error(what + ": row " + std::to_string(i) + ": " + st.message());
+    out.block<1, 5>(i, 0) = d.q.transpose();
+    out(i, 5) = d.gamma;
+  }
+  return out;
+}
+
+MatrixXdR nominal_tool_targets(const Mechanism& m, StructuralModel model, const MatrixXdR& targets) {
+  if (targets.cols() != 5) throw Error("targets: expected N x 5 (x, y, z, alpha, beta)");
+  const Geometry gn = make_geometry(m.nominal(), ErrorVector::Zero());
+  MatrixXdR out(targets.rows(), 6);
+  for (Eigen::Index i = 0; i < targets.rows(); ++i) {
+    IkSolution s;
+    KinStatus st = ik_solve(gn, targets.row(i).transpose(), model, &s);
+    if (!st.ok()) throw Error("target " + std::to_string(i) + ": " + st.message());
+    Vec6 X;
+    X << targets.row(i).transpose(), s.gamma;
+    out.row(i) = tool_pose6(gn, X).transpose();
+  }
+  return out;
+}
+
+CompensationCheck check_compensation(const Mechanism& m, const TrueMachine& truth, const Compensator& comp,
+                                     const Eigen::Isometry3d& cal_tracker_to_base, const MatrixXdR& tool_targets,
+                                     const std::vector<std::string>& set, const std::vector<int>& config) {
+  if (tool_targets.cols() != 6) throw Error("check compensation: expected N x 6 tool targets");
+  KinematicsOptions ko;
+  ko.model = truth.model;
+  ko.check_limits = false;
+  Kinematics k(m, truth.errors, ko);
+  const Eigen::Isometry3d M = cal_tracker_to_base * truth.tracker_pose_in_base.inverse();
+  const Eigen::Index n = tool_targets.rows();
+  if (set.size() != static_cast<size_t>(n) || config.size() != static_cast<size_t>(n))
+    throw Error("check compensation: expected one set and config label per target");
+  CompensationCheck c;
+  c.q.resize(n, 5);
+  c.reached.resize(n, 6);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const std::string what = set[i] + " configuration " + std::to_string(config[i]);
+    CompensationDetail d;
+    KinStatus st = comp.solve(tool_targets.block<1, 5>(i, 0).transpose(), &d);
+    if (!st.ok()) throw Error("check compensation: " + what + ": compensation: " + st.message());
+    Kinematics::FkResult fr;
+    st = k.fk_solve(d.q, &d.X, &fr);
+    if (!st.ok()) throw Error("check compensation: " + what + ": forward kinematics of the true machine: " + st.message());
+    Vec3 P;
+    Mat3 R;
+    tool_pose_in_base(k.geometry(), fr.X.data(), &P, &R);
+    const Vec3 Pc = M * P;
+    const Mat3 Rc = M.linear() * R;
+    c.q.row(i) = d.q.transpose();
+    c.reached.block<1, 3>(i, 0) = Pc.transpose();
+    c.reached.block<1, 3>(i, 3) = euler_xyz(Rc).transpose();
+  }
+  c.errors = tool_pose_errors(c.reached, tool_targets, set, config);
+  return c;
+}
+
+}  // namespace pdcal

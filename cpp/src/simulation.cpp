@@ -1,0 +1,283 @@
+#include "pdcal/simulation.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+namespace pdcal {
+
+// ---- random numbers ------------------------------------------------------------------
+namespace {
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+}  // namespace
+
+Rng::Rng(std::uint64_t seed, std::uint64_t stream) : g_(splitmix64(seed ^ splitmix64(stream + 0x5EED))) {}
+
+double Rng::uniform() { return static_cast<double>(g_() >> 11) * (1.0 / 9007199254740992.0); }
+
+double Rng::normal() {
+  if (has_spare_) {
+    has_spare_ = false;
+    return spare_;
+  }
+  const double u1 = (static_cast<double>(g_() >> 11) + 1.0) * (1.0 / 9007199254740992.0);  // (0, 1]
+  const double u2 = uniform();
+  const double r = std::sqrt(-2.0 * std::log(u1));
+  spare_ = r * std::sin(2 * kPi * u2);
+  has_spare_ = true;
+  return r * std::cos(2 * kPi * u2);
+}
+
+std::uint64_t Rng::below(std::uint64_t n) {
+  if (n == 0) return 0;
+  const std::uint64_t limit = (~std::uint64_t(0)) - (~std::uint64_t(0)) % n;  // multiple of n
+  std::uint64_t x;
+  do x = g_();
+  while (x >= limit);
+  return x % n;
+}
+
+// ---- configurations -------------------------------------------------------------------
+MatrixXdR random_grid_configurations(const Mechanism& m, int n, std::uint64_t seed) {
+  const auto& G = m.nominal().grid;
+  std::uint64_t total = 1;
+  for (const auto& a : G) total *= static_cast<std::uint64_t>(a.count);
+  if (n < 0) throw Error("random configurations: the count must be >= 0, got " + std::to_string(n));
+  if (static_cast<std::uint64_t>(n) > total)
+    throw Error("random configurations: " + std::to_string(n) + " requested, but the grid has only " +
+                std::to_string(total));
+  Rng rng(seed, 1);
+  std::set<std::uint64_t> used;
+  MatrixXdR out(n, 5);
+  for (int i = 0; i < n; ++i) {
+    std::uint64_t idx;
+    do idx = rng.below(total);
+    while (!used.insert(idx).second);
+    // x slowest, beta fastest (workspace_grid order)
+    std::uint64_t r = idx;
+    for (int k = 4; k >= 0; --k) {
+      const auto c = static_cast<std::uint64_t>(G[k].count);
+      out(i, k) = G[k].value(static_cast<int>(r % c));
+      r /= c;
+    }
+  }
+  return out;
+}
+
+// ---- options ----------------------------------------------------------------------------
+std::string to_string(NoiseKind k) {
+  switch (k) {
+    case NoiseKind::None: return "none";
+    case NoiseKind::Pose: return "pose";
+    case NoiseKind::Point: return "point";
+  }
+  return "none";
+}
+NoiseKind noise_kind_from_string(const std::string& s) {
+  if (s == "none") return NoiseKind::None;
+  if (s == "pose") return NoiseKind::Pose;
+  if (s == "point") return NoiseKind::Point;
+  throw Error("noise: unknown kind '" + s + "' (expected none, pose or point)");
+}
+
+Eigen::Isometry3d pose_from_xyzabc(const Vec6& v) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = rot_xyz(v[3], v[4], v[5]);
+  T.translation() = v.head<3>();
+  return T;
+}
+
+Eigen::Isometry3d default_tracker_pose() {
+  Vec6 v;
+  v << 2500, -1800, 900, 0.3, -0.2, 2.4;
+  return pose_from_xyzabc(v);
+}
+
+Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string& what) {
+  std::vector<double> vals;
+  std::stringstream ss(text);
+  std::string f;
+  while (std::getline(ss, f, ',')) {
+    size_t b = f.find_first_not_of(" \t"), e = f.find_last_not_of(" \t");
+    std::string t = b == std::string::npos ? std::string() : f.substr(b, e - b + 1);
+    char* end = nullptr;
+    double v = std::strtod(t.c_str(), &end);
+    if (t.empty() || *end != '\0' || !std::isfinite(v))
+      throw Error(what + ": '" + t + "' (value " + std::to_string(vals.size() + 1) +
+                  ") is not a finite number; expected x_mm,y_mm,z_mm,a_deg,b_deg,c_deg");
+    vals.push_back(v);
+  }
+  if (vals.size() != 6)
+    throw Error(what + ": expected 6 comma-separated values x_mm,y_mm,z_mm,a_deg,b_deg,c_deg, got " +
+                std::to_string(vals.size()));
+  Vec6 v;
+  v << vals[0], vals[1], vals[2], vals[3] * kDeg, vals[4] * kDeg, vals[5] * kDeg;
+  return pose_from_xyzabc(v);
+}
+
+// ---- pose errors --------------------------------------------------------------------------
+namespace {
+double wrap(double a) { return std::remainder(a, 2 * kPi); }
+}  // namespace
+
+PoseErrors tool_pose_errors(const MatrixXdR& reached, const MatrixXdR& target, const std::vector<std::string>& set,
+                            const std::vector<int>& config) {
+  const Eigen::Index n = reached.rows();
+  if (reached.cols() != 6 || target.cols() != 6 || target.rows() != n || static_cast<Eigen::Index>(set.size()) != n ||
+      static_cast<Eigen::Index>(config.size()) != n)
+    throw Error("tool pose errors: expected N x 6 poses and targets and N set/config labels");
+  PoseErrors e;
+  e.set = set;
+  e.config = config;
+  e.position_mm.resize(n);
+  e.orientation_deg.resize(n);
+  e.alpha_beta_deg.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    e.position_mm[i] = (reached.block<1, 3>(i, 0) - target.block<1, 3>(i, 0)).norm();
+    Vec3 d;
+    for (int k = 0; k < 3; ++k) d[k] = wrap(reached(i, 3 + k) - target(i, 3 + k));
+    e.orientation_deg[i] = d.norm() / kDeg;
+    e.alpha_beta_deg[i] = d.head<2>().norm() / kDeg;
+  }
+  return e;
+}
+
+// ---- the simulation -----------------------------------------------------------------
+SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors, const MatrixXdR& identify,
+                                   const MatrixXdR& verify, const SimulationOptions& o) {
+  if (identify.cols() != 5 || verify.cols() != 5)
+    throw Error("simulate: targets must be N x 5 (x, y, z, alpha, beta)");
+  if (o.repeats < 1 || o.repeats > 100000) throw Error("simulate: repeats must be in 1..100000, got " + std::to_string(o.repeats));
+  if (!errors.allFinite()) throw Error("simulate: the errors are not finite");
+  if (!(o.pose_sigma_mm >= 0) || !(o.pose_sigma_rad >= 0) || !(o.tracker.a_mm >= 0) || !(o.tracker.b_mm_per_m >= 0) ||
+      !std::isfinite(o.pose_sigma_mm) || !std::isfinite(o.pose_sigma_rad) || !std::isfinite(o.tracker.a_mm) ||
+      !std::isfinite(o.tracker.b_mm_per_m))
+    throw Error("simulate: noise sigmas must be finite and >= 0");
+  if (!o.tracker_pose_in_base.matrix().allFinite()) throw Error("simulate: the tracker pose is not finite");
+
+  const Nominal& nom = m.nominal();
+  const Geometry gn = make_geometry(nom, ErrorVector::Zero());
+  KinematicsOptions ko;
+  ko.model = o.model;
+  ko.check_limits = false;  // the commands are checked against the strokes below
+  Kinematics truth(m, errors, ko);
+  const Mat3 layout = nom.reflectors;
+  const Eigen::Isometry3d base_to_tracker = o.tracker_pose_in_base.inverse();
+
+  SimulationResult res;
+  res.errors = errors;
+  res.options = o;
+  res.table.source = "simulation";
+  Rng rng(o.seed, 2);
+
+  const MatrixXdR* sets[2] = {&identify, &verify};
+  const char* names[2] = {"identify", "verify"};
+  for (int s = 0; s < 2; ++s) {
+    const MatrixXdR& T = *sets[s];
+    for (Eigen::Index i = 0; i < T.rows(); ++i) {
+      const std::string what = std::string(names[s]) + " configuration " + std::to_string(i);
+      TruthPose tp;
+      tp.set = names[s];
+      tp.config = static_cast<int>(i);
+      tp.target = T.row(i).transpose();
+      IkSolution ik;
+      KinStatus st = ik_solve(gn, tp.target, o.model, &ik, o.check_limits ? &nom.q_lo : nullptr,
+                              o.check_limits ? &nom.q_hi : nullptr);
+      if (!st.ok()) throw Error("simulate: " + what + ": nominal inverse kinematics: " + st.message());
+      tp.q = ik.q;
+      Vec6 Xn;
+      Xn << tp.target, ik.gamma;
+      tp.target_tool = tool_pose6(gn, Xn);
+      Kinematics::FkResult fr;
+      st = truth.fk_solve(tp.q, &Xn, &fr);
+      if (!st.ok()) throw Error("simulate: " + what + ": forward kinematics of the machine with errors: " + st.message());
+      tp.X = fr.X;
+      Vec3 P;
+      Mat3 R;
+      tool_pose_in_base(truth.geometry(), tp.X.data(), &P, &R);
+      tp.tool << P, euler_xyz(R);
+      for (int r = 0; r < o.repeats; ++r) {
+        Vec3 Pm = P;
+        Mat3 Rm = R;
+        if (o.noise == NoiseKind::Pose) {
+          Vec6 tn = tp.tool;
+          for (int k = 0; k < 3; ++k) tn[k] += o.pose_sigma_mm * rng.normal();
+          for (int k = 3; k < 6; ++k) tn[k] += o.pose_sigma_rad * rng.normal();
+          Pm = tn.head<3>();
+          Rm = rot_xyz(tn[3], tn[4], tn[5]);
+        }
+        MeasurementRow row;
+        row.set = names[s];
+        row.config = static_cast<int>(i);
+        row.repeat = r;
+        row.target = tp.target;
+        row.q = tp.q;
+        for (int k = 0; k < 3; ++k) {
+          Vec3 x = base_to_tracker * (Pm + Rm * layout.col(k));
+          if (o.noise == NoiseKind::Point) {
+            const double sigma = o.tracker.sigma(x.norm());
+            for (int c = 0; c < 3; ++c) x[c] += sigma * rng.normal();
+          }
+          row.points.col(k) = x;
+        }
+        res.table.rows.push_back(row);
+      }
+      res.poses.push_back(tp);
+    }
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(res.poses.size());
+  MatrixXdR reached(n, 6), target(n, 6);
+  std::vector<std::string> set;
+  std::vector<int> config;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    reached.row(i) = res.poses[i].tool.transpose();
+    target.row(i) = res.poses[i].target_tool.transpose();
+    set.push_back(res.poses[i].set);
+    config.push_back(res.poses[i].config);
+  }
+  res.before = tool_pose_errors(reached, target, set, config);
+  return res;
+}
+
+std::string truth_to_json(const SimulationResult& r) {
+  using nlohmann::ordered_json;
+  ordered_json j;
+  j["structural_model"] = to_string(r.options.model);
+  j["seed"] = r.options.seed;
+  j["noisy"] = r.options.noise != NoiseKind::None;
+  j["noise"] = to_string(r.options.noise);
+  j["repeats"] = r.options.repeats;
+  j["errors"] = nlohmann::ordered_json::parse(errors_to_json(r.errors))["errors"];
+  ordered_json T = ordered_json::array();
+  const Eigen::Matrix4d M = r.options.tracker_pose_in_base.matrix();
+  for (int i = 0; i < 4; ++i) {
+    ordered_json row = ordered_json::array();
+    for (int k = 0; k < 4; ++k) row.push_back(M(i, k));
+    T.push_back(row);
+  }
+  j["tracker_pose_in_base"] = T;
+  ordered_json poses = ordered_json::array();
+  auto v3 = [](const Vec6& v, int o, double s) {
+    return ordered_json::array({v[o] * s, v[o + 1] * s, v[o + 2] * s});
+  };
+  for (const auto& p : r.poses) {
+    ordered_json e;
+    e["set"] = p.set;
+    e["config"] = p.config;
+    e["tool_position_mm"] = v3(p.tool, 0, 1.0);
+    e["tool_euler_xyz_deg"] = v3(p.tool, 3, 1.0 / kDeg);
+    e["target_tool_position_mm"] = v3(p.target_tool, 0, 1.0);
+    e["target_tool_euler_xyz_deg"] = v3(p.target_tool, 3, 1.0 / kDeg);
+    poses.push_back(e);
+  }
+  j["poses"] = poses;
+  return j.dump(1) + "\n";
+}
+
+}  // namespace pdcal

@@ -1,0 +1,368 @@
+"""The virtual prototype, compensation and the paper's Section 5.1 study (mm, rad).
+
+``simulate`` and ``compensate`` are thin twins of the engine (``pdcal simulate``,
+``pdcal compensate``); ``study`` orchestrates the engine's study cases over noise kinds,
+identification methods and Monte Carlo runs, with a progress bar, and writes a summary
+(CSV, JSON) and plots like the paper's Figs. 17, 18 and 21.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Optional, Sequence, Union
+
+import numpy as np
+from tqdm import tqdm
+
+from . import _core, progress
+from .mechanism import Mechanism
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: The paper's Section 5.1 numbers (mean over the configurations).
+PAPER_FIGURES = {
+    "noise_free_before": {"position_mm": 0.515, "orientation_deg": 0.249},
+    "noise_free_after": {"position_mm": 0.004, "orientation_deg": 0.001},
+    "noisy_after": {"position_mm": 0.015, "orientation_deg": 0.019},
+}
+
+METHODS = ("paper-linear", "linear", "bundle")
+NOISES = ("none", "pose", "point")
+
+
+@dataclass(frozen=True)
+class PoseErrors:
+    """Per-configuration errors of the tool pose against its target."""
+
+    set: list[str]
+    config: np.ndarray
+    position_mm: np.ndarray
+    orientation_deg: np.ndarray  # the paper's |dOmega| (Euler-angle differences incl. gamma)
+    alpha_beta_deg: np.ndarray
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "PoseErrors":
+        return PoseErrors(set=list(d["set"]), config=np.asarray(d["config"], dtype=int),
+                          position_mm=np.asarray(d["position_mm"]), orientation_deg=np.asarray(d["orientation_deg"]),
+                          alpha_beta_deg=np.asarray(d["alpha_beta_deg"]))
+
+    def mask(self, set_name: str = "") -> np.ndarray:
+        s = np.asarray(self.set)
+        return np.ones(len(s), dtype=bool) if not set_name else s == set_name
+
+    def stats(self, set_name: str = "") -> dict[str, float]:
+        """Mean and max of each error over a set ("identify", "verify" or "" for all)."""
+        m = self.mask(set_name)
+        out: dict[str, float] = {}
+        for k in ("position_mm", "orientation_deg", "alpha_beta_deg"):
+            v = getattr(self, k)[m]
+            out[f"mean_{k}"] = float(v.mean()) if v.size else 0.0
+            out[f"max_{k}"] = float(v.max()) if v.size else 0.0
+        return out
+
+
+@dataclass
+class SimulationResult:
+    """A simulated campaign: the measurement CSV text, the truth, and the engine object."""
+
+    measurements_csv: str
+    truth: dict[str, Any]
+    errors: np.ndarray  # (44,) true errors, mm and rad
+    targets: np.ndarray  # (N, 5) X' of {O2}
+    q: np.ndarray  # (N, 5) commands
+    tool: np.ndarray  # (N, 6) reached tool pose, base frame
+    target_tool: np.ndarray  # (N, 6) nominal tool pose of the target
+    sets: list[str]
+    configs: list[int]
+    before: PoseErrors
+    core: Any = field(repr=False, default=None)
+
+    def write(self, measurements: PathLike, truth: Optional[PathLike] = None) -> None:
+        """Writes the measurement CSV (and the truth JSON) whole."""
+        _write_text(Path(measurements), self.measurements_csv)
+        if truth is not None:
+            _write_text(Path(truth), json.dumps(self.truth, indent=1) + "\n")
+
+
+def _write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _targets(a: Optional[np.ndarray], name: str) -> Optional[np.ndarray]:
+    if a is None:
+        return None
+    arr = np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
+    if arr.size == 0:
+        return np.zeros((0, 5))
+    if arr.ndim != 2 or arr.shape[1] != 5:
+        raise _core.PdcalError(f"{name}: expected an N x 5 array of x, y, z, alpha, beta, got shape {np.shape(a)}")
+    return arr
+
+
+def read_targets(path: PathLike) -> np.ndarray:
+    """x_mm..beta_deg of a CSV (e.g. a plan from ``pdcal plan``) -> N x 5 (mm, rad)."""
+    return np.asarray(_core.read_pose_targets(str(path)))
+
+
+def random_configurations(n: int, seed: int, mechanism: Optional[Mechanism] = None) -> np.ndarray:
+    """n distinct configurations from the workspace grid (N x 5, mm and rad), seeded."""
+    return np.asarray(_core.random_grid_configurations(mechanism if mechanism is not None else Mechanism(), n, seed))
+
+
+def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray] = None, *,
+             errors: Optional[np.ndarray] = None, seed: int = 1, n_identify: int = 30, n_verify: int = 20,
+             noise: str = "point", repeats: int = 3, tracker_pose: Optional[np.ndarray] = None,
+             model: str = "paper", mechanism: Optional[Mechanism] = None, point_a_mm: float = 0.015,
+             point_b_mm_per_m: float = 0.0005, pose_sigma_mm: float = 0.020,
+             pose_sigma_rad: float = float(np.radians(0.02)), check_limits: bool = True) -> SimulationResult:
+    """Simulates a campaign on a machine with errors (``random_errors(seed)`` when not given).
+
+    identify / verify: N x 5 targets X' (mm, rad); when None, drawn at random from the grid
+    (distinct, seeded), as ``pdcal simulate`` does. tracker_pose: 4x4 pose of the tracker
+    frame in the base frame (default: ``_core.default_tracker_pose()``).
+    """
+    mech = mechanism if mechanism is not None else Mechanism()
+    id_t, ve_t = _targets(identify, "identify"), _targets(verify, "verify")
+    n_rand = (n_identify if id_t is None else 0) + (n_verify if ve_t is None else 0)
+    rnd = random_configurations(n_rand, seed, mech) if n_rand else np.zeros((0, 5))
+    if id_t is None:
+        id_t = rnd[:n_identify]
+    if ve_t is None:
+        ve_t = rnd[len(rnd) - n_verify:] if n_verify else np.zeros((0, 5))
+    e = _core.random_errors(seed) if errors is None else np.asarray(errors, dtype=float)
+    tp = None if tracker_pose is None else np.asarray(tracker_pose, dtype=float)
+    r = _core.simulate_campaign(mech, e, np.ascontiguousarray(id_t), np.ascontiguousarray(ve_t), model, noise, repeats,
+                                seed, tp, point_a_mm, point_b_mm_per_m, pose_sigma_mm, pose_sigma_rad, check_limits)
+    return SimulationResult(measurements_csv=r.measurements_csv, truth=json.loads(r.truth_json),
+                            errors=np.asarray(r.errors), targets=np.asarray(r.targets), q=np.asarray(r.q),
+                            tool=np.asarray(r.tool), target_tool=np.asarray(r.target_tool), sets=list(r.sets),
+                            configs=list(r.configs), before=PoseErrors.from_dict(r.before), core=r)
+
+
+@dataclass(frozen=True)
+class CompensationResult:
+    q: np.ndarray  # (N, 5) actuator commands g1..g5 (mm)
+    gamma: np.ndarray  # (N,) predicted tool gamma in the base frame (rad)
+
+
+def compensator(calibration: Optional[PathLike] = None, *, errors: Optional[np.ndarray] = None, model: str = "paper",
+                method: str = "model", mechanism: Optional[Mechanism] = None, check_limits: bool = True) -> Any:
+    """The engine's compensator, from a calibration file or from errors and a structural model."""
+    if calibration is not None:
+        return _core.Compensator.from_calibration(str(calibration), mechanism, method, check_limits)
+    mech = mechanism if mechanism is not None else Mechanism()
+    e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
+    return _core.Compensator(mech, e, model, method, check_limits)
+
+
+def compensate(targets: np.ndarray, calibration: Optional[PathLike] = None, *, errors: Optional[np.ndarray] = None,
+               model: str = "paper", method: str = "model", mechanism: Optional[Mechanism] = None,
+               check_limits: bool = True) -> CompensationResult:
+    """Tool targets (N x 5: x, y, z mm, alpha, beta rad, base frame) -> commands and gamma."""
+    c = compensator(calibration, errors=errors, model=model, method=method, mechanism=mechanism,
+                    check_limits=check_limits)
+    t = _targets(targets, "targets")
+    out = np.asarray(c.compensate(t))
+    return CompensationResult(q=out[:, :5].copy(), gamma=out[:, 5].copy())
+
+
+# ---- the study -------------------------------------------------------------------------
+
+@dataclass
+class StudyResult:
+    rows: list[dict[str, Any]]  # one per run, noise, method, compensation and set
+    summary: list[dict[str, Any]]  # means over the runs
+    cases: dict[tuple[str, str], dict[str, PoseErrors]]  # run 0: (noise, method) -> before/after_model/after_paper
+    files: list[str] = field(default_factory=list)
+
+
+_STAT_KEYS = ("mean_position_mm", "max_position_mm", "mean_orientation_deg", "max_orientation_deg",
+              "mean_alpha_beta_deg", "max_alpha_beta_deg")
+
+
+def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int = 20,
+          plan: Optional[PathLike] = None, methods: Sequence[str] = METHODS, noises: Sequence[str] = NOISES,
+          repeats: int = 3, model: str = "paper", mechanism: Optional[Mechanism] = None,
+          out: Optional[PathLike] = None, plots: bool = True, threads: int = 0,
+          show_progress: bool = True) -> StudyResult:
+    """The paper's Section 5.1 end to end, Monte Carlo over `runs` seeds (seed, seed+1, ...).
+
+    Each run draws errors in the paper's ranges, 30 identification configurations (or the
+    plan's) and 20 verification ones from the grid, simulates each noise kind, identifies
+    with each method and compensates (model-based and the paper's Q_a = Q_n - dQ'_n), then
+    commands the compensated targets on the true machine and measures the errors.
+    """
+    if runs < 1:
+        raise _core.PdcalError(f"runs: must be >= 1, got {runs}")
+    for m in methods:
+        if m not in METHODS:
+            raise _core.PdcalError(f"method: unknown '{m}' (expected one of {', '.join(METHODS)})")
+    for n in noises:
+        if n not in NOISES:
+            raise _core.PdcalError(f"noise: unknown '{n}' (expected one of {', '.join(NOISES)})")
+    mech = mechanism if mechanism is not None else Mechanism()
+    plan_targets = read_targets(plan) if plan is not None else None
+    rows: list[dict[str, Any]] = []
+    cases: dict[tuple[str, str], dict[str, PoseErrors]] = {}
+    total = runs * len(noises) * len(methods)
+    bar = progress.bar(total, "study", unit="case") if show_progress else tqdm(total=total, disable=True)
+    try:
+        for run in range(runs):
+            s = seed + run
+            errors = _core.random_errors(s)
+            if plan_targets is None:
+                rnd = random_configurations(n_identify + n_verify, s, mech)
+                id_t, ve_t = rnd[:n_identify], rnd[n_identify:]
+            else:
+                rnd = random_configurations(n_verify, s, mech)
+                id_t, ve_t = plan_targets, rnd
+            for noise in noises:
+                sim = simulate(id_t, ve_t, errors=errors, seed=s, noise=noise, repeats=repeats, model=model,
+                               mechanism=mech)
+                for method in methods:
+                    bar.set_postfix_str(f"run {run} {noise} {method}")
+                    d = _core.study_case(mech, sim.core, method, model, 0.015, 0.0005, threads)
+                    before = PoseErrors.from_dict(d["before"])
+                    after = {"model": PoseErrors.from_dict(d["after_model"]),
+                             "paper": PoseErrors.from_dict(d["after_paper"])}
+                    if run == 0:
+                        cases[(noise, method)] = {"before": before, "after_model": after["model"],
+                                                  "after_paper": after["paper"]}
+                    for comp, a in after.items():
+                        for set_name in ("identify", "verify"):
+                            row: dict[str, Any] = {"run": run, "seed": s, "noise": noise, "method": method,
+                                                   "compensation": comp, "set": set_name,
+                                                   "identify_time_s": float(d["identify_time_s"]),
+                                                   "converged": bool(d["converged"])}
+                            b = before.stats(set_name)
+                            af = a.stats(set_name)
+                            for k in _STAT_KEYS:
+                                row[f"before_{k}"] = b[k]
+                                row[f"after_{k}"] = af[k]
+                            rows.append(row)
+                    bar.update(1)
+    finally:
+        bar.close()
+    summary = _summarise(rows)
+    res = StudyResult(rows=rows, summary=summary, cases=cases)
+    if out is not None:
+        res.files = _write_study(Path(out), res, plots, dict(runs=runs, seed=seed, n_identify=len(id_t),
+                                                             n_verify=n_verify, plan=str(plan) if plan else None,
+                                                             methods=list(methods), noises=list(noises),
+                                                             repeats=repeats, model=model))
+    return res
+
+
+def _summarise(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["noise"], r["method"], r["compensation"], r["set"]), []).append(r)
+    out = []
+    for (noise, method, comp, set_name), rs in groups.items():
+        s: dict[str, Any] = {"noise": noise, "method": method, "compensation": comp, "set": set_name, "runs": len(rs)}
+        for k in _STAT_KEYS:
+            for w in ("before", "after"):
+                v = np.array([r[f"{w}_{k}"] for r in rs])
+                s[f"{w}_{k}"] = float(v.mean()) if k.startswith("mean") else float(v.max())
+        s["mean_identify_time_s"] = float(np.mean([r["identify_time_s"] for r in rs]))
+        s["all_converged"] = all(r["converged"] for r in rs)
+        out.append(s)
+    return out
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    if not rows:
+        return
+    keys = list(rows[0].keys())
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    os.replace(tmp, path)
+
+
+def _write_study(out: Path, res: StudyResult, plots: bool, options: dict[str, Any]) -> list[str]:
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    _write_csv(out / "study_runs.csv", res.rows)
+    _write_csv(out / "study_summary.csv", res.summary)
+    files += [str(out / "study_runs.csv"), str(out / "study_summary.csv")]
+    _write_text(out / "study_summary.json", json.dumps(
+        {"format": "pdcal-study", "version": 1, "pdcal_version": _core.__version__, "options": options,
+         "paper": PAPER_FIGURES, "summary": res.summary}, indent=1) + "\n")
+    files.append(str(out / "study_summary.json"))
+    if plots:
+        for noise, fig in (("none", "fig17"), ("pose", "fig18"), ("point", "fig21")):
+            if any(k[0] == noise for k in res.cases):
+                p = out / f"{fig}_{noise}.png"
+                plot_case(res.cases, noise, p)
+                files.append(str(p))
+    return files
+
+
+def plot_case(cases: dict[tuple[str, str], dict[str, PoseErrors]], noise: str, path: PathLike) -> None:
+    """Errors per configuration before and after calibration, (a) position, (b) orientation
+    (the paper's |dOmega|) and (c) alpha, beta alone (like the paper's Figs. 17, 18 and 21);
+    one line per identification method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = [k for k in cases if k[0] == noise]
+    if not keys:
+        raise _core.PdcalError(f"plot: no case with noise '{noise}'")
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.4))
+    before = cases[keys[0]]["before"]
+    x = np.arange(1, len(before.position_mm) + 1)
+    n_id = int(np.sum(before.mask("identify")))
+    titles = {"none": "noise-free", "pose": "pose-level noise (paper)", "point": "point-level tracker noise"}
+    for ax, attr, unit, name in ((axes[0], "position_mm", "mm", "(a) position error"),
+                                 (axes[1], "orientation_deg", "deg", "(b) orientation error"),
+                                 (axes[2], "alpha_beta_deg", "deg", "(c) alpha, beta error")):
+        ax.plot(x, getattr(before, attr), "o-", color="0.3", label="before calibration", ms=4)
+        for (_, method) in keys:
+            c = cases[(noise, method)]
+            ax.plot(x, getattr(c["after_model"], attr), ".-", label=f"after: {method}, model-based", ms=5)
+            if method == "paper-linear":
+                ax.plot(x, getattr(c["after_paper"], attr), "x--", label="after: paper-linear, Q_a = Q_n - dQ'", ms=5)
+        ax.axvline(n_id + 0.5, color="0.6", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_xlabel(f"configuration (1-{n_id} identify, {n_id + 1}-{len(x)} verify)")
+        ax.set_ylabel(f"{name.split(') ')[1]} ({unit})")
+        ax.title.set_fontsize(10)
+        ax.set_title(f"{name}, {titles.get(noise, noise)}")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[2].legend(fontsize=7, loc="best")
+    fig.text(0.5, 0.005, "(b) is the paper's |dOmega| incl. gamma, which is not commanded; (c) the commanded "
+             "alpha, beta alone", ha="center", fontsize=8)
+    fig.tight_layout()
+    tmp = Path(str(path) + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def format_summary(summary: list[dict[str, Any]]) -> str:
+    """A text table of the study's summary (means over runs)."""
+    lines = [f"{'noise':6} {'method':13} {'comp':6} {'set':9} {'before mm':>10} {'before deg':>10} "
+             f"{'after mm':>10} {'after deg':>10} {'after a,b deg':>13}"]
+    for s in summary:
+        lines.append(f"{s['noise']:6} {s['method']:13} {s['compensation']:6} {s['set']:9} "
+                     f"{s['before_mean_position_mm']:10.4f} {s['before_mean_orientation_deg']:10.4f} "
+                     f"{s['after_mean_position_mm']:10.3g} {s['after_mean_orientation_deg']:10.3g} "
+                     f"{s['after_mean_alpha_beta_deg']:13.3g}")
+    p = PAPER_FIGURES
+    lines.append(f"paper: noise-free {p['noise_free_before']['position_mm']} mm / "
+                 f"{p['noise_free_before']['orientation_deg']} deg before -> {p['noise_free_after']['position_mm']} mm / "
+                 f"{p['noise_free_after']['orientation_deg']} deg after; noisy {p['noisy_after']['position_mm']} mm / "
+                 f"{p['noisy_after']['orientation_deg']} deg after")
+    return "\n".join(lines) + "\n"
