@@ -11,7 +11,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	$(BIN)/pdcal workspace
+	$(BIN)/pdcal demo --out $(OUT)
 
 cpp: setup
 	@cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_BUILD_TESTS=ON >/dev/null

@@ -1,0 +1,46 @@
+"""`pdcal demo` (the main job) and `pdcal report` (a report for any calibration)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _demo(a: argparse.Namespace) -> int:
+    from .demo import format_table, run_demo
+
+    s = run_demo(a.out, seed=a.seed, n=a.n, n_verify=a.n_verify, noise=a.noise,
+                 candidates=a.candidates if a.candidates > 0 else None, threads=a.threads)
+    sys.stdout.write(format_table(s["rows"]))
+    sys.stdout.write(f"\nreport: {s['report']}  ({s['seconds']:.0f} s)\n")
+    return 0
+
+
+def _report(a: argparse.Namespace) -> int:
+    from .report import build_report
+
+    p = build_report(a.calibration, a.out, truth=a.truth or None, measurements=a.measurements or None,
+                     plan_summary=a.plan or None, title=a.title)
+    sys.stdout.write(f"report: {p}\n")
+    return 0
+
+
+def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = sub.add_parser("demo", help="the main job: plan, simulate, identify, compensate and verify; write a report")
+    p.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
+    p.add_argument("--seed", type=int, default=7, help="seed of the machine's errors, the verification set and the noise")
+    p.add_argument("-n", type=int, default=30, help="identification configurations to plan")
+    p.add_argument("--n-verify", type=int, default=20, help="verification configurations (random from the grid)")
+    p.add_argument("--noise", default="point", choices=["none", "pose", "point"], help="measurement noise model")
+    p.add_argument("--candidates", type=int, default=0,
+                   help="plan over this many random grid configurations (0: the whole 304,920 grid)")
+    p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    p.set_defaults(handler=_demo)
+
+    p = sub.add_parser("report", help="an HTML report (with PNG plots) for a calibration file")
+    p.add_argument("calibration", help="calibration JSON (from pdcal identify)")
+    p.add_argument("-o", "--out", required=True, help="report folder")
+    p.add_argument("--measurements", default="", help="the measurement CSV (adds the singular-value spectrum)")
+    p.add_argument("--truth", default="", help="a truth JSON (simulations: identified errors against the truth)")
+    p.add_argument("--plan", default="", help="a plan JSON from pdcal plan (adds the planning curve)")
+    p.add_argument("--title", default="pdcal calibration report")
+    p.set_defaults(handler=_report)

@@ -1,0 +1,128 @@
+"""`pdcal demo`: the whole campaign on the embedded reference mechanism, simulated.
+
+Plan 30 configurations (SFFS, the paper's O_T, over the 304,920-configuration grid), simulate
+their measurement on a machine with random errors (seeded) seen by a laser tracker, identify
+(the paper's one-step linear method, iterated linear, and the bundle adjustment), compensate
+the targets, command them on the simulated machine and measure again; print the errors
+before and after beside the paper's figures and write a report folder.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+
+from . import _core
+from .campaign import PoseErrors as CampaignPoseErrors
+from .campaign import random_configurations, simulate
+from .identification import PoseErrors, calibration_from_json
+from .mechanism import Mechanism
+from .planning import plan
+from .report import PAPER_FIGURES, ReportInputs, build_report
+
+PathLike = Union[str, "os.PathLike[str]"]
+METHODS = ("paper-linear", "linear", "bundle")
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _pose_errors(p: CampaignPoseErrors) -> PoseErrors:
+    return PoseErrors(list(p.set), np.asarray(p.config, dtype=int), np.asarray(p.position_mm),
+                      np.asarray(p.orientation_deg), np.asarray(p.alpha_beta_deg))
+
+
+def _mean(p: CampaignPoseErrors, set_name: str) -> tuple[float, float, float]:
+    s = p.stats(set_name)
+    return s["mean_position_mm"], s["mean_orientation_deg"], s["mean_alpha_beta_deg"]
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name("." + path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify: int = 20,
+             noise: str = "point", candidates: Optional[int] = None, threads: int = 0,
+             mechanism: Optional[Mechanism] = None) -> dict[str, Any]:
+    """Runs the demo; returns the table rows and the paths written. `candidates` limits the
+    planning to that many seeded grid configurations (None: the whole grid)."""
+    mech = mechanism if mechanism is not None else Mechanism()
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+
+    _log("[1/5] planning the campaign (SFFS, O_T) ...")
+    cand = None if candidates is None else random_configurations(candidates, seed + 1000, mech)
+    p = plan(n, index="OT", method="sffs", candidates=cand, mechanism=mech, threads=threads)
+    _write(outdir / "plan.csv", p.csv)
+    _write(outdir / "plan.json", p.json)
+    _log(f"      {len(p.poses)} configurations of {p.n_candidates}, O_T = {p.value_unscaled:.4g} "
+         f"({time.perf_counter() - t0:.1f} s)")
+
+    _log(f"[2/5] simulating the measurements ({noise} noise, 3 repeats, seed {seed}) ...")
+    errors = _core.random_errors(seed)
+    verify = random_configurations(n_verify, seed, mech)
+    sim = simulate(p.poses, verify, errors=errors, seed=seed, noise=noise, repeats=3, mechanism=mech)
+    sim.write(outdir / "measurements.csv", outdir / "truth.json")
+
+    _log("[3/5] identifying (paper-linear, linear, bundle) and compensating ...")
+    results: dict[str, dict[str, Any]] = {}
+    for method in METHODS:
+        d = _core.study_case(mech, sim.core, method, "paper", 0.015, 0.0005, threads)
+        results[method] = d
+        _log(f"      {method:12s} {d['iterations']:3d} iterations, {1000 * d['identify_time_s']:.1f} ms")
+    best = results["bundle"]
+    _write(outdir / "calibration.json", best["calibration_json"])
+
+    _log("[4/5] verifying ...")
+    before = CampaignPoseErrors.from_dict(best["before"])
+    rows = []
+    for set_name in ("identify", "verify"):
+        b = _mean(before, set_name)
+        rows.append(["before calibration", set_name, *b])
+        for method in METHODS:
+            comp = "paper" if method == "paper-linear" else "model"
+            a = _mean(CampaignPoseErrors.from_dict(results[method][f"after_{comp}"]), set_name)
+            rows.append([f"after: {method} + {comp} compensation", set_name, *a])
+
+    _log("[5/5] writing the report ...")
+    cal = calibration_from_json(best["calibration_json"], "calibration.json")
+    inputs = ReportInputs(calibration=cal, title="pdcal demo: a simulated calibration campaign on the reference mechanism")
+    inputs.truth_errors = np.asarray(errors)
+    inputs.compensated = _pose_errors(CampaignPoseErrors.from_dict(best["after_model"]))
+    inputs.plan_history = p.history
+    inputs.plan_index = p.index
+    inputs.plan_poses = p.poses
+    inputs.extra_tables.append((
+        "Mean errors before and after calibration (measured on the machine after compensation)",
+        ["stage", "set", "|dp| mm", "|dOmega| deg", "alpha/beta deg"],
+        [[r[0], r[1], f"{r[2]:.4f}", f"{r[3]:.4f}", f"{r[4]:.5f}"] for r in rows]))
+    inputs.notes.append(
+        f"Errors drawn uniformly in the paper's ranges (seed {seed}); {noise}-level tracker noise "
+        "(15 um + 0.5 um/m per coordinate for point noise); each configuration measured three times. "
+        "|dOmega| includes the parasitic rotation gamma, which is not commanded and cannot be compensated; "
+        "alpha/beta is the error over the commanded angles alone.")
+    report = build_report(cal, outdir, inputs=inputs, measurements=outdir / "measurements.csv")
+    summary = {"rows": rows, "paper": PAPER_FIGURES, "report": str(report), "seconds": time.perf_counter() - t0,
+               "plan_value": p.value_unscaled}
+    _write(outdir / "demo_summary.json", json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def format_table(rows: list[list[Any]]) -> str:
+    lines = [f"{'':44s} {'set':8s} {'|dp| mm':>9s} {'|dOmega| deg':>13s} {'alpha/beta deg':>15s}"]
+    for r in rows:
+        lines.append(f"{r[0]:44s} {r[1]:8s} {r[2]:9.4f} {r[3]:13.4f} {r[4]:15.5f}")
+    lines.append("")
+    lines.append("the paper (mean position mm / orientation deg): simulation 0.515 / 0.249 before, "
+                 "0.004 / 0.001 after without noise, 0.015 / 0.019 after with noise;")
+    lines.append("experiment 2.778 / 1.115 before, 0.263 / 0.176 after")
+    return "\n".join(lines) + "\n"

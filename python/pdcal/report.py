@@ -1,0 +1,362 @@
+"""The calibration report: one self-contained HTML file (PNG plots embedded) plus the PNGs.
+
+    pdcal.report.build_report("cal.json", "report/", measurements="meas.csv", truth="truth.json")
+
+Every number comes from the calibration file or the engine; this module only plots and formats.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from .identification import Calibration, PoseErrors, load_calibration
+from .mechanism import ERROR_NAMES, _IS_ANGLE
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: The paper's figures (Section 5) the report sets beside pdcal's.
+PAPER_FIGURES = {
+    "simulation, noise-free": {"before": (0.515, 0.249), "after": (0.004, 0.001)},
+    "simulation, with noise": {"after": (0.015, 0.019)},
+    "experiment": {"before": (2.778, 1.115), "after": (0.263, 0.176)},
+}
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+@dataclass
+class ReportInputs:
+    """What a report can show beyond the calibration file itself."""
+
+    calibration: Calibration
+    title: str = "pdcal calibration report"
+    truth_errors: Optional[np.ndarray] = None  # (44,) engine units
+    compensated: Optional[PoseErrors] = None  # errors measured after compensation
+    singular_values: Optional[np.ndarray] = None
+    singular_tolerance: Optional[float] = None
+    identifiable_names: Optional[list[str]] = None
+    plan_history: Optional[list[dict[str, Any]]] = None  # per cycle: cycle, set_size, index_after_add, ...
+    plan_index: str = "OT"
+    plan_poses: Optional[np.ndarray] = None  # (n, 5) chosen configurations (mm, rad)
+    candidates_box: Optional[np.ndarray] = None  # (2, 3) workspace box corners
+    notes: list[str] = field(default_factory=list)
+    extra_tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
+
+
+# ---- plots ----------------------------------------------------------------------------------
+def plot_errors_per_configuration(before: PoseErrors, after: PoseErrors, path: PathLike,
+                                  title: str = "Errors per configuration", after_label: str = "after") -> str:
+    """Position and orientation errors per configuration, before and after (paper Figs. 17, 18, 21)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    n = len(before.position_mm)
+    x = np.arange(1, n + 1)
+    w = 0.4
+    for ax, key, unit in ((axes[0], "position_mm", "mm"), (axes[1], "orientation_deg", "deg")):
+        b = getattr(before, key)
+        a = getattr(after, key)
+        ax.bar(x - w / 2, b, w, label="before", color="#c44e52")
+        ax.bar(x + w / 2, a, w, label=after_label, color="#4c72b0")
+        ax.set_ylabel(("position |dp| (" if key == "position_mm" else "orientation |dOmega| (") + unit + ")")
+        ax.set_yscale("log")
+        ax.grid(True, axis="y", alpha=0.3)
+        # identify / verify boundary
+        sets = list(before.set)
+        if "verify" in sets and "identify" in sets:
+            k = sets.index("verify")
+            ax.axvline(k + 0.5, color="k", lw=0.8, ls="--")
+    axes[0].legend(loc="lower left", ncol=2, fontsize=8, framealpha=0.9)
+    sets = list(before.set)
+    if "verify" in sets and "identify" in sets:
+        k = sets.index("verify")
+        axes[1].text(k / 2, 1.02, "identification set", transform=axes[1].get_xaxis_transform(), ha="center")
+        axes[1].text(k + (n - k) / 2, 1.02, "verification set", transform=axes[1].get_xaxis_transform(),
+                     ha="center")
+    axes[1].set_xlabel("configuration")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def plot_point_residuals(cal: Calibration, path: PathLike) -> str:
+    """Residual of each reflector after identification, per identification configuration."""
+    plt = _pyplot()
+    r = np.linalg.norm(cal.point_residuals_mm, axis=1).reshape(-1, 3) * 1000.0
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    x = np.arange(1, r.shape[0] + 1)
+    for k, (name, c) in enumerate(zip(("M1", "M2", "M3"), ("#4c72b0", "#55a868", "#c44e52"))):
+        ax.bar(x + (k - 1) * 0.27, r[:, k], 0.27, label=name, color=c)
+    ax.set_xlabel("identification configuration")
+    ax.set_ylabel("|residual| (um)")
+    ax.set_title(f"Reflector residuals after identification (rms {cal.rms_point_residual_mm * 1000:.1f} um)")
+    ax.legend()
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.ndarray] = None) -> str:
+    """The identified errors with 2-sigma bars (file units), the fixed ones marked, the truth if known."""
+    plt = _pyplot()
+    scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
+    val = cal.errors * scale
+    sd = cal.stddev * scale
+    angle = np.array(_IS_ANGLE)
+    fig, axes = plt.subplots(2, 1, figsize=(11, 7), gridspec_kw={"height_ratios": [3, 1.3]})
+    for ax, sel, unit in ((axes[0], ~angle, "mm"), (axes[1], angle, "deg")):
+        idx = np.flatnonzero(sel)
+        x = np.arange(len(idx))
+        ident = cal.identified[idx]
+        ax.errorbar(x[ident], val[idx][ident], yerr=2 * sd[idx][ident], fmt="o", color="#4c72b0", ms=4,
+                    capsize=2, label="identified (2 sigma)")
+        ax.plot(x[~ident], val[idx][~ident], "x", color="0.5", label="fixed (redundant)")
+        if truth is not None:
+            ax.plot(x, truth[idx] * scale[idx], "_", color="#c44e52", ms=12, mew=2, label="truth")
+        ax.set_xticks(x)
+        ax.set_xticklabels([ERROR_NAMES[i] for i in idx], rotation=90, fontsize=8)
+        ax.set_ylabel(f"error ({unit})")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=3)
+    axes[0].set_title("Identified geometric errors")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def plot_correlation(cal: Calibration, path: PathLike) -> str:
+    plt = _pyplot()
+    C = cal.correlation
+    names = cal.identified_names
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    im = ax.imshow(C, cmap="RdBu_r", vmin=-1, vmax=1)
+    ax.set_xticks(range(len(names)))
+    ax.set_yticks(range(len(names)))
+    ax.set_xticklabels(names, rotation=90, fontsize=6)
+    ax.set_yticklabels(names, fontsize=6)
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    ax.set_title("Correlation of the identified errors")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def plot_spectrum(sv: np.ndarray, tol: Optional[float], path: PathLike) -> str:
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    s = np.sort(np.asarray(sv))[::-1]
+    ax.semilogy(np.arange(1, len(s) + 1), np.maximum(s, 1e-18), "o-", ms=4)
+    if tol is not None:
+        ax.axhline(tol, color="#c44e52", ls="--", label=f"rank tolerance {tol:.2e}")
+        ax.legend()
+    ax.set_xlabel("index")
+    ax.set_ylabel("singular value")
+    ax.set_title("Singular values of the stacked identification matrix (44 columns)")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def plot_plan(history: Sequence[dict[str, Any]], index: str, poses: Optional[np.ndarray], path: PathLike) -> str:
+    """The index per cycle (paper Fig. 14) and the chosen configurations (Fig. 15)."""
+    plt = _pyplot()
+    fig = plt.figure(figsize=(12, 3.8))
+    ax = fig.add_subplot(1, 3, 1)
+    cyc = [h["cycle"] for h in history]
+    ax.semilogy(cyc, [h["index_after_add"] for h in history], "o-", ms=3, label=f"{index}(Q_k) after add")
+    dels = [(h["cycle"], h["index_best_delete"]) for h in history
+            if h.get("index_best_delete") is not None and np.isfinite(h["index_best_delete"])]
+    if dels:
+        ax.semilogy(*zip(*dels), "s", ms=3, label=f"{index}(Q_k \\ X-)")
+    ax.set_xlabel("cycle")
+    ax.set_ylabel(index)
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    ax.set_title("Planning")
+    if poses is not None and len(poses):
+        ax3 = fig.add_subplot(1, 3, 2, projection="3d")
+        ax3.scatter(poses[:, 0], poses[:, 1], poses[:, 2], c="#4c72b0", s=12)
+        ax3.set_xlabel("x (mm)")
+        ax3.set_ylabel("y (mm)")
+        ax3.set_zlabel("z (mm)")
+        ax3.set_title("chosen positions")
+        ax2 = fig.add_subplot(1, 3, 3)
+        ax2.scatter(np.degrees(poses[:, 3]), np.degrees(poses[:, 4]), c="#4c72b0", s=14)
+        ax2.set_xlabel("alpha (deg)")
+        ax2.set_ylabel("beta (deg)")
+        ax2.set_title("chosen orientations")
+        ax2.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+# ---- HTML -------------------------------------------------------------------------------------
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    h = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _img(path: str, caption: str) -> str:
+    data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+    return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}"/>'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
+def _stats(e: PoseErrors, set_name: str) -> tuple[float, float, float, float]:
+    m = np.array([s == set_name for s in e.set], dtype=bool)
+    if not m.any():
+        return (float("nan"),) * 4  # type: ignore[return-value]
+    return (float(np.mean(e.position_mm[m])), float(np.max(e.position_mm[m])),
+            float(np.mean(e.orientation_deg[m])), float(np.mean(e.alpha_beta_deg[m])))
+
+
+def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> list[list[str]]:
+    """Rows: what, set, mean |dp| mm, max |dp| mm, mean |dOmega| deg, mean alpha/beta deg."""
+    rows = []
+    stages = [("before calibration", cal.before), ("model residual after identification", cal.after)]
+    if compensated is not None:
+        stages.append(("after compensation (measured)", compensated))
+    for label, e in stages:
+        for s in ("identify", "verify"):
+            st = _stats(e, s)
+            if np.isfinite(st[0]):
+                rows.append([label, s] + [f"{v:.4f}" for v in st])
+    return rows
+
+
+def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *,
+                 inputs: Optional[ReportInputs] = None, truth: Optional[PathLike] = None,
+                 measurements: Optional[PathLike] = None, plan_summary: Optional[PathLike] = None,
+                 title: str = "pdcal calibration report") -> Path:
+    """Writes out_dir/report.html (self-contained) and the PNGs; returns the HTML path."""
+    cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
+    inp = inputs if inputs is not None else ReportInputs(calibration=cal, title=title)
+    inp.calibration = cal
+    if truth is not None and inp.truth_errors is None:
+        from .mechanism import errors_from_dict
+
+        inp.truth_errors = errors_from_dict(json.loads(Path(truth).read_text())["errors"], str(truth))
+    if measurements is not None and inp.singular_values is None:
+        from .measurement import read_measurements
+        from .model import identifiability
+
+        table = read_measurements(measurements)
+        targets = np.asarray(table.target)[np.array([s == "identify" for s in table.set])]
+        _, first = np.unique(targets, axis=0, return_index=True)
+        res = identifiability(model=cal.model, configurations=targets[np.sort(first)])
+        inp.singular_values = np.asarray(res.singular_values)
+        inp.singular_tolerance = float(res.tolerance)
+        inp.identifiable_names = list(res.identifiable)
+    if plan_summary is not None and inp.plan_history is None:
+        ps = json.loads(Path(plan_summary).read_text())
+        inp.plan_history = list(ps.get("cycles", []))
+        inp.plan_index = str(ps.get("index", "OT"))
+        if "poses" in ps:
+            p = np.asarray(ps["poses"], dtype=float)
+            p[:, 3:5] = np.radians(p[:, 3:5])
+            inp.plan_poses = p
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figs: list[tuple[str, str]] = []
+    figs.append((plot_errors_per_configuration(cal.before, cal.after, out / "errors_model.png",
+                                               "Pose errors before calibration and model residuals after identification",
+                                               "model residual"),
+                 "Errors per configuration: before calibration and residual of the identified model (Figs. 17, 18)"))
+    if inp.compensated is not None:
+        figs.append((plot_errors_per_configuration(cal.before, inp.compensated, out / "errors_compensated.png",
+                                                   "Pose errors before and after compensation", "after compensation"),
+                     "Errors per configuration before and after compensation, measured on the machine (Fig. 21)"))
+    figs.append((plot_identified_errors(cal, out / "identified_errors.png", inp.truth_errors),
+                 "Identified errors with their 2-sigma uncertainty" + (" against the truth" if inp.truth_errors is not None else "")))
+    if len(cal.point_residuals_mm):
+        figs.append((plot_point_residuals(cal, out / "residuals.png"), "Residuals per configuration and reflector"))
+    if cal.correlation.size:
+        figs.append((plot_correlation(cal, out / "correlation.png"), "Correlation matrix of the identified errors"))
+    if inp.singular_values is not None:
+        figs.append((plot_spectrum(inp.singular_values, inp.singular_tolerance, out / "singular_values.png"),
+                     "Singular-value spectrum of the identification matrix at the identification configurations"))
+    if inp.plan_history:
+        figs.append((plot_plan(inp.plan_history, inp.plan_index, inp.plan_poses, out / "plan.png"),
+                     "Measurement planning: index per cycle and the chosen configurations (Figs. 14, 15)"))
+
+    scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
+    err_rows = []
+    for i, name in enumerate(ERROR_NAMES):
+        unit = "deg" if _IS_ANGLE[i] else "mm"
+        row = [f"{i + 1}", name, unit, "identified" if cal.identified[i] else "fixed",
+               f"{cal.errors[i] * scale[i]:+.5f}", f"{cal.stddev[i] * scale[i]:.5f}" if cal.identified[i] else ""]
+        if inp.truth_errors is not None:
+            row.append(f"{inp.truth_errors[i] * scale[i]:+.5f}")
+        err_rows.append(row)
+    err_header = ["#", "error", "unit", "status", "value", "sigma"] + (["truth"] if inp.truth_errors is not None else [])
+
+    paper_rows = [[k, f"{v['before'][0]:.3f} / {v['before'][1]:.3f}" if "before" in v else "",
+                   f"{v['after'][0]:.3f} / {v['after'][1]:.3f}"] for k, v in PAPER_FIGURES.items()]
+    solver = cal.summary
+    parts = [
+        f"<h1>{html.escape(inp.title)}</h1>",
+        f"<p>Structural model <b>{html.escape(cal.model)}</b>, method <b>{html.escape(cal.method)}</b>, "
+        f"{len(cal.identified_indices)} of 44 errors identified (rank {cal.rank}); "
+        f"input sha256 <code>{html.escape(cal.input_sha256[:16])}…</code>.</p>",
+        "<h2>Errors before and after</h2>",
+        _table(["stage", "set", "mean |dp| mm", "max |dp| mm", "mean |dOmega| deg", "mean alpha/beta deg"],
+               summary_rows(cal, inp.compensated)),
+        "<p>The paper's figures (mean position mm / orientation deg):</p>",
+        _table(["case", "before", "after"], paper_rows),
+    ]
+    for t, h, rows in inp.extra_tables:
+        parts += [f"<h2>{html.escape(t)}</h2>", _table(h, rows)]
+    parts += [
+        "<h2>Solver</h2>",
+        _table(["method", "iterations", "initial cost", "final cost", "termination", "time s"],
+               [[solver.get("method", ""), solver.get("iterations", ""), f"{solver.get('initial_cost', 0):.6g}",
+                 f"{solver.get('final_cost', 0):.6g}", solver.get("termination", ""), f"{solver.get('time_s', 0):.4f}"]]),
+        f"<p>Registration rms {cal.registration_rms_mm:.4f} mm; rms reflector residual "
+        f"{cal.rms_point_residual_mm * 1000:.2f} um.</p>",
+    ]
+    if inp.identifiable_names is not None:
+        parts.append("<p>Identifiable set at these configurations: " + html.escape(", ".join(inp.identifiable_names)) + "</p>")
+    parts += ["<h2>Figures</h2>"] + [_img(p, c) for p, c in figs]
+    parts += ["<h2>The 44 geometric errors</h2>", _table(err_header, err_rows)]
+    for n in inp.notes:
+        parts.append(f"<p>{html.escape(n)}</p>")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+             "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:2px 8px;"
+             "font-size:13px;text-align:right}th{background:#f0f0f0}figure{margin:1em 0}img{max-width:100%}"
+             "figcaption{font-size:13px;color:#555}")
+    doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(inp.title)}</title>"
+           f"<style>{style}</style></head><body>{''.join(parts)}</body></html>\n")
+    target = out / "report.html"
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=".report.", suffix=".tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(doc)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, target)
+    return target
