@@ -96,6 +96,10 @@ struct Calibration {
   int rank = 0;                    // rank of the identification problem as posed (incl. the pose block: bundle)
   Eigen::VectorXd repeat_spread_mm;  // per configuration (order of before.set/config): max repeat spread
   int n_rejected = 0;                // repeats left out for a failed triangle check
+  // The covariance propagated to each configuration's predicted tool pose (same layout as
+  // before/after): sqrt(trace) of the position (mm), Euler-angle (deg) and alpha-beta (deg)
+  // covariances. For Gaussian errors E|dp| ~ 0.92 of this (isotropic case).
+  PoseErrors predicted_sd;
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };
@@ -136,7 +140,7 @@ struct BundleConfig {
   std::vector<Mat3> repeats;       // raw reflector points (tracker frame) of the used repeats
 };
 struct BundleInput {
-  const Nominal* nominal = nullptr;
+  const Mechanism* mechanism = nullptr;
   StructuralModel model = StructuralModel::Paper;
   Mat3 layout = Mat3::Zero();
   IdentifyOptions options;
@@ -150,6 +154,7 @@ struct BundleOutput {
   Eigen::Isometry3d base_to_tracker = Eigen::Isometry3d::Identity();
   Eigen::MatrixXd covariance;    // over `free`, engine units
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();  // tangent (rot, trans)
+  Eigen::MatrixXd joint_covariance;  // [free errors, pose tangent (left rotation, translation)]
   SolverSummary summary;
 };
 BundleOutput run_bundle(const BundleInput& in);

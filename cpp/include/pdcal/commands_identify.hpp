@@ -1,0 +1,35 @@
+// The file-level `identify` command shared by both CLIs (pdcal_cpp identify and the Python
+// `pdcal identify`): reads the measurement CSV (and the mechanism), identifies, writes the
+// calibration JSON whole, and returns the summary printed to the terminal.
+#pragma once
+#include <string>
+
+#include "pdcal/commands.hpp"
+#include "pdcal/identification.hpp"
+
+namespace pdcal {
+
+struct IdentifyCommandOptions {
+  std::string method = "bundle";      // paper-linear | linear | bundle
+  std::string robust = "none";        // none | huber | cauchy
+  double robust_scale = 3.0;          // sigmas
+  bool drop_bad_triangles = false;
+  double triangle_tolerance_mm = 0.5;
+  double noise_a_mm = 0.015;          // tracker noise a + b * distance
+  double noise_b_mm_per_m = 0.0005;
+  int max_iterations = 50;
+};
+
+// The IdentifyOptions the command uses (model and threads from the common options).
+IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOptions& io);
+
+// Human-readable summary: before/after errors on both sets, the solver summary, the
+// identified and fixed errors.
+std::string format_calibration_summary(const Calibration& c);
+
+// identify: MEAS.csv -> CAL.json (out "-" writes to stdout, then the summary is not
+// returned). The calibration's input_sha256 is that of the file's bytes.
+std::string command_identify(const CommonOptions& o, const std::string& measurements, const IdentifyCommandOptions& io,
+                             const std::string& out);
+
+}  // namespace pdcal

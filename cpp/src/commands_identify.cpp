@@ -1,0 +1,76 @@
+#include "pdcal/commands_identify.hpp"
+
+#include <cstdio>
+#include <sstream>
+
+namespace pdcal {
+
+namespace {
+std::string f(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+}  // namespace
+
+IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOptions& io) {
+  IdentifyOptions p;
+  p.model = structural_model_from_string(o.model);
+  p.method = identify_method_from_string(io.method);
+  p.robust_loss = io.robust;
+  p.robust_scale = io.robust_scale;
+  p.drop_bad_triangles = io.drop_bad_triangles;
+  p.triangle_tolerance_mm = io.triangle_tolerance_mm;
+  p.noise.a_mm = io.noise_a_mm;
+  p.noise.b_mm_per_m = io.noise_b_mm_per_m;
+  p.max_iterations = io.max_iterations;
+  p.threads = o.threads;
+  return p;
+}
+
+std::string format_calibration_summary(const Calibration& c) {
+  std::ostringstream s;
+  s << "calibration: method " << c.method << ", structural model " << to_string(c.model) << ", "
+    << c.identified_indices.size() << " errors identified (rank " << c.rank
+    << (c.method == "bundle" ? " with the 6 unknowns of the tracker pose)\n" : ")\n");
+  s << "registration rms " << f(c.registration_rms_mm, 4) << " mm; repeats rejected " << c.n_rejected
+    << "; rms point residual " << f(c.rms_point_residual_mm, 4) << " mm\n\n";
+  s << "set       errors   mean |dp| mm  max |dp| mm  mean |dO| deg  max |dO| deg  mean a,b deg  max a,b deg\n";
+  for (const char* set : {"identify", "verify"}) {
+    for (int k = 0; k < 2; ++k) {
+      const PoseErrors& pe = k == 0 ? c.before : c.after;
+      bool any = false;
+      for (const auto& x : pe.set) any = any || x == set;
+      if (!any) continue;
+      const ErrorStats st = error_stats(pe, set);
+      char line[256];
+      std::snprintf(line, sizeof line, "%-9s %-7s %13.4f %12.4f %14.4f %13.4f %13.4f %12.4f\n", set,
+                    k == 0 ? "before" : "after", st.mean_position_mm, st.max_position_mm, st.mean_orientation_deg,
+                    st.max_orientation_deg, st.mean_alpha_beta_deg, st.max_alpha_beta_deg);
+      s << line;
+    }
+  }
+  s << "(before: measured vs target; after: measured vs the identified model's prediction)\n\n";
+  s << "solver: " << c.summary.method << ", " << c.summary.iterations << " iterations, cost "
+    << f(c.summary.initial_cost, 3) << " -> " << f(c.summary.final_cost, 3) << ", " << c.summary.termination
+    << ", " << f(c.summary.time_s * 1000, 1) << " ms\n";
+  s << "fixed:";
+  for (const auto& n : c.fixed_names()) s << " " << n;
+  s << "\n";
+  return s.str();
+}
+
+std::string command_identify(const CommonOptions& o, const std::string& measurements, const IdentifyCommandOptions& io,
+                             const std::string& out) {
+  if (out.empty()) throw Error("identify: no output file (-o CAL.json)");
+  const Mechanism m = load_mechanism(o);
+  const IdentifyOptions p = identify_options(o, io);
+  const std::string text = read_file(measurements);
+  const MeasurementTable t = parse_measurements(text, measurements);
+  Calibration c = identify(m, t, p);
+  c.input_sha256 = sha256_hex(text);
+  write_file_atomic(out, calibration_to_json(c));
+  return out == "-" ? std::string() : format_calibration_summary(c);
+}
+
+}  // namespace pdcal
