@@ -4,6 +4,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 tmp=$(mktemp -d)
 (cd "$tmp" && "$OLDPWD/.venv/bin/stubgen" -m pdcal._core -o "$tmp" >/dev/null)
-cp "$tmp/pdcal/_core.pyi" python/pdcal/_core.pyi
+grep -v "^import flags$" "$tmp/pdcal/_core.pyi" > python/pdcal/_core.pyi
 rm -rf "$tmp"
 echo "wrote python/pdcal/_core.pyi"

@@ -84,7 +84,7 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
 
     _log("[4/5] verifying ...")
     before = CampaignPoseErrors.from_dict(best["before"])
-    rows = []
+    rows: list[list[Any]] = []
     for set_name in ("identify", "verify"):
         b = _mean(before, set_name)
         rows.append(["before calibration", set_name, *b])

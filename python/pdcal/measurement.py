@@ -49,8 +49,11 @@ def average_repeats(path: PathLike, mechanism: Optional[Mechanism] = None, trian
     """Repeats averaged per configuration (identify first, then verify), with their spread."""
     layout = (mechanism if mechanism is not None else Mechanism()).reflectors
     out: list[Any] = _core.average_repeats(os.fspath(path), layout, triangle_tolerance_mm, drop_bad_triangles)
-    return [ConfigMeasurement(**{k: (np.asarray(v) if isinstance(v, np.ndarray) else v) for k, v in d.items()})
-            for d in out]
+    return [ConfigMeasurement(set=str(d["set"]), config=int(d["config"]), target=np.asarray(d["target"]),
+                              q=np.asarray(d["q"]), n_repeats=int(d["n_repeats"]), n_rejected=int(d["n_rejected"]),
+                              mean_points=np.asarray(d["mean_points"]), tool_pose_tracker=np.asarray(d["tool_pose_tracker"]),
+                              spread_mm=float(d["spread_mm"]), lines=list(d["lines"]),
+                              triangle_deviation_mm=list(d["triangle_deviation_mm"])) for d in out]
 
 
 @dataclass(frozen=True)

@@ -231,7 +231,7 @@ def _img(path: str, caption: str) -> str:
 def _stats(e: PoseErrors, set_name: str) -> tuple[float, float, float, float]:
     m = np.array([s == set_name for s in e.set], dtype=bool)
     if not m.any():
-        return (float("nan"),) * 4  # type: ignore[return-value]
+        return (float("nan"),) * 4
     return (float(np.mean(e.position_mm[m])), float(np.max(e.position_mm[m])),
             float(np.mean(e.orientation_deg[m])), float(np.mean(e.alpha_beta_deg[m])))
 
