@@ -10,17 +10,16 @@
 #include "pdcal/compensation.hpp"
 #include "pdcal/simulation.hpp"
 #include "pdcal/table.hpp"
+#include "convert.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;
 using namespace pdcal;
+using pdcal_py::pose_errors_dict;
+using pdcal_py::to_errors;
 
 namespace {
 
-ErrorVector to_errors(const Eigen::VectorXd& e) {
-  if (e.size() != kNumErrors) throw Error("errors: expected 44 values, got " + std::to_string(e.size()));
-  return e;
-}
 MatrixXdR rows5(const MatrixXdR& a, const std::string& what) {
   if (a.cols() != 5 && !(a.rows() == 0)) throw Error(what + ": expected an N x 5 array, got " + std::to_string(a.cols()) + " columns");
   if (a.rows() == 0) return MatrixXdR(0, 5);
@@ -36,15 +35,6 @@ Eigen::Isometry3d to_pose(const Eigen::Matrix4d& M, const std::string& what) {
   return T;
 }
 
-py::dict pose_errors_dict(const PoseErrors& e) {
-  py::dict d;
-  d["set"] = e.set;
-  d["config"] = e.config;
-  d["position_mm"] = e.position_mm;
-  d["orientation_deg"] = e.orientation_deg;
-  d["alpha_beta_deg"] = e.alpha_beta_deg;
-  return d;
-}
 
 MatrixXdR collect(const SimulationResult& r, int what) {
   const Eigen::Index n = static_cast<Eigen::Index>(r.poses.size());

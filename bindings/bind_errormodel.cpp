@@ -3,6 +3,7 @@
 #include <pybind11/stl.h>
 
 #include "pdcal/errormodel.hpp"
+#include "convert.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;
@@ -22,8 +23,7 @@ void BindErrorModel(py::module_& m) {
         "Stacked (6N x k) identification Jacobians at the nominal machine for N x 5 target poses.");
   m.def("exact_sensitivity",
         [](const Mechanism& mech, const Eigen::VectorXd& e, const Vec6& X, const Vec5& q, const std::string& model) {
-          if (e.size() != kNumErrors) throw Error("errors: expected 44 values");
-          ExactSensitivity s = exact_sensitivity(mech.nominal(), e, X, q, structural_model_from_string(model));
+          ExactSensitivity s = exact_sensitivity(mech.nominal(), pdcal_py::to_errors(e), X, q, structural_model_from_string(model));
           py::dict d;
           d["X"] = s.X;
           d["tool"] = s.tool;

@@ -5,22 +5,15 @@
 
 #include "pdcal/commands_identify.hpp"
 #include "pdcal/identification.hpp"
+#include "convert.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;
 using namespace pdcal;
+using pdcal_py::pose_errors_dict;
 
 namespace {
 
-py::dict pose_errors_to_dict(const PoseErrors& e) {
-  py::dict d;
-  d["set"] = e.set;
-  d["config"] = e.config;
-  d["position_mm"] = e.position_mm;
-  d["orientation_deg"] = e.orientation_deg;
-  d["alpha_beta_deg"] = e.alpha_beta_deg;
-  return d;
-}
 py::dict stats_to_dict(const ErrorStats& s) {
   py::dict d;
   d["mean_position_mm"] = s.mean_position_mm;
@@ -103,9 +96,9 @@ void BindIdentification(py::module_& m) {
       .def_readonly("input_sha256", &Calibration::input_sha256)
       .def_readonly("options_json", &Calibration::options_json)
       .def_readonly("mechanism_json", &Calibration::mechanism_json)
-      .def_property_readonly("before", [](const Calibration& c) { return pose_errors_to_dict(c.before); })
-      .def_property_readonly("after", [](const Calibration& c) { return pose_errors_to_dict(c.after); })
-      .def_property_readonly("predicted_sd", [](const Calibration& c) { return pose_errors_to_dict(c.predicted_sd); })
+      .def_property_readonly("before", [](const Calibration& c) { return pose_errors_dict(c.before); })
+      .def_property_readonly("after", [](const Calibration& c) { return pose_errors_dict(c.after); })
+      .def_property_readonly("predicted_sd", [](const Calibration& c) { return pose_errors_dict(c.predicted_sd); })
       .def_property_readonly("summary",
                              [](const Calibration& c) {
                                py::dict d;

@@ -5,17 +5,15 @@
 
 #include "pdcal/commands.hpp"
 #include "pdcal/kinematics.hpp"
+#include "convert.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;
 using namespace pdcal;
+using pdcal_py::to_errors;
 
 namespace {
 
-ErrorVector to_errors(const Eigen::VectorXd& e) {
-  if (e.size() != kNumErrors) throw Error("errors: expected 44 values, got " + std::to_string(e.size()));
-  return e;
-}
 
 py::dict summary_dict(const WorkspaceSummary& s) {
   py::dict d;

@@ -129,6 +129,14 @@ std::string sha256_hex(const std::string& bytes) {
 }
 
 // ---- statistics -----------------------------------------------------------------------------
+void tool_pose_error(const Vec6& reached, const Vec6& target, double* dp_mm, double* dom_deg, double* dab_deg) {
+  *dp_mm = (reached.head<3>() - target.head<3>()).norm();
+  Vec3 d;
+  for (int k = 0; k < 3; ++k) d[k] = std::remainder(reached[3 + k] - target[3 + k], 2 * kPi);
+  *dom_deg = d.norm() / kDeg;
+  *dab_deg = d.head<2>().norm() / kDeg;
+}
+
 ErrorStats error_stats(const PoseErrors& e, const std::string& set) {
   ErrorStats s;
   int n = 0;
@@ -298,10 +306,10 @@ struct Pose {
   Mat3 R = Mat3::Identity();
 };
 void pose_error(const Pose& measured, const Pose& model, double* dp, double* dom, double* dab) {
-  *dp = (measured.P - model.P).norm();
-  const Vec3 d = euler_xyz<double>(measured.R) - euler_xyz<double>(model.R);
-  *dom = d.norm() / kDeg;
-  *dab = d.head<2>().norm() / kDeg;
+  Vec6 a, b;
+  a << measured.P, euler_xyz<double>(measured.R);
+  b << model.P, euler_xyz<double>(model.R);
+  tool_pose_error(a, b, dp, dom, dab);
 }
 
 struct Prepared {

@@ -122,10 +122,6 @@ Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string&
 }
 
 // ---- pose errors --------------------------------------------------------------------------
-namespace {
-double wrap(double a) { return std::remainder(a, 2 * kPi); }
-}  // namespace
-
 PoseErrors tool_pose_errors(const MatrixXdR& reached, const MatrixXdR& target, const std::vector<std::string>& set,
                             const std::vector<int>& config) {
   const Eigen::Index n = reached.rows();
@@ -138,13 +134,9 @@ PoseErrors tool_pose_errors(const MatrixXdR& reached, const MatrixXdR& target, c
   e.position_mm.resize(n);
   e.orientation_deg.resize(n);
   e.alpha_beta_deg.resize(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    e.position_mm[i] = (reached.block<1, 3>(i, 0) - target.block<1, 3>(i, 0)).norm();
-    Vec3 d;
-    for (int k = 0; k < 3; ++k) d[k] = wrap(reached(i, 3 + k) - target(i, 3 + k));
-    e.orientation_deg[i] = d.norm() / kDeg;
-    e.alpha_beta_deg[i] = d.head<2>().norm() / kDeg;
-  }
+  for (Eigen::Index i = 0; i < n; ++i)
+    tool_pose_error(reached.row(i).transpose(), target.row(i).transpose(), &e.position_mm[i], &e.orientation_deg[i],
+                    &e.alpha_beta_deg[i]);
   return e;
 }
 

@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from . import _core, progress
+from .identification import PoseErrors
 from .mechanism import Mechanism
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -31,37 +32,6 @@ PAPER_FIGURES = {
 
 METHODS = ("paper-linear", "linear", "bundle")
 NOISES = ("none", "pose", "point")
-
-
-@dataclass(frozen=True)
-class PoseErrors:
-    """Per-configuration errors of the tool pose against its target."""
-
-    set: list[str]
-    config: np.ndarray
-    position_mm: np.ndarray
-    orientation_deg: np.ndarray  # the paper's |dOmega| (Euler-angle differences incl. gamma)
-    alpha_beta_deg: np.ndarray
-
-    @staticmethod
-    def from_dict(d: dict[str, Any]) -> "PoseErrors":
-        return PoseErrors(set=list(d["set"]), config=np.asarray(d["config"], dtype=int),
-                          position_mm=np.asarray(d["position_mm"]), orientation_deg=np.asarray(d["orientation_deg"]),
-                          alpha_beta_deg=np.asarray(d["alpha_beta_deg"]))
-
-    def mask(self, set_name: str = "") -> np.ndarray:
-        s = np.asarray(self.set)
-        return np.ones(len(s), dtype=bool) if not set_name else s == set_name
-
-    def stats(self, set_name: str = "") -> dict[str, float]:
-        """Mean and max of each error over a set ("identify", "verify" or "" for all)."""
-        m = self.mask(set_name)
-        out: dict[str, float] = {}
-        for k in ("position_mm", "orientation_deg", "alpha_beta_deg"):
-            v = getattr(self, k)[m]
-            out[f"mean_{k}"] = float(v.mean()) if v.size else 0.0
-            out[f"max_{k}"] = float(v.max()) if v.size else 0.0
-        return out
 
 
 @dataclass

@@ -18,7 +18,6 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from . import _core
-from .campaign import PoseErrors as CampaignPoseErrors
 from .campaign import random_configurations, simulate
 from .identification import PoseErrors, calibration_from_json
 from .mechanism import Mechanism
@@ -33,12 +32,7 @@ def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def _pose_errors(p: CampaignPoseErrors) -> PoseErrors:
-    return PoseErrors(list(p.set), np.asarray(p.config, dtype=int), np.asarray(p.position_mm),
-                      np.asarray(p.orientation_deg), np.asarray(p.alpha_beta_deg))
-
-
-def _mean(p: CampaignPoseErrors, set_name: str) -> tuple[float, float, float]:
+def _mean(p: PoseErrors, set_name: str) -> tuple[float, float, float]:
     s = p.stats(set_name)
     return s["mean_position_mm"], s["mean_orientation_deg"], s["mean_alpha_beta_deg"]
 
@@ -83,21 +77,21 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     _write(outdir / "calibration.json", best["calibration_json"])
 
     _log("[4/5] verifying ...")
-    before = CampaignPoseErrors.from_dict(best["before"])
+    before = PoseErrors.from_dict(best["before"])
     rows: list[list[Any]] = []
     for set_name in ("identify", "verify"):
         b = _mean(before, set_name)
         rows.append(["before calibration", set_name, *b])
         for method in METHODS:
             comp = "paper" if method == "paper-linear" else "model"
-            a = _mean(CampaignPoseErrors.from_dict(results[method][f"after_{comp}"]), set_name)
+            a = _mean(PoseErrors.from_dict(results[method][f"after_{comp}"]), set_name)
             rows.append([f"after: {method} + {comp} compensation", set_name, *a])
 
     _log("[5/5] writing the report ...")
     cal = calibration_from_json(best["calibration_json"], "calibration.json")
     inputs = ReportInputs(calibration=cal, title="pdcal demo: a simulated calibration campaign on the reference mechanism")
     inputs.truth_errors = np.asarray(errors)
-    inputs.compensated = _pose_errors(CampaignPoseErrors.from_dict(best["after_model"]))
+    inputs.compensated = PoseErrors.from_dict(best["after_model"])
     inputs.plan_history = p.history
     inputs.plan_index = p.index
     inputs.plan_poses = p.poses

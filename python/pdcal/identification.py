@@ -27,7 +27,8 @@ ROBUST_LOSSES = ("none", "huber", "cauchy")
 
 @dataclass(frozen=True)
 class PoseErrors:
-    """Per configuration: |dp| (mm), the paper's |dOmega| (deg) and over alpha, beta alone (deg)."""
+    """Per configuration: |dp| (mm), the paper's |dOmega| (deg, Euler-angle differences incl.
+    gamma) and over alpha, beta alone (deg)."""
 
     set: list[str]
     config: np.ndarray
@@ -35,15 +36,33 @@ class PoseErrors:
     orientation_deg: np.ndarray
     alpha_beta_deg: np.ndarray
 
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "PoseErrors":
+        return PoseErrors(list(d["set"]), np.asarray(d["config"], dtype=int), np.asarray(d["position_mm"]),
+                          np.asarray(d["orientation_deg"]), np.asarray(d["alpha_beta_deg"]))
+
+    def mask(self, set_name: str = "") -> np.ndarray:
+        s = np.asarray(self.set)
+        return np.ones(len(s), dtype=bool) if not set_name else s == set_name
+
     def select(self, set: str) -> "PoseErrors":
-        m = np.array([s == set for s in self.set], dtype=bool)
-        return PoseErrors([s for s in self.set if s == set], self.config[m], self.position_mm[m],
+        m = self.mask(set)
+        return PoseErrors([s for s, k in zip(self.set, m) if k], self.config[m], self.position_mm[m],
                           self.orientation_deg[m], self.alpha_beta_deg[m])
+
+    def stats(self, set_name: str = "") -> dict[str, float]:
+        """Mean and max of each error over a set ("identify", "verify" or "" for all)."""
+        m = self.mask(set_name)
+        out: dict[str, float] = {}
+        for k in ("position_mm", "orientation_deg", "alpha_beta_deg"):
+            v = getattr(self, k)[m]
+            out[f"mean_{k}"] = float(v.mean()) if v.size else 0.0
+            out[f"max_{k}"] = float(v.max()) if v.size else 0.0
+        return out
 
 
 def _pose_errors(d: dict[str, Any]) -> PoseErrors:
-    return PoseErrors(list(d["set"]), np.asarray(d["config"], dtype=int), np.asarray(d["position_mm"]),
-                      np.asarray(d["orientation_deg"]), np.asarray(d["alpha_beta_deg"]))
+    return PoseErrors.from_dict(d)
 
 
 @dataclass(frozen=True)

@@ -229,11 +229,10 @@ def _img(path: str, caption: str) -> str:
 
 
 def _stats(e: PoseErrors, set_name: str) -> tuple[float, float, float, float]:
-    m = np.array([s == set_name for s in e.set], dtype=bool)
-    if not m.any():
+    if not e.mask(set_name).any():
         return (float("nan"),) * 4
-    return (float(np.mean(e.position_mm[m])), float(np.max(e.position_mm[m])),
-            float(np.mean(e.orientation_deg[m])), float(np.mean(e.alpha_beta_deg[m])))
+    s = e.stats(set_name)
+    return (s["mean_position_mm"], s["max_position_mm"], s["mean_orientation_deg"], s["mean_alpha_beta_deg"])
 
 
 def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> list[list[str]]:

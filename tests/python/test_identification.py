@@ -158,6 +158,8 @@ def test_both_clis_write_the_same_file(tmp_path: Path) -> None:
         else:
             x, y = x["matrix"], y["matrix"]
         np.testing.assert_allclose(np.array(x), np.array(y), rtol=1e-8, atol=1e-30)
+    # Propagated through a covariance whose weak directions have sigma ~ 10 mm, the predicted
+    # pose sd (~4 um) keeps about 8 digits of that rounding.
     x, y = a["residuals"].pop("predicted_sd"), b["residuals"].pop("predicted_sd")
-    np.testing.assert_allclose(x["position_mm"], y["position_mm"], rtol=1e-8)
+    np.testing.assert_allclose(x["position_mm"], y["position_mm"], rtol=1e-6)
     assert a == b

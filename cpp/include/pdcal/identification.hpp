@@ -58,7 +58,11 @@ struct ErrorStats {
   double mean_orientation_deg = 0, max_orientation_deg = 0;
   double mean_alpha_beta_deg = 0, max_alpha_beta_deg = 0;
 };
-ErrorStats error_stats(const PoseErrors& e, const std::string& set);  // set: "identify", "verify" or "" (all)
+ErrorStats error_stats(const PoseErrors& e, const std::string& set);
+// The pose error of one configuration, as the paper measures it: |dp| (mm), |dOmega| over the
+// X-Y-Z Euler-angle differences (deg, wrapped to (-180, 180]) and over alpha, beta alone (deg).
+// Poses are [x y z alpha beta gamma] (mm, rad). The one place this formula lives.
+void tool_pose_error(const Vec6& reached, const Vec6& target, double* dp_mm, double* dom_deg, double* dab_deg);  // set: "identify", "verify" or "" (all)
 
 struct SolverSummary {
   std::string method;
