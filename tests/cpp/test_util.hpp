@@ -1,0 +1,36 @@
+// Helpers shared by the C++ tests: a scratch folder per suite, writing files, running pdcal_cpp.
+#pragma once
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+
+#include "pdcal/common.hpp"
+
+namespace pdcal_test {
+
+// PDCAL_BINARY_DIR/test_tmp_<name>, created once.
+inline std::string scratch_dir(const std::string& name) {
+  const std::string p = std::string(PDCAL_BINARY_DIR) + "/test_tmp_" + name;
+  const std::string cmd = "mkdir -p '" + p + "'";
+  if (std::system(cmd.c_str()) != 0) throw std::runtime_error("mkdir failed: " + p);
+  return p;
+}
+
+inline void write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  f << text;
+}
+
+// Runs pdcal_cpp with args (stdout discarded); returns the exit code, stderr in *err.
+inline int run_cli(const std::string& dir, const std::string& args, std::string* err) {
+  const std::string ef = dir + "/stderr.txt";
+  const std::string cmd = std::string("'") + PDCAL_CLI + "' " + args + " > /dev/null 2> '" + ef + "'";
+  const int rc = std::system(cmd.c_str());
+  if (err) *err = pdcal::read_file(ef);
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+}  // namespace pdcal_test
