@@ -17,10 +17,18 @@ from .mechanism import (
     random_errors,
 )
 from .kinematics import FkResult, IkResult, WorkspaceResult, fk, ik, tool_pose, workspace_check, workspace_grid
+from .identification import Calibration, Measurements, identify, load_calibration, save_calibration
+from .model import analyze_identifiability, identifiability, validate_model
+from . import campaign  # simulate, compensate, study
+from . import planning  # plan, plot_plan
 
 __version__ = _core.__version__
 
 __all__ = [
+    "campaign",
+    "planning",
+    "analyze_identifiability", "identifiability", "validate_model",
+    "Calibration", "Measurements", "identify", "load_calibration", "save_calibration",
     "ERROR_NAMES",
     "FkResult",
     "IkResult",

@@ -1,0 +1,123 @@
+// Measurement planning on the real mechanism, shared by both CLIs (pdcal_cpp plan and the
+// Python pdcal plan): the candidate configurations (the workspace grid or a CSV), their
+// identification Jacobians at the nominal machine on the identifiable errors only, an
+// optional column scaling, the search (planning.hpp), and the plan in the order to run it.
+//
+// Steps of plan_measurements:
+//  1. identifiable set: model_identifiability on `identifiability_n` seeded random grid
+//     configurations in the paper's reordered column order (paper_reordered_names(); for the
+//     paper model 35 errors: all 44 but b1y, b2y, l2, l3, b3y, l6, l7, ty, y0), no scaling;
+//  2. the candidates' nominal IK with the actuator limits checked (a plan must be runnable);
+//  3. their 6 x k Jacobians straight into one row-major (6N x k) matrix (k identifiable
+//     columns, in the 44-error order; no 44-column copy: 304,920 x 6 x 35 doubles = 512 MB);
+//  4. column scaling, in place: none (mm and rad, as the paper), unit (every column divided by
+//     its RMS norm per configuration over the candidates: the stacked candidate matrix gets
+//     columns of norm sqrt(N)), expected (every column times its parameter's expected size,
+//     0.2 mm or 0.02 deg in rad);
+//  5. plan_configurations;
+//  6. the run order: a nearest-neighbour tour in actuator space (Euclidean norm of the
+//     command change, mm) from the home pose's commands, improved by 2-opt with the start
+//     fixed (an open path: the machine is not sent back home).
+#pragma once
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "pdcal/commands.hpp"
+#include "pdcal/identifiability.hpp"
+#include "pdcal/planning.hpp"
+
+namespace pdcal {
+
+struct PlanSetup {
+  int n = 30;
+  ObservabilityIndex index = ObservabilityIndex::OT;
+  PlanMethod method = PlanMethod::SFFS;
+  StructuralModel model = StructuralModel::Paper;
+  std::string jacobian = "auto";  // auto (paper's analytic J for the paper model, exact otherwise) | paper | exact
+  ColumnScaling scaling = ColumnScaling::None;
+  int threads = 0;
+  int identifiability_n = 60;
+  unsigned identifiability_seed = 1;
+  int max_cycles = 1000;
+  // The baseline instead of a search: n distinct candidates drawn with the seed
+  // (std::mt19937_64, index = rng() % N, repeats skipped; on the workspace grid the same
+  // configurations as random_grid_poses(m, n, seed)). Reported as method "Random".
+  bool random = false;
+  unsigned seed = 1;
+  std::string candidates_source = "workspace grid";  // for the report
+};
+
+// Stage messages ("identifiability", "ik", "jacobians", "search", "order") and the search's
+// progress; both are called on the calling thread only.
+using PlanStageFn = std::function<void(const std::string& stage, const std::string& detail)>;
+
+struct PlanRun {
+  // The setup, as names.
+  std::string index, method, model, jacobian, scaling, candidates_source;
+  int n_candidates = 0;
+  std::vector<int> columns;                // identifiable errors (0-based, 44-error order)
+  std::vector<std::string> column_keys;    // their keys ("g1_mm", "phi1_deg", ...)
+  std::vector<std::string> redundant;      // the identifiability analysis' redundant errors (bare names)
+  std::vector<double> column_scales;       // multiplier of each column (1 for none)
+  PlanResult result;                       // selected: candidate indices in order of selection
+  // The plan in the order to run it: run_order[r] = position in result.selected.
+  std::vector<int> run_order;
+  std::vector<int> candidate;              // candidate index of each row (run order)
+  MatrixXdR poses;                         // n x 5 (mm, rad), run order
+  MatrixXdR ik;                            // n x 6 [gamma, g1..g5] (nominal IK), run order
+  double index_value_unscaled = 0;         // the chosen set's index on the unscaled J (mm, rad)
+  double travel_run_order_mm = 0;          // actuator-space path length from home, run order
+  double travel_selection_order_mm = 0;    // the same in the order of selection
+  double time_identifiability_s = 0, time_ik_s = 0, time_jacobians_s = 0, time_search_s = 0,
+         time_order_s = 0, time_total_s = 0;
+};
+
+// Plans on `candidates` (N x 5, mm and rad; nullptr: the mechanism's workspace grid).
+// Throws Error on bad input (n > N names both, a candidate that is unreachable or outside the
+// actuator limits names its row).
+PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const PlanSetup& s,
+                          const std::function<void(const PlanProgress&)>& progress = nullptr,
+                          const PlanStageFn& stage = nullptr);
+
+// The run order for commands q (n x 5): open nearest-neighbour tour from `start`, then 2-opt
+// (start fixed). Returns row indices of q; deterministic (ties: lowest index).
+std::vector<int> actuator_tour(const MatrixXdR& q, const Vec5& start);
+// Length of the path start -> q[order[0]] -> q[order[1]] ... (Euclidean, mm).
+double path_length(const MatrixXdR& q, const Vec5& start, const std::vector<int>& order);
+
+// PLAN.csv: step, selection_order (1-based), candidate (0-based row of the candidate set),
+// x_mm, y_mm, z_mm, alpha_deg, beta_deg, gamma_deg, g1_mm..g5_mm; rows in run order.
+std::string plan_to_csv(const PlanRun& r);
+// The summary JSON: index, value, rank, method, scaling and column scales, identifiable and
+// redundant errors, n_candidates, per-cycle history, timings, the selection and run order.
+std::string plan_to_json(const PlanRun& r);
+// A short text for the terminal.
+std::string format_plan_summary(const PlanRun& r);
+
+// ---- the command -------------------------------------------------------------------------
+struct PlanArgs {
+  int n = 30;
+  std::string index = "OT";        // OT | O1..O5 (case-insensitive)
+  std::string method = "sffs";     // sffs | greedy | exchange | random (case-insensitive)
+  unsigned seed = 1;               // method random
+  std::string candidates;          // CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg; empty: the grid
+  std::string scaling = "none";    // none | unit | expected
+  std::string jacobian = "auto";   // auto | paper | exact
+  std::string output;              // PLAN.csv (required)
+  std::string summary;             // JSON; empty: output with its extension replaced by .json
+};
+// Parses the names into a setup (throws Error naming a bad value).
+PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);
+// The summary JSON's path for the arguments.
+std::string plan_summary_path(const PlanArgs& a);
+// Reads the inputs, plans, writes PLAN.csv and the JSON (whole or not at all).
+PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
+                         const std::function<void(const PlanProgress&)>& progress = nullptr,
+                         const PlanStageFn& stage = nullptr);
+// run_plan_command, returning the terminal summary.
+std::string command_plan(const CommonOptions& o, const PlanArgs& a,
+                         const std::function<void(const PlanProgress&)>& progress = nullptr,
+                         const PlanStageFn& stage = nullptr);
+
+}  // namespace pdcal

@@ -1,0 +1,458 @@
+#include "pdcal/commands_plan.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "pdcal/errormodel.hpp"
+#include "pdcal/parallel.hpp"
+#include "pdcal/table.hpp"
+
+namespace pdcal {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+std::string upper(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return s;
+}
+
+JacobianMethod resolve_jacobian(const std::string& name, StructuralModel model) {
+  if (name == "auto") return model == StructuralModel::Paper ? JacobianMethod::Paper : JacobianMethod::Exact;
+  if (name == "paper" || name == "exact") return jacobian_method_from_string(name);
+  throw Error("jacobian: unknown value '" + name + "' (expected auto, paper or exact)");
+}
+
+nlohmann::ordered_json finite_or_null(double v) {
+  if (std::isfinite(v)) return v;
+  return nullptr;
+}
+
+}  // namespace
+
+// ---- run order ---------------------------------------------------------------------------
+
+double path_length(const MatrixXdR& q, const Vec5& start, const std::vector<int>& order) {
+  double len = 0;
+  Vec5 prev = start;
+  for (int i : order) {
+    const Vec5 cur = q.row(i).transpose();
+    len += (cur - prev).norm();
+    prev = cur;
+  }
+  return len;
+}
+
+std::vector<int> actuator_tour(const MatrixXdR& q, const Vec5& start) {
+  const int n = static_cast<int>(q.rows());
+  if (q.cols() != 5) throw Error("actuator_tour: commands must be n x 5");
+  std::vector<int> order;
+  std::vector<char> used(n, 0);
+  Vec5 cur = start;
+  for (int step = 0; step < n; ++step) {
+    int best = -1;
+    double bd = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      if (used[i]) continue;
+      const double d = (q.row(i).transpose() - cur).norm();
+      if (d < bd) {
+        bd = d;
+        best = i;
+      }
+    }
+    used[best] = 1;
+    order.push_back(best);
+    cur = q.row(best).transpose();
+  }
+  // 2-opt on the open path with the start (home) fixed: node 0 is the start.
+  auto pt = [&](int pos) -> Vec5 { return pos < 0 ? start : Vec5(q.row(order[pos]).transpose()); };
+  bool improved = true;
+  for (int pass = 0; improved && pass < 100; ++pass) {
+    improved = false;
+    for (int i = 0; i < n - 1; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        // Reverse order[i..j]: edges (i-1, i) and (j, j+1) become (i-1, j) and (i, j+1).
+        const Vec5 a = pt(i - 1), b = pt(i), c = pt(j);
+        double before = (b - a).norm(), after = (c - a).norm();
+        if (j + 1 < n) {
+          const Vec5 d = pt(j + 1);
+          before += (d - c).norm();
+          after += (d - b).norm();
+        }
+        if (after < before - 1e-9) {
+          std::reverse(order.begin() + i, order.begin() + j + 1);
+          improved = true;
+        }
+      }
+    }
+  }
+  return order;
+}
+
+// ---- planning ----------------------------------------------------------------------------
+
+PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const PlanSetup& s,
+                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
+  const auto t_total = Clock::now();
+  auto say = [&](const std::string& st, const std::string& detail) {
+    if (stage) stage(st, detail);
+  };
+  PlanRun r;
+  r.index = to_string(s.index);
+  r.method = s.random ? "Random" : to_string(s.method);
+  r.model = to_string(s.model);
+  const JacobianMethod jm = resolve_jacobian(s.jacobian, s.model);
+  r.jacobian = to_string(jm);
+  r.scaling = to_string(s.scaling);
+  r.candidates_source = s.candidates_source;
+  if (jm == JacobianMethod::Paper && s.model != StructuralModel::Paper)
+    throw Error("jacobian: the paper's analytic Jacobian exists for the paper structural model only; use exact");
+  if (s.n <= 0) throw Error("n: must be positive, got " + std::to_string(s.n));
+  if (s.identifiability_n < 1) throw Error("identifiability_n: must be >= 1");
+
+  MatrixXdR grid;
+  if (!candidates) grid = workspace_grid(m);
+  const MatrixXdR& cand = candidates ? *candidates : grid;
+  if (cand.cols() != 5) throw Error("candidates: expected 5 columns (x y z alpha beta)");
+  if (cand.rows() < 1) throw Error(s.candidates_source + ": no candidate configurations");
+  if (!cand.allFinite()) throw Error(s.candidates_source + ": a candidate holds a non-finite value");
+  r.n_candidates = static_cast<int>(cand.rows());
+  if (s.n > r.n_candidates)
+    throw Error("n = " + std::to_string(s.n) + " is larger than the number of candidates (" +
+                std::to_string(r.n_candidates) + " in " + s.candidates_source + ")");
+
+  // 1. The identifiable set.
+  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations");
+  auto t0 = Clock::now();
+  ModelIdentifiabilityOptions mio;
+  mio.model = s.model;
+  mio.method = r.jacobian == "paper" ? "paper" : "exact";
+  mio.order = paper_reordered_names();
+  mio.threads = s.threads;
+  long long grid_size = 1;
+  for (const GridAxis& ax : m.nominal().grid) grid_size *= ax.count;
+  const int n_id = static_cast<int>(std::min<long long>(s.identifiability_n, grid_size));
+  const ModelIdentifiability mi = model_identifiability(m, random_grid_poses(m, n_id, s.identifiability_seed), mio);
+  for (int j : mi.result.identifiable_indices) r.columns.push_back(mi.order[j]);
+  std::sort(r.columns.begin(), r.columns.end());
+  for (int c : r.columns) r.column_keys.push_back(error_key(c));
+  r.redundant = mi.result.redundant;
+  r.time_identifiability_s = seconds_since(t0);
+  if (r.columns.empty()) throw Error("identifiability: no identifiable error");
+
+  // 2. IK with the limits: every candidate must be runnable.
+  say("ik", std::to_string(r.n_candidates) + " candidates");
+  t0 = Clock::now();
+  KinematicsOptions ko;
+  ko.model = s.model;
+  ko.threads = s.threads;
+  ko.check_limits = true;
+  const Kinematics kin(m, ErrorVector::Zero(), ko);
+  MatrixXdR cand_ik;
+  try {
+    cand_ik = kin.ik_batch(cand);
+  } catch (const Error& e) {
+    throw Error(s.candidates_source + ": " + e.what());
+  }
+  r.time_ik_s = seconds_since(t0);
+
+  // 3. The blocks, straight into the final matrix.
+  say("jacobians", std::to_string(r.n_candidates) + " x 6 x " + std::to_string(r.columns.size()));
+  t0 = Clock::now();
+  MatrixXdR blocks;
+  try {
+    blocks = identification_jacobians(m, cand, s.model, jm, r.columns, s.threads);
+  } catch (const Error& e) {
+    throw Error(s.candidates_source + ": " + e.what());
+  }
+  // 4. Column scaling, in place.
+  const int k = static_cast<int>(r.columns.size());
+  r.column_scales.assign(k, 1.0);
+  if (s.scaling == ColumnScaling::Unit) {
+    const int t = resolve_threads(s.threads);
+    std::vector<Eigen::VectorXd> partial(t, Eigen::VectorXd::Zero(k));
+    parallel_chunks(static_cast<std::size_t>(blocks.rows()), t, [&](std::size_t b, std::size_t e, int th) {
+      for (std::size_t i = b; i < e; ++i) partial[th] += blocks.row(static_cast<Eigen::Index>(i)).transpose().cwiseAbs2();
+    });
+    Eigen::VectorXd ss = Eigen::VectorXd::Zero(k);
+    for (auto& p : partial) ss += p;
+    for (int j = 0; j < k; ++j) {
+      const double rms = std::sqrt(ss(j) / r.n_candidates);
+      if (!(rms > 0)) throw Error("scaling unit: column " + r.column_keys[j] + " is zero on every candidate");
+      r.column_scales[j] = 1.0 / rms;
+    }
+  } else if (s.scaling == ColumnScaling::Expected) {
+    for (int j = 0; j < k; ++j) {
+      const std::string& key = r.column_keys[j];
+      const bool angle = key.size() > 4 && key.compare(key.size() - 4, 4, "_deg") == 0;
+      r.column_scales[j] = angle ? 0.02 * kDeg : 0.2;
+    }
+  }
+  if (s.scaling != ColumnScaling::None) {
+    const Eigen::Map<const Eigen::RowVectorXd> sc(r.column_scales.data(), k);
+    parallel_for(static_cast<std::size_t>(blocks.rows()), s.threads, [&](std::size_t i) {
+      blocks.row(static_cast<Eigen::Index>(i)).array() *= sc.array();
+    });
+  }
+  r.time_jacobians_s = seconds_since(t0);
+
+  // 5. The search.
+  say("search", r.method + " for " + std::to_string(s.n) + " configurations on " + r.index);
+  t0 = Clock::now();
+  PlanOptions po;
+  po.n = s.n;
+  po.index = s.index;
+  po.method = s.method;
+  po.threads = s.threads;
+  po.max_cycles = s.max_cycles;
+  po.progress = progress;
+  if (s.random) {
+    std::mt19937_64 rng(s.seed);
+    std::set<int> seen;
+    std::vector<int> sel;
+    while (static_cast<int>(sel.size()) < s.n) {
+      const int c = static_cast<int>(rng() % static_cast<unsigned long long>(r.n_candidates));
+      if (seen.insert(c).second) sel.push_back(c);
+    }
+    const SetScore sc = set_score_svd(blocks, sel, s.index, po.rank_tol);
+    r.result.selected = sel;
+    r.result.index_value = sc.value;
+    r.result.rank = sc.rank;
+    r.result.exact_evaluations = 0;
+    r.result.pruned = 0;
+  } else {
+    r.result = plan_configurations(blocks, po);
+  }
+  r.time_search_s = seconds_since(t0);
+
+  // The index on the unscaled Jacobian of the chosen set.
+  if (s.scaling == ColumnScaling::None) {
+    r.index_value_unscaled = r.result.index_value;
+  } else {
+    MatrixXdR sel(static_cast<Eigen::Index>(r.result.selected.size()), 5);
+    for (std::size_t i = 0; i < r.result.selected.size(); ++i) sel.row(i) = cand.row(r.result.selected[i]);
+    const MatrixXdR H = identification_jacobians(m, sel, s.model, jm, r.columns, s.threads);
+    std::vector<int> all(r.result.selected.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    r.index_value_unscaled = set_observability_svd(H, all, s.index, po.rank_tol);
+  }
+  blocks.resize(0, 0);
+
+  // 6. The run order.
+  say("order", "nearest-neighbour tour in actuator space");
+  t0 = Clock::now();
+  const int n = static_cast<int>(r.result.selected.size());
+  MatrixXdR q(n, 5);
+  for (int i = 0; i < n; ++i) q.row(i) = cand_ik.row(r.result.selected[i]).tail<5>();
+  const Vec5 home_q = kin.ik(m.home(), "home pose").q;
+  r.run_order = actuator_tour(q, home_q);
+  std::vector<int> sel_order(n);
+  for (int i = 0; i < n; ++i) sel_order[i] = i;
+  r.travel_run_order_mm = path_length(q, home_q, r.run_order);
+  r.travel_selection_order_mm = path_length(q, home_q, sel_order);
+  r.poses.resize(n, 5);
+  r.ik.resize(n, 6);
+  for (int i = 0; i < n; ++i) {
+    const int c = r.result.selected[r.run_order[i]];
+    r.candidate.push_back(c);
+    r.poses.row(i) = cand.row(c);
+    r.ik.row(i) = cand_ik.row(c);
+  }
+  r.time_order_s = seconds_since(t0);
+  r.time_total_s = seconds_since(t_total);
+  return r;
+}
+
+// ---- outputs -----------------------------------------------------------------------------
+
+std::string plan_to_csv(const PlanRun& r) {
+  Table t;
+  t.source = "plan";
+  const int n = static_cast<int>(r.run_order.size());
+  std::vector<std::string> cols{"step", "selection_order", "candidate"};
+  MatrixXdR idx(n, 3);
+  for (int i = 0; i < n; ++i) {
+    idx(i, 0) = i + 1;
+    idx(i, 1) = r.run_order[i] + 1;
+    idx(i, 2) = r.candidate[i];
+  }
+  set_table_columns(&t, cols, idx);
+  set_table_columns(&t, pose5_columns(), r.poses);
+  std::vector<std::string> qc{"gamma_deg"};
+  for (auto& c : q_columns()) qc.push_back(c);
+  set_table_columns(&t, qc, r.ik);
+  return format_table(t);
+}
+
+std::string plan_to_json(const PlanRun& r) {
+  nlohmann::ordered_json j;
+  j["index"] = r.index;
+  j["value"] = finite_or_null(r.result.index_value);
+  j["value_unscaled"] = finite_or_null(r.index_value_unscaled);
+  j["rank"] = r.result.rank;
+  j["n"] = static_cast<int>(r.result.selected.size());
+  j["method"] = r.method;
+  j["model"] = r.model;
+  j["jacobian"] = r.jacobian;
+  j["candidates"] = r.candidates_source;
+  j["n_candidates"] = r.n_candidates;
+  nlohmann::ordered_json sc;
+  sc["kind"] = r.scaling;
+  nlohmann::ordered_json scales = nlohmann::ordered_json::object();
+  for (std::size_t i = 0; i < r.column_keys.size(); ++i) scales[r.column_keys[i]] = r.column_scales[i];
+  sc["column_scales"] = scales;
+  j["scaling"] = sc;
+  j["identifiable"] = r.column_keys;
+  j["redundant"] = r.redundant;
+  nlohmann::ordered_json hist = nlohmann::ordered_json::array();
+  for (const PlanCycle& c : r.result.cycles) {
+    nlohmann::ordered_json h;
+    h["cycle"] = c.cycle;
+    h["set_size"] = c.set_size;
+    h["index_after_add"] = finite_or_null(c.index_after_add);
+    h["index_best_delete"] = finite_or_null(c.index_best_delete);
+    h["deleted"] = c.deleted;
+    hist.push_back(h);
+  }
+  j["history"] = hist;
+  j["selected"] = r.result.selected;
+  j["run_order"] = r.run_order;
+  j["travel_run_order_mm"] = r.travel_run_order_mm;
+  j["travel_selection_order_mm"] = r.travel_selection_order_mm;
+  j["exact_evaluations"] = r.result.exact_evaluations;
+  j["pruned"] = r.result.pruned;
+  nlohmann::ordered_json tm;
+  tm["identifiability_s"] = r.time_identifiability_s;
+  tm["ik_s"] = r.time_ik_s;
+  tm["jacobians_s"] = r.time_jacobians_s;
+  tm["search_s"] = r.time_search_s;
+  tm["order_s"] = r.time_order_s;
+  tm["total_s"] = r.time_total_s;
+  j["timings"] = tm;
+  return j.dump(2) + "\n";
+}
+
+std::string format_plan_summary(const PlanRun& r) {
+  std::ostringstream o;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "plan: %d of %d candidates (%s), %s on %s, %zu identifiable errors, scaling %s\n",
+                static_cast<int>(r.result.selected.size()), r.n_candidates, r.candidates_source.c_str(),
+                r.method.c_str(), r.index.c_str(), r.columns.size(), r.scaling.c_str());
+  o << buf;
+  std::snprintf(buf, sizeof buf, "  %s = %.6g (rank %d)", r.index.c_str(), r.result.index_value, r.result.rank);
+  o << buf;
+  if (r.scaling != "none") {
+    std::snprintf(buf, sizeof buf, "; unscaled (mm, rad): %.6g", r.index_value_unscaled);
+    o << buf;
+  }
+  o << "\n";
+  if (r.index == "OT" && r.scaling == "none")
+    o << "  note: OT on unscaled columns (mm and rad) chose sets that identify worse than random ones in the\n"
+         "        Monte Carlo of docs/planning.md; --index O1 chose sets that identify better\n";
+  std::snprintf(buf, sizeof buf, "  cycles: %zu, exact evaluations: %lld, pruned: %lld\n", r.result.cycles.size(),
+                r.result.exact_evaluations, r.result.pruned);
+  o << buf;
+  std::snprintf(buf, sizeof buf, "  actuator travel from home: %.1f mm in run order (%.1f mm in selection order)\n",
+                r.travel_run_order_mm, r.travel_selection_order_mm);
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "  time: identifiability %.2f s, ik %.2f s, jacobians %.2f s, search %.2f s, total %.2f s\n",
+                r.time_identifiability_s, r.time_ik_s, r.time_jacobians_s, r.time_search_s, r.time_total_s);
+  o << buf;
+  return o.str();
+}
+
+// ---- the command ---------------------------------------------------------------------------
+
+PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a) {
+  PlanSetup s;
+  s.n = a.n;
+  if (a.n <= 0) throw Error("n: must be positive, got " + std::to_string(a.n));
+  try {
+    s.index = observability_index_from_string(upper(a.index));
+  } catch (const Error&) {
+    throw Error("index: unknown observability index '" + a.index + "' (expected OT, O1, O2, O3, O4 or O5)");
+  }
+  const std::string me = lower(a.method);
+  if (me == "sffs")
+    s.method = PlanMethod::SFFS;
+  else if (me == "greedy")
+    s.method = PlanMethod::Greedy;
+  else if (me == "exchange")
+    s.method = PlanMethod::Exchange;
+  else if (me == "random")
+    s.random = true;
+  else
+    throw Error("method: unknown planning method '" + a.method + "' (expected sffs, greedy, exchange or random)");
+  s.seed = a.seed;
+  s.model = structural_model_from_string(o.model);
+  s.jacobian = a.jacobian;
+  resolve_jacobian(a.jacobian, s.model);
+  try {
+    s.scaling = column_scaling_from_string(a.scaling);
+  } catch (const Error&) {
+    throw Error("scaling: unknown column scaling '" + a.scaling + "' (expected none, unit or expected)");
+  }
+  s.threads = o.threads;
+  s.candidates_source = a.candidates.empty() ? "workspace grid" : a.candidates;
+  return s;
+}
+
+std::string plan_summary_path(const PlanArgs& a) {
+  if (!a.summary.empty()) return a.summary;
+  if (a.output.empty() || a.output == "-") return "";
+  const std::string& p = a.output;
+  const std::size_t slash = p.find_last_of('/');
+  const std::size_t dot = p.find_last_of('.');
+  if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) return p.substr(0, dot) + ".json";
+  return p + ".json";
+}
+
+PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
+                         const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
+  if (a.output.empty()) throw Error("plan: an output CSV is required (-o PLAN.csv)");
+  const PlanSetup s = plan_setup(o, a);
+  const Mechanism m = load_mechanism(o);
+  MatrixXdR cand;
+  if (!a.candidates.empty()) {
+    const Table t = read_table(a.candidates);
+    cand = table_columns(t, pose5_columns());
+    if (cand.rows() < 1) throw Error(a.candidates + ": no candidate configurations (no data rows)");
+    for (Eigen::Index i = 0; i < cand.rows(); ++i)
+      if (!cand.row(i).allFinite())
+        throw Error(a.candidates + ": row " + std::to_string(i + 1) + " holds a non-finite value");
+  }
+  PlanRun r = plan_measurements(m, a.candidates.empty() ? nullptr : &cand, s, progress, stage);
+  const std::string csv = plan_to_csv(r);
+  const std::string json = plan_to_json(r);
+  write_file_atomic(a.output, csv);
+  const std::string sp = plan_summary_path(a);
+  if (!sp.empty()) write_file_atomic(sp, json);
+  return r;
+}
+
+std::string command_plan(const CommonOptions& o, const PlanArgs& a,
+                         const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
+  const PlanRun r = run_plan_command(o, a, progress, stage);
+  std::string text = format_plan_summary(r);
+  const std::string sp = plan_summary_path(a);
+  text += "  wrote " + a.output + (sp.empty() ? "" : " and " + sp) + "\n";
+  return text;
+}
+
+}  // namespace pdcal

@@ -1,0 +1,210 @@
+from __future__ import annotations
+
+import csv
+import json
+import threading
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pdcal
+from pdcal import _core, planning
+from pdcal.cli import main as pdcal_main
+from conftest import cli_path, run
+
+PAPER_REDUNDANT = {"b1y", "b2y", "l2", "l3", "b3y", "l6", "l7", "ty", "y0"}
+
+
+def _ot(H: np.ndarray) -> float:
+    s = np.linalg.svd(H, compute_uv=False)
+    s = s[s > 1e-10 * s[0]]
+    return float(s[0] / s[-1])
+
+
+def _write_poses(path: Path, poses: np.ndarray) -> None:
+    lines = ["x_mm,y_mm,z_mm,alpha_deg,beta_deg"]
+    for r in poses:
+        lines.append(",".join(repr(float(v)) for v in [r[0], r[1], r[2], np.degrees(r[3]), np.degrees(r[4])]))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
+
+
+@lru_cache(maxsize=None)
+def _plan_3000() -> planning.Plan:
+    cand = _core.random_grid_poses(pdcal.Mechanism(), 3000, 21)
+    return planning.plan(20, candidates=cand, show_progress=False)
+
+
+def test_plan_index_equals_full_svd_of_the_stacked_identification_matrix() -> None:
+    p = _plan_3000()
+    assert len(p.column_keys) == 35
+    assert set(p.redundant) == PAPER_REDUNDANT
+    assert p.n == 20 and p.rank == 35 and p.n_candidates == 3000
+    H = planning.stacked_jacobian(p.poses, p.column_keys)
+    assert H.shape == (120, 35)
+    assert p.value == pytest.approx(_ot(H), rel=1e-9)
+    # selection order and run order describe the same set
+    np.testing.assert_array_equal(np.sort(p.candidate), np.sort(p.selected))
+    np.testing.assert_array_equal(p.candidate, p.selected[p.run_order])
+    np.testing.assert_allclose(p.selection_poses()[p.run_order], p.poses)
+    assert p.travel_run_order_mm <= p.travel_selection_order_mm
+    # the nominal IK of the poses
+    ik = pdcal.ik(p.poses)
+    np.testing.assert_allclose(ik.q, p.q, atol=1e-9)
+    h = p.history
+    assert h[-1]["set_size"] == 20 and all(np.isfinite(c["index_after_add"]) for c in h)
+
+
+def test_planned_set_beats_random_sets_on_ot() -> None:
+    p = _plan_3000()
+    mech = pdcal.Mechanism()
+    rnd = [_ot(planning.stacked_jacobian(_core.random_grid_poses(mech, 20, s), p.column_keys)) for s in range(30, 40)]
+    assert p.value * 5 < min(rnd), (p.value, min(rnd))
+
+
+def test_fast_search_matches_naive_on_real_blocks() -> None:
+    cand = _core.random_grid_poses(pdcal.Mechanism(), 300, 8)
+    blocks = planning.stacked_jacobian(cand, _plan_3000().column_keys)
+    assert blocks.flags["C_CONTIGUOUS"]
+    calls: list[tuple[int, int, float, str]] = []
+    ident: set[int] = set()
+
+    def cb(cycle: int, size: int, value: float, action: str) -> None:
+        calls.append((cycle, size, value, action))
+        ident.add(threading.get_ident())
+
+    fast = _core.plan_configurations(blocks, 10, "OT", "sffs", progress=cb)
+    naive = _core.plan_configurations(blocks, 10, "OT", "sffs", naive=True)
+    assert fast["selected"] == naive["selected"]
+    assert fast["index_value"] == pytest.approx(naive["index_value"], rel=1e-9)
+    assert fast["pruned"] > 0
+    # progress on the calling thread, ending at the final set
+    assert ident == {threading.get_ident()}
+    assert calls[-1][1] == 10 and calls[-1][2] == pytest.approx(fast["index_value"], rel=1e-9)
+    rank, ot = _core.set_observability(blocks, fast["selected"], "OT")
+    assert rank == 35 and ot == pytest.approx(fast["index_value"], rel=1e-12)
+
+
+def test_both_clis_write_the_same_plan_and_its_commands_are_the_nominal_ik(tmp_path: Path) -> None:
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 400, 6))
+    outs = {}
+    for name in ("pdcal", "pdcal_cpp"):
+        out = tmp_path / f"plan_{name}.csv"
+        r = run([cli_path(name), "plan", "-n", "10", "--candidates", str(cand), "-o", str(out)])
+        assert r.returncode == 0, r.stderr
+        outs[name] = out
+    assert outs["pdcal"].read_text() == outs["pdcal_cpp"].read_text()
+    cols, data = _read_csv(outs["pdcal"])
+    assert cols == ["step", "selection_order", "candidate", "x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg",
+                    "gamma_deg", "g1_mm", "g2_mm", "g3_mm", "g4_mm", "g5_mm"]
+    assert data.shape == (10, 14)
+    np.testing.assert_array_equal(data[:, 0], np.arange(1, 11))
+    assert sorted(data[:, 1]) == list(range(1, 11))
+    ik_out = tmp_path / "ik.csv"
+    r = run([cli_path("pdcal"), "ik", "--poses", str(outs["pdcal"]), "-o", str(ik_out)])
+    assert r.returncode == 0, r.stderr
+    icols, idata = _read_csv(ik_out)
+    g = [cols.index(f"g{i}_mm") for i in range(1, 6)]
+    gi = [icols.index(f"g{i}_mm") for i in range(1, 6)]
+    np.testing.assert_allclose(idata[:, gi], data[:, g], atol=1e-9)
+    js = json.loads((tmp_path / "plan_pdcal.json").read_text())
+    assert js["index"] == "OT" and js["n"] == 10 and js["n_candidates"] == 400
+    assert js["scaling"]["kind"] == "none" and len(js["scaling"]["column_scales"]) == 35
+    assert js["history"][-1]["set_size"] == 10
+    assert set(js["timings"]) >= {"jacobians_s", "search_s", "total_s"}
+    # the plan is a study/simulate input
+    from pdcal.campaign import read_targets
+    np.testing.assert_allclose(read_targets(outs["pdcal"])[:, :3], data[:, 3:6])
+
+
+def test_plots(tmp_path: Path) -> None:
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 300, 7))
+    out = tmp_path / "plan.csv"
+    assert pdcal_main(["plan", "-n", "8", "--index", "o1", "--method", "greedy", "--scaling", "expected",
+                       "--candidates", str(cand), "-o", str(out), "--plots", str(tmp_path / "plots")]) == 0
+    for name in ("plan_history.png", "plan_configurations.png"):
+        f = tmp_path / "plots" / name
+        assert f.exists() and f.stat().st_size > 5000
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    js = json.loads(out.with_suffix(".json").read_text())
+    assert js["index"] == "O1" and js["method"] == "Greedy" and js["scaling"]["kind"] == "expected"
+    assert js["scaling"]["column_scales"]["g1_mm"] == pytest.approx(0.2)
+    assert js["scaling"]["column_scales"]["phi1_deg"] == pytest.approx(np.radians(0.02))
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--index", "O7"], "O7"),
+    (["--method", "annealing"], "annealing"),
+    (["-n", "99"], "99"),
+    (["--scaling", "loud"], "loud"),
+])
+def test_bad_input_exits_2_naming_it(tmp_path: Path, cli: str, args: list[str], needle: str) -> None:
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 40, 3))
+    out = tmp_path / "plan.csv"
+    n = [] if "-n" in args else ["-n", "5"]
+    r = run([cli, "plan"] + n + ["--candidates", str(cand), "-o", str(out)] + args)
+    assert r.returncode == 2, r.stderr
+    assert needle in r.stderr
+    assert not out.exists()
+
+
+def test_malformed_candidates_exit_2(tmp_path: Path, cli: str) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x_mm,y_mm,z_mm,alpha_deg,beta_deg\n0,550,500,0,0\n0,550,oops,0,0\n")
+    r = run([cli, "plan", "-n", "1", "--candidates", str(bad), "-o", str(tmp_path / "p.csv")])
+    assert r.returncode == 2 and "bad.csv" in r.stderr, r.stderr
+    with pytest.raises(pdcal.PdcalError, match="larger than the number of candidates"):
+        planning.plan(5, candidates=np.zeros((3, 5)) + pdcal.Mechanism().home(), show_progress=False)
+
+
+def test_random_baseline_is_seeded_and_the_same_in_both_clis(tmp_path: Path) -> None:
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 500, 2))
+    texts = []
+    for name in ("pdcal", "pdcal_cpp"):
+        out = tmp_path / f"r_{name}.csv"
+        r = run([cli_path(name), "plan", "-n", "30", "--method", "random", "--seed", "3", "--candidates", str(cand),
+                 "-o", str(out)])
+        assert r.returncode == 0, r.stderr
+        texts.append(out.read_text())
+    assert texts[0] == texts[1]
+    js = json.loads((tmp_path / "r_pdcal.json").read_text())
+    assert js["method"] == "Random" and js["history"] == []
+    p = planning.plan(30, candidates=cand, show_progress=False)
+    assert p.value * 2.5 < js["value"]
+    other = planning.plan(30, method="random", seed=4, candidates=cand, show_progress=False)
+    assert sorted(other.selected) != sorted(js["selected"])
+    with pytest.raises(pdcal.PdcalError, match="random"):
+        _core.plan_configurations(np.zeros((60, 3)), 2, "OT", "random")
+
+
+def test_study_comparison_averages_the_runs_per_arm(tmp_path: Path) -> None:
+    head = "run,seed,noise,method,compensation,set,after_mean_position_mm,after_mean_orientation_deg," \
+           "after_max_position_mm,after_max_orientation_deg\n"
+    for arm, vals in (("a", (0.01, 0.03)), ("b", (0.02, 0.02))):
+        d = tmp_path / arm
+        d.mkdir()
+        lines = [head]
+        for i, v in enumerate(vals):
+            lines.append(f"{i},{i + 1},point,linear,model,verify,{v},{2 * v},{3 * v},{4 * v}\n")
+            lines.append(f"{i},{i + 1},point,linear,model,identify,9,9,9,9\n")
+            lines.append(f"{i},{i + 1},point,linear,paper,verify,9,9,9,9\n")
+        (d / "study_runs.csv").write_text("".join(lines))
+    rows, md = planning.study_comparison({"planned": [tmp_path / "a"], "random": [tmp_path / "b"]})
+    assert [(r["arm"], r["runs"]) for r in rows] == [("planned", 2), ("random", 2)]
+    assert rows[0]["after_mean_position_mm"] == pytest.approx(0.02)
+    assert rows[0]["after_mean_position_mm_sd"] == pytest.approx(np.std([0.01, 0.03], ddof=1))
+    assert rows[1]["after_mean_orientation_deg"] == pytest.approx(0.04)
+    assert "| point | linear | 0.0200 ± 0.0141 mm / 0.0400 ± 0.0283 deg | 0.0200 ± 0.0000 mm" in md
+    with pytest.raises(pdcal.PdcalError):
+        planning.study_comparison({"x": [tmp_path / "nonexistent"]})
