@@ -9,7 +9,7 @@ def _demo(a: argparse.Namespace) -> int:
     from .demo import format_table, run_demo
 
     s = run_demo(a.out, seed=a.seed, n=a.n, n_verify=a.n_verify, noise=a.noise,
-                 candidates=a.candidates if a.candidates > 0 else None, threads=a.threads)
+                 candidates=a.candidates if a.candidates > 0 else None, index=a.index, threads=a.threads)
     sys.stdout.write(format_table(s["rows"]))
     sys.stdout.write(f"\nreport: {s['report']}  ({s['seconds']:.0f} s)\n")
     return 0
@@ -33,6 +33,8 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--noise", default="point", choices=["none", "pose", "point"], help="measurement noise model")
     p.add_argument("--candidates", type=int, default=0,
                    help="plan over this many random grid configurations (0: the whole 304,920 grid)")
+    p.add_argument("--index", default="O1", choices=["OT", "O1", "O2", "O3", "O4", "O5"],
+                   help="observability index of the planning (default O1; OT is the paper's)")
     p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
     p.set_defaults(handler=_demo)
 

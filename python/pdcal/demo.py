@@ -1,6 +1,7 @@
 """`pdcal demo`: the whole campaign on the embedded reference mechanism, simulated.
 
-Plan 30 configurations (SFFS, the paper's O_T, over the 304,920-configuration grid), simulate
+Plan 30 configurations (SFFS over the 304,920-configuration grid; index O1 by default, which
+identifies better than the paper's O_T in mm and rad, see docs/planning.md), simulate
 their measurement on a machine with random errors (seeded) seen by a laser tracker, identify
 (the paper's one-step linear method, iterated linear, and the bundle adjustment), compensate
 the targets, command them on the simulated machine and measure again; print the errors
@@ -44,7 +45,7 @@ def _write(path: Path, text: str) -> None:
 
 
 def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify: int = 20,
-             noise: str = "point", candidates: Optional[int] = None, threads: int = 0,
+             noise: str = "point", candidates: Optional[int] = None, index: str = "O1", threads: int = 0,
              mechanism: Optional[Mechanism] = None) -> dict[str, Any]:
     """Runs the demo; returns the table rows and the paths written. `candidates` limits the
     planning to that many seeded grid configurations (None: the whole grid)."""
@@ -53,12 +54,12 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     outdir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
 
-    _log("[1/5] planning the campaign (SFFS, O_T) ...")
+    _log(f"[1/5] planning the campaign (SFFS, index {index}) ...")
     cand = None if candidates is None else random_configurations(candidates, seed + 1000, mech)
-    p = plan(n, index="OT", method="sffs", candidates=cand, mechanism=mech, threads=threads)
+    p = plan(n, index=index, method="sffs", candidates=cand, mechanism=mech, threads=threads)
     _write(outdir / "plan.csv", p.csv)
     _write(outdir / "plan.json", p.json)
-    _log(f"      {len(p.poses)} configurations of {p.n_candidates}, O_T = {p.value_unscaled:.4g} "
+    _log(f"      {len(p.poses)} configurations of {p.n_candidates}, {index} = {p.value_unscaled:.4g} "
          f"({time.perf_counter() - t0:.1f} s)")
 
     _log(f"[2/5] simulating the measurements ({noise} noise, 3 repeats, seed {seed}) ...")
