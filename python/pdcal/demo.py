@@ -93,6 +93,7 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     inputs = ReportInputs(calibration=cal, title="pdcal demo: a simulated calibration campaign on the reference mechanism")
     inputs.truth_errors = np.asarray(errors)
     inputs.compensated = PoseErrors.from_dict(best["after_model"])
+    inputs.compensated_before = before
     inputs.plan_history = p.history
     inputs.plan_index = p.index
     inputs.plan_poses = p.poses

@@ -47,6 +47,7 @@ class ReportInputs:
     title: str = "pdcal calibration report"
     truth_errors: Optional[np.ndarray] = None  # (44,) engine units
     compensated: Optional[PoseErrors] = None  # errors measured after compensation
+    compensated_before: Optional[PoseErrors] = None  # the same configurations before (nominal commands)
     singular_values: Optional[np.ndarray] = None
     singular_tolerance: Optional[float] = None
     identifiable_names: Optional[list[str]] = None
@@ -60,19 +61,24 @@ class ReportInputs:
 
 # ---- plots ----------------------------------------------------------------------------------
 def plot_errors_per_configuration(before: PoseErrors, after: PoseErrors, path: PathLike,
-                                  title: str = "Errors per configuration", after_label: str = "after") -> str:
-    """Position and orientation errors per configuration, before and after (paper Figs. 17, 18, 21)."""
+                                  title: str = "Errors per configuration", after_label: str = "after",
+                                  alpha_beta: bool = False) -> str:
+    """Position and orientation errors per configuration, before and after (paper Figs. 17, 18, 21);
+    with alpha_beta, a third panel over the commanded angles alone (gamma is not commanded)."""
     plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    panels = [("position_mm", "position |dp| (mm)"), ("orientation_deg", "orientation |dOmega| (deg)")]
+    if alpha_beta:
+        panels.append(("alpha_beta_deg", "alpha, beta alone (deg)"))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 3.3 * len(panels)), sharex=True)
     n = len(before.position_mm)
     x = np.arange(1, n + 1)
     w = 0.4
-    for ax, key, unit in ((axes[0], "position_mm", "mm"), (axes[1], "orientation_deg", "deg")):
+    for ax, (key, label) in zip(axes, panels):
         b = getattr(before, key)
         a = getattr(after, key)
         ax.bar(x - w / 2, b, w, label="before", color="#c44e52")
         ax.bar(x + w / 2, a, w, label=after_label, color="#4c72b0")
-        ax.set_ylabel(("position |dp| (" if key == "position_mm" else "orientation |dOmega| (") + unit + ")")
+        ax.set_ylabel(label)
         ax.set_yscale("log")
         ax.grid(True, axis="y", alpha=0.3)
         # identify / verify boundary
@@ -84,10 +90,10 @@ def plot_errors_per_configuration(before: PoseErrors, after: PoseErrors, path: P
     sets = list(before.set)
     if "verify" in sets and "identify" in sets:
         k = sets.index("verify")
-        axes[1].text(k / 2, 1.02, "identification set", transform=axes[1].get_xaxis_transform(), ha="center")
-        axes[1].text(k + (n - k) / 2, 1.02, "verification set", transform=axes[1].get_xaxis_transform(),
+        axes[0].text(k / 2, 1.02, "identification set", transform=axes[0].get_xaxis_transform(), ha="center")
+        axes[0].text(k + (n - k) / 2, 1.02, "verification set", transform=axes[0].get_xaxis_transform(),
                      ha="center")
-    axes[1].set_xlabel("configuration")
+    axes[-1].set_xlabel("configuration")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -238,7 +244,7 @@ def _stats(e: PoseErrors, set_name: str) -> tuple[float, float, float, float]:
 def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> list[list[str]]:
     """Rows: what, set, mean |dp| mm, max |dp| mm, mean |dOmega| deg, mean alpha/beta deg."""
     rows = []
-    stages = [("before calibration", cal.before), ("model residual after identification", cal.after)]
+    stages = [("measured vs target (registered frame)", cal.before), ("model residual after identification", cal.after)]
     if compensated is not None:
         stages.append(("after compensation (measured)", compensated))
     for label, e in stages:
@@ -289,8 +295,10 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
                                                "model residual"),
                  "Errors per configuration: before calibration and residual of the identified model (Figs. 17, 18)"))
     if inp.compensated is not None:
-        figs.append((plot_errors_per_configuration(cal.before, inp.compensated, out / "errors_compensated.png",
-                                                   "Pose errors before and after compensation", "after compensation"),
+        cb = inp.compensated_before if inp.compensated_before is not None else cal.before
+        figs.append((plot_errors_per_configuration(cb, inp.compensated, out / "errors_compensated.png",
+                                                   "Pose errors before and after compensation", "after compensation",
+                                                   alpha_beta=True),
                      "Errors per configuration before and after compensation, measured on the machine (Fig. 21)"))
     figs.append((plot_identified_errors(cal, out / "identified_errors.png", inp.truth_errors),
                  "Identified errors with their 2-sigma uncertainty" + (" against the truth" if inp.truth_errors is not None else "")))
