@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 from typing import Mapping, Optional, Union
 
 import numpy as np
@@ -41,5 +42,3 @@ def random_errors(seed: int, length_mm: float = 0.2, angle_deg: float = 0.02) ->
     """Errors drawn uniformly as the paper draws them (seeded, platform independent)."""
     return np.asarray(_core.random_errors(seed, length_mm, angle_deg))
 
-
-import os  # noqa: E402  (used in annotations)
