@@ -19,7 +19,7 @@ def _report(a: argparse.Namespace) -> int:
     from .report import build_report
 
     p = build_report(a.calibration, a.out, truth=a.truth or None, measurements=a.measurements or None,
-                     plan_summary=a.plan or None, title=a.title)
+                     plan=a.plan or None, title=a.title)
     sys.stdout.write(f"report: {p}\n")
     return 0
 
@@ -43,6 +43,6 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("-o", "--out", required=True, help="report folder")
     p.add_argument("--measurements", default="", help="the measurement CSV (adds the singular-value spectrum)")
     p.add_argument("--truth", default="", help="a truth JSON (simulations: identified errors against the truth)")
-    p.add_argument("--plan", default="", help="a plan JSON from pdcal plan (adds the planning curve)")
+    p.add_argument("--plan", default="", help="the PLAN.csv of pdcal plan, its JSON next to it (adds the planning plots)")
     p.add_argument("--title", default="pdcal calibration report")
     p.set_defaults(handler=_report)

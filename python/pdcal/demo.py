@@ -94,9 +94,7 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     inputs.truth_errors = np.asarray(errors)
     inputs.compensated = PoseErrors.from_dict(best["after_model"])
     inputs.compensated_before = before
-    inputs.plan_history = p.history
-    inputs.plan_index = p.index
-    inputs.plan_poses = p.poses
+    inputs.plan = p
     inputs.extra_tables.append((
         "Mean errors before and after calibration (measured on the machine after compensation)",
         ["stage", "set", "|dp| mm", "|dOmega| deg", "alpha/beta deg"],

@@ -10,6 +10,8 @@ orientations (Fig. 15).
 """
 from __future__ import annotations
 
+import json
+
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -354,3 +356,35 @@ def plot_plan(p: Plan, out_dir: PathLike, mechanism: Optional[Mechanism] = None)
 
 __all__ = ["INDICES", "METHODS", "SCALINGS", "Plan", "plan", "plot_configurations", "plot_history", "plot_plan",
            "run_command", "stacked_jacobian", "study_comparison"]
+
+
+def load_plan(csv_path: PathLike, json_path: Optional[PathLike] = None) -> Plan:
+    """A plan written by ``pdcal plan`` (PLAN.csv and its summary JSON, default next to it)."""
+    csv_path = Path(csv_path)
+    json_path = Path(json_path) if json_path is not None else csv_path.with_suffix(".json")
+    try:
+        d = json.loads(json_path.read_text())
+    except (OSError, ValueError) as e:
+        raise _core.PdcalError(f"{json_path}: cannot read the plan summary: {e}") from None
+    for key in ("index", "value", "method", "history", "selected", "run_order", "n_candidates"):
+        if key not in d:
+            raise _core.PdcalError(f"{json_path}: missing key '{key}' (not a plan summary of pdcal plan)")
+    from .campaign import read_targets
+
+    poses = read_targets(csv_path)
+    sc = d.get("scaling", {})
+    return Plan(index=str(d["index"]), value=float(d["value"]), value_unscaled=float(d.get("value_unscaled", d["value"])),
+                rank=int(d.get("rank", 0)), method=str(d["method"]), model=str(d.get("model", "paper")),
+                jacobian=str(d.get("jacobian", "")), scaling=str(sc.get("kind", "none")),
+                column_keys=list(sc.get("column_scales", {}).keys()),
+                column_scales=np.asarray(list(sc.get("column_scales", {}).values()), dtype=float),
+                redundant=list(d.get("redundant", [])), candidates=str(d.get("candidates", "")),
+                n_candidates=int(d["n_candidates"]), selected=np.asarray(d["selected"], dtype=int),
+                run_order=np.asarray(d["run_order"], dtype=int),
+                candidate=np.asarray(d["selected"], dtype=int)[np.asarray(d["run_order"], dtype=int)],
+                poses=poses, gamma=np.zeros(len(poses)), q=np.zeros((len(poses), 5)),
+                history=[dict(h) for h in d["history"]], exact_evaluations=int(d.get("exact_evaluations", 0)),
+                pruned=int(d.get("pruned", 0)), travel_run_order_mm=float(d.get("travel_run_order_mm", 0)),
+                travel_selection_order_mm=float(d.get("travel_selection_order_mm", 0)),
+                timings={k: float(v) for k, v in dict(d.get("timings", {})).items()}, csv=csv_path.read_text(),
+                json=json_path.read_text(), text="")

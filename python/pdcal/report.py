@@ -19,6 +19,7 @@ import numpy as np
 
 from .identification import Calibration, PoseErrors, load_calibration
 from .mechanism import ERROR_NAMES, _IS_ANGLE
+from .planning import Plan, load_plan, plot_configurations, plot_history
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -51,10 +52,7 @@ class ReportInputs:
     singular_values: Optional[np.ndarray] = None
     singular_tolerance: Optional[float] = None
     identifiable_names: Optional[list[str]] = None
-    plan_history: Optional[list[dict[str, Any]]] = None  # per cycle: cycle, set_size, index_after_add, ...
-    plan_index: str = "OT"
-    plan_poses: Optional[np.ndarray] = None  # (n, 5) chosen configurations (mm, rad)
-    candidates_box: Optional[np.ndarray] = None  # (2, 3) workspace box corners
+    plan: Optional[Plan] = None  # the measurement plan (pdcal plan)
     notes: list[str] = field(default_factory=list)
     extra_tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
 
@@ -186,41 +184,6 @@ def plot_spectrum(sv: np.ndarray, tol: Optional[float], path: PathLike) -> str:
     return str(path)
 
 
-def plot_plan(history: Sequence[dict[str, Any]], index: str, poses: Optional[np.ndarray], path: PathLike) -> str:
-    """The index per cycle (paper Fig. 14) and the chosen configurations (Fig. 15)."""
-    plt = _pyplot()
-    fig = plt.figure(figsize=(12, 3.8))
-    ax = fig.add_subplot(1, 3, 1)
-    cyc = [h["cycle"] for h in history]
-    ax.semilogy(cyc, [h["index_after_add"] for h in history], "o-", ms=3, label=f"{index}(Q_k) after add")
-    dels = [(h["cycle"], h["index_best_delete"]) for h in history
-            if h.get("index_best_delete") is not None and np.isfinite(h["index_best_delete"])]
-    if dels:
-        ax.semilogy(*zip(*dels), "s", ms=3, label=f"{index}(Q_k \\ X-)")
-    ax.set_xlabel("cycle")
-    ax.set_ylabel(index)
-    ax.legend(fontsize=7)
-    ax.grid(True, alpha=0.3)
-    ax.set_title("Planning")
-    if poses is not None and len(poses):
-        ax3 = fig.add_subplot(1, 3, 2, projection="3d")
-        ax3.scatter(poses[:, 0], poses[:, 1], poses[:, 2], c="#4c72b0", s=12)
-        ax3.set_xlabel("x (mm)")
-        ax3.set_ylabel("y (mm)")
-        ax3.set_zlabel("z (mm)")
-        ax3.set_title("chosen positions")
-        ax2 = fig.add_subplot(1, 3, 3)
-        ax2.scatter(np.degrees(poses[:, 3]), np.degrees(poses[:, 4]), c="#4c72b0", s=14)
-        ax2.set_xlabel("alpha (deg)")
-        ax2.set_ylabel("beta (deg)")
-        ax2.set_title("chosen orientations")
-        ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
-
-
 # ---- HTML -------------------------------------------------------------------------------------
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     h = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
@@ -257,7 +220,7 @@ def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> 
 
 def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *,
                  inputs: Optional[ReportInputs] = None, truth: Optional[PathLike] = None,
-                 measurements: Optional[PathLike] = None, plan_summary: Optional[PathLike] = None,
+                 measurements: Optional[PathLike] = None, plan: Optional[PathLike] = None,
                  title: str = "pdcal calibration report") -> Path:
     """Writes out_dir/report.html (self-contained) and the PNGs; returns the HTML path."""
     cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
@@ -278,14 +241,8 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
         inp.singular_values = np.asarray(res.singular_values)
         inp.singular_tolerance = float(res.tolerance)
         inp.identifiable_names = list(res.identifiable)
-    if plan_summary is not None and inp.plan_history is None:
-        ps = json.loads(Path(plan_summary).read_text())
-        inp.plan_history = list(ps.get("cycles", []))
-        inp.plan_index = str(ps.get("index", "OT"))
-        if "poses" in ps:
-            p = np.asarray(ps["poses"], dtype=float)
-            p[:, 3:5] = np.radians(p[:, 3:5])
-            inp.plan_poses = p
+    if plan is not None and inp.plan is None:
+        inp.plan = load_plan(plan)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -309,9 +266,11 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
     if inp.singular_values is not None:
         figs.append((plot_spectrum(inp.singular_values, inp.singular_tolerance, out / "singular_values.png"),
                      "Singular-value spectrum of the identification matrix at the identification configurations"))
-    if inp.plan_history:
-        figs.append((plot_plan(inp.plan_history, inp.plan_index, inp.plan_poses, out / "plan.png"),
-                     "Measurement planning: index per cycle and the chosen configurations (Figs. 14, 15)"))
+    if inp.plan is not None:
+        figs.append((plot_history(inp.plan, out / "plan_history.png"),
+                     "Measurement planning: the index per cycle (Fig. 14)"))
+        figs.append((plot_configurations(inp.plan, out / "plan_configurations.png"),
+                     "The chosen configurations, numbered in run order (Fig. 15)"))
 
     scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
     err_rows = []

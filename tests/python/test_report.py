@@ -74,8 +74,22 @@ def test_demo_small(tmp_path: Path) -> None:
     assert before[0] > 0.1  # mm: the machine is off before calibration
     assert after[0] < 0.03 and after[2] < 0.02  # mm, deg (alpha/beta)
     assert after[0] < before[0] / 10
-    for f in ("plan.csv", "measurements.csv", "truth.json", "calibration.json", "report.html", "plan.png"):
+    for f in ("plan.csv", "measurements.csv", "truth.json", "calibration.json", "report.html", "plan_history.png"):
         assert (tmp_path / "demo" / f).exists(), f
     # deterministic for a seed
     s2 = run_demo(tmp_path / "demo2", candidates=2000, seed=3)
     assert s2["rows"] == s["rows"]
+
+
+def test_report_cli_with_plan(tmp_path: Path) -> None:
+    run_demo(tmp_path / "demo", candidates=1000, seed=5)
+    d = tmp_path / "demo"
+    r = run([cli_path("pdcal"), "report", str(d / "calibration.json"), "--plan", str(d / "plan.csv"),
+             "--measurements", str(d / "measurements.csv"), "--truth", str(d / "truth.json"), "-o", str(tmp_path / "r")])
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "r" / "plan_configurations.png").stat().st_size > 10000
+    assert "Fig. 14" in (tmp_path / "r" / "report.html").read_text()
+    (d / "plan.json").write_text("{}")
+    r = run([cli_path("pdcal"), "report", str(d / "calibration.json"), "--plan", str(d / "plan.csv"), "-o",
+             str(tmp_path / "r3")])
+    assert r.returncode == 2 and "missing key 'index'" in r.stderr
