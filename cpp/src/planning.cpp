@@ -42,12 +42,14 @@ constexpr double kBoundSlack = 1e-8;
 // not depend on the thread count).
 constexpr int kBatch = 64;
 // Candidates per GEMM sub-chunk in the bound pass.
-constexpr int kChunk = 512;
+constexpr int kChunk = 128;
 // Rayleigh-Ritz subspaces of the full-rank bound pass: this many smallest and largest
 // eigenvectors of M, and the inverse-iteration steps for the smallest Ritz vector.
 constexpr int kRitzLow = 12;
 constexpr int kRitzHigh = 2;
 constexpr int kInverseSteps = 6;
+// Inverse-iteration steps on the full updated matrix in the screen before an exact evaluation.
+constexpr int kScreenSteps = 3;
 
 using BlockMap = Eigen::Map<const MatrixXdR, 0, Eigen::OuterStride<>>;
 
@@ -229,14 +231,39 @@ struct PlanningInternals {
   // Exact singular values (descending) from the compressed update.
   static Eigen::VectorXd exact(const Eigen::MatrixXd& Bt, const Eigen::VectorXd& lt) {
     const Eigen::Index d = lt.size();
-    Eigen::VectorXd sv(d);
-    if (d == 0) return sv;
+    if (d == 0) return Eigen::VectorXd(d);
     Eigen::MatrixXd C = Bt.transpose() * Bt;
     C.diagonal() += lt;
+    return exact_from(C);
+  }
+
+  // Exact singular values (descending) from C = diag(lt) + Bt^T Bt.
+  static Eigen::VectorXd exact_from(const Eigen::MatrixXd& C) {
+    const Eigen::Index d = C.rows();
+    Eigen::VectorXd sv(d);
+    if (d == 0) return sv;
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C, Eigen::EigenvaluesOnly);
     const Eigen::VectorXd& ev = es.eigenvalues();  // ascending
     for (Eigen::Index j = 0; j < d; ++j) sv(j) = std::sqrt(std::max(ev(d - 1 - j), 0.0));
     return sv;
+  }
+
+  // Full rank only: the exact singular values with candidate c, unless `screen` (given
+  // C = diag(lambda) + B^T B and B = J V) shows that it cannot beat the best; then false.
+  // The exact values are computed exactly as singular_values_with() computes them.
+  template <class Screen>
+  static bool screened_singular_values_with(const IncrementalScorer& s, int c, const Screen& screen,
+                                            Eigen::VectorXd& sv) {
+    const BlocksView v = view(s);
+    const Eigen::MatrixXd B = v.block(c) * s.V_;
+    Eigen::MatrixXd Bt;
+    Eigen::VectorXd lt;
+    compress(s, B, Bt, lt);
+    Eigen::MatrixXd C = Bt.transpose() * Bt;
+    C.diagonal() += lt;
+    if (!screen(C, B)) return false;
+    sv = exact_from(C);
+    return true;
   }
 
   static Eigen::VectorXd singular_values_with(const IncrementalScorer& s, int c) {
@@ -372,6 +399,92 @@ double ritz_min_bound(const Y& Yl, const Eigen::VectorXd& lambda_low) {
   return std::min(dmin, x.dot(A * x));
 }
 
+// The same bound for the fixed subspace size P (plain arrays, no dynamic sizes): the
+// projected matrix A = diag(lambda_low) + Yl^T Yl, its Cholesky factor, kInverseSteps
+// steps of inverse iteration from e_j0 (j0 the first smallest diagonal entry), and the
+// Rayleigh quotient x^T A x = sum lambda_low_j x_j^2 + |Yl x|^2.
+template <int P, class Y>
+double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
+  double y[6][P];
+  for (int j = 0; j < P; ++j)
+    for (int i = 0; i < 6; ++i) y[i][j] = Yl(i, j);
+  double A[P][P];
+  int j0 = 0;
+  double dmin = kInf;
+  for (int i = 0; i < P; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      double t = 0.0;
+      for (int q = 0; q < 6; ++q) t += y[q][i] * y[q][j];
+      A[i][j] = t;
+    }
+    A[i][i] += lambda_low(i);
+    if (A[i][i] < dmin) {
+      dmin = A[i][i];
+      j0 = i;
+    }
+  }
+  // Cholesky A = L L^T (lower triangles only).
+  double L[P][P];
+  for (int j = 0; j < P; ++j) {
+    double d = A[j][j];
+    for (int q = 0; q < j; ++q) d -= L[j][q] * L[j][q];
+    if (!(d > 0.0)) return dmin;
+    const double ljj = std::sqrt(d);
+    L[j][j] = ljj;
+    const double inv = 1.0 / ljj;
+    for (int i = j + 1; i < P; ++i) {
+      double t = A[i][j];
+      for (int q = 0; q < j; ++q) t -= L[i][q] * L[j][q];
+      L[i][j] = t * inv;
+    }
+  }
+  // L^-1, so that each inverse-iteration step is two triangular matrix-vector products
+  // (independent accumulations instead of dependent substitutions).
+  double Li[P][P];  // L^-1, lower
+  for (int i = 0; i < P; ++i) {
+    double acc[P];
+    for (int j = 0; j < P; ++j) acc[j] = 0.0;
+    for (int q = 0; q < i; ++q) {
+      const double l = L[i][q];
+      for (int j = 0; j < P; ++j) acc[j] += l * Li[q][j];  // Li[q][j > q] = 0: fixed trip count
+    }
+    const double d = 1.0 / L[i][i];
+    for (int j = 0; j < i; ++j) Li[i][j] = -d * acc[j];
+    Li[i][i] = d;
+    for (int j = i + 1; j < P; ++j) Li[i][j] = 0.0;
+  }
+  // x <- A^-1 x = L^-T (L^-1 x): two triangular matrix-vector products per step.
+  double x[P];
+  for (int i = 0; i < P; ++i) x[i] = 0.0;
+  x[j0] = 1.0;
+  for (int step = 0; step < kInverseSteps; ++step) {
+    double z[P];
+    for (int i = 0; i < P; ++i) {
+      double t = 0.0;
+      for (int j = 0; j < P; ++j) t += Li[i][j] * x[j];
+      z[i] = t;
+    }
+    for (int j = 0; j < P; ++j) x[j] = 0.0;
+    for (int i = 0; i < P; ++i) {
+      const double zi = z[i];
+      for (int j = 0; j < P; ++j) x[j] += Li[i][j] * zi;
+    }
+    double nn = 0.0;
+    for (int i = 0; i < P; ++i) nn += x[i] * x[i];
+    if (!(nn > 0.0) || !std::isfinite(nn)) return dmin;
+    const double sc = 1.0 / std::sqrt(nn);
+    for (int i = 0; i < P; ++i) x[i] *= sc;
+  }
+  double rq = 0.0;
+  for (int i = 0; i < P; ++i) rq += lambda_low(i) * x[i] * x[i];
+  for (int q = 0; q < 6; ++q) {
+    double t = 0.0;
+    for (int i = 0; i < P; ++i) t += y[q][i] * x[i];
+    rq += t * t;
+  }
+  return std::isfinite(rq) ? std::min(dmin, rq) : dmin;
+}
+
 // The best candidate c (not excluded) for set + c, strictly better than *incumbent when
 // given; ties go to the lowest index. Exact for the winner; others pruned by bounds.
 //
@@ -386,7 +499,11 @@ double ritz_min_bound(const Y& Yl, const Eigen::VectorXd& lambda_low) {
 //     directions come from the eigenvalues g of the 6 x 6 Gram B0 B0^T (the squared
 //     singular values of B0), inflated by their rounding so that they stay optimistic;
 //     the rank bound counts every g not clearly below the rank threshold.
-// Then exact evaluation in order of the bound until the bound cannot beat the best.
+// Then exact evaluation in order of the bound until the bound cannot beat the best. In the
+// full-rank OT/O2/O3/O4 case each exact evaluation is screened first: with C formed, a
+// Rayleigh bound on the full C (kScreenSteps inverse-iteration steps with its Cholesky
+// factor) against the best known when the batch started skips the eigensolver for
+// candidates that cannot beat it; the exact values themselves are computed unchanged.
 AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& excluded,
                          ObservabilityIndex index, const SetScore* incumbent, int threads) {
   using PI = PlanningInternals;
@@ -439,7 +556,9 @@ AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& e
         if (probe) {
           eb.count = k;
           eb.lmax_lb = ritz_max(Yc.leftCols(high), lambda);
-          eb.lmin_ub = std::min(interlace, ritz_min_bound(Yc.rightCols(low), lambda_low));
+          const double rb = low == kRitzLow ? ritz_min_bound_fixed<kRitzLow>(Yc.rightCols(low), lambda_low)
+                                            : ritz_min_bound(Yc.rightCols(low), lambda_low);
+          eb.lmin_ub = std::min(interlace, rb);
         } else if (full_rank) {
           diag.head(k) = lambda + Yc.colwise().squaredNorm().transpose();
           eb = bounds_from_diagonal(diag.head(k));
@@ -496,12 +615,45 @@ AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& e
   if (first < 0) return out;
 
   std::vector<SetScore> scores(kBatch);
+  // Before an exact evaluation in the probe case: a Rayleigh bound on the full C (a few
+  // steps of inverse iteration with its Cholesky factor, from the smallest direction of M),
+  // against the best known when the batch started (so independent of the thread count).
+  std::vector<char> done(kBatch, 1);
   auto evaluate = [&](const std::vector<int>& batch) {
+    const SetScore best0 = best;
+    const bool have_best0 = have_best;
+    auto screen = [&](const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) {
+      if (!have_best0) return true;
+      Eigen::LLT<Eigen::MatrixXd> llt(C);
+      if (llt.info() != Eigen::Success) return true;
+      EigenBounds eb;
+      eb.count = k;
+      eb.lmax_lb = std::max(ritz_max(B.leftCols(high), lambda), C.diagonal().maxCoeff());
+      Eigen::VectorXd x = Eigen::VectorXd::Unit(k, k - 1);
+      for (int step = 0; step < kScreenSteps; ++step) {
+        x = llt.solve(x);
+        const double nx = x.norm();
+        if (!(nx > 0.0) || !std::isfinite(nx)) return true;
+        x /= nx;
+      }
+      const double rq = x.dot(C * x);
+      if (!std::isfinite(rq)) return true;
+      eb.lmin_ub = std::min({interlace, C.diagonal().minCoeff(), rq});
+      return can_beat(k, optimistic_index(index, eb), best0, have_best0, index);
+    };
     parallel_for(batch.size(), threads, [&](std::size_t i) {
-      scores[i] = score_from_singular_values(PI::singular_values_with(sc, batch[i]), index, PI::tol(sc));
+      if (probe) {
+        Eigen::VectorXd sv;
+        done[i] = PI::screened_singular_values_with(sc, batch[i], screen, sv);
+        if (done[i]) scores[i] = score_from_singular_values(sv, index, PI::tol(sc));
+      } else {
+        done[i] = 1;
+        scores[i] = score_from_singular_values(PI::singular_values_with(sc, batch[i]), index, PI::tol(sc));
+      }
     });
-    out.exact += static_cast<long long>(batch.size());
     for (std::size_t i = 0; i < batch.size(); ++i) {
+      if (!done[i]) continue;
+      ++out.exact;
       const int c = batch[i];
       const SetScore& s = scores[i];
       const bool take = out.candidate < 0 ? (!have_best || better(s, best, index))
