@@ -12,31 +12,18 @@
 #include "pdcal/commands_plan.hpp"
 #include "pdcal/errormodel.hpp"
 #include "pdcal/table.hpp"
+#include "test_util.hpp"
 
 using namespace pdcal;
 
 namespace {
 
 std::string tmp_dir() {
-  static const std::string d = [] {
-    std::string p = std::string(PDCAL_BINARY_DIR) + "/test_tmp_plan_command";
-    std::string cmd = "mkdir -p '" + p + "'";
-    if (std::system(cmd.c_str()) != 0) throw std::runtime_error("mkdir failed");
-    return p;
-  }();
+  static const std::string d = pdcal_test::scratch_dir("plan_command");
   return d;
 }
-void write(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary);
-  f << text;
-}
-int run_cli(const std::string& args, std::string* err) {
-  const std::string ef = tmp_dir() + "/stderr.txt";
-  const std::string cmd = std::string("'") + PDCAL_CLI + "' " + args + " > /dev/null 2> '" + ef + "'";
-  int rc = std::system(cmd.c_str());
-  if (err) *err = read_file(ef);
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+void write(const std::string& path, const std::string& text) { pdcal_test::write_text(path, text); }
+int run_cli(const std::string& args, std::string* err) { return pdcal_test::run_cli(tmp_dir(), args, err); }
 
 // A candidates CSV of n seeded grid configurations.
 std::string candidates_file(int n, unsigned seed) {
