@@ -14,7 +14,6 @@ using pdcal_py::to_errors;
 
 namespace {
 
-
 py::dict summary_dict(const WorkspaceSummary& s) {
   py::dict d;
   d["n"] = s.n;

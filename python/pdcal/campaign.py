@@ -19,15 +19,19 @@ from tqdm import tqdm
 
 from . import _core, progress
 from .identification import PoseErrors
+from .paper import PAPER
 from .mechanism import Mechanism
 
 PathLike = Union[str, "os.PathLike[str]"]
 
 #: The paper's Section 5.1 numbers (mean over the configurations).
 PAPER_FIGURES = {
-    "noise_free_before": {"position_mm": 0.515, "orientation_deg": 0.249},
-    "noise_free_after": {"position_mm": 0.004, "orientation_deg": 0.001},
-    "noisy_after": {"position_mm": 0.015, "orientation_deg": 0.019},
+    "noise_free_before": {"position_mm": PAPER["simulation, noise-free"]["before"][0],
+                          "orientation_deg": PAPER["simulation, noise-free"]["before"][1]},
+    "noise_free_after": {"position_mm": PAPER["simulation, noise-free"]["after"][0],
+                         "orientation_deg": PAPER["simulation, noise-free"]["after"][1]},
+    "noisy_after": {"position_mm": PAPER["simulation, with noise"]["after"][0],
+                    "orientation_deg": PAPER["simulation, with noise"]["after"][1]},
 }
 
 METHODS = ("paper-linear", "linear", "bundle")

@@ -116,7 +116,7 @@ def format_table(rows: list[list[Any]]) -> str:
     for r in rows:
         lines.append(f"{r[0]:44s} {r[1]:8s} {r[2]:9.4f} {r[3]:13.4f} {r[4]:15.5f}")
     lines.append("")
-    lines.append("the paper (mean position mm / orientation deg): simulation 0.515 / 0.249 before, "
-                 "0.004 / 0.001 after without noise, 0.015 / 0.019 after with noise;")
-    lines.append("experiment 2.778 / 1.115 before, 0.263 / 0.176 after")
+    lines.append("the paper (mean position mm / orientation deg): "
+                 + "; ".join(f"{case}: " + ", ".join(f"{k} {v[0]} / {v[1]}" for k, v in figs.items())
+                             for case, figs in PAPER_FIGURES.items()))
     return "\n".join(lines) + "\n"

@@ -19,16 +19,10 @@ import numpy as np
 
 from .identification import Calibration, PoseErrors, load_calibration
 from .mechanism import ERROR_NAMES, _IS_ANGLE
+from .paper import PAPER as PAPER_FIGURES
 from .planning import Plan, load_plan, plot_configurations, plot_history
 
 PathLike = Union[str, "os.PathLike[str]"]
-
-#: The paper's figures (Section 5) the report sets beside pdcal's.
-PAPER_FIGURES = {
-    "simulation, noise-free": {"before": (0.515, 0.249), "after": (0.004, 0.001)},
-    "simulation, with noise": {"after": (0.015, 0.019)},
-    "experiment": {"before": (2.778, 1.115), "after": (0.263, 0.176)},
-}
 
 
 def _pyplot() -> Any:
