@@ -1,9 +1,12 @@
 cmake_minimum_required(VERSION 3.18)
+# The version lives in pyproject.toml only; scikit-build-core passes it, a plain CMake build reads it.
 if(DEFINED SKBUILD_PROJECT_VERSION)
-  project(pdcal VERSION ${SKBUILD_PROJECT_VERSION} LANGUAGES CXX)
+  set(PDCAL_VERSION_STRING ${SKBUILD_PROJECT_VERSION})
 else()
-  project(pdcal VERSION 0.1.0 LANGUAGES CXX)
+  file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml _pdcal_version_line REGEX "^version = \"[0-9.]+\"")
+  string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" PDCAL_VERSION_STRING "${_pdcal_version_line}")
 endif()
+project(pdcal VERSION ${PDCAL_VERSION_STRING} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -32,38 +35,85 @@ find_package(CLI11 REQUIRED)
 
 set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 
-# ---- the engine: one static, position-independent library -------------------
-file(GLOB PDCAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/*.cpp)
-add_library(pdcal STATIC ${PDCAL_SOURCES})
+# ---- the engine: two static, position-independent libraries -------------------
+# pdcal_runtime (pdcal::runtime): what a controller links. Mechanism, kinematics, the paper's
+# error model, the calibration file and the compensator; Eigen and a JSON reader, no Ceres.
+set(PDCAL_RUNTIME_SOURCES
+  cpp/core/common.cpp
+  cpp/model/mechanism.cpp
+  cpp/model/kinematics.cpp
+  cpp/model/errormodel.cpp
+  cpp/calib/calibration.cpp
+  cpp/comp/compensation.cpp)
+# pdcal (pdcal::pdcal): everything else, on Ceres.
+set(PDCAL_SOURCES
+  cpp/core/table.cpp
+  cpp/model/errormodel_exact.cpp
+  cpp/model/validation.cpp
+  cpp/calib/identifiability.cpp
+  cpp/calib/measurement.cpp
+  cpp/calib/identification.cpp
+  cpp/calib/bundle.cpp
+  cpp/plan/planning.cpp
+  cpp/sim/simulation.cpp
+  cpp/sim/compensation_check.cpp
+  cpp/app/commands.cpp
+  cpp/app/commands_model.cpp
+  cpp/app/commands_campaign.cpp
+  cpp/app/commands_identify.cpp
+  cpp/app/commands_plan.cpp)
+
+function(pdcal_engine_library name)
+  add_library(${name} STATIC ${ARGN})
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(${name}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+  target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
+endfunction()
+
+pdcal_engine_library(pdcal_runtime ${PDCAL_RUNTIME_SOURCES})
+add_library(pdcal::runtime ALIAS pdcal_runtime)
+set_target_properties(pdcal_runtime PROPERTIES EXPORT_NAME runtime)
+target_compile_definitions(pdcal_runtime PRIVATE PDCAL_VERSION="${PROJECT_VERSION}")
+target_link_libraries(pdcal_runtime PUBLIC Eigen3::Eigen Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
+
+pdcal_engine_library(pdcal ${PDCAL_SOURCES})
 add_library(pdcal::pdcal ALIAS pdcal)
-set_target_properties(pdcal PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_include_directories(pdcal PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_compile_definitions(pdcal PUBLIC PDCAL_VERSION="${PROJECT_VERSION}")
-target_compile_options(pdcal PRIVATE ${PDCAL_WARNINGS})
-target_link_libraries(pdcal PUBLIC Eigen3::Eigen Ceres::ceres Threads::Threads nlohmann_json::nlohmann_json)
+target_compile_definitions(pdcal PRIVATE PDCAL_VERSION="${PROJECT_VERSION}")
+target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_json::nlohmann_json)
+
+# The engine's internal headers (cpp/core, cpp/app: CSV tables, threads, the file commands)
+# for the CLI, the bindings, the tests and the benchmarks; not installed.
+add_library(pdcal_internal INTERFACE)
+target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
 
 # ---- the compiled CLI --------------------------------------------------------
-file(GLOB PDCAL_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/cli/*.cpp)
-add_executable(pdcal_cpp ${PDCAL_CLI_SOURCES})
+add_executable(pdcal_cpp cpp/app/main.cpp)
 target_compile_options(pdcal_cpp PRIVATE ${PDCAL_WARNINGS})
-target_link_libraries(pdcal_cpp PRIVATE pdcal CLI11::CLI11)
+target_link_libraries(pdcal_cpp PRIVATE pdcal_internal CLI11::CLI11)
 
 # ---- the Python module -------------------------------------------------------
 if(PDCAL_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 3 CONFIG REQUIRED)
-  file(GLOB PDCAL_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cpp)
-  pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
+  pybind11_add_module(_core MODULE
+    bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
+    bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
+    bindings/bind_planning.cpp)
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
-  target_link_libraries(_core PRIVATE pdcal)
+  target_link_libraries(_core PRIVATE pdcal_internal)
   install(TARGETS _core DESTINATION pdcal)
   install(TARGETS pdcal_cpp DESTINATION ${SKBUILD_SCRIPTS_DIR})
 endif()
 
 # ---- install and export for find_package(pdcal) ------------------------------
 if(NOT DEFINED SKBUILD)
+  install(TARGETS pdcal_runtime EXPORT pdcalRuntimeTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT pdcalRuntimeTargets NAMESPACE pdcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal)
   install(TARGETS pdcal EXPORT pdcalTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
@@ -85,10 +135,13 @@ if(PDCAL_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  file(GLOB PDCAL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*.cpp)
-  add_executable(pdcal_tests ${PDCAL_TEST_SOURCES})
+  add_executable(pdcal_tests
+    tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
+    tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
+    tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
+    tests/cpp/test_plan_command.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
-  target_link_libraries(pdcal_tests PRIVATE pdcal GTest::gtest GTest::gtest_main)
+  target_link_libraries(pdcal_tests PRIVATE pdcal_internal GTest::gtest GTest::gtest_main)
   target_compile_definitions(pdcal_tests PRIVATE
     PDCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PDCAL_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
@@ -100,11 +153,9 @@ if(PDCAL_BUILD_TESTS)
            -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer/run.cmake)
 endif()
 if(PDCAL_BUILD_BENCH)
-  file(GLOB PDCAL_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
-  foreach(src ${PDCAL_BENCH_SOURCES})
-    get_filename_component(name ${src} NAME_WE)
-    add_executable(${name} ${src})
+  foreach(name bench_kinematics bench_jacobian bench_identification bench_compensation bench_planning bench_plan_grid)
+    add_executable(${name} bench/${name}.cpp)
     target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
-    target_link_libraries(${name} PRIVATE pdcal)
+    target_link_libraries(${name} PRIVATE pdcal_internal)
   endforeach()
 endif()

@@ -9,7 +9,7 @@
 #include <random>
 
 #include "pdcal/kinematics.hpp"
-#include "pdcal/parallel.hpp"
+#include "core/parallel.hpp"
 
 using namespace pdcal;
 using Clock = std::chrono::steady_clock;

@@ -12,7 +12,7 @@
 
 #include "pdcal/errormodel.hpp"
 #include "pdcal/identifiability.hpp"
-#include "pdcal/parallel.hpp"
+#include "core/parallel.hpp"
 #include "pdcal/planning.hpp"
 
 namespace {

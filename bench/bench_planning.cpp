@@ -13,7 +13,7 @@
 #include <random>
 #include <string>
 
-#include "pdcal/parallel.hpp"
+#include "core/parallel.hpp"
 #include "pdcal/planning.hpp"
 
 namespace {

@@ -6,10 +6,10 @@
 #include <limits>
 #include <optional>
 
-#include "pdcal/commands_campaign.hpp"
+#include "app/commands_campaign.hpp"
 #include "pdcal/compensation.hpp"
 #include "pdcal/simulation.hpp"
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 #include "convert.hpp"
 #include "registry.hpp"
 

@@ -3,7 +3,7 @@
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
-#include "pdcal/commands_identify.hpp"
+#include "app/commands_identify.hpp"
 #include "pdcal/identification.hpp"
 #include "convert.hpp"
 #include "registry.hpp"

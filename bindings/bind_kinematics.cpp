@@ -3,7 +3,7 @@
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 #include "pdcal/kinematics.hpp"
 #include "convert.hpp"
 #include "registry.hpp"

@@ -2,9 +2,9 @@
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
-#include "pdcal/commands_model.hpp"
+#include "app/commands_model.hpp"
 #include "pdcal/identifiability.hpp"
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 #include "pdcal/validation.hpp"
 #include "registry.hpp"
 

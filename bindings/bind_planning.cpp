@@ -4,7 +4,7 @@
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
-#include "pdcal/commands_plan.hpp"
+#include "app/commands_plan.hpp"
 #include "pdcal/planning.hpp"
 #include "registry.hpp"
 

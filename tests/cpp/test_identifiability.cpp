@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "pdcal/commands_model.hpp"
+#include "app/commands_model.hpp"
 #include "pdcal/identifiability.hpp"
 
 using namespace pdcal;

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "pdcal/commands_identify.hpp"
+#include "app/commands_identify.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/identification.hpp"
 

@@ -3,7 +3,7 @@
 
 #include <random>
 
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 #include "pdcal/kinematics.hpp"
 
 using namespace pdcal;

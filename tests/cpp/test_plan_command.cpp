@@ -9,9 +9,9 @@
 #include <set>
 #include <string>
 
-#include "pdcal/commands_plan.hpp"
+#include "app/commands_plan.hpp"
 #include "pdcal/errormodel.hpp"
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 #include "test_util.hpp"
 
 using namespace pdcal;

@@ -12,9 +12,9 @@
 #include <string>
 #include <sys/wait.h>
 
-#include "pdcal/commands_campaign.hpp"
+#include "app/commands_campaign.hpp"
 #include "pdcal/simulation.hpp"
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 #include "test_util.hpp"
 
 using namespace pdcal;

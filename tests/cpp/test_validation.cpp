@@ -3,8 +3,8 @@
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 
-#include "pdcal/commands_model.hpp"
-#include "pdcal/table.hpp"
+#include "app/commands_model.hpp"
+#include "core/table.hpp"
 #include "pdcal/validation.hpp"
 
 using namespace pdcal;

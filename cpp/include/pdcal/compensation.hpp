@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "pdcal/identification.hpp"
+#include "pdcal/calibration.hpp"
 #include "pdcal/kinematics.hpp"
 
 namespace pdcal {
@@ -75,29 +75,5 @@ class Compensator {
 KinStatus tool_ik_solve(const Geometry& g, StructuralModel model, const Vec5& target, const CompensationOptions& o,
                         const std::array<double, 5>* lo, const std::array<double, 5>* hi,
                         CompensationDetail* out) noexcept;
-
-// Nominal tool poses (N x 6: P, Euler X-Y-Z incl. the nominal gamma) of targets X' of {O2}
-// (N x 5): the target tool poses a campaign's configurations stand for.
-MatrixXdR nominal_tool_targets(const Mechanism& m, StructuralModel model, const MatrixXdR& targets);
-
-// The true machine of a simulation.
-struct TrueMachine {
-  ErrorVector errors = ErrorVector::Zero();
-  StructuralModel model = StructuralModel::Paper;
-  Eigen::Isometry3d tracker_pose_in_base = Eigen::Isometry3d::Identity();  // x_base = T x_tracker
-};
-
-// Compensates tool targets (N x 6, base frame of the calibration; the first 5 are used, the
-// 6th is the gamma the errors are taken against) with `comp`, commands the result on the
-// true machine (exact FK), sees the tool through the tracker and expresses it in the
-// calibration's base frame (cal_tracker_to_base); returns the errors against the targets.
-struct CompensationCheck {
-  MatrixXdR q;        // N x 5 commands
-  MatrixXdR reached;  // N x 6 tool poses in the calibration's base frame
-  PoseErrors errors;
-};
-CompensationCheck check_compensation(const Mechanism& m, const TrueMachine& truth, const Compensator& comp,
-                                     const Eigen::Isometry3d& cal_tracker_to_base, const MatrixXdR& tool_targets,
-                                     const std::vector<std::string>& set, const std::vector<int>& config);
 
 }  // namespace pdcal

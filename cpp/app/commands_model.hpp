@@ -3,7 +3,7 @@
 #pragma once
 #include <string>
 
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/validation.hpp"
 

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 #include "pdcal/compensation.hpp"
 #include "pdcal/identification.hpp"
 #include "pdcal/simulation.hpp"

@@ -1,9 +1,9 @@
-#include "pdcal/commands_model.hpp"
+#include "app/commands_model.hpp"
 
 #include <filesystem>
 #include <sstream>
 
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 
 namespace pdcal {
 

@@ -1,4 +1,4 @@
-#include "pdcal/commands_plan.hpp"
+#include "app/commands_plan.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -13,8 +13,8 @@
 #include <nlohmann/json.hpp>
 
 #include "pdcal/errormodel.hpp"
-#include "pdcal/parallel.hpp"
-#include "pdcal/table.hpp"
+#include "core/parallel.hpp"
+#include "core/table.hpp"
 
 namespace pdcal {
 

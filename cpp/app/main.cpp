@@ -5,11 +5,11 @@
 #include <unistd.h>
 #include <iostream>
 
-#include "pdcal/commands.hpp"
-#include "pdcal/commands_campaign.hpp"
-#include "pdcal/commands_identify.hpp"
-#include "pdcal/commands_model.hpp"
-#include "pdcal/commands_plan.hpp"
+#include "app/commands.hpp"
+#include "app/commands_campaign.hpp"
+#include "app/commands_identify.hpp"
+#include "app/commands_model.hpp"
+#include "app/commands_plan.hpp"
 
 namespace {
 void add_common(CLI::App* c, pdcal::CommonOptions* o, bool errors = true) {

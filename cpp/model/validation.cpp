@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 
 namespace pdcal {
 

@@ -1,4 +1,4 @@
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 
 #include <cmath>
 #include <cstdlib>

@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "pdcal/errormodel.hpp"
-#include "pdcal/simulation.hpp"
 
 namespace pdcal {
 
@@ -225,57 +224,6 @@ MatrixXdR Compensator::compensate_batch(const MatrixXdR& targets, const std::str
     out(i, 5) = d.gamma;
   }
   return out;
-}
-
-MatrixXdR nominal_tool_targets(const Mechanism& m, StructuralModel model, const MatrixXdR& targets) {
-  if (targets.cols() != 5) throw Error("targets: expected N x 5 (x, y, z, alpha, beta)");
-  const Geometry gn = make_geometry(m.nominal(), ErrorVector::Zero());
-  MatrixXdR out(targets.rows(), 6);
-  for (Eigen::Index i = 0; i < targets.rows(); ++i) {
-    IkSolution s;
-    KinStatus st = ik_solve(gn, targets.row(i).transpose(), model, &s);
-    if (!st.ok()) throw Error("target " + std::to_string(i) + ": " + st.message());
-    Vec6 X;
-    X << targets.row(i).transpose(), s.gamma;
-    out.row(i) = tool_pose6(gn, X).transpose();
-  }
-  return out;
-}
-
-CompensationCheck check_compensation(const Mechanism& m, const TrueMachine& truth, const Compensator& comp,
-                                     const Eigen::Isometry3d& cal_tracker_to_base, const MatrixXdR& tool_targets,
-                                     const std::vector<std::string>& set, const std::vector<int>& config) {
-  if (tool_targets.cols() != 6) throw Error("check compensation: expected N x 6 tool targets");
-  KinematicsOptions ko;
-  ko.model = truth.model;
-  ko.check_limits = false;
-  Kinematics k(m, truth.errors, ko);
-  const Eigen::Isometry3d M = cal_tracker_to_base * truth.tracker_pose_in_base.inverse();
-  const Eigen::Index n = tool_targets.rows();
-  if (set.size() != static_cast<size_t>(n) || config.size() != static_cast<size_t>(n))
-    throw Error("check compensation: expected one set and config label per target");
-  CompensationCheck c;
-  c.q.resize(n, 5);
-  c.reached.resize(n, 6);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const std::string what = set[i] + " configuration " + std::to_string(config[i]);
-    CompensationDetail d;
-    KinStatus st = comp.solve(tool_targets.block<1, 5>(i, 0).transpose(), &d);
-    if (!st.ok()) throw Error("check compensation: " + what + ": compensation: " + st.message());
-    Kinematics::FkResult fr;
-    st = k.fk_solve(d.q, &d.X, &fr);
-    if (!st.ok()) throw Error("check compensation: " + what + ": forward kinematics of the true machine: " + st.message());
-    Vec3 P;
-    Mat3 R;
-    tool_pose_in_base(k.geometry(), fr.X.data(), &P, &R);
-    const Vec3 Pc = M * P;
-    const Mat3 Rc = M.linear() * R;
-    c.q.row(i) = d.q.transpose();
-    c.reached.block<1, 3>(i, 0) = Pc.transpose();
-    c.reached.block<1, 3>(i, 3) = euler_xyz(Rc).transpose();
-  }
-  c.errors = tool_pose_errors(c.reached, tool_targets, set, config);
-  return c;
 }
 
 }  // namespace pdcal

@@ -1,11 +1,11 @@
-#include "pdcal/commands_campaign.hpp"
+#include "app/commands_campaign.hpp"
 
 #include <chrono>
 #include <cstdio>
 #include <limits>
 #include <sstream>
 
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 
 namespace pdcal {
 

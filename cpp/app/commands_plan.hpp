@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/planning.hpp"
 

@@ -4,7 +4,7 @@
 #pragma once
 #include <string>
 
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 #include "pdcal/identification.hpp"
 
 namespace pdcal {

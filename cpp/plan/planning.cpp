@@ -28,7 +28,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "pdcal/parallel.hpp"
+#include "core/parallel.hpp"
 
 namespace pdcal {
 

@@ -1,9 +1,9 @@
-#include "pdcal/commands.hpp"
+#include "app/commands.hpp"
 
 #include <cstdio>
 #include <sstream>
 
-#include "pdcal/table.hpp"
+#include "core/table.hpp"
 
 namespace pdcal {
 

@@ -1,4 +1,4 @@
-#include "pdcal/commands_identify.hpp"
+#include "app/commands_identify.hpp"
 
 #include <cstdio>
 #include <sstream>

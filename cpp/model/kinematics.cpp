@@ -7,7 +7,7 @@
 #include <limits>
 #include <sstream>
 
-#include "pdcal/parallel.hpp"
+#include "core/parallel.hpp"
 
 namespace pdcal {
 
