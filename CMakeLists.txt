@@ -88,11 +88,16 @@ target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_j
 add_library(pdcal_internal INTERFACE)
 target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
+target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
-# ---- the compiled CLI --------------------------------------------------------
+# ---- the command line: one definition (cpp/app/cli.cpp) for pdcal_cpp and the Python pdcal ----
+add_library(pdcal_cli STATIC cpp/app/cli.cpp)
+set_target_properties(pdcal_cli PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(pdcal_cli PRIVATE ${PDCAL_WARNINGS})
+target_link_libraries(pdcal_cli PUBLIC pdcal_internal PRIVATE CLI11::CLI11)
 add_executable(pdcal_cpp cpp/app/main.cpp)
 target_compile_options(pdcal_cpp PRIVATE ${PDCAL_WARNINGS})
-target_link_libraries(pdcal_cpp PRIVATE pdcal_internal CLI11::CLI11)
+target_link_libraries(pdcal_cpp PRIVATE pdcal_cli)
 
 # ---- the Python module -------------------------------------------------------
 if(PDCAL_BUILD_PYTHON)
@@ -101,9 +106,10 @@ if(PDCAL_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
-    bindings/bind_planning.cpp)
+    bindings/bind_planning.cpp bindings/bind_cli.cpp)
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
-  target_link_libraries(_core PRIVATE pdcal_internal)
+  target_compile_definitions(_core PRIVATE PDCAL_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(_core PRIVATE pdcal_internal pdcal_cli)
   install(TARGETS _core DESTINATION pdcal)
   install(TARGETS pdcal_cpp DESTINATION ${SKBUILD_SCRIPTS_DIR})
 endif()

@@ -1,4 +1,4 @@
-// The virtual prototype (simulation), compensation, the simulate/compensate commands and
+// The virtual prototype (simulation), compensation and
 // one case of the paper's study (simulate -> identify -> compensate -> true machine).
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
@@ -114,40 +114,6 @@ void BindCampaign(py::module_& m) {
         py::arg("point_a_mm") = 0.015, py::arg("point_b_mm_per_m") = 0.0005, py::arg("pose_sigma_mm") = 0.020,
         py::arg("pose_sigma_rad") = 0.02 * kDeg, py::arg("check_limits") = true);
 
-  m.def("command_simulate",
-        [](const std::string& mech, const std::string& errors, const std::string& model, int threads,
-           const std::string& identify, const std::string& verify, int n_identify, int n_verify, std::uint64_t seed,
-           const std::string& tracker_pose, const std::string& noise, int repeats, double point_a_mm,
-           double point_b_mm_per_m, double pose_sigma_mm, double pose_sigma_deg, const std::string& output,
-           const std::string& truth) {
-          CommonOptions o;
-          o.mechanism = mech;
-          o.errors = errors;
-          o.model = model;
-          o.threads = threads;
-          SimulateCommand c;
-          c.identify = identify;
-          c.verify = verify;
-          c.n_identify = n_identify;
-          c.n_verify = n_verify;
-          c.seed = seed;
-          c.tracker_pose = tracker_pose;
-          c.noise = noise;
-          c.repeats = repeats;
-          c.point_a_mm = point_a_mm;
-          c.point_b_mm_per_m = point_b_mm_per_m;
-          c.pose_sigma_mm = pose_sigma_mm;
-          c.pose_sigma_deg = pose_sigma_deg;
-          c.output = output;
-          c.truth = truth;
-          py::gil_scoped_release nogil;
-          return command_simulate(o, c);
-        },
-        py::arg("mechanism"), py::arg("errors"), py::arg("model"), py::arg("threads"), py::arg("identify"),
-        py::arg("verify"), py::arg("n_identify"), py::arg("n_verify"), py::arg("seed"), py::arg("tracker_pose"),
-        py::arg("noise"), py::arg("repeats"), py::arg("point_a_mm"), py::arg("point_b_mm_per_m"),
-        py::arg("pose_sigma_mm"), py::arg("pose_sigma_deg"), py::arg("output"), py::arg("truth"));
-
   py::class_<Compensator>(m, "Compensator")
       .def(py::init([](const Mechanism& mech, const Eigen::VectorXd& errors, const std::string& model,
                        const std::string& method, bool check_limits, int max_iterations) {
@@ -215,21 +181,6 @@ void BindCampaign(py::module_& m) {
         },
         py::arg("path"), "x_mm..beta_deg of a CSV -> N x 5 (mm, rad)");
   m.def("kin_code_name", [](int code) { return std::string(to_string(static_cast<KinCode>(code))); }, py::arg("code"));
-
-  m.def("command_compensate",
-        [](const std::string& mech, const std::string& calibration, const std::string& targets, const std::string& output,
-           const std::string& method) {
-          CommonOptions o;
-          o.mechanism = mech;
-          CompensateCommand c;
-          c.calibration = calibration;
-          c.targets = targets;
-          c.output = output;
-          c.method = method;
-          py::gil_scoped_release nogil;
-          command_compensate(o, c);
-        },
-        py::arg("mechanism"), py::arg("calibration"), py::arg("targets"), py::arg("output"), py::arg("method") = "model");
 
   m.def("study_case",
         [](const Mechanism& mech, const SimulationResult& sim, const std::string& method, const std::string& model,

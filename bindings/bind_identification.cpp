@@ -1,5 +1,5 @@
 // Identification: options, the calibration (result and file), identify from a file, CSV text
-// or arrays, and the `identify` command.
+// or arrays.
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
@@ -155,30 +155,6 @@ void BindIdentification(py::module_& m) {
         [](const Calibration& c, const std::string& path) { write_file_atomic(path, calibration_to_json(c)); },
         py::arg("calibration"), py::arg("path"));
   m.def("sha256_hex", [](const py::bytes& b) { return sha256_hex(std::string(b)); }, py::arg("data"));
-  m.def("command_identify",
-        [](const std::string& mech, const std::string& model, int threads, const std::string& measurements,
-           const std::string& method, const std::string& robust, double robust_scale, bool drop_bad_triangles,
-           double triangle_tolerance_mm, double noise_a_mm, double noise_b_mm_per_m, int max_iterations,
-           const std::string& output) {
-          CommonOptions o;
-          o.mechanism = mech;
-          o.model = model;
-          o.threads = threads;
-          IdentifyCommandOptions io;
-          io.method = method;
-          io.robust = robust;
-          io.robust_scale = robust_scale;
-          io.drop_bad_triangles = drop_bad_triangles;
-          io.triangle_tolerance_mm = triangle_tolerance_mm;
-          io.noise_a_mm = noise_a_mm;
-          io.noise_b_mm_per_m = noise_b_mm_per_m;
-          io.max_iterations = max_iterations;
-          py::gil_scoped_release nogil;
-          return command_identify(o, measurements, io, output);
-        },
-        py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("measurements"), py::arg("method"),
-        py::arg("robust"), py::arg("robust_scale"), py::arg("drop_bad_triangles"), py::arg("triangle_tolerance_mm"),
-        py::arg("noise_a_mm"), py::arg("noise_b_mm_per_m"), py::arg("max_iterations"), py::arg("output"));
 }
 
 pdcal_py::Register reg(50, &BindIdentification);

@@ -1,4 +1,4 @@
-// Mechanism, errors, kinematics, workspace and the ik/fk/workspace commands.
+// Mechanism, errors, kinematics and the workspace.
 #include <pybind11/eigen.h>
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
@@ -32,15 +32,6 @@ py::dict summary_dict(const WorkspaceSummary& s) {
   d["first_failure"] = s.first_failure;
   d["text"] = format_workspace_summary(s);
   return d;
-}
-
-CommonOptions common(const std::string& mechanism, const std::string& errors, const std::string& model, int threads) {
-  CommonOptions o;
-  o.mechanism = mechanism;
-  o.errors = errors;
-  o.model = model;
-  o.threads = threads;
-  return o;
 }
 
 void BindKinematics(py::module_& m) {
@@ -123,23 +114,6 @@ void BindKinematics(py::module_& m) {
         return py::make_tuple(summary_dict(wc.summary), wc.table);
       }, py::arg("mechanism"), py::arg("model") = "paper", py::arg("threads") = 0, py::arg("progress") = py::none());
 
-  m.def("command_ik", [](const std::string& mech, const std::string& errors, const std::string& model, int threads,
-                         const std::string& in, const std::string& out) {
-        py::gil_scoped_release nogil;
-        command_ik(common(mech, errors, model, threads), in, out);
-      }, py::arg("mechanism"), py::arg("errors"), py::arg("model"), py::arg("threads"), py::arg("input"), py::arg("output"));
-  m.def("command_fk", [](const std::string& mech, const std::string& errors, const std::string& model, int threads,
-                         const std::string& in, const std::string& out) {
-        py::gil_scoped_release nogil;
-        command_fk(common(mech, errors, model, threads), in, out);
-      }, py::arg("mechanism"), py::arg("errors"), py::arg("model"), py::arg("threads"), py::arg("input"), py::arg("output"));
-  m.def("command_workspace", [](const std::string& mech, const std::string& model, int threads, const std::string& out,
-                                std::optional<std::function<void(double)>> progress) {
-        py::gil_scoped_release nogil;
-        std::function<void(double)> cb;
-        if (progress) cb = [&](double f) { py::gil_scoped_acquire g; (*progress)(f); };
-        return command_workspace(common(mech, "", model, threads), out, cb);
-      }, py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("output"), py::arg("progress") = py::none());
 }
 
 pdcal_py::Register reg(10, &BindKinematics);

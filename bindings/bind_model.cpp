@@ -95,14 +95,6 @@ py::dict validation_dict(const ValidationResult& r) {
   return d;
 }
 
-CommonOptions common(const std::string& mechanism, const std::string& model, int threads) {
-  CommonOptions o;
-  o.mechanism = mechanism;
-  o.model = model;
-  o.threads = threads;
-  return o;
-}
-
 void BindModel(py::module_& m) {
   m.def("analyze_identifiability",
         [](const Eigen::MatrixXd& H, const std::vector<std::string>& names, const std::string& scaling,
@@ -150,25 +142,6 @@ void BindModel(py::module_& m) {
         py::arg("order") = std::vector<std::string>{}, py::arg("scaling") = "none",
         py::arg("expected_sizes") = std::vector<double>{}, py::arg("relative_tolerance") = 0.0,
         py::arg("threads") = 0);
-  m.def("command_identifiability",
-        [](const std::string& mechanism, const std::string& model, int threads, int n, unsigned seed,
-           const std::string& configurations, const std::string& order, const std::string& scaling,
-           const std::string& method, double rtol, const std::string& output) {
-          IdentifiabilityArgs a;
-          a.n = n;
-          a.seed = seed;
-          a.configurations = configurations;
-          a.order = order;
-          a.scaling = scaling;
-          a.method = method;
-          a.relative_tolerance = rtol;
-          a.output = output;
-          py::gil_scoped_release nogil;
-          return command_identifiability(common(mechanism, model, threads), a);
-        },
-        py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("n"), py::arg("seed"),
-        py::arg("configurations"), py::arg("order"), py::arg("scaling"), py::arg("method"),
-        py::arg("relative_tolerance"), py::arg("output"));
   m.def("validate_model",
         [](const Mechanism& mech, const std::string& model, unsigned seed, double length_mm, double angle_deg,
            int threads) {
@@ -188,13 +161,6 @@ void BindModel(py::module_& m) {
         },
         py::arg("mechanism"), py::arg("model") = "paper", py::arg("seed") = 1, py::arg("length_mm") = 0.2,
         py::arg("angle_deg") = 0.02, py::arg("threads") = 0);
-  m.def("command_validate_model",
-        [](const std::string& mechanism, const std::string& model, int threads, unsigned seed,
-           const std::string& out_dir) {
-          py::gil_scoped_release nogil;
-          return command_validate_model(common(mechanism, model, threads), seed, out_dir);
-        },
-        py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("seed"), py::arg("out_dir"));
 }
 pdcal_py::Register reg(30, &BindModel);
 }  // namespace

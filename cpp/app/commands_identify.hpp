@@ -9,15 +9,16 @@
 
 namespace pdcal {
 
+// The command's flags; the defaults are IdentifyOptions' and TrackerNoise's.
 struct IdentifyCommandOptions {
   std::string method = "bundle";      // paper-linear | linear | bundle
-  std::string robust = "none";        // none | huber | cauchy
-  double robust_scale = 3.0;          // sigmas
-  bool drop_bad_triangles = false;
-  double triangle_tolerance_mm = 0.5;
-  double noise_a_mm = 0.015;          // tracker noise a + b * distance
-  double noise_b_mm_per_m = 0.0005;
-  int max_iterations = 50;
+  std::string robust = IdentifyOptions{}.robust_loss;  // none | huber | cauchy
+  double robust_scale = IdentifyOptions{}.robust_scale;  // sigmas
+  bool drop_bad_triangles = IdentifyOptions{}.drop_bad_triangles;
+  double triangle_tolerance_mm = IdentifyOptions{}.triangle_tolerance_mm;
+  double noise_a_mm = TrackerNoise{}.a_mm;  // tracker noise a + b * distance
+  double noise_b_mm_per_m = TrackerNoise{}.b_mm_per_m;
+  int max_iterations = IdentifyOptions{}.max_iterations;
 };
 
 // The IdentifyOptions the command uses (model and threads from the common options).

@@ -1,87 +1,133 @@
-"""The `pdcal` command line. Same flags and formats as `pdcal_cpp`; both call the engine."""
+"""The `pdcal` command line.
+
+The engine commands (ik, fk, workspace, identifiability, validate-model, plan, simulate,
+identify, compensate) run pdcal_cpp's own command-line definition in-process
+(``_core.run_cli``): flags, help, defaults, messages and exit codes are pdcal_cpp's. Python
+adds what needs Python: the subcommands study, report and demo, and the plots of
+``plan --plots DIR`` and ``validate-model --out DIR``. Exit codes: 0 ok, 2 bad input, 3 an
+internal error (one line, no traceback).
+"""
 from __future__ import annotations
 
 import argparse
-import importlib
+import contextlib
+import signal
 import sys
-from typing import Callable, Optional, Sequence
+import threading
+from typing import Any, Callable, Iterator, Optional, Sequence
 
-from . import _core, progress
+from . import _core
 
+PROG = "pdcal"
 Handler = Callable[[argparse.Namespace], int]
-_COMMANDS: dict[str, Handler] = {}
+
+# Modules that add the Python subcommands: each has register(subparsers) and uses add_command().
+_AREAS: list[str] = ["pdcal.cli_campaign", "pdcal.cli_report"]
+_PYTHON_COMMANDS: dict[str, str] = {}  # name -> one-line help, listed in the top-level help
 
 
-def add_common(p: argparse.ArgumentParser, errors: bool = True) -> None:
-    p.add_argument("--mechanism", default="", help="mechanism JSON file (default: the embedded reference mechanism)")
-    if errors:
-        p.add_argument("--errors", default="", help='geometric errors JSON file ({"errors": {"g1_mm": ...}})')
-    p.add_argument("--model", default="paper", choices=["paper", "joint-axes"],
-                   help="structural model of the PUU limb")
-    p.add_argument("--threads", type=int, default=0, help="threads for batch work (0: all cores)")
+def add_command(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
+    """A Python subcommand (listed with the engine commands in `pdcal --help`)."""
+    _PYTHON_COMMANDS[name] = help
+    parser: argparse.ArgumentParser = sub.add_parser(name, help=help, description=help)
+    return parser
 
 
-def _ik(a: argparse.Namespace) -> int:
-    _core.command_ik(a.mechanism, a.errors, a.model, a.threads, a.poses, a.output)
-    return 0
-
-
-def _fk(a: argparse.Namespace) -> int:
-    _core.command_fk(a.mechanism, a.errors, a.model, a.threads, a.actuators, a.output)
-    return 0
-
-
-def _workspace(a: argparse.Namespace) -> int:
-    bar, cb = progress.fraction_callback("workspace")
-    try:
-        text = _core.command_workspace(a.mechanism, a.model, a.threads, a.output or "", progress.maybe(cb))
-    finally:
-        bar.close()
-    sys.stdout.write(text)
-    return 0
+def add_common(p: argparse.ArgumentParser) -> None:
+    """--mechanism, --model and --threads as the engine commands define them."""
+    for flag, help, default in _core.cli_common_options():
+        if flag == "--errors":
+            continue
+        if default.lstrip("-").isdigit():
+            p.add_argument(flag, type=int, default=int(default), help=help)
+        else:
+            p.add_argument(flag, default=default, help=help)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="pdcal", description="Kinematic calibration of the 5-DOF PUU-2PR(RPRR)S parallel mechanism")
+    """The parser of the Python subcommands."""
+    import importlib
+
+    parser = argparse.ArgumentParser(prog=PROG, description="the Python subcommands of pdcal")
     sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("ik", help="inverse kinematics: poses -> gamma and actuator commands")
-    p.add_argument("--poses", required=True, help="CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg")
-    p.add_argument("-o", "--output", required=True, help="output CSV ('-' for stdout)")
-    add_common(p)
-    p.set_defaults(handler=_ik)
-
-    p = sub.add_parser("fk", help="forward kinematics: actuator commands -> pose and tool pose")
-    p.add_argument("--actuators", required=True, help="CSV with g1_mm..g5_mm")
-    p.add_argument("-o", "--output", required=True, help="output CSV ('-' for stdout)")
-    add_common(p)
-    p.set_defaults(handler=_fk)
-
-    p = sub.add_parser("workspace", help="check the candidate grid: reachability, limits, conditioning")
-    p.add_argument("-o", "--output", default="", help="write the grid with its checks to this CSV")
-    add_common(p, errors=False)
-    p.set_defaults(handler=_workspace)
-
     for name in _AREAS:
         importlib.import_module(name).register(sub)
     return parser
 
 
-# Modules that add subcommands: each has register(subparsers) and uses add_common().
-_AREAS: list[str] = ["pdcal.cli_campaign", "pdcal.cli_identify", "pdcal.cli_model", "pdcal.cli_report", "pdcal.cli_plan"]
+def _plan_plots(r: dict[str, Any]) -> None:
+    if not r["plots"]:
+        return
+    from . import planning
+    from .mechanism import Mechanism
+
+    p = planning.load_plan(r["plan_csv"], r["plan_json"])
+    mech = Mechanism.from_file(r["mechanism"]) if r["mechanism"] else Mechanism()
+    paths = planning.plot_plan(p, r["plots"], mech)
+    sys.stdout.write(f"wrote {len(paths)} plots: {', '.join(paths)}\n")
+
+
+def _validation_plots(r: dict[str, Any]) -> None:
+    if not r["out_dir"]:
+        return
+    from . import model
+    from .mechanism import Mechanism
+
+    mech = Mechanism.from_file(r["mechanism"]) if r["mechanism"] else Mechanism()
+    result = model.validate_model(r["model"], r["seed"], mechanism=mech, threads=r["threads"])
+    paths = model.plot_validation(result, r["out_dir"])
+    sys.stdout.write(f"wrote {len(paths)} plots: {', '.join(paths)}\n")
+
+
+# What Python adds after an engine command that ran with success.
+_AFTER: dict[str, Callable[[dict[str, Any]], None]] = {"plan": _plan_plots, "validate-model": _validation_plots}
+
+
+@contextlib.contextmanager
+def _default_sigint() -> Iterator[None]:
+    """Ctrl-C ends the process while the engine runs (as it ends pdcal_cpp)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_DFL)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _run_engine(args: list[str]) -> int:
+    with _default_sigint():
+        r = _core.run_cli(args, PROG, list(_PYTHON_COMMANDS.items()), True)
+    code = int(r["code"])
+    if code == 0 and r["command"] in _AFTER:
+        _AFTER[r["command"]](r)
+    return code
+
+
+def _run(args: list[str]) -> int:
+    parser = build_parser()
+    if args and args[0] in _PYTHON_COMMANDS:
+        a = parser.parse_args(args)
+        handler: Handler = a.handler
+        return int(handler(a))
+    return _run_engine(args)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = list(sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.handler(args))
+        return _run(args)
+    except SystemExit as e:  # argparse: --help (0) or a bad flag (2), its message printed
+        return e.code if isinstance(e.code, int) else 2
     except (ValueError, OSError) as e:
-        print(f"pdcal: error: {e}", file=sys.stderr)
+        print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as e:  # noqa: BLE001 - one line, never a traceback
+        print(f"{PROG}: internal error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -25,7 +25,9 @@ def _report(a: argparse.Namespace) -> int:
 
 
 def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
-    p = sub.add_parser("demo", help="the main job: plan, simulate, identify, compensate and verify; write a report")
+    from .cli import add_command
+
+    p = add_command(sub, "demo", "the main job: plan, simulate, identify, compensate and verify; write a report")
     p.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
     p.add_argument("--seed", type=int, default=7, help="seed of the machine's errors, the verification set and the noise")
     p.add_argument("-n", type=int, default=30, help="identification configurations to plan")
@@ -38,7 +40,7 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
     p.set_defaults(handler=_demo)
 
-    p = sub.add_parser("report", help="an HTML report (with PNG plots) for a calibration file")
+    p = add_command(sub, "report", "an HTML report (with PNG plots) for a calibration file")
     p.add_argument("calibration", help="calibration JSON (from pdcal identify)")
     p.add_argument("-o", "--out", required=True, help="report folder")
     p.add_argument("--measurements", default="", help="the measurement CSV (adds the singular-value spectrum)")

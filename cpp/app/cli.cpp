@@ -1,0 +1,313 @@
+#include "app/cli.hpp"
+
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <cstdio>
+#include <functional>
+#include <iostream>
+
+#include "app/commands_campaign.hpp"
+#include "app/commands_identify.hpp"
+#include "app/commands_model.hpp"
+#include "app/commands_plan.hpp"
+
+namespace pdcal {
+
+namespace {
+
+// One progress line on stderr, rewritten in place and cleared at the end; silent unless
+// stderr is a terminal.
+class ProgressLine {
+ public:
+  ProgressLine() : on_(isatty(2) != 0) {}
+  ~ProgressLine() { clear(); }
+  ProgressLine(const ProgressLine&) = delete;
+  ProgressLine& operator=(const ProgressLine&) = delete;
+  bool on() const { return on_; }
+  void show(const std::string& text) {
+    std::fprintf(stderr, "\r%s\033[K", text.c_str());
+    std::fflush(stderr);
+    shown_ = true;
+  }
+  void clear() {
+    if (shown_) std::fputs("\r\033[K", stderr);
+    shown_ = false;
+  }
+
+ private:
+  bool on_;
+  bool shown_ = false;
+};
+
+// The parsed options of every command, in the engine's option structs: their initial values
+// are the defaults the help shows.
+struct Cli {
+  CLI::App app;
+  CliHost host;
+  CommonOptions o;
+  std::string in, out;
+  SimulateCommand sim;
+  CompensateCommand comp;
+  IdentifiabilityArgs ida;
+  IdentifyCommandOptions idf;
+  unsigned vseed = ValidationOptions{}.seed;
+  std::string vout;
+  PlanArgs pla;
+  std::string plots;
+  std::vector<std::pair<CLI::App*, std::function<void()>>> commands;
+
+  CLI::App* add(const std::string& name, const std::string& help, std::function<void()> run) {
+    CLI::App* c = app.add_subcommand(name, help);
+    commands.emplace_back(c, std::move(run));
+    return c;
+  }
+};
+
+void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
+  c->add_option("--mechanism", o->mechanism, "mechanism JSON file (default: the embedded reference mechanism)");
+  if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
+  c->add_option("--model", o->model, "structural model of the PUU limb: paper or joint-axes")
+      ->check(CLI::IsMember({"paper", "joint-axes"}));
+  c->add_option("--threads", o->threads, "threads for batch work (0: all cores)");
+}
+
+// The tracker's noise model, sigma = a + b * distance (TrackerNoise): its two options.
+void add_tracker_noise(CLI::App* c, const std::string& flag_a, const std::string& flag_b, const std::string& what,
+                       double* a_mm, double* b_mm_per_m) {
+  c->add_option(flag_a, *a_mm, what + ": constant part (mm)");
+  c->add_option(flag_b, *b_mm_per_m, what + ": part per metre of distance");
+}
+
+void run_workspace(Cli& s) {
+  ProgressLine line;
+  int shown = -1;
+  std::function<void(double)> cb;
+  if (line.on())
+    cb = [&](double f) {
+      const int pct = static_cast<int>(f * 100);
+      if (pct != shown) line.show("workspace: " + std::to_string(pct) + " %");
+      shown = pct;
+    };
+  const std::string text = command_workspace(s.o, s.out, cb);
+  line.clear();
+  std::cout << text;
+}
+
+void add_kinematics(Cli& s) {
+  auto* ik = s.add("ik", "inverse kinematics: poses -> gamma and actuator commands",
+                   [&s] { command_ik(s.o, s.in, s.out); });
+  ik->add_option("--poses", s.in, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg")->required();
+  ik->add_option("-o,--output", s.out, "output CSV ('-' for stdout)")->required();
+  add_common(ik, &s.o);
+
+  auto* fk = s.add("fk", "forward kinematics: actuator commands -> pose and tool pose",
+                   [&s] { command_fk(s.o, s.in, s.out); });
+  fk->add_option("--actuators", s.in, "CSV with g1_mm..g5_mm")->required();
+  fk->add_option("-o,--output", s.out, "output CSV ('-' for stdout)")->required();
+  add_common(fk, &s.o);
+
+  auto* ws = s.add("workspace", "check the candidate grid: reachability, limits, conditioning",
+                   [&s] { run_workspace(s); });
+  ws->add_option("-o,--output", s.out, "write the grid with its checks to this CSV");
+  add_common(ws, &s.o, false);
+}
+
+void add_model(Cli& s) {
+  auto* idc = s.add("identifiability", "rank, redundant and identifiable errors of the stacked J (QR, SVD)",
+                    [&s] { std::cout << command_identifiability(s.o, s.ida); });
+  idc->add_option("--n", s.ida.n, "configurations drawn from the workspace grid");
+  idc->add_option("--seed", s.ida.seed, "seed of the drawn configurations");
+  idc->add_option("--configurations", s.ida.configurations, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg instead");
+  idc->add_option("--order", s.ida.order, "column order: comma-separated error names (the rest follow), or paper-reordered");
+  idc->add_option("--scaling", s.ida.scaling, "column scaling: none (mm, rad), unit (unit column norm) or expected");
+  idc->add_option("--method", s.ida.method, "Jacobian: auto (paper for --model paper, exact otherwise), paper, exact");
+  idc->add_option("--rtol", s.ida.relative_tolerance, "relative tolerance of the rank decisions (0: 1e-9)");
+  idc->add_option("-o,--output", s.ida.output, "JSON file to write");
+  add_common(idc, &s.o, false);
+
+  auto* vmc = s.add("validate-model", "linear error model vs the exact perturbed kinematics (Figs. 10-12)",
+                    [&s] { std::cout << command_validate_model(s.o, s.vseed, s.vout); });
+  vmc->add_option("--seed", s.vseed, "seed of the random errors (the paper's ranges)");
+  vmc->add_option("--out", s.vout, "directory for validation.json and the CSV files (pdcal also draws the PNG plots)");
+  add_common(vmc, &s.o, false);
+}
+
+void add_simulate(Cli& s) {
+  SimulateCommand& c = s.sim;
+  auto* simc = s.add("simulate", "virtual prototype: simulated laser-tracker measurements and the truth",
+                     [&s] { std::cout << command_simulate(s.o, s.sim); });
+  simc->add_option("-o,--output", c.output, "measurement CSV to write")->required();
+  simc->add_option("--truth", c.truth, "truth JSON to write (errors, tracker pose, true and target tool poses)");
+  simc->add_option("--seed", c.seed, "seed of the random errors (without --errors), configurations and noise");
+  simc->add_option("--identify", c.identify, "identification targets CSV (x_mm..beta_deg, e.g. a plan)");
+  simc->add_option("--verify", c.verify, "verification targets CSV (x_mm..beta_deg)");
+  simc->add_option("--n-identify", c.n_identify, "random identification configurations from the grid");
+  simc->add_option("--n-verify", c.n_verify, "random verification configurations from the grid");
+  simc->add_option("--tracker-pose", c.tracker_pose,
+                   "tracker frame in the base frame: x_mm,y_mm,z_mm,a_deg,b_deg,c_deg (default: about 3 m away)");
+  simc->add_option("--noise", c.noise, "none, pose (the paper's) or point (tracker)")
+      ->check(CLI::IsMember({"none", "pose", "point"}));
+  simc->add_option("--repeats", c.repeats, "measurements per configuration");
+  add_tracker_noise(simc, "--point-sigma-a-mm", "--point-sigma-b-mm-per-m", "point noise", &c.point_a_mm,
+                    &c.point_b_mm_per_m);
+  simc->add_option("--pose-sigma-mm", c.pose_sigma_mm, "pose noise: sigma of each position coordinate (mm)");
+  simc->add_option("--pose-sigma-deg", c.pose_sigma_deg, "pose noise: sigma of each Euler angle (deg)");
+  add_common(simc, &s.o);
+
+  auto* compc = s.add("compensate", "actuator commands for tool targets with a calibration",
+                      [&s] { command_compensate(s.o, s.comp); });
+  compc->add_option("--calibration", s.comp.calibration, "calibration JSON")->required();
+  compc->add_option("--targets", s.comp.targets, "CSV with tool_x_mm,tool_y_mm,tool_z_mm,alpha_deg,beta_deg")
+      ->required();
+  compc->add_option("-o,--output", s.comp.output, "output CSV ('-' for stdout)")->required();
+  compc->add_option("--method", s.comp.method, "model (exact IK of the identified machine) or paper (Q_a = Q_n - dQ'_n)")
+      ->check(CLI::IsMember({"model", "paper"}));
+  compc->add_option("--mechanism", s.o.mechanism, "mechanism JSON file (default: the calibration's)");
+}
+
+void add_identify(Cli& s) {
+  IdentifyCommandOptions& c = s.idf;
+  auto* idfc = s.add("identify", "identify the geometric errors from laser-tracker measurements",
+                     [&s] { std::cout << command_identify(s.o, s.in, s.idf, s.out); });
+  idfc->add_option("measurements", s.in, "measurement CSV")->required();
+  idfc->add_option("-o,--output", s.out, "calibration JSON to write")->required();
+  idfc->add_option("--method", c.method, "paper-linear, linear or bundle")
+      ->check(CLI::IsMember({"paper-linear", "linear", "bundle"}));
+  idfc->add_option("--robust", c.robust, "robust loss of the bundle: none, huber or cauchy")
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  idfc->add_option("--robust-scale", c.robust_scale, "robust loss scale, in sigmas");
+  idfc->add_flag("--drop-bad-triangles", c.drop_bad_triangles, "leave out repeats failing the triangle check");
+  idfc->add_option("--triangle-tolerance-mm", c.triangle_tolerance_mm, "reflector triangle side tolerance (mm)");
+  add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise_a_mm, &c.noise_b_mm_per_m);
+  idfc->add_option("--max-iterations", c.max_iterations, "iterations of the solver");
+  add_common(idfc, &s.o, false);
+}
+
+void run_plan(Cli& s) {
+  if (s.host.draws_plots && !s.plots.empty() && s.pla.output == "-")
+    throw Error("--plots: the plots are drawn from the written plan: give -o PLAN.csv, not '-'");
+  ProgressLine line;
+  std::string text;
+  if (line.on()) {
+    char buf[256];
+    auto prog = [&](const PlanProgress& p) {
+      std::snprintf(buf, sizeof buf, "plan: cycle %d, %s, %d configurations, %s = %.6g", p.cycle, p.action.c_str(),
+                    p.set_size, s.pla.index.c_str(), p.index_value);
+      line.show(buf);
+    };
+    auto stage = [&](const std::string& st, const std::string& d) { line.show("plan: " + st + " (" + d + ")"); };
+    text = command_plan(s.o, s.pla, prog, stage);
+  } else {
+    text = command_plan(s.o, s.pla);
+  }
+  line.clear();
+  (s.pla.output == "-" ? std::cerr : std::cout) << text;
+  if (!s.plots.empty() && !s.host.draws_plots)
+    std::cerr << s.app.get_name() << ": --plots: no plots drawn here; `pdcal plan --plots DIR` draws them\n";
+}
+
+void add_plan(Cli& s) {
+  PlanArgs& a = s.pla;
+  auto* plc = s.add("plan", "choose the measurement configurations (SFFS on an observability index)",
+                    [&s] { run_plan(s); });
+  plc->add_option("-n", a.n, "configurations to choose");
+  plc->add_option("--index", a.index, "observability index: OT (minimised), O1..O5 (maximised)");
+  plc->add_option("--method", a.method, "search: sffs, greedy or exchange; random: the seeded baseline");
+  plc->add_option("--seed", a.seed, "seed of --method random");
+  plc->add_option("--candidates", a.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
+  plc->add_option("--scaling", a.scaling, "column scaling: none (mm, rad), unit or expected (0.2 mm, 0.02 deg)");
+  plc->add_option("--jacobian", a.jacobian, "auto (paper for --model paper, exact otherwise), paper or exact");
+  plc->add_option("--summary", a.summary, "summary JSON (default: the output with .json)");
+  plc->add_option("--plots", s.plots,
+                  "directory for the PNG plots (index per cycle, chosen configurations); pdcal draws them, pdcal_cpp "
+                  "does not");
+  plc->add_option("-o,--output", a.output, "plan CSV to write")->required();
+  add_common(plc, &s.o, false);
+}
+
+void define(Cli& s, const std::string& prog) {
+  s.app.name(prog);
+  s.app.description("kinematic calibration of the 5-DOF PUU-2PR(RPRR)S parallel mechanism");
+  s.app.require_subcommand(1);
+  s.app.option_defaults()->always_capture_default();  // the help shows the option structs' defaults
+  add_kinematics(s);
+  add_model(s);
+  add_plan(s);
+  add_simulate(s);
+  add_identify(s);
+  for (const auto& [name, help] : s.host.extra_commands)
+    s.add(name, help, [] {})->group("Python subcommands (pdcal only)")->allow_extras()->prefix_command();
+}
+
+void record(const Cli& s, CliRun* run) {
+  for (const auto& [sub, fn] : s.commands)
+    if (sub->parsed()) run->command = sub->get_name();
+  run->common = s.o;
+  run->plots = s.plots;
+  run->plan_csv = s.pla.output;
+  run->plan_json = plan_summary_path(s.pla);
+  run->out_dir = s.vout;
+  run->seed = s.vseed;
+}
+
+// Parses; returns -1 to go on, else the exit code (help, or a one-line error).
+int parse(Cli& s, const std::vector<std::string>& args, const std::string& prog) {
+  std::vector<std::string> rev(args.rbegin(), args.rend());  // CLI11 takes them last first
+  try {
+    s.app.parse(rev);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return s.app.exit(e, std::cout, std::cerr);
+    std::string where = prog;
+    for (const auto& [sub, fn] : s.commands)
+      if (sub->parsed()) where += " " + sub->get_name();
+    std::cerr << prog << ": error: " << e.what() << " (see " << where << " --help)\n";
+    return kExitBadInput;
+  }
+  return -1;
+}
+
+int execute(Cli& s, const std::string& prog) {
+  try {
+    for (auto& [sub, fn] : s.commands)
+      if (sub->parsed()) fn();
+    return kExitOk;
+  } catch (const Error& e) {
+    std::cerr << prog << ": error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << prog << ": internal error: " << e.what() << "\n";
+  } catch (...) {
+    std::cerr << prog << ": internal error: unknown exception\n";
+  }
+  return kExitInternal;
+}
+
+}  // namespace
+
+std::vector<CliOptionDoc> common_option_docs() {
+  CLI::App app;
+  app.option_defaults()->always_capture_default();
+  CommonOptions o;
+  add_common(&app, &o);
+  std::vector<CliOptionDoc> docs;
+  for (const CLI::Option* opt : app.get_options())
+    if (opt != app.get_help_ptr()) docs.push_back({opt->get_name(), opt->get_description(), opt->get_default_str()});
+  return docs;
+}
+
+int run_cli(const std::vector<std::string>& args, const std::string& prog, const CliHost& host, CliRun* run) {
+  Cli s;
+  s.host = host;
+  define(s, prog);
+  int code = parse(s, args, prog);
+  if (code < 0) {
+    if (run) record(s, run);
+    code = execute(s, prog);
+  }
+  std::cout.flush();
+  std::fflush(stdout);
+  return code;
+}
+
+}  // namespace pdcal
