@@ -106,54 +106,175 @@ std::vector<int> actuator_tour(const MatrixXdR& q, const Vec5& start) {
 
 // ---- planning ----------------------------------------------------------------------------
 
-PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const PlanSetup& s,
-                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
-  const auto t_total = Clock::now();
-  auto say = [&](const std::string& st, const std::string& detail) {
-    if (stage) stage(st, detail);
-  };
+namespace {
+
+// Names of the setup, checks that need no work.
+PlanRun plan_run_setup(const PlanSetup& s, JacobianMethod* jm) {
   PlanRun r;
   r.index = to_string(s.index);
   r.method = s.random ? "Random" : to_string(s.method);
   r.model = to_string(s.model);
-  const JacobianMethod jm = resolve_jacobian(s.jacobian, s.model);
-  r.jacobian = to_string(jm);
+  *jm = resolve_jacobian(s.jacobian, s.model);
+  r.jacobian = to_string(*jm);
   r.scaling = to_string(s.scaling);
   r.candidates_source = s.candidates_source;
-  if (jm == JacobianMethod::Paper && s.model != StructuralModel::Paper)
+  if (*jm == JacobianMethod::Paper && s.model != StructuralModel::Paper)
     throw Error("jacobian: the paper's analytic Jacobian exists for the paper structural model only; use exact");
   if (s.n <= 0) throw Error("n: must be positive, got " + std::to_string(s.n));
   if (s.identifiability_n < 1) throw Error("identifiability_n: must be >= 1");
+  return r;
+}
 
-  MatrixXdR grid;
-  if (!candidates) grid = workspace_grid(m);
-  const MatrixXdR& cand = candidates ? *candidates : grid;
+void check_candidates(const MatrixXdR& cand, const PlanSetup& s, PlanRun* r) {
   if (cand.cols() != 5) throw Error("candidates: expected 5 columns (x y z alpha beta)");
   if (cand.rows() < 1) throw Error(s.candidates_source + ": no candidate configurations");
   if (!cand.allFinite()) throw Error(s.candidates_source + ": a candidate holds a non-finite value");
-  r.n_candidates = static_cast<int>(cand.rows());
-  if (s.n > r.n_candidates)
+  r->n_candidates = static_cast<int>(cand.rows());
+  if (s.n > r->n_candidates)
     throw Error("n = " + std::to_string(s.n) + " is larger than the number of candidates (" +
-                std::to_string(r.n_candidates) + " in " + s.candidates_source + ")");
+                std::to_string(r->n_candidates) + " in " + s.candidates_source + ")");
+}
 
-  // 1. The identifiable set.
-  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations");
-  auto t0 = Clock::now();
+// Step 1: the identifiable errors (columns, keys, the redundant ones).
+void identifiable_columns(const Mechanism& m, const PlanSetup& s, PlanRun* r) {
   ModelIdentifiabilityOptions mio;
   mio.model = s.model;
-  mio.method = r.jacobian == "paper" ? "paper" : "exact";
+  mio.method = r->jacobian == "paper" ? "paper" : "exact";
   mio.order = paper_reordered_names();
   mio.threads = s.threads;
   long long grid_size = 1;
   for (const GridAxis& ax : m.nominal().grid) grid_size *= ax.count;
   const int n_id = static_cast<int>(std::min<long long>(s.identifiability_n, grid_size));
   const ModelIdentifiability mi = model_identifiability(m, random_grid_poses(m, n_id, s.identifiability_seed), mio);
-  for (int j : mi.result.identifiable_indices) r.columns.push_back(mi.order[j]);
-  std::sort(r.columns.begin(), r.columns.end());
-  for (int c : r.columns) r.column_keys.push_back(error_key(c));
-  r.redundant = mi.result.redundant;
+  for (int j : mi.result.identifiable_indices) r->columns.push_back(mi.order[j]);
+  std::sort(r->columns.begin(), r->columns.end());
+  for (int c : r->columns) r->column_keys.push_back(error_key(c));
+  r->redundant = mi.result.redundant;
+  if (r->columns.empty()) throw Error("identifiability: no identifiable error");
+}
+
+// Step 4: the column scales, applied to the blocks in place.
+void scale_columns(const PlanSetup& s, PlanRun* r, MatrixXdR* blocks) {
+  const int k = static_cast<int>(r->columns.size());
+  r->column_scales.assign(k, 1.0);
+  if (s.scaling == ColumnScaling::Unit) {
+    const int t = resolve_threads(s.threads);
+    std::vector<Eigen::VectorXd> partial(t, Eigen::VectorXd::Zero(k));
+    parallel_chunks(static_cast<std::size_t>(blocks->rows()), t, [&](std::size_t b, std::size_t e, int th) {
+      for (std::size_t i = b; i < e; ++i) partial[th] += blocks->row(static_cast<Eigen::Index>(i)).transpose().cwiseAbs2();
+    });
+    Eigen::VectorXd ss = Eigen::VectorXd::Zero(k);
+    for (auto& p : partial) ss += p;
+    for (int j = 0; j < k; ++j) {
+      const double rms = std::sqrt(ss(j) / r->n_candidates);
+      if (!(rms > 0)) throw Error("scaling unit: column " + r->column_keys[j] + " is zero on every candidate");
+      r->column_scales[j] = 1.0 / rms;
+    }
+  } else if (s.scaling == ColumnScaling::Expected) {
+    for (int j = 0; j < k; ++j) {
+      const std::string& key = r->column_keys[j];
+      const bool angle = key.size() > 4 && key.compare(key.size() - 4, 4, "_deg") == 0;
+      r->column_scales[j] = angle ? 0.02 * kDeg : 0.2;
+    }
+  }
+  if (s.scaling == ColumnScaling::None) return;
+  const Eigen::Map<const Eigen::RowVectorXd> sc(r->column_scales.data(), k);
+  parallel_for(static_cast<std::size_t>(blocks->rows()), s.threads, [&](std::size_t i) {
+    blocks->row(static_cast<Eigen::Index>(i)).array() *= sc.array();
+  });
+}
+
+// Step 5: the search, or the seeded random baseline.
+void search(const PlanSetup& s, const MatrixXdR& blocks, const std::function<void(const PlanProgress&)>& progress,
+            PlanRun* r) {
+  PlanOptions po;
+  po.n = s.n;
+  po.index = s.index;
+  po.method = s.method;
+  po.threads = s.threads;
+  po.max_cycles = s.max_cycles;
+  po.progress = progress;
+  if (!s.random) {
+    r->result = plan_configurations(blocks, po);
+    return;
+  }
+  std::mt19937_64 rng(s.seed);
+  std::set<int> seen;
+  std::vector<int> sel;
+  while (static_cast<int>(sel.size()) < s.n) {
+    const int c = static_cast<int>(rng() % static_cast<unsigned long long>(r->n_candidates));
+    if (seen.insert(c).second) sel.push_back(c);
+  }
+  const SetScore sc = set_score_svd(blocks, sel, s.index, po.rank_tol);
+  r->result.selected = sel;
+  r->result.index_value = sc.value;
+  r->result.rank = sc.rank;
+  r->result.exact_evaluations = 0;
+  r->result.pruned = 0;
+}
+
+// The chosen set's index on the unscaled Jacobian.
+double unscaled_index(const Mechanism& m, const MatrixXdR& cand, const PlanSetup& s, JacobianMethod jm,
+                      const PlanRun& r) {
+  if (s.scaling == ColumnScaling::None) return r.result.index_value;
+  MatrixXdR sel(static_cast<Eigen::Index>(r.result.selected.size()), 5);
+  for (std::size_t i = 0; i < r.result.selected.size(); ++i) sel.row(i) = cand.row(r.result.selected[i]);
+  const MatrixXdR H = identification_jacobians(m, sel, s.model, jm, r.columns, s.threads);
+  std::vector<int> all(r.result.selected.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  return set_observability_svd(H, all, s.index, PlanOptions{}.rank_tol);
+}
+
+// Step 6: the run order from the home pose, and the plan's rows in it.
+void order_run(const Mechanism& m, const Kinematics& kin, const MatrixXdR& cand, const MatrixXdR& cand_ik, PlanRun* r) {
+  const int n = static_cast<int>(r->result.selected.size());
+  MatrixXdR q(n, 5);
+  for (int i = 0; i < n; ++i) q.row(i) = cand_ik.row(r->result.selected[i]).tail<5>();
+  const Vec5 home_q = kin.ik(m.home(), "home pose").q;
+  r->run_order = actuator_tour(q, home_q);
+  std::vector<int> sel_order(n);
+  for (int i = 0; i < n; ++i) sel_order[i] = i;
+  r->travel_run_order_mm = path_length(q, home_q, r->run_order);
+  r->travel_selection_order_mm = path_length(q, home_q, sel_order);
+  r->poses.resize(n, 5);
+  r->ik.resize(n, 6);
+  for (int i = 0; i < n; ++i) {
+    const int c = r->result.selected[r->run_order[i]];
+    r->candidate.push_back(c);
+    r->poses.row(i) = cand.row(c);
+    r->ik.row(i) = cand_ik.row(c);
+  }
+}
+
+// Runs f, prefixing the message of an Error with the candidates' source.
+template <class F>
+auto naming_source(const std::string& source, F f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const PlanSetup& s,
+                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
+  const auto t_total = Clock::now();
+  auto say = [&](const std::string& st, const std::string& detail) {
+    if (stage) stage(st, detail);
+  };
+  JacobianMethod jm;
+  PlanRun r = plan_run_setup(s, &jm);
+  MatrixXdR grid;
+  if (!candidates) grid = workspace_grid(m);
+  const MatrixXdR& cand = candidates ? *candidates : grid;
+  check_candidates(cand, s, &r);
+
+  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations");
+  auto t0 = Clock::now();
+  identifiable_columns(m, s, &r);
   r.time_identifiability_s = seconds_since(t0);
-  if (r.columns.empty()) throw Error("identifiability: no identifiable error");
 
   // 2. IK with the limits: every candidate must be runnable.
   say("ik", std::to_string(r.n_candidates) + " candidates");
@@ -163,116 +284,28 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
   ko.threads = s.threads;
   ko.check_limits = true;
   const Kinematics kin(m, ErrorVector::Zero(), ko);
-  MatrixXdR cand_ik;
-  try {
-    cand_ik = kin.ik_batch(cand);
-  } catch (const Error& e) {
-    throw Error(s.candidates_source + ": " + e.what());
-  }
+  const MatrixXdR cand_ik = naming_source(s.candidates_source, [&] { return kin.ik_batch(cand); });
   r.time_ik_s = seconds_since(t0);
 
-  // 3. The blocks, straight into the final matrix.
+  // 3. The blocks, straight into the final matrix; 4. scaled in place.
   say("jacobians", std::to_string(r.n_candidates) + " x 6 x " + std::to_string(r.columns.size()));
   t0 = Clock::now();
-  MatrixXdR blocks;
-  try {
-    blocks = identification_jacobians(m, cand, s.model, jm, r.columns, s.threads);
-  } catch (const Error& e) {
-    throw Error(s.candidates_source + ": " + e.what());
-  }
-  // 4. Column scaling, in place.
-  const int k = static_cast<int>(r.columns.size());
-  r.column_scales.assign(k, 1.0);
-  if (s.scaling == ColumnScaling::Unit) {
-    const int t = resolve_threads(s.threads);
-    std::vector<Eigen::VectorXd> partial(t, Eigen::VectorXd::Zero(k));
-    parallel_chunks(static_cast<std::size_t>(blocks.rows()), t, [&](std::size_t b, std::size_t e, int th) {
-      for (std::size_t i = b; i < e; ++i) partial[th] += blocks.row(static_cast<Eigen::Index>(i)).transpose().cwiseAbs2();
-    });
-    Eigen::VectorXd ss = Eigen::VectorXd::Zero(k);
-    for (auto& p : partial) ss += p;
-    for (int j = 0; j < k; ++j) {
-      const double rms = std::sqrt(ss(j) / r.n_candidates);
-      if (!(rms > 0)) throw Error("scaling unit: column " + r.column_keys[j] + " is zero on every candidate");
-      r.column_scales[j] = 1.0 / rms;
-    }
-  } else if (s.scaling == ColumnScaling::Expected) {
-    for (int j = 0; j < k; ++j) {
-      const std::string& key = r.column_keys[j];
-      const bool angle = key.size() > 4 && key.compare(key.size() - 4, 4, "_deg") == 0;
-      r.column_scales[j] = angle ? 0.02 * kDeg : 0.2;
-    }
-  }
-  if (s.scaling != ColumnScaling::None) {
-    const Eigen::Map<const Eigen::RowVectorXd> sc(r.column_scales.data(), k);
-    parallel_for(static_cast<std::size_t>(blocks.rows()), s.threads, [&](std::size_t i) {
-      blocks.row(static_cast<Eigen::Index>(i)).array() *= sc.array();
-    });
-  }
+  MatrixXdR blocks = naming_source(s.candidates_source, [&] {
+    return identification_jacobians(m, cand, s.model, jm, r.columns, s.threads);
+  });
+  scale_columns(s, &r, &blocks);
   r.time_jacobians_s = seconds_since(t0);
 
-  // 5. The search.
   say("search", r.method + " for " + std::to_string(s.n) + " configurations on " + r.index);
   t0 = Clock::now();
-  PlanOptions po;
-  po.n = s.n;
-  po.index = s.index;
-  po.method = s.method;
-  po.threads = s.threads;
-  po.max_cycles = s.max_cycles;
-  po.progress = progress;
-  if (s.random) {
-    std::mt19937_64 rng(s.seed);
-    std::set<int> seen;
-    std::vector<int> sel;
-    while (static_cast<int>(sel.size()) < s.n) {
-      const int c = static_cast<int>(rng() % static_cast<unsigned long long>(r.n_candidates));
-      if (seen.insert(c).second) sel.push_back(c);
-    }
-    const SetScore sc = set_score_svd(blocks, sel, s.index, po.rank_tol);
-    r.result.selected = sel;
-    r.result.index_value = sc.value;
-    r.result.rank = sc.rank;
-    r.result.exact_evaluations = 0;
-    r.result.pruned = 0;
-  } else {
-    r.result = plan_configurations(blocks, po);
-  }
+  search(s, blocks, progress, &r);
   r.time_search_s = seconds_since(t0);
-
-  // The index on the unscaled Jacobian of the chosen set.
-  if (s.scaling == ColumnScaling::None) {
-    r.index_value_unscaled = r.result.index_value;
-  } else {
-    MatrixXdR sel(static_cast<Eigen::Index>(r.result.selected.size()), 5);
-    for (std::size_t i = 0; i < r.result.selected.size(); ++i) sel.row(i) = cand.row(r.result.selected[i]);
-    const MatrixXdR H = identification_jacobians(m, sel, s.model, jm, r.columns, s.threads);
-    std::vector<int> all(r.result.selected.size());
-    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-    r.index_value_unscaled = set_observability_svd(H, all, s.index, po.rank_tol);
-  }
+  r.index_value_unscaled = unscaled_index(m, cand, s, jm, r);
   blocks.resize(0, 0);
 
-  // 6. The run order.
   say("order", "nearest-neighbour tour in actuator space");
   t0 = Clock::now();
-  const int n = static_cast<int>(r.result.selected.size());
-  MatrixXdR q(n, 5);
-  for (int i = 0; i < n; ++i) q.row(i) = cand_ik.row(r.result.selected[i]).tail<5>();
-  const Vec5 home_q = kin.ik(m.home(), "home pose").q;
-  r.run_order = actuator_tour(q, home_q);
-  std::vector<int> sel_order(n);
-  for (int i = 0; i < n; ++i) sel_order[i] = i;
-  r.travel_run_order_mm = path_length(q, home_q, r.run_order);
-  r.travel_selection_order_mm = path_length(q, home_q, sel_order);
-  r.poses.resize(n, 5);
-  r.ik.resize(n, 6);
-  for (int i = 0; i < n; ++i) {
-    const int c = r.result.selected[r.run_order[i]];
-    r.candidate.push_back(c);
-    r.poses.row(i) = cand.row(c);
-    r.ik.row(i) = cand_ik.row(c);
-  }
+  order_run(m, kin, cand, cand_ik, &r);
   r.time_order_s = seconds_since(t0);
   r.time_total_s = seconds_since(t_total);
   return r;
