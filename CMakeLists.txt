@@ -108,7 +108,6 @@ if(PDCAL_BUILD_PYTHON)
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
     bindings/bind_planning.cpp bindings/bind_cli.cpp)
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
-  target_compile_definitions(_core PRIVATE PDCAL_VERSION="${PROJECT_VERSION}")
   target_link_libraries(_core PRIVATE pdcal_internal pdcal_cli)
   install(TARGETS _core DESTINATION pdcal)
   install(TARGETS pdcal_cpp DESTINATION ${SKBUILD_SCRIPTS_DIR})
