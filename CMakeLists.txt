@@ -75,12 +75,11 @@ endfunction()
 pdcal_engine_library(pdcal_runtime ${PDCAL_RUNTIME_SOURCES})
 add_library(pdcal::runtime ALIAS pdcal_runtime)
 set_target_properties(pdcal_runtime PROPERTIES EXPORT_NAME runtime)
-target_compile_definitions(pdcal_runtime PRIVATE PDCAL_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(pdcal_runtime PUBLIC PDCAL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(pdcal_runtime PUBLIC Eigen3::Eigen Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
 
 pdcal_engine_library(pdcal ${PDCAL_SOURCES})
 add_library(pdcal::pdcal ALIAS pdcal)
-target_compile_definitions(pdcal PRIVATE PDCAL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_json::nlohmann_json)
 
 # The engine's internal headers (cpp/core, cpp/app: CSV tables, threads, the file commands)
@@ -88,7 +87,6 @@ target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_j
 add_library(pdcal_internal INTERFACE)
 target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
-target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
 # ---- the command line: one definition (cpp/app/cli.cpp) for pdcal_cpp and the Python pdcal ----
 add_library(pdcal_cli STATIC cpp/app/cli.cpp)
