@@ -88,6 +88,7 @@ target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_j
 add_library(pdcal_internal INTERFACE)
 target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
+target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
 # ---- the compiled CLI --------------------------------------------------------
 add_executable(pdcal_cpp cpp/app/main.cpp)
@@ -139,8 +140,13 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
-    tests/cpp/test_plan_command.cpp)
+    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
+  # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    target_link_options(pdcal_tests PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
+    target_compile_definitions(pdcal_tests PRIVATE PDCAL_TEST_WRAP_MALLOC)
+  endif()
   target_link_libraries(pdcal_tests PRIVATE pdcal_internal GTest::gtest GTest::gtest_main)
   target_compile_definitions(pdcal_tests PRIVATE
     PDCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
