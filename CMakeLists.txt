@@ -154,8 +154,10 @@ if(PDCAL_BUILD_TESTS)
     PDCAL_CLI="$<TARGET_FILE:pdcal_cpp>")
   gtest_discover_tests(pdcal_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
   add_dependencies(pdcal_tests pdcal_cpp)
+  list(JOIN PDCAL_RUNTIME_SOURCES "," _pdcal_runtime_sources)
   add_test(NAME consumer_find_package COMMAND ${CMAKE_COMMAND} -DPDCAL_BUILD=${CMAKE_CURRENT_BINARY_DIR}
            -DPDCAL_SOURCE=${CMAKE_CURRENT_SOURCE_DIR} -DGENERATOR=${CMAKE_GENERATOR}
+           -DRUNTIME_SOURCES=${_pdcal_runtime_sources}
            -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer/run.cmake)
 endif()
 if(PDCAL_BUILD_BENCH)

@@ -1,12 +1,55 @@
-// Links the installed engine as a controller would: the closed-form IK of the home pose,
-// then the per-move compensation call of a machine with known errors.
+// Links the installed runtime library (pdcal::runtime) as a controller would: the closed-form
+// IK of the home pose, the per-move compensation call of a machine with known errors, and the
+// compensation of a calibration file read with pdcal::read_calibration (argv[1]).
+#include <pdcal/calibration.hpp>
 #include <pdcal/compensation.hpp>
 #include <pdcal/kinematics.hpp>
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
-int main() {
+namespace {
+
+// The tool error of commands q on the machine with errors e against target (mm).
+double tool_error(const pdcal::Mechanism& m, const pdcal::ErrorVector& e, pdcal::StructuralModel model,
+                  const double q[5], const double target[5]) {
+  pdcal::KinematicsOptions ko;
+  ko.model = model;
+  pdcal::Kinematics k(m, e, ko);
+  pdcal::Vec5 qv;
+  for (int i = 0; i < 5; ++i) qv[i] = q[i];
+  const pdcal::Vec6 tool = k.tool_pose(k.fk(qv).X);
+  double err = 0;
+  for (int i = 0; i < 3; ++i) err += std::fabs(tool[i] - target[i]);
+  return err;
+}
+
+// Reads the calibration file, compensates a target with it, and checks that the identified
+// machine reaches it. A file that does not exist must throw pdcal::Error.
+int check_calibration_file(const pdcal::Mechanism& m, const std::string& path) {
+  const pdcal::Calibration cal = pdcal::read_calibration(path);
+  std::printf("calibration: %s, %zu identified errors\n", cal.method.c_str(), cal.identified_names().size());
+  if (cal.identified_names().size() != 35) return 4;
+  pdcal::Compensator comp(m, cal);
+  double target[5] = {-20, 560, 570, -0.03, 0.04};
+  double q[5], gamma;
+  if (comp.compensate(target, q, &gamma) != 0) return 5;
+  const double err = tool_error(m, cal.errors, cal.model, q, target);
+  std::printf("calibrated tool error %.3g mm\n", err);
+  if (!(err < 1e-8)) return 6;
+  try {
+    pdcal::read_calibration(path + ".missing");
+    return 7;
+  } catch (const pdcal::Error& e) {
+    std::printf("missing file: %s\n", e.what());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
   pdcal::Mechanism m;
   pdcal::Geometry g = pdcal::make_geometry(m.nominal(), pdcal::ErrorVector::Zero());
   pdcal::IkSolution s;
@@ -21,11 +64,18 @@ int main() {
   double q[5], gamma;
   if (comp.compensate(target, q, &gamma) != 0) return 2;
   // the machine with those errors, driven by q, puts the tool on the target
-  pdcal::Kinematics k(m, e);
-  pdcal::Vec5 qv;
-  for (int i = 0; i < 5; ++i) qv[i] = q[i];
-  pdcal::Vec6 tool = k.tool_pose(k.fk(qv).X);
-  double err = std::fabs(tool[0] - 10) + std::fabs(tool[1] - 540) + std::fabs(tool[2] - 590);
+  const double err = tool_error(m, e, pdcal::StructuralModel::Paper, q, target);
   std::printf("compensated tool error %.3g mm\n", err);
-  return err < 1e-8 ? 0 : 3;
+  if (!(err < 1e-8)) return 3;
+
+  if (argc < 2) {
+    std::printf("usage: consumer CALIBRATION.json\n");
+    return 8;
+  }
+  try {
+    return check_calibration_file(m, argv[1]);
+  } catch (const pdcal::Error& ex) {
+    std::printf("calibration file: %s\n", ex.what());
+    return 9;
+  }
 }
