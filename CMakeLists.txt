@@ -87,7 +87,6 @@ target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_j
 add_library(pdcal_internal INTERFACE)
 target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
-target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
 # ---- the command line: one definition (cpp/app/cli.cpp) for pdcal_cpp and the Python pdcal ----
 add_library(pdcal_cli STATIC cpp/app/cli.cpp)
