@@ -15,26 +15,9 @@
 
 namespace py = pybind11;
 using namespace pdcal;
-using pdcal_py::pose_errors_dict;
-using pdcal_py::to_errors;
+using namespace pdcal_py;
 
 namespace {
-
-MatrixXdR rows5(const MatrixXdR& a, const std::string& what) {
-  if (a.cols() != 5 && !(a.rows() == 0)) throw Error(what + ": expected an N x 5 array, got " + std::to_string(a.cols()) + " columns");
-  if (a.rows() == 0) return MatrixXdR(0, 5);
-  return a;
-}
-Eigen::Isometry3d to_pose(const Eigen::Matrix4d& M, const std::string& what) {
-  const Mat3 R = M.topLeftCorner<3, 3>();
-  if (!M.allFinite() || (R.transpose() * R - Mat3::Identity()).norm() > 1e-9 || R.determinant() < 0 ||
-      (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-12)
-    throw Error(what + ": expected a 4x4 rigid transform (rotation, translation, last row 0 0 0 1)");
-  Eigen::Isometry3d T;
-  T.matrix() = M;
-  return T;
-}
-
 
 MatrixXdR collect(const SimulationResult& r, int what) {
   const Eigen::Index n = static_cast<Eigen::Index>(r.poses.size());
@@ -53,67 +36,162 @@ MatrixXdR collect(const SimulationResult& r, int what) {
   return out;
 }
 
-void BindCampaign(py::module_& m) {
+void BindSimulationOptions(py::module_& m) {
+  pdcal_py::bind_choice<NoiseKind>(m, "NoiseKind", "Measurement noise of the simulation.",
+                                   {{"None_", NoiseKind::None}, {"Pose", NoiseKind::Pose}, {"Point", NoiseKind::Point}},
+                                   &noise_kind_from_string);
+  using O = SimulationOptions;
+  py::class_<O>(m, "SimulationOptions", "Options of the virtual prototype (defaults: the engine's).")
+      .def(py::init<>())
+      .def_readwrite("model", &O::model, "structural model of the simulated machine")
+      .def_readwrite("noise", &O::noise, "none, pose (the paper's) or point (the tracker's)")
+      .def_readwrite("tracker", &O::tracker, "point noise: sigma = a + b * distance, each coordinate")
+      .def_readwrite("pose_sigma_mm", &O::pose_sigma_mm, "pose noise: sigma of each position coordinate (mm)")
+      .def_readwrite("pose_sigma_rad", &O::pose_sigma_rad, "pose noise: sigma of each Euler angle (rad)")
+      .def_readwrite("repeats", &O::repeats, "measurements of each configuration")
+      .def_readwrite("seed", &O::seed, "noise stream; reported in the truth file")
+      .def_property("tracker_pose_in_base", [](const O& o) { return Eigen::Matrix4d(o.tracker_pose_in_base.matrix()); },
+                    [](O& o, const Eigen::Matrix4d& T) { o.tracker_pose_in_base = pdcal_py::to_pose(T, "tracker_pose"); },
+                    "4 x 4: x_base = T x_tracker")
+      .def_readwrite("check_limits", &O::check_limits, "commands must be within the strokes");
+}
+
+void BindSimulationResult(py::module_& m) {
+  using R = SimulationResult;
+  py::class_<R>(m, "SimulationResult", "A simulated campaign: the measurement table and the truth.")
+      .def_property_readonly("measurements_csv", [](const R& r) { return format_measurements(r.table); })
+      .def_readonly("table", &R::table, "the measurements")
+      .def_property_readonly("truth_json", &truth_to_json)
+      .def_readonly("errors", &R::errors, "the true 44 errors")
+      .def_property_readonly("targets", [](const R& r) { return collect(r, 0); }, "N x 5 targets X' of {O2}")
+      .def_property_readonly("q", [](const R& r) { return collect(r, 1); }, "N x 5 commands")
+      .def_property_readonly("X", [](const R& r) { return collect(r, 2); }, "N x 6 reached poses of {O2}")
+      .def_property_readonly("tool", [](const R& r) { return collect(r, 3); }, "N x 6 reached tool poses, base frame")
+      .def_property_readonly("target_tool", [](const R& r) { return collect(r, 4); }, "N x 6 nominal tool poses")
+      .def_property_readonly("sets", [](const R& r) {
+        std::vector<std::string> v;
+        for (auto& p : r.poses) v.push_back(p.set);
+        return v;
+      })
+      .def_property_readonly("configs", [](const R& r) {
+        std::vector<int> v;
+        for (auto& p : r.poses) v.push_back(p.config);
+        return v;
+      })
+      .def_readonly("before", &R::before, "reached vs target tool poses (noise-free)")
+      .def_readonly("options", &R::options);
+}
+
+void BindSimulate(py::module_& m) {
   m.def("random_grid_configurations", &random_grid_configurations, py::arg("mechanism"), py::arg("n"), py::arg("seed"),
         "n distinct configurations drawn from the workspace grid (N x 5, mm and rad), seeded");
   m.def("default_tracker_pose", [] { return Eigen::Matrix4d(default_tracker_pose().matrix()); },
         "the default tracker frame in the base frame (4x4, mm)");
   m.def("parse_tracker_pose", [](const std::string& s) { return Eigen::Matrix4d(parse_tracker_pose(s).matrix()); },
         py::arg("text"));
-
-  py::class_<SimulationResult>(m, "SimulationResult")
-      .def_property_readonly("measurements_csv", [](const SimulationResult& r) { return format_measurements(r.table); })
-      .def_property_readonly("truth_json", [](const SimulationResult& r) { return truth_to_json(r); })
-      .def_property_readonly("errors", [](const SimulationResult& r) { return Eigen::VectorXd(r.errors); })
-      .def_property_readonly("targets", [](const SimulationResult& r) { return collect(r, 0); })
-      .def_property_readonly("q", [](const SimulationResult& r) { return collect(r, 1); })
-      .def_property_readonly("X", [](const SimulationResult& r) { return collect(r, 2); })
-      .def_property_readonly("tool", [](const SimulationResult& r) { return collect(r, 3); })
-      .def_property_readonly("target_tool", [](const SimulationResult& r) { return collect(r, 4); })
-      .def_property_readonly("sets", [](const SimulationResult& r) {
-        std::vector<std::string> v;
-        for (auto& p : r.poses) v.push_back(p.set);
-        return v;
-      })
-      .def_property_readonly("configs", [](const SimulationResult& r) {
-        std::vector<int> v;
-        for (auto& p : r.poses) v.push_back(p.config);
-        return v;
-      })
-      .def_property_readonly("before", [](const SimulationResult& r) { return pose_errors_dict(r.before); })
-      .def_property_readonly("tracker_pose_in_base",
-                             [](const SimulationResult& r) { return Eigen::Matrix4d(r.options.tracker_pose_in_base.matrix()); })
-      .def_property_readonly("noise", [](const SimulationResult& r) { return to_string(r.options.noise); })
-      .def_property_readonly("model", [](const SimulationResult& r) { return to_string(r.options.model); })
-      .def_property_readonly("seed", [](const SimulationResult& r) { return r.options.seed; })
-      .def_property_readonly("repeats", [](const SimulationResult& r) { return r.options.repeats; });
-
   m.def("simulate_campaign",
-        [](const Mechanism& mech, const Eigen::VectorXd& errors, const MatrixXdR& identify, const MatrixXdR& verify,
-           const std::string& model, const std::string& noise, int repeats, std::uint64_t seed,
-           std::optional<Eigen::Matrix4d> tracker_pose, double point_a_mm, double point_b_mm_per_m, double pose_sigma_mm,
-           double pose_sigma_rad, bool check_limits) {
-          SimulationOptions o;
-          o.model = structural_model_from_string(model);
-          o.noise = noise_kind_from_string(noise);
-          o.repeats = repeats;
-          o.seed = seed;
-          if (tracker_pose) o.tracker_pose_in_base = to_pose(*tracker_pose, "tracker_pose");
-          o.tracker.a_mm = point_a_mm;
-          o.tracker.b_mm_per_m = point_b_mm_per_m;
-          o.pose_sigma_mm = pose_sigma_mm;
-          o.pose_sigma_rad = pose_sigma_rad;
-          o.check_limits = check_limits;
+        [](const Mechanism& mech, const Eigen::VectorXd& errors, const RowsRef& identify, const RowsRef& verify,
+           const SimulationOptions& o) {
           const ErrorVector e = to_errors(errors);
-          const MatrixXdR id = rows5(identify, "identify"), ve = rows5(verify, "verify");
+          const RowsRef id = rows(identify, 5, "identify"), ve = rows(verify, 5, "verify");
           py::gil_scoped_release nogil;
           return simulate_campaign(mech, e, id, ve, o);
         },
-        py::arg("mechanism"), py::arg("errors"), py::arg("identify"), py::arg("verify"), py::arg("model") = "paper",
-        py::arg("noise") = "point", py::arg("repeats") = 3, py::arg("seed") = 1, py::arg("tracker_pose") = py::none(),
-        py::arg("point_a_mm") = 0.015, py::arg("point_b_mm_per_m") = 0.0005, py::arg("pose_sigma_mm") = 0.020,
-        py::arg("pose_sigma_rad") = 0.02 * kDeg, py::arg("check_limits") = true);
+        py::arg("mechanism"), py::arg("errors"), py::arg("identify"), py::arg("verify"),
+        py::arg("options") = SimulationOptions());
+}
 
+// The controller call per row: N x 6 with NaN where it failed, and the status codes.
+py::tuple compensate_status(const Compensator& c, const RowsRef& targets) {
+  const RowsRef t = rows(targets, 5, "targets");
+  MatrixXdR out = MatrixXdR::Constant(t.rows(), 6, std::numeric_limits<double>::quiet_NaN());
+  Eigen::VectorXi codes(t.rows());
+  {
+    py::gil_scoped_release nogil;
+    for (Eigen::Index i = 0; i < t.rows(); ++i) {
+      double q[5], g = 0;
+      codes[i] = c.compensate(t.row(i).data(), q, &g);
+      if (codes[i] == 0) {
+        for (int k = 0; k < 5; ++k) out(i, k) = q[k];
+        out(i, 5) = g;
+      }
+    }
+  }
+  return py::make_tuple(out, codes);
+}
+
+Compensator compensator_from_calibration(const std::string& path, std::optional<Mechanism> mech,
+                                         const CompensationOptions& o) {
+  Calibration c = read_calibration(path);
+  Mechanism mm = mech ? *mech
+                      : (!c.mechanism_json.empty() ? Mechanism::from_json(c.mechanism_json, path + ": mechanism")
+                                                   : Mechanism::reference());
+  return Compensator(mm, c, o);
+}
+
+void BindCompensationOptions(py::module_& m) {
+  pdcal_py::bind_choice<CompensationMethod>(
+      m, "CompensationMethod", "Compensation: the identified model's exact inverse or the paper's Q_a = Q_n - dQ'_n.",
+      {{"Model", CompensationMethod::Model}, {"Paper", CompensationMethod::Paper}}, &compensation_method_from_string);
+  using O = CompensationOptions;
+  py::class_<O>(m, "CompensationOptions", "Options of the compensation (defaults: the engine's).")
+      .def(py::init<>())
+      .def_readwrite("method", &O::method, "model or paper")
+      .def_readwrite("max_iterations", &O::max_iterations, "Newton iterations (capped at 100): the time bound")
+      .def_readwrite("tolerance_mm", &O::tolerance_mm, "on the tool position residual")
+      .def_readwrite("tolerance_rad", &O::tolerance_rad, "on the alpha, beta residuals")
+      .def_readwrite("check_limits", &O::check_limits, "commands outside the strokes fail (ActuatorLimit)");
+}
+
+void BindCompensator(py::module_& m) {
+  py::class_<Compensator>(m, "Compensator")
+      .def(py::init([](const Mechanism& mech, const Eigen::VectorXd& errors, StructuralModel model,
+                       const CompensationOptions& o) { return Compensator(mech, to_errors(errors), model, o); }),
+           py::arg("mechanism"), py::arg("errors"), py::arg("model") = StructuralModel::Paper,
+           py::arg("options") = CompensationOptions())
+      .def_static("from_calibration", &compensator_from_calibration, py::arg("path"), py::arg("mechanism") = py::none(),
+                  py::arg("options") = CompensationOptions(),
+                  "the calibration's machine; mechanism: given, else the calibration's, else the reference")
+      .def("compensate",
+           [](const Compensator& c, const RowsRef& targets) {
+             const RowsRef t = rows(targets, 5, "targets");
+             py::gil_scoped_release nogil;
+             return c.compensate_batch(t);
+           },
+           py::arg("targets"), "N x 5 tool targets (mm, rad) -> N x 6 [g1..g5, gamma]; raises naming the failing row")
+      .def("compensate_status", &compensate_status, py::arg("targets"),
+           "the controller call per row: (N x 6 with NaN where it failed, status codes)")
+      .def_property_readonly("model", &Compensator::model)
+      .def_property_readonly("options", &Compensator::options);
+  m.def("nominal_tool_targets",
+        [](const Mechanism& mech, StructuralModel model, const RowsRef& targets) {
+          return nominal_tool_targets(mech, model, rows(targets, 5, "targets"));
+        },
+        py::arg("mechanism"), py::arg("model"), py::arg("targets"));
+  m.def("read_pose_targets",
+        [](const std::string& path) {
+          Table t = read_table(path);
+          if (t.data.rows() == 0) throw Error(path + ": no data rows");
+          return table_columns(t, pose5_columns());
+        },
+        py::arg("path"), "x_mm..beta_deg of a CSV -> N x 5 (mm, rad)");
+  m.def("kin_code_name", [](int code) { return std::string(to_string(static_cast<KinCode>(code))); }, py::arg("code"));
+}
+
+void BindStudyCase(py::module_& m) {
+  using R = StudyCaseResult;
+  py::class_<R>(m, "StudyCaseResult", "One case of the study: identified, compensated, measured on the true machine.")
+      .def_readonly("calibration", &R::calibration)
+      .def_readonly("before", &R::before, "the simulation's (nominal commands)")
+      .def_readonly("after_model", &R::after_model, "model-based compensation")
+      .def_readonly("after_paper", &R::after_paper, "the paper's Q_a = Q_n - dQ'_n")
+      .def_readonly("identify_time_s", &R::identify_time_s);
+  m.def("study_case", &run_study_case, py::arg("mechanism"), py::arg("simulation"),
+        py::arg("options") = IdentifyOptions(), py::call_guard<py::gil_scoped_release>(),
+        "identify from the simulation, compensate (model and paper), command on the true machine");
+}
+
+void BindCampaignCommands(py::module_& m) {
   m.def("command_simulate",
         [](const std::string& mech, const std::string& errors, const std::string& model, int threads,
            const std::string& identify, const std::string& verify, int n_identify, int n_verify, std::uint64_t seed,
@@ -148,74 +226,6 @@ void BindCampaign(py::module_& m) {
         py::arg("noise"), py::arg("repeats"), py::arg("point_a_mm"), py::arg("point_b_mm_per_m"),
         py::arg("pose_sigma_mm"), py::arg("pose_sigma_deg"), py::arg("output"), py::arg("truth"));
 
-  py::class_<Compensator>(m, "Compensator")
-      .def(py::init([](const Mechanism& mech, const Eigen::VectorXd& errors, const std::string& model,
-                       const std::string& method, bool check_limits, int max_iterations) {
-             CompensationOptions o;
-             o.method = compensation_method_from_string(method);
-             o.check_limits = check_limits;
-             o.max_iterations = max_iterations;
-             return Compensator(mech, to_errors(errors), structural_model_from_string(model), o);
-           }),
-           py::arg("mechanism"), py::arg("errors"), py::arg("model") = "paper", py::arg("method") = "model",
-           py::arg("check_limits") = true, py::arg("max_iterations") = 20)
-      .def_static("from_calibration",
-                  [](const std::string& path, std::optional<Mechanism> mech, const std::string& method, bool check_limits) {
-                    CompensationOptions o;
-                    o.method = compensation_method_from_string(method);
-                    o.check_limits = check_limits;
-                    Calibration c = read_calibration(path);
-                    Mechanism mm = mech ? *mech
-                                        : (!c.mechanism_json.empty()
-                                               ? Mechanism::from_json(c.mechanism_json, path + ": mechanism")
-                                               : Mechanism::reference());
-                    return Compensator(mm, c, o);
-                  },
-                  py::arg("path"), py::arg("mechanism") = py::none(), py::arg("method") = "model",
-                  py::arg("check_limits") = true)
-      .def("compensate",
-           [](const Compensator& c, const MatrixXdR& targets) {
-             const MatrixXdR t = rows5(targets, "targets");
-             py::gil_scoped_release nogil;
-             return c.compensate_batch(t);
-           },
-           py::arg("targets"), "N x 5 tool targets (mm, rad) -> N x 6 [g1..g5, gamma]; raises naming the failing row")
-      .def("compensate_status",
-           [](const Compensator& c, const MatrixXdR& targets) {
-             const MatrixXdR t = rows5(targets, "targets");
-             MatrixXdR out = MatrixXdR::Constant(t.rows(), 6, std::numeric_limits<double>::quiet_NaN());
-             Eigen::VectorXi codes(t.rows());
-             {
-               py::gil_scoped_release nogil;
-               for (Eigen::Index i = 0; i < t.rows(); ++i) {
-                 double q[5], g = 0;
-                 codes[i] = c.compensate(t.row(i).data(), q, &g);
-                 if (codes[i] == 0) {
-                   for (int k = 0; k < 5; ++k) out(i, k) = q[k];
-                   out(i, 5) = g;
-                 }
-               }
-             }
-             return py::make_tuple(out, codes);
-           },
-           py::arg("targets"), "the controller call per row: (N x 6 with NaN where it failed, status codes)")
-      .def_property_readonly("model", [](const Compensator& c) { return to_string(c.model()); })
-      .def_property_readonly("method", [](const Compensator& c) { return to_string(c.options().method); });
-
-  m.def("nominal_tool_targets",
-        [](const Mechanism& mech, const std::string& model, const MatrixXdR& targets) {
-          return nominal_tool_targets(mech, structural_model_from_string(model), rows5(targets, "targets"));
-        },
-        py::arg("mechanism"), py::arg("model"), py::arg("targets"));
-  m.def("read_pose_targets",
-        [](const std::string& path) {
-          Table t = read_table(path);
-          if (t.data.rows() == 0) throw Error(path + ": no data rows");
-          return table_columns(t, pose5_columns());
-        },
-        py::arg("path"), "x_mm..beta_deg of a CSV -> N x 5 (mm, rad)");
-  m.def("kin_code_name", [](int code) { return std::string(to_string(static_cast<KinCode>(code))); }, py::arg("code"));
-
   m.def("command_compensate",
         [](const std::string& mech, const std::string& calibration, const std::string& targets, const std::string& output,
            const std::string& method) {
@@ -231,37 +241,16 @@ void BindCampaign(py::module_& m) {
         },
         py::arg("mechanism"), py::arg("calibration"), py::arg("targets"), py::arg("output"), py::arg("method") = "model");
 
-  m.def("study_case",
-        [](const Mechanism& mech, const SimulationResult& sim, const std::string& method, const std::string& model,
-           double point_a_mm, double point_b_mm_per_m, int threads) {
-          IdentifyOptions io;
-          io.method = identify_method_from_string(method);
-          io.model = structural_model_from_string(model);
-          io.noise.a_mm = point_a_mm;
-          io.noise.b_mm_per_m = point_b_mm_per_m;
-          io.threads = threads;
-          StudyCaseResult r;
-          {
-            py::gil_scoped_release nogil;
-            r = run_study_case(mech, sim, io);
-          }
-          py::dict d;
-          d["before"] = pose_errors_dict(r.before);
-          d["after_model"] = pose_errors_dict(r.after_model);
-          d["after_paper"] = pose_errors_dict(r.after_paper);
-          d["predicted_after"] = pose_errors_dict(r.calibration.after);
-          d["identify_time_s"] = r.identify_time_s;
-          d["calibration_json"] = calibration_to_json(r.calibration);
-          d["identified_errors"] = Eigen::VectorXd(r.calibration.errors);
-          d["stddev"] = Eigen::VectorXd(r.calibration.stddev);
-          d["identified"] = std::vector<bool>(r.calibration.identified.begin(), r.calibration.identified.end());
-          d["converged"] = r.calibration.summary.converged;
-          d["iterations"] = r.calibration.summary.iterations;
-          return d;
-        },
-        py::arg("mechanism"), py::arg("simulation"), py::arg("method"), py::arg("model") = "paper",
-        py::arg("point_a_mm") = 0.015, py::arg("point_b_mm_per_m") = 0.0005, py::arg("threads") = 0,
-        "identify from the simulation, compensate (model and paper), command on the true machine");
+}
+
+void BindCampaign(py::module_& m) {
+  BindSimulationOptions(m);
+  BindSimulationResult(m);
+  BindSimulate(m);
+  BindCompensationOptions(m);
+  BindCompensator(m);
+  BindStudyCase(m);
+  BindCampaignCommands(m);
 }
 
 pdcal_py::Register reg(60, &BindCampaign);

@@ -1,7 +1,9 @@
-// Identification: options, the calibration (result and file), identify from a file, CSV text
-// or arrays, and the `identify` command.
+// Identification: options, the pose errors and their statistics, the calibration (result and
+// file), identify from a file, CSV text or a table, and the `identify` command.
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
+
+#include <utility>
 
 #include "app/commands_identify.hpp"
 #include "pdcal/identification.hpp"
@@ -10,116 +12,116 @@
 
 namespace py = pybind11;
 using namespace pdcal;
-using pdcal_py::pose_errors_dict;
+using namespace pdcal_py;
 
 namespace {
 
-py::dict stats_to_dict(const ErrorStats& s) {
-  py::dict d;
-  d["mean_position_mm"] = s.mean_position_mm;
-  d["max_position_mm"] = s.max_position_mm;
-  d["mean_orientation_deg"] = s.mean_orientation_deg;
-  d["max_orientation_deg"] = s.max_orientation_deg;
-  d["mean_alpha_beta_deg"] = s.mean_alpha_beta_deg;
-  d["max_alpha_beta_deg"] = s.max_alpha_beta_deg;
-  return d;
-}
-
-MeasurementTable table_from_arrays(const std::vector<std::string>& sets, const Eigen::VectorXi& config,
-                                   const Eigen::VectorXi& repeat, const MatrixXdR& target, const MatrixXdR& q,
-                                   const MatrixXdR& points, const std::string& source) {
-  const std::size_t n = sets.size();
-  auto bad = [&](const std::string& what) { throw Error(source + ": " + what); };
-  if (static_cast<std::size_t>(config.size()) != n || static_cast<std::size_t>(repeat.size()) != n)
-    bad("set, config and repeat must have the same length");
-  if (static_cast<std::size_t>(target.rows()) != n || target.cols() != 5) bad("target: expected an N x 5 array");
-  if (static_cast<std::size_t>(q.rows()) != n || q.cols() != 5) bad("q: expected an N x 5 array");
-  if (static_cast<std::size_t>(points.rows()) != n || points.cols() != 9)
-    bad("points: expected an N x 9 array (m1x m1y m1z m2x ... m3z)");
-  MeasurementTable t;
-  t.source = source;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Index k = static_cast<Eigen::Index>(i);
-    MeasurementRow r;
-    r.set = sets[i];
-    r.config = config[k];
-    r.repeat = repeat[k];
-    if (r.config < 0 || r.repeat < 0) bad("row " + std::to_string(i) + ": config and repeat must not be negative");
-    r.target = target.row(k).transpose();
-    r.q = q.row(k).transpose();
-    for (int p = 0; p < 3; ++p)
-      for (int c = 0; c < 3; ++c) r.points(c, p) = points(k, 3 * p + c);
-    t.rows.push_back(r);
-  }
-  // The same checks as the file (duplicates, inconsistent repeats, sets) by a round trip
-  // through the parser: the formatted text reads back exactly.
-  return parse_measurements(format_measurements(t), source);
-}
-
-void BindIdentification(py::module_& m) {
-  py::class_<IdentifyOptions>(m, "IdentifyOptions")
+void BindIdentifyOptions(py::module_& m) {
+  pdcal_py::bind_choice<IdentifyMethod>(
+      m, "IdentifyMethod", "Identification method.",
+      {{"PaperLinear", IdentifyMethod::PaperLinear}, {"Linear", IdentifyMethod::Linear}, {"Bundle", IdentifyMethod::Bundle}},
+      &identify_method_from_string);
+  py::class_<TrackerNoise>(m, "TrackerNoise", "The tracker's point noise, one sigma per coordinate: a + b * distance.")
       .def(py::init<>())
-      .def_property("model", [](const IdentifyOptions& o) { return to_string(o.model); },
-                    [](IdentifyOptions& o, const std::string& s) { o.model = structural_model_from_string(s); })
-      .def_property("method", [](const IdentifyOptions& o) { return to_string(o.method); },
-                    [](IdentifyOptions& o, const std::string& s) { o.method = identify_method_from_string(s); })
-      .def_property("noise_a_mm", [](const IdentifyOptions& o) { return o.noise.a_mm; },
-                    [](IdentifyOptions& o, double v) { o.noise.a_mm = v; })
-      .def_property("noise_b_mm_per_m", [](const IdentifyOptions& o) { return o.noise.b_mm_per_m; },
-                    [](IdentifyOptions& o, double v) { o.noise.b_mm_per_m = v; })
-      .def_readwrite("robust_loss", &IdentifyOptions::robust_loss)
-      .def_readwrite("robust_scale", &IdentifyOptions::robust_scale)
-      .def_readwrite("triangle_tolerance_mm", &IdentifyOptions::triangle_tolerance_mm)
-      .def_readwrite("drop_bad_triangles", &IdentifyOptions::drop_bad_triangles)
-      .def_readwrite("max_iterations", &IdentifyOptions::max_iterations)
-      .def_readwrite("step_tolerance", &IdentifyOptions::step_tolerance)
-      .def_readwrite("identify_only", &IdentifyOptions::identify_only)
-      .def_readwrite("threads", &IdentifyOptions::threads);
+      .def_readwrite("a_mm", &TrackerNoise::a_mm, "constant part (mm)")
+      .def_readwrite("b_mm_per_m", &TrackerNoise::b_mm_per_m, "part proportional to the distance (mm per m)")
+      .def("sigma", &TrackerNoise::sigma, py::arg("distance_mm"), "sigma (mm) at a distance (mm)");
+  using O = IdentifyOptions;
+  py::class_<O>(m, "IdentifyOptions", "Options of the identification (defaults: the engine's).")
+      .def(py::init<>())
+      .def_readwrite("model", &O::model, "structural model of the PUU limb")
+      .def_readwrite("method", &O::method, "paper-linear, linear or bundle")
+      .def_readwrite("noise", &O::noise, "the tracker's noise model (weights)")
+      .def_readwrite("robust_loss", &O::robust_loss, "bundle: none, huber or cauchy")
+      .def_readwrite("robust_scale", &O::robust_scale, "bundle: scale of the robust loss, in sigmas")
+      .def_readwrite("triangle_tolerance_mm", &O::triangle_tolerance_mm, "reflector triangle check (mm)")
+      .def_readwrite("drop_bad_triangles", &O::drop_bad_triangles, "leave out repeats failing the check")
+      .def_readwrite("max_iterations", &O::max_iterations, "iterations of the iterated methods")
+      .def_readwrite("step_tolerance", &O::step_tolerance, "Gauss-Newton: stop below this scaled step")
+      .def_readwrite("identify_only", &O::identify_only, "names of the errors to identify (empty: by QR)")
+      .def_readwrite("threads", &O::threads, "0 = all cores");
+}
 
-  py::class_<Calibration>(m, "Calibration")
-      .def_property_readonly("model", [](const Calibration& c) { return to_string(c.model); })
-      .def_readonly("method", &Calibration::method)
-      .def_property_readonly("errors", [](const Calibration& c) { return Eigen::VectorXd(c.errors); })
-      .def_property_readonly("identified",
-                             [](const Calibration& c) { return std::vector<bool>(c.identified.begin(), c.identified.end()); })
-      .def_property_readonly("stddev", [](const Calibration& c) { return Eigen::VectorXd(c.stddev); })
-      .def_readonly("covariance", &Calibration::covariance)
-      .def_readonly("correlation", &Calibration::correlation)
-      .def_readonly("identified_indices", &Calibration::identified_indices)
-      .def_property_readonly("tracker_to_base", [](const Calibration& c) { return Eigen::Matrix4d(c.tracker_to_base.matrix()); })
-      .def_readonly("point_residuals_mm", &Calibration::point_residuals_mm)
-      .def_readonly("rms_point_residual_mm", &Calibration::rms_point_residual_mm)
-      .def_readonly("registration_rms_mm", &Calibration::registration_rms_mm)
-      .def_readonly("rank", &Calibration::rank)
-      .def_readonly("repeat_spread_mm", &Calibration::repeat_spread_mm)
-      .def_readonly("n_rejected", &Calibration::n_rejected)
-      .def_readonly("input_sha256", &Calibration::input_sha256)
-      .def_readonly("options_json", &Calibration::options_json)
-      .def_readonly("mechanism_json", &Calibration::mechanism_json)
-      .def_property_readonly("before", [](const Calibration& c) { return pose_errors_dict(c.before); })
-      .def_property_readonly("after", [](const Calibration& c) { return pose_errors_dict(c.after); })
-      .def_property_readonly("predicted_sd", [](const Calibration& c) { return pose_errors_dict(c.predicted_sd); })
-      .def_property_readonly("summary",
-                             [](const Calibration& c) {
-                               py::dict d;
-                               d["method"] = c.summary.method;
-                               d["iterations"] = c.summary.iterations;
-                               d["initial_cost"] = c.summary.initial_cost;
-                               d["final_cost"] = c.summary.final_cost;
-                               d["termination"] = c.summary.termination;
-                               d["converged"] = c.summary.converged;
-                               d["time_s"] = c.summary.time_s;
-                               return d;
-                             })
+// ErrorStats fields, by name: the attributes and as_dict() read this one list.
+const std::pair<const char*, double ErrorStats::*> kStatFields[] = {
+    {"mean_position_mm", &ErrorStats::mean_position_mm},       {"max_position_mm", &ErrorStats::max_position_mm},
+    {"mean_orientation_deg", &ErrorStats::mean_orientation_deg}, {"max_orientation_deg", &ErrorStats::max_orientation_deg},
+    {"mean_alpha_beta_deg", &ErrorStats::mean_alpha_beta_deg}, {"max_alpha_beta_deg", &ErrorStats::max_alpha_beta_deg}};
+
+void BindPoseErrors(py::module_& m) {
+  using P = PoseErrors;
+  py::class_<P>(m, "PoseErrors", "Per configuration: errors of the tool pose against its target.")
+      .def(py::init([](std::vector<std::string> set, std::vector<int> config, Eigen::VectorXd p, Eigen::VectorXd o,
+                       Eigen::VectorXd ab) { return P{std::move(set), std::move(config), p, o, ab}; }),
+           py::arg("set"), py::arg("config"), py::arg("position_mm"), py::arg("orientation_deg"),
+           py::arg("alpha_beta_deg"))
+      .def_readonly("set", &P::set, "identify or verify, per configuration")
+      .def_readonly("config", &P::config)
+      .def_readonly("position_mm", &P::position_mm, "|dp|")
+      .def_readonly("orientation_deg", &P::orientation_deg, "the paper's |dOmega| (incl. gamma)")
+      .def_readonly("alpha_beta_deg", &P::alpha_beta_deg, "over the commanded alpha, beta alone");
+  py::class_<ErrorStats> stats(m, "ErrorStats", "Mean and max of the pose errors over a set.");
+  stats.def(py::init<>());
+  for (const auto& [name, field] : kStatFields) stats.def_readonly(name, field);
+  stats.def("as_dict", [](const ErrorStats& s) {
+    py::dict d;
+    for (const auto& [name, field] : kStatFields) d[name] = s.*field;
+    return d;
+  });
+  m.def("error_stats", &error_stats, py::arg("errors"), py::arg("set") = "",
+        "Mean and max over a set (identify, verify or '' for all).");
+  py::class_<SolverSummary>(m, "SolverSummary", "How the solver ran.")
+      .def_readonly("method", &SolverSummary::method)
+      .def_readonly("iterations", &SolverSummary::iterations)
+      .def_readonly("initial_cost", &SolverSummary::initial_cost)
+      .def_readonly("final_cost", &SolverSummary::final_cost)
+      .def_readonly("termination", &SolverSummary::termination, "e.g. CONVERGENCE")
+      .def_readonly("converged", &SolverSummary::converged)
+      .def_readonly("time_s", &SolverSummary::time_s);
+}
+
+void BindCalibration(py::module_& m) {
+  using C = Calibration;
+  py::class_<C>(m, "Calibration", "The identified machine, also the calibration file (engine units).")
+      .def_readonly("model", &C::model)
+      .def_readonly("method", &C::method)
+      .def_readonly("errors", &C::errors, "the 44 errors")
+      .def_readonly("identified", &C::identified, "44 flags")
+      .def_readonly("stddev", &C::stddev, "44 standard deviations, 0 where fixed")
+      .def_readonly("covariance", &C::covariance, "over the identified errors, index order")
+      .def_readonly("correlation", &C::correlation)
+      .def_readonly("identified_indices", &C::identified_indices)
+      .def_property_readonly("tracker_to_base", [](const C& c) { return Eigen::Matrix4d(c.tracker_to_base.matrix()); },
+                             "4 x 4: x_base = T x_tracker")
+      .def_readonly("point_residuals_mm", &C::point_residuals_mm, "(3 n_identify) x 3, config-major")
+      .def_readonly("rms_point_residual_mm", &C::rms_point_residual_mm)
+      .def_readonly("registration_rms_mm", &C::registration_rms_mm)
+      .def_readonly("rank", &C::rank, "rank of the problem as posed")
+      .def_readonly("repeat_spread_mm", &C::repeat_spread_mm)
+      .def_readonly("n_rejected", &C::n_rejected, "repeats left out for a failed triangle check")
+      .def_readonly("input_sha256", &C::input_sha256)
+      .def_readonly("options_json", &C::options_json)
+      .def_readonly("mechanism_json", &C::mechanism_json)
+      .def_readonly("before", &C::before, "measured vs target (after registration)")
+      .def_readonly("after", &C::after, "measured vs the identified model's prediction")
+      .def_readonly("predicted_sd", &C::predicted_sd, "the covariance propagated to each predicted tool pose")
+      .def_readonly("summary", &C::summary)
       .def("stats",
-           [](const Calibration& c, const std::string& which, const std::string& set) {
+           [](const C& c, const std::string& which, const std::string& set) {
              if (which != "before" && which != "after") throw Error("stats: which must be 'before' or 'after'");
-             return stats_to_dict(error_stats(which == "before" ? c.before : c.after, set));
+             return error_stats(which == "before" ? c.before : c.after, set);
            },
            py::arg("which"), py::arg("set") = "")
       .def("to_json", &calibration_to_json)
       .def("summary_text", &format_calibration_summary);
+  m.def("calibration_from_json", &calibration_from_json, py::arg("text"), py::arg("source"));
+  m.def("read_calibration", &read_calibration, py::arg("path"));
+  m.def("write_calibration",
+        [](const Calibration& c, const std::string& path) { write_file_atomic(path, calibration_to_json(c)); },
+        py::arg("calibration"), py::arg("path"));
+}
 
+void BindIdentify(py::module_& m) {
   m.def("identify_file",
         [](const Mechanism& mech, const std::string& path, const IdentifyOptions& o) {
           py::gil_scoped_release nogil;
@@ -128,7 +130,7 @@ void BindIdentification(py::module_& m) {
           c.input_sha256 = sha256_hex(text);
           return c;
         },
-        py::arg("mechanism"), py::arg("path"), py::arg("options"),
+        py::arg("mechanism"), py::arg("path"), py::arg("options") = IdentifyOptions(),
         "identify from a measurement CSV file (input_sha256: the file's bytes)");
   m.def("identify_text",
         [](const Mechanism& mech, const std::string& text, const std::string& source, const IdentifyOptions& o) {
@@ -137,24 +139,13 @@ void BindIdentification(py::module_& m) {
           c.input_sha256 = sha256_hex(text);
           return c;
         },
-        py::arg("mechanism"), py::arg("text"), py::arg("source"), py::arg("options"));
-  m.def("identify_arrays",
-        [](const Mechanism& mech, const std::vector<std::string>& sets, const Eigen::VectorXi& config,
-           const Eigen::VectorXi& repeat, const MatrixXdR& target, const MatrixXdR& q, const MatrixXdR& points,
-           const std::string& source, const IdentifyOptions& o) {
-          const MeasurementTable t = table_from_arrays(sets, config, repeat, target, q, points, source);
-          py::gil_scoped_release nogil;
-          return identify(mech, t, o);
-        },
-        py::arg("mechanism"), py::arg("sets"), py::arg("config"), py::arg("repeat"), py::arg("target"), py::arg("q"),
-        py::arg("points"), py::arg("source"), py::arg("options"),
-        "identify from arrays: target N x 5 (mm, rad), q N x 5 (mm), points N x 9 (tracker frame, mm)");
-  m.def("calibration_from_json", &calibration_from_json, py::arg("text"), py::arg("source"));
-  m.def("read_calibration", &read_calibration, py::arg("path"));
-  m.def("write_calibration",
-        [](const Calibration& c, const std::string& path) { write_file_atomic(path, calibration_to_json(c)); },
-        py::arg("calibration"), py::arg("path"));
+        py::arg("mechanism"), py::arg("text"), py::arg("source"), py::arg("options") = IdentifyOptions());
+  m.def("identify", &identify, py::arg("mechanism"), py::arg("table"), py::arg("options") = IdentifyOptions(),
+        py::call_guard<py::gil_scoped_release>(), "identify from a measurement table");
   m.def("sha256_hex", [](const py::bytes& b) { return sha256_hex(std::string(b)); }, py::arg("data"));
+}
+
+void BindIdentifyCommand(py::module_& m) {
   m.def("command_identify",
         [](const std::string& mech, const std::string& model, int threads, const std::string& measurements,
            const std::string& method, const std::string& robust, double robust_scale, bool drop_bad_triangles,
@@ -179,6 +170,14 @@ void BindIdentification(py::module_& m) {
         py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("measurements"), py::arg("method"),
         py::arg("robust"), py::arg("robust_scale"), py::arg("drop_bad_triangles"), py::arg("triangle_tolerance_mm"),
         py::arg("noise_a_mm"), py::arg("noise_b_mm_per_m"), py::arg("max_iterations"), py::arg("output"));
+}
+
+void BindIdentification(py::module_& m) {
+  BindIdentifyOptions(m);
+  BindPoseErrors(m);
+  BindCalibration(m);
+  BindIdentify(m);
+  BindIdentifyCommand(m);
 }
 
 pdcal_py::Register reg(50, &BindIdentification);

@@ -6,176 +6,148 @@
 
 #include "app/commands_plan.hpp"
 #include "pdcal/planning.hpp"
+#include "convert.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;
 using namespace pdcal;
+using namespace pdcal_py;
 
 namespace {
 
-// The engine may copy the std::function with the GIL released: capture only a raw pointer;
-// the caller keeps the Python object alive for the duration of the call.
+// progress(cycle, set_size, index_value, action) and stage(stage, detail) from Python.
 std::function<void(const PlanProgress&)> progress_fn(const py::object& cb) {
-  if (cb.is_none()) return nullptr;
-  PyObject* raw = cb.ptr();
-  return [raw](const PlanProgress& p) {
-    py::gil_scoped_acquire gil;
-    py::handle h(raw);
-    h(p.cycle, p.set_size, p.index_value, p.action);
-  };
+  const auto f = pdcal_py::gil_callback<int, int, double, std::string>(cb);
+  if (!f) return nullptr;
+  return [f](const PlanProgress& p) { f(p.cycle, p.set_size, p.index_value, p.action); };
 }
-PlanStageFn stage_fn(const py::object& cb) {
-  if (cb.is_none()) return nullptr;
-  PyObject* raw = cb.ptr();
-  return [raw](const std::string& stage, const std::string& detail) {
-    py::gil_scoped_acquire gil;
-    py::handle h(raw);
-    h(stage, detail);
-  };
-}
+PlanStageFn stage_fn(const py::object& cb) { return pdcal_py::gil_callback<const std::string&, const std::string&>(cb); }
 
-// Index and method by name (case-insensitive, as on the CLIs).
-PlanSetup names_setup(const std::string& index, const std::string& method, const std::string& model = "paper",
-                      const std::string& scaling = "none", const std::string& jacobian = "auto") {
-  CommonOptions o;
-  o.model = model;
-  PlanArgs a;
-  a.index = index;
-  a.method = method;
-  a.scaling = scaling;
-  a.jacobian = jacobian;
-  return plan_setup(o, a);
-}
-
-py::list cycles_list(const std::vector<PlanCycle>& cycles) {
-  py::list l;
-  for (const PlanCycle& c : cycles) {
-    py::dict d;
-    d["cycle"] = c.cycle;
-    d["set_size"] = c.set_size;
-    d["index_after_add"] = c.index_after_add;
-    d["index_best_delete"] = c.index_best_delete;
-    d["deleted"] = c.deleted;
-    l.append(d);
-  }
-  return l;
-}
-
-py::dict result_dict(const PlanResult& r) {
-  py::dict d;
-  d["selected"] = r.selected;
-  d["index_value"] = r.index_value;
-  d["rank"] = r.rank;
-  d["cycles"] = cycles_list(r.cycles);
-  d["exact_evaluations"] = r.exact_evaluations;
-  d["pruned"] = r.pruned;
-  return d;
-}
-
+// The command's result: the run (typed) under "run" (used by command_plan only).
 py::dict run_dict(const PlanRun& r) {
-  py::dict d = result_dict(r.result);
-  d["index"] = r.index;
-  d["method"] = r.method;
-  d["model"] = r.model;
-  d["jacobian"] = r.jacobian;
-  d["scaling"] = r.scaling;
-  d["candidates"] = r.candidates_source;
-  d["n_candidates"] = r.n_candidates;
-  d["columns"] = r.columns;
-  d["column_keys"] = r.column_keys;
-  d["redundant"] = r.redundant;
-  d["column_scales"] = r.column_scales;
-  d["run_order"] = r.run_order;
-  d["candidate"] = r.candidate;
-  d["poses"] = r.poses;
-  d["ik"] = r.ik;
-  d["index_value_unscaled"] = r.index_value_unscaled;
-  d["travel_run_order_mm"] = r.travel_run_order_mm;
-  d["travel_selection_order_mm"] = r.travel_selection_order_mm;
-  py::dict t;
-  t["identifiability_s"] = r.time_identifiability_s;
-  t["ik_s"] = r.time_ik_s;
-  t["jacobians_s"] = r.time_jacobians_s;
-  t["search_s"] = r.time_search_s;
-  t["order_s"] = r.time_order_s;
-  t["total_s"] = r.time_total_s;
-  d["timings"] = t;
-  d["csv"] = plan_to_csv(r);
-  d["json"] = plan_to_json(r);
-  d["text"] = format_plan_summary(r);
+  py::dict d;
+  d["run"] = r;
   return d;
 }
 
-void BindPlanning(py::module_& m) {
-  m.def("observability",
-        [](const Eigen::VectorXd& s, const std::string& index, double tol) {
-          return observability(s, names_setup(index, "sffs").index, tol);
-        },
-        py::arg("singular_values"), py::arg("index") = "OT", py::arg("tol") = 1e-10,
-        "Observability index (OT, O1..O5) of the nonzero singular values.");
-  m.def("set_observability",
-        [](const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set, const std::string& index,
-           double tol) {
-          const ObservabilityIndex ix = names_setup(index, "sffs").index;
-          SetScore s;
-          {
-            py::gil_scoped_release nogil;
-            s = set_score_svd(blocks, set, ix, tol);
-          }
-          return py::make_tuple(s.rank, s.value);
-        },
-        py::arg("blocks"), py::arg("set"), py::arg("index") = "OT", py::arg("tol") = 1e-10,
-        "(rank, index) of the stacked blocks of `set` by a full SVD.");
+void BindPlanChoices(py::module_& m) {
+  pdcal_py::bind_choice<ObservabilityIndex>(
+      m, "ObservabilityIndex", "OT = smax/smin (minimised); O1..O5 (maximised).",
+      {{"OT", ObservabilityIndex::OT}, {"O1", ObservabilityIndex::O1}, {"O2", ObservabilityIndex::O2},
+       {"O3", ObservabilityIndex::O3}, {"O4", ObservabilityIndex::O4}, {"O5", ObservabilityIndex::O5}},
+      &observability_index_from_string);
+  pdcal_py::bind_choice<PlanMethod>(
+      m, "PlanMethod", "The search: SFFS, greedy forward selection or exchange.",
+      {{"SFFS", PlanMethod::SFFS}, {"Greedy", PlanMethod::Greedy}, {"Exchange", PlanMethod::Exchange}},
+      &plan_method_from_string);
+  py::class_<SetScore>(m, "SetScore", "A set's rank and index.")
+      .def_readonly("rank", &SetScore::rank, "number of nonzero singular values")
+      .def_readonly("value", &SetScore::value, "the index on those values");
+}
+
+void BindPlanOptions(py::module_& m) {
+  using O = PlanOptions;
+  py::class_<O>(m, "PlanOptions", "Options of the search over candidate blocks (defaults: the engine's).")
+      .def(py::init<>())
+      .def_readwrite("n", &O::n, "configurations to select")
+      .def_readwrite("index", &O::index, "observability index")
+      .def_readwrite("method", &O::method, "the search")
+      .def_readwrite("threads", &O::threads, "<= 0: all hardware threads")
+      .def_readwrite("rank_tol", &O::rank_tol, "sigma > rank_tol * sigma_max counts as nonzero")
+      .def_readwrite("max_cycles", &O::max_cycles, "SFFS: cycles; Exchange: exchange steps")
+      .def_readwrite("initial", &O::initial, "Exchange: start set (size n); empty: the greedy result");
+  using S = PlanSetup;
+  py::class_<S>(m, "PlanSetup", "Options of a plan on the mechanism (defaults: the engine's).")
+      .def(py::init<>())
+      .def_readwrite("n", &S::n, "configurations to choose")
+      .def_readwrite("index", &S::index, "observability index")
+      .def_readwrite("method", &S::method, "the search")
+      .def_readwrite("model", &S::model, "structural model")
+      .def_readwrite("jacobian", &S::jacobian, "auto (paper for the paper model, exact otherwise), paper or exact")
+      .def_readwrite("scaling", &S::scaling, "column scaling: none, unit or expected")
+      .def_readwrite("threads", &S::threads, "0 = all cores")
+      .def_readwrite("identifiability_n", &S::identifiability_n, "configurations of the identifiability analysis")
+      .def_readwrite("identifiability_seed", &S::identifiability_seed, "their seed")
+      .def_readwrite("max_cycles", &S::max_cycles, "of the search")
+      .def_readwrite("random", &S::random, "the baseline: n candidates drawn with `seed` instead of a search")
+      .def_readwrite("seed", &S::seed, "of the random baseline")
+      .def_readwrite("candidates_source", &S::candidates_source, "for the report");
+}
+
+void BindPlanResults(py::module_& m) {
+  py::class_<PlanCycle>(m, "PlanCycle", "One cycle of the search.")
+      .def_readonly("cycle", &PlanCycle::cycle)
+      .def_readonly("set_size", &PlanCycle::set_size, "after the cycle")
+      .def_readonly("index_after_add", &PlanCycle::index_after_add, "O(Q_k) after the add (exchange: the exchange)")
+      .def_readonly("index_best_delete", &PlanCycle::index_best_delete, "O(Q_k \\ X-) of the best deletion, NaN if none")
+      .def_readonly("deleted", &PlanCycle::deleted, "a deletion was made");
+  py::class_<PlanResult>(m, "PlanResult", "The search's result.")
+      .def_readonly("selected", &PlanResult::selected, "candidate indices in order of selection")
+      .def_readonly("index_value", &PlanResult::index_value, "of the selected set (full SVD)")
+      .def_readonly("rank", &PlanResult::rank)
+      .def_readonly("cycles", &PlanResult::cycles)
+      .def_readonly("exact_evaluations", &PlanResult::exact_evaluations)
+      .def_readonly("pruned", &PlanResult::pruned, "candidate sets discarded by bounds alone");
+  py::class_<PlanRun>(m, "PlanRun", "A plan on the mechanism, in the order to run it.")
+      .def_readonly("index", &PlanRun::index)
+      .def_readonly("method", &PlanRun::method)
+      .def_readonly("model", &PlanRun::model)
+      .def_readonly("jacobian", &PlanRun::jacobian)
+      .def_readonly("scaling", &PlanRun::scaling)
+      .def_readonly("candidates_source", &PlanRun::candidates_source)
+      .def_readonly("n_candidates", &PlanRun::n_candidates)
+      .def_readonly("columns", &PlanRun::columns, "identifiable errors (0-based)")
+      .def_readonly("column_keys", &PlanRun::column_keys)
+      .def_readonly("redundant", &PlanRun::redundant)
+      .def_readonly("column_scales", &PlanRun::column_scales)
+      .def_readonly("result", &PlanRun::result)
+      .def_readonly("run_order", &PlanRun::run_order, "positions in result.selected, in the order to run")
+      .def_readonly("candidate", &PlanRun::candidate, "candidate index of each row (run order)")
+      .def_readonly("poses", &PlanRun::poses, "n x 5 (mm, rad), run order")
+      .def_readonly("ik", &PlanRun::ik, "n x 6 [gamma, g1..g5], run order")
+      .def_readonly("index_value_unscaled", &PlanRun::index_value_unscaled)
+      .def_readonly("travel_run_order_mm", &PlanRun::travel_run_order_mm)
+      .def_readonly("travel_selection_order_mm", &PlanRun::travel_selection_order_mm)
+      .def_property_readonly("timings", [](const PlanRun& r) {
+        return std::map<std::string, double>{{"identifiability_s", r.time_identifiability_s}, {"ik_s", r.time_ik_s},
+                                             {"jacobians_s", r.time_jacobians_s}, {"search_s", r.time_search_s},
+                                             {"order_s", r.time_order_s}, {"total_s", r.time_total_s}};
+      }, "seconds per stage")
+      .def_property_readonly("csv", &plan_to_csv, "PLAN.csv")
+      .def_property_readonly("json", &plan_to_json, "the summary JSON")
+      .def_property_readonly("text", &format_plan_summary, "for the terminal");
+}
+
+void BindPlanSearch(py::module_& m) {
+  const double tol = PlanOptions().rank_tol;
+  m.def("observability", &observability, py::arg("singular_values"), py::arg("index") = ObservabilityIndex::OT,
+        py::arg("tol") = tol, "Observability index of the nonzero singular values.");
+  m.def("set_observability", &set_score_svd, py::arg("blocks"), py::arg("set"),
+        py::arg("index") = ObservabilityIndex::OT, py::arg("tol") = tol, py::call_guard<py::gil_scoped_release>(),
+        "Rank and index of the stacked blocks of `set` by a full SVD.");
   m.def("plan_configurations",
-        [](const Eigen::Ref<const MatrixXdR>& blocks, int n, const std::string& index, const std::string& method,
-           int threads, double rank_tol, int max_cycles, const std::vector<int>& initial, const py::object& progress,
-           bool naive) {
-          const PlanSetup s = names_setup(index, method);
-          if (s.random) throw Error("method: random is a plan baseline (pdcal plan / plan()), not a search");
-          PlanOptions o;
-          o.n = n;
-          o.index = s.index;
-          o.method = s.method;
-          o.threads = threads;
-          o.rank_tol = rank_tol;
-          o.max_cycles = max_cycles;
-          o.initial = initial;
+        [](const RowsRef& blocks, PlanOptions o, const py::object& progress, bool naive) {
           o.progress = progress_fn(progress);
-          PlanResult r;
-          {
-            py::gil_scoped_release nogil;
-            r = naive ? plan_configurations_naive(blocks, o) : plan_configurations(blocks, o);
-          }
-          return result_dict(r);
+          py::gil_scoped_release nogil;
+          return naive ? plan_configurations_naive(blocks, o) : plan_configurations(blocks, o);
         },
-        py::arg("blocks"), py::arg("n") = 30, py::arg("index") = "OT", py::arg("method") = "sffs",
-        py::arg("threads") = 0, py::arg("rank_tol") = 1e-10, py::arg("max_cycles") = 1000,
-        py::arg("initial") = std::vector<int>{}, py::arg("progress") = py::none(), py::arg("naive") = false,
-        "The search over a row-major (6N x k) block matrix (C-ordered float64: no copy).");
+        py::arg("blocks"), py::arg("options") = PlanOptions(), py::arg("progress") = py::none(),
+        py::arg("naive") = false, "The search over a row-major (6N x k) block matrix (C-ordered float64: no copy).");
   m.def("plan",
-        [](const Mechanism& mech, const std::optional<MatrixXdR>& candidates, int n, const std::string& index,
-           const std::string& method, const std::string& model, const std::string& scaling,
-           const std::string& jacobian, int threads, const std::string& source, unsigned seed,
+        [](const Mechanism& mech, const std::optional<MatrixXdR>& candidates, const PlanSetup& s,
            const py::object& progress, const py::object& stage) {
-          PlanSetup s = names_setup(index, method, model, scaling, jacobian);
-          s.n = n;
-          s.seed = seed;
-          s.threads = threads;
-          s.candidates_source = candidates ? (source.empty() ? std::string("candidates") : source) : "workspace grid";
+          if (candidates) pdcal_py::rows(*candidates, 5, "candidates");
           const auto pf = progress_fn(progress);
           const auto sf = stage_fn(stage);
-          PlanRun r;
-          {
-            py::gil_scoped_release nogil;
-            r = plan_measurements(mech, candidates ? &*candidates : nullptr, s, pf, sf);
-          }
-          return run_dict(r);
+          py::gil_scoped_release nogil;
+          return plan_measurements(mech, candidates ? &*candidates : nullptr, s, pf, sf);
         },
-        py::arg("mechanism"), py::arg("candidates") = py::none(), py::arg("n") = 30, py::arg("index") = "OT",
-        py::arg("method") = "sffs", py::arg("model") = "paper", py::arg("scaling") = "none",
-        py::arg("jacobian") = "auto", py::arg("threads") = 0, py::arg("source") = "", py::arg("seed") = 1,
+        py::arg("mechanism"), py::arg("candidates") = py::none(), py::arg("setup") = PlanSetup(),
         py::arg("progress") = py::none(), py::arg("stage") = py::none(),
         "Plan on the mechanism: candidates N x 5 (mm, rad; None: the workspace grid).");
+}
+
+void BindPlanCommands(py::module_& m) {
   m.def("command_plan",
         [](const std::string& mechanism, const std::string& model, int threads, int n, const std::string& index,
            const std::string& method, const std::string& candidates, const std::string& scaling,
@@ -211,6 +183,14 @@ void BindPlanning(py::module_& m) {
         py::arg("mechanism"), py::arg("model"), py::arg("threads"), py::arg("n"), py::arg("index"),
         py::arg("method"), py::arg("candidates"), py::arg("scaling"), py::arg("jacobian"), py::arg("output"),
         py::arg("summary"), py::arg("seed") = 1, py::arg("progress") = py::none(), py::arg("stage") = py::none());
+}
+
+void BindPlanning(py::module_& m) {
+  BindPlanChoices(m);
+  BindPlanOptions(m);
+  BindPlanResults(m);
+  BindPlanSearch(m);
+  BindPlanCommands(m);
 }
 pdcal_py::Register reg(70, &BindPlanning);
 }  // namespace

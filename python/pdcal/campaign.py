@@ -18,7 +18,10 @@ import numpy as np
 from tqdm import tqdm
 
 from . import _core, progress
-from .identification import PoseErrors
+from ._convert import Choice, choice, options, rows
+from ._files import atomic_path, write_text
+from .identification import METHODS as _METHODS
+from .identification import STAT_KEYS, PoseErrors, identify_options
 from .paper import PAPER
 from .mechanism import Mechanism
 
@@ -34,8 +37,9 @@ PAPER_FIGURES = {
                     "orientation_deg": PAPER["simulation, with noise"]["after"][1]},
 }
 
-METHODS = ("paper-linear", "linear", "bundle")
-NOISES = ("none", "pose", "point")
+#: Identification methods and noise kinds by name, in the engine's order.
+METHODS = _METHODS
+NOISES = tuple(str(v) for v in _core.NoiseKind.__members__.values())
 
 
 @dataclass
@@ -56,27 +60,9 @@ class SimulationResult:
 
     def write(self, measurements: PathLike, truth: Optional[PathLike] = None) -> None:
         """Writes the measurement CSV (and the truth JSON) whole."""
-        _write_text(Path(measurements), self.measurements_csv)
+        write_text(measurements, self.measurements_csv)
         if truth is not None:
-            _write_text(Path(truth), json.dumps(self.truth, indent=1) + "\n")
-
-
-def _write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def _targets(a: Optional[np.ndarray], name: str) -> Optional[np.ndarray]:
-    if a is None:
-        return None
-    arr = np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
-    if arr.size == 0:
-        return np.zeros((0, 5))
-    if arr.ndim != 2 or arr.shape[1] != 5:
-        raise _core.PdcalError(f"{name}: expected an N x 5 array of x, y, z, alpha, beta, got shape {np.shape(a)}")
-    return arr
+            write_text(truth, json.dumps(self.truth, indent=1) + "\n")
 
 
 def read_targets(path: PathLike) -> np.ndarray:
@@ -89,34 +75,51 @@ def random_configurations(n: int, seed: int, mechanism: Optional[Mechanism] = No
     return np.asarray(_core.random_grid_configurations(mechanism if mechanism is not None else Mechanism(), n, seed))
 
 
+def simulation_options(*, seed: Optional[int] = None, noise: Optional[Choice] = None, repeats: Optional[int] = None,
+                       tracker_pose: Optional[np.ndarray] = None, model: Optional[Choice] = None,
+                       point_a_mm: Optional[float] = None, point_b_mm_per_m: Optional[float] = None,
+                       pose_sigma_mm: Optional[float] = None, pose_sigma_rad: Optional[float] = None,
+                       check_limits: Optional[bool] = None) -> _core.SimulationOptions:
+    """The engine's SimulationOptions; arguments left None keep the engine's defaults."""
+    o = options(_core.SimulationOptions(), seed=seed, noise=noise, repeats=repeats, model=model,
+                tracker_pose_in_base=None if tracker_pose is None else np.asarray(tracker_pose, dtype=float),
+                pose_sigma_mm=pose_sigma_mm, pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
+    options(o.tracker, a_mm=point_a_mm, b_mm_per_m=point_b_mm_per_m)
+    return o
+
+
 def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray] = None, *,
-             errors: Optional[np.ndarray] = None, seed: int = 1, n_identify: int = 30, n_verify: int = 20,
-             noise: str = "point", repeats: int = 3, tracker_pose: Optional[np.ndarray] = None,
-             model: str = "paper", mechanism: Optional[Mechanism] = None, point_a_mm: float = 0.015,
-             point_b_mm_per_m: float = 0.0005, pose_sigma_mm: float = 0.020,
-             pose_sigma_rad: float = float(np.radians(0.02)), check_limits: bool = True) -> SimulationResult:
+             errors: Optional[np.ndarray] = None, seed: Optional[int] = None, n_identify: int = 30,
+             n_verify: int = 20, noise: Optional[Choice] = None, repeats: Optional[int] = None,
+             tracker_pose: Optional[np.ndarray] = None, model: Optional[Choice] = None,
+             mechanism: Optional[Mechanism] = None, point_a_mm: Optional[float] = None,
+             point_b_mm_per_m: Optional[float] = None, pose_sigma_mm: Optional[float] = None,
+             pose_sigma_rad: Optional[float] = None, check_limits: Optional[bool] = None) -> SimulationResult:
     """Simulates a campaign on a machine with errors (``random_errors(seed)`` when not given).
 
     identify / verify: N x 5 targets X' (mm, rad); when None, drawn at random from the grid
     (distinct, seeded), as ``pdcal simulate`` does. tracker_pose: 4x4 pose of the tracker
-    frame in the base frame (default: ``_core.default_tracker_pose()``).
+    frame in the base frame. Options left None keep the engine's defaults (SimulationOptions:
+    seed 1, point noise, 3 repeats, the default tracker pose, the paper model, ...).
     """
     mech = mechanism if mechanism is not None else Mechanism()
-    id_t, ve_t = _targets(identify, "identify"), _targets(verify, "verify")
+    o = simulation_options(seed=seed, noise=noise, repeats=repeats, tracker_pose=tracker_pose, model=model,
+                           point_a_mm=point_a_mm, point_b_mm_per_m=point_b_mm_per_m, pose_sigma_mm=pose_sigma_mm,
+                           pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
+    id_t = None if identify is None else rows(identify)
+    ve_t = None if verify is None else rows(verify)
     n_rand = (n_identify if id_t is None else 0) + (n_verify if ve_t is None else 0)
-    rnd = random_configurations(n_rand, seed, mech) if n_rand else np.zeros((0, 5))
+    rnd = random_configurations(n_rand, o.seed, mech) if n_rand else np.zeros((0, 5))
     if id_t is None:
         id_t = rnd[:n_identify]
     if ve_t is None:
         ve_t = rnd[len(rnd) - n_verify:] if n_verify else np.zeros((0, 5))
-    e = _core.random_errors(seed) if errors is None else np.asarray(errors, dtype=float)
-    tp = None if tracker_pose is None else np.asarray(tracker_pose, dtype=float)
-    r = _core.simulate_campaign(mech, e, np.ascontiguousarray(id_t), np.ascontiguousarray(ve_t), model, noise, repeats,
-                                seed, tp, point_a_mm, point_b_mm_per_m, pose_sigma_mm, pose_sigma_rad, check_limits)
+    e = _core.random_errors(o.seed) if errors is None else np.asarray(errors, dtype=float)
+    r = _core.simulate_campaign(mech, e, id_t, ve_t, o)
     return SimulationResult(measurements_csv=r.measurements_csv, truth=json.loads(r.truth_json),
                             errors=np.asarray(r.errors), targets=np.asarray(r.targets), q=np.asarray(r.q),
                             tool=np.asarray(r.tool), target_tool=np.asarray(r.target_tool), sets=list(r.sets),
-                            configs=list(r.configs), before=PoseErrors.from_dict(r.before), core=r)
+                            configs=list(r.configs), before=PoseErrors.from_native(r.before), core=r)
 
 
 @dataclass(frozen=True)
@@ -125,24 +128,27 @@ class CompensationResult:
     gamma: np.ndarray  # (N,) predicted tool gamma in the base frame (rad)
 
 
-def compensator(calibration: Optional[PathLike] = None, *, errors: Optional[np.ndarray] = None, model: str = "paper",
-                method: str = "model", mechanism: Optional[Mechanism] = None, check_limits: bool = True) -> Any:
-    """The engine's compensator, from a calibration file or from errors and a structural model."""
+def compensator(calibration: Optional[PathLike] = None, *, errors: Optional[np.ndarray] = None,
+                model: Optional[Choice] = None, method: Optional[Choice] = None,
+                mechanism: Optional[Mechanism] = None, check_limits: Optional[bool] = None) -> _core.Compensator:
+    """The engine's compensator, from a calibration file (its structural model) or from errors
+    and a structural model; options left None keep the engine's defaults (CompensationOptions)."""
+    o = options(_core.CompensationOptions(), method=method, check_limits=check_limits)
     if calibration is not None:
-        return _core.Compensator.from_calibration(str(calibration), mechanism, method, check_limits)
+        return _core.Compensator.from_calibration(str(calibration), mechanism, o)
     mech = mechanism if mechanism is not None else Mechanism()
     e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
-    return _core.Compensator(mech, e, model, method, check_limits)
+    m = _core.StructuralModel.Paper if model is None else choice(_core.StructuralModel, model)
+    return _core.Compensator(mech, e, m, o)
 
 
 def compensate(targets: np.ndarray, calibration: Optional[PathLike] = None, *, errors: Optional[np.ndarray] = None,
-               model: str = "paper", method: str = "model", mechanism: Optional[Mechanism] = None,
-               check_limits: bool = True) -> CompensationResult:
+               model: Optional[Choice] = None, method: Optional[Choice] = None, mechanism: Optional[Mechanism] = None,
+               check_limits: Optional[bool] = None) -> CompensationResult:
     """Tool targets (N x 5: x, y, z mm, alpha, beta rad, base frame) -> commands and gamma."""
     c = compensator(calibration, errors=errors, model=model, method=method, mechanism=mechanism,
                     check_limits=check_limits)
-    t = _targets(targets, "targets")
-    out = np.asarray(c.compensate(t))
+    out = np.asarray(c.compensate(rows(targets)))
     return CompensationResult(q=out[:, :5].copy(), gamma=out[:, 5].copy())
 
 
@@ -156,13 +162,9 @@ class StudyResult:
     files: list[str] = field(default_factory=list)
 
 
-_STAT_KEYS = ("mean_position_mm", "max_position_mm", "mean_orientation_deg", "max_orientation_deg",
-              "mean_alpha_beta_deg", "max_alpha_beta_deg")
-
-
 def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int = 20,
           plan: Optional[PathLike] = None, methods: Sequence[str] = METHODS, noises: Sequence[str] = NOISES,
-          repeats: int = 3, model: str = "paper", mechanism: Optional[Mechanism] = None,
+          repeats: Optional[int] = None, model: Choice = "paper", mechanism: Optional[Mechanism] = None,
           out: Optional[PathLike] = None, plots: bool = True, threads: int = 0,
           show_progress: bool = True) -> StudyResult:
     """The paper's Section 5.1 end to end, Monte Carlo over `runs` seeds (seed, seed+1, ...).
@@ -172,6 +174,7 @@ def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int =
     with each method and compensates (model-based and the paper's Q_a = Q_n - dQ'_n), then
     commands the compensated targets on the true machine and measures the errors.
     """
+    repeats = _core.SimulationOptions().repeats if repeats is None else repeats
     if runs < 1:
         raise _core.PdcalError(f"runs: must be >= 1, got {runs}")
     for m in methods:
@@ -201,10 +204,10 @@ def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int =
                                mechanism=mech)
                 for method in methods:
                     bar.set_postfix_str(f"run {run} {noise} {method}")
-                    d = _core.study_case(mech, sim.core, method, model, 0.015, 0.0005, threads)
-                    before = PoseErrors.from_dict(d["before"])
-                    after = {"model": PoseErrors.from_dict(d["after_model"]),
-                             "paper": PoseErrors.from_dict(d["after_paper"])}
+                    d = _core.study_case(mech, sim.core, identify_options(model, method, threads=threads))
+                    before = PoseErrors.from_native(d.before)
+                    after = {"model": PoseErrors.from_native(d.after_model),
+                             "paper": PoseErrors.from_native(d.after_paper)}
                     if run == 0:
                         cases[(noise, method)] = {"before": before, "after_model": after["model"],
                                                   "after_paper": after["paper"]}
@@ -212,11 +215,11 @@ def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int =
                         for set_name in ("identify", "verify"):
                             row: dict[str, Any] = {"run": run, "seed": s, "noise": noise, "method": method,
                                                    "compensation": comp, "set": set_name,
-                                                   "identify_time_s": float(d["identify_time_s"]),
-                                                   "converged": bool(d["converged"])}
+                                                   "identify_time_s": d.identify_time_s,
+                                                   "converged": d.calibration.summary.converged}
                             b = before.stats(set_name)
                             af = a.stats(set_name)
-                            for k in _STAT_KEYS:
+                            for k in STAT_KEYS:
                                 row[f"before_{k}"] = b[k]
                                 row[f"after_{k}"] = af[k]
                             rows.append(row)
@@ -240,7 +243,7 @@ def _summarise(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for (noise, method, comp, set_name), rs in groups.items():
         s: dict[str, Any] = {"noise": noise, "method": method, "compensation": comp, "set": set_name, "runs": len(rs)}
-        for k in _STAT_KEYS:
+        for k in STAT_KEYS:
             for w in ("before", "after"):
                 v = np.array([r[f"{w}_{k}"] for r in rs])
                 s[f"{w}_{k}"] = float(v.mean()) if k.startswith("mean") else float(v.max())
@@ -254,13 +257,11 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     if not rows:
         return
     keys = list(rows[0].keys())
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as f:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    os.replace(tmp, path)
 
 
 def _write_study(out: Path, res: StudyResult, plots: bool, options: dict[str, Any]) -> list[str]:
@@ -269,7 +270,7 @@ def _write_study(out: Path, res: StudyResult, plots: bool, options: dict[str, An
     _write_csv(out / "study_runs.csv", res.rows)
     _write_csv(out / "study_summary.csv", res.summary)
     files += [str(out / "study_runs.csv"), str(out / "study_summary.csv")]
-    _write_text(out / "study_summary.json", json.dumps(
+    write_text(out / "study_summary.json", json.dumps(
         {"format": "pdcal-study", "version": 1, "pdcal_version": _core.__version__, "options": options,
          "paper": PAPER_FIGURES, "summary": res.summary}, indent=1) + "\n")
     files.append(str(out / "study_summary.json"))
@@ -319,10 +320,9 @@ def plot_case(cases: dict[tuple[str, str], dict[str, PoseErrors]], noise: str, p
     fig.text(0.5, 0.005, "(b) is the paper's |dOmega| incl. gamma, which is not commanded; (c) the commanded "
              "alpha, beta alone", ha="center", fontsize=8)
     fig.tight_layout()
-    tmp = Path(str(path) + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def format_summary(summary: list[dict[str, Any]]) -> str:

@@ -20,13 +20,13 @@ import numpy as np
 
 from . import _core
 from .campaign import random_configurations, simulate
-from .identification import PoseErrors, calibration_from_json
+from ._files import write_text
+from .identification import METHODS, PoseErrors, calibration_from_json, identify_options
 from .mechanism import Mechanism
 from .planning import plan
 from .report import PAPER_FIGURES, ReportInputs, build_report
 
 PathLike = Union[str, "os.PathLike[str]"]
-METHODS = ("paper-linear", "linear", "bundle")
 
 
 def _log(msg: str) -> None:
@@ -36,12 +36,6 @@ def _log(msg: str) -> None:
 def _mean(p: PoseErrors, set_name: str) -> tuple[float, float, float]:
     s = p.stats(set_name)
     return s["mean_position_mm"], s["mean_orientation_deg"], s["mean_alpha_beta_deg"]
-
-
-def _write(path: Path, text: str) -> None:
-    tmp = path.with_name("." + path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify: int = 20,
@@ -57,8 +51,8 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     _log(f"[1/5] planning the campaign (SFFS, index {index}) ...")
     cand = None if candidates is None else random_configurations(candidates, seed + 1000, mech)
     p = plan(n, index=index, method="sffs", candidates=cand, mechanism=mech, threads=threads)
-    _write(outdir / "plan.csv", p.csv)
-    _write(outdir / "plan.json", p.json)
+    write_text(outdir / "plan.csv", p.csv)
+    write_text(outdir / "plan.json", p.json)
     _log(f"      {len(p.poses)} configurations of {p.n_candidates}, {index} = {p.value_unscaled:.4g} "
          f"({time.perf_counter() - t0:.1f} s)")
 
@@ -69,30 +63,32 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     sim.write(outdir / "measurements.csv", outdir / "truth.json")
 
     _log("[3/5] identifying (paper-linear, linear, bundle) and compensating ...")
-    results: dict[str, dict[str, Any]] = {}
+    results: dict[str, _core.StudyCaseResult] = {}
     for method in METHODS:
-        d = _core.study_case(mech, sim.core, method, "paper", 0.015, 0.0005, threads)
+        d = _core.study_case(mech, sim.core, identify_options(method=method, threads=threads))
         results[method] = d
-        _log(f"      {method:12s} {d['iterations']:3d} iterations, {1000 * d['identify_time_s']:.1f} ms")
+        _log(f"      {method:12s} {d.calibration.summary.iterations:3d} iterations, {1000 * d.identify_time_s:.1f} ms")
     best = results["bundle"]
-    _write(outdir / "calibration.json", best["calibration_json"])
+    best_json = best.calibration.to_json()
+    write_text(outdir / "calibration.json", best_json)
 
     _log("[4/5] verifying ...")
-    before = PoseErrors.from_dict(best["before"])
+    before = PoseErrors.from_native(best.before)
     rows: list[list[Any]] = []
     for set_name in ("identify", "verify"):
         b = _mean(before, set_name)
         rows.append(["before calibration", set_name, *b])
         for method in METHODS:
             comp = "paper" if method == "paper-linear" else "model"
-            a = _mean(PoseErrors.from_dict(results[method][f"after_{comp}"]), set_name)
+            after = results[method].after_paper if comp == "paper" else results[method].after_model
+            a = _mean(PoseErrors.from_native(after), set_name)
             rows.append([f"after: {method} + {comp} compensation", set_name, *a])
 
     _log("[5/5] writing the report ...")
-    cal = calibration_from_json(best["calibration_json"], "calibration.json")
+    cal = calibration_from_json(best_json, "calibration.json")
     inputs = ReportInputs(calibration=cal, title="pdcal demo: a simulated calibration campaign on the reference mechanism")
     inputs.truth_errors = np.asarray(errors)
-    inputs.compensated = PoseErrors.from_dict(best["after_model"])
+    inputs.compensated = PoseErrors.from_native(best.after_model)
     inputs.compensated_before = before
     inputs.plan = p
     inputs.extra_tables.append((
@@ -107,7 +103,7 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     report = build_report(cal, outdir, inputs=inputs, measurements=outdir / "measurements.csv")
     summary = {"rows": rows, "paper": PAPER_FIGURES, "report": str(report), "seconds": time.perf_counter() - t0,
                "plan_value": p.value_unscaled}
-    _write(outdir / "demo_summary.json", json.dumps(summary, indent=1) + "\n")
+    write_text(outdir / "demo_summary.json", json.dumps(summary, indent=1) + "\n")
     return summary
 
 

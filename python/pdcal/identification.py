@@ -17,12 +17,13 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
+from ._convert import Choice, options, rows
 from .mechanism import ERROR_NAMES, Mechanism
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-METHODS = ("paper-linear", "linear", "bundle")
-ROBUST_LOSSES = ("none", "huber", "cauchy")
+#: The identification methods by name, in the engine's order.
+METHODS = tuple(str(v) for v in _core.IdentifyMethod.__members__.values())
 
 
 @dataclass(frozen=True)
@@ -37,9 +38,13 @@ class PoseErrors:
     alpha_beta_deg: np.ndarray
 
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> "PoseErrors":
-        return PoseErrors(list(d["set"]), np.asarray(d["config"], dtype=int), np.asarray(d["position_mm"]),
-                          np.asarray(d["orientation_deg"]), np.asarray(d["alpha_beta_deg"]))
+    def from_native(p: _core.PoseErrors) -> "PoseErrors":
+        return PoseErrors(list(p.set), np.asarray(p.config, dtype=int), np.asarray(p.position_mm),
+                          np.asarray(p.orientation_deg), np.asarray(p.alpha_beta_deg))
+
+    def native(self) -> _core.PoseErrors:
+        return _core.PoseErrors(list(self.set), [int(c) for c in self.config], self.position_mm,
+                                self.orientation_deg, self.alpha_beta_deg)
 
     def mask(self, set_name: str = "") -> np.ndarray:
         s = np.asarray(self.set)
@@ -51,18 +56,18 @@ class PoseErrors:
                           self.orientation_deg[m], self.alpha_beta_deg[m])
 
     def stats(self, set_name: str = "") -> dict[str, float]:
-        """Mean and max of each error over a set ("identify", "verify" or "" for all)."""
-        m = self.mask(set_name)
-        out: dict[str, float] = {}
-        for k in ("position_mm", "orientation_deg", "alpha_beta_deg"):
-            v = getattr(self, k)[m]
-            out[f"mean_{k}"] = float(v.mean()) if v.size else 0.0
-            out[f"max_{k}"] = float(v.max()) if v.size else 0.0
-        return out
+        """Mean and max of each error over a set ("identify", "verify" or "" for all): the
+        engine's error_stats."""
+        return stats_dict(_core.error_stats(self.native(), set_name))
 
 
-def _pose_errors(d: dict[str, Any]) -> PoseErrors:
-    return PoseErrors.from_dict(d)
+def stats_dict(s: _core.ErrorStats) -> dict[str, float]:
+    """ErrorStats as a dict (mean_position_mm, max_position_mm, ...)."""
+    return {str(k): float(v) for k, v in s.as_dict().items()}
+
+
+#: The keys of stats_dict, in order.
+STAT_KEYS: tuple[str, ...] = tuple(stats_dict(_core.ErrorStats()))
 
 
 @dataclass(frozen=True)
@@ -85,10 +90,10 @@ class Calibration:
     before: PoseErrors  # measured vs target (after registration)
     after: PoseErrors  # measured vs the identified model's prediction
     predicted_sd: PoseErrors  # the covariance propagated to each predicted tool pose (sqrt of traces)
-    summary: dict[str, Any]
+    summary: _core.SolverSummary
     input_sha256: str
     options: dict[str, Any]
-    native: Any = field(repr=False, compare=False)  # the engine's Calibration
+    native: _core.Calibration = field(repr=False, compare=False)  # the engine's Calibration
 
     @property
     def identified_names(self) -> list[str]:
@@ -100,27 +105,27 @@ class Calibration:
 
     def stats(self, which: str = "after", set: str = "verify") -> dict[str, float]:
         """Mean and max errors of ``which`` ("before" or "after") over a set ("identify", "verify", "")."""
-        return dict(self.native.stats(which, set))
+        return stats_dict(self.native.stats(which, set))
 
     def to_json(self) -> str:
-        return str(self.native.to_json())
+        return self.native.to_json()
 
     def summary_text(self) -> str:
         """The table the CLI prints: before/after on both sets and the solver summary."""
-        return str(self.native.summary_text())
+        return self.native.summary_text()
 
 
-def _wrap(c: Any) -> Calibration:
-    ident = np.asarray(c.identified, dtype=bool)
+def wrap_calibration(c: _core.Calibration) -> Calibration:
+    """The engine's Calibration as the dataclass (numpy arrays)."""
     return Calibration(
-        model=c.model, method=c.method, errors=np.asarray(c.errors), identified=ident,
+        model=str(c.model), method=c.method, errors=np.asarray(c.errors), identified=np.asarray(c.identified, dtype=bool),
         stddev=np.asarray(c.stddev), identified_indices=np.asarray(c.identified_indices, dtype=int),
         covariance=np.asarray(c.covariance), correlation=np.asarray(c.correlation),
         tracker_to_base=np.asarray(c.tracker_to_base), point_residuals_mm=np.asarray(c.point_residuals_mm),
         rms_point_residual_mm=float(c.rms_point_residual_mm), registration_rms_mm=float(c.registration_rms_mm),
-        rank=int(c.rank), before=_pose_errors(c.before), after=_pose_errors(c.after),
-        predicted_sd=_pose_errors(c.predicted_sd), summary=dict(c.summary),
-        input_sha256=str(c.input_sha256), options=json.loads(c.options_json) if c.options_json else {}, native=c)
+        rank=int(c.rank), before=PoseErrors.from_native(c.before), after=PoseErrors.from_native(c.after),
+        predicted_sd=PoseErrors.from_native(c.predicted_sd), summary=c.summary,
+        input_sha256=c.input_sha256, options=json.loads(c.options_json) if c.options_json else {}, native=c)
 
 
 @dataclass(frozen=True)
@@ -136,63 +141,61 @@ class Measurements:
     source: str = "<arrays>"
 
 
-def identify_options(model: str = "paper", method: str = "bundle", robust: str = "none", robust_scale: float = 3.0,
-                     drop_bad_triangles: bool = False, triangle_tolerance_mm: float = 0.5,
-                     noise_a_mm: float = 0.015, noise_b_mm_per_m: float = 0.0005, max_iterations: int = 50,
-                     identify_only: Optional[Sequence[str]] = None, threads: int = 0) -> Any:
-    """The engine's IdentifyOptions (see identify())."""
-    o = _core.IdentifyOptions()
-    o.model = model
-    o.method = method
-    o.robust_loss = robust
-    o.robust_scale = float(robust_scale)
-    o.drop_bad_triangles = bool(drop_bad_triangles)
-    o.triangle_tolerance_mm = float(triangle_tolerance_mm)
-    o.noise_a_mm = float(noise_a_mm)
-    o.noise_b_mm_per_m = float(noise_b_mm_per_m)
-    o.max_iterations = int(max_iterations)
-    o.identify_only = list(identify_only or [])
-    o.threads = int(threads)
+def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = None, robust: Optional[str] = None,
+                     robust_scale: Optional[float] = None, drop_bad_triangles: Optional[bool] = None,
+                     triangle_tolerance_mm: Optional[float] = None, noise_a_mm: Optional[float] = None,
+                     noise_b_mm_per_m: Optional[float] = None, max_iterations: Optional[int] = None,
+                     identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None) -> _core.IdentifyOptions:
+    """The engine's IdentifyOptions (see identify()); arguments left None keep the engine's defaults."""
+    o = options(_core.IdentifyOptions(), model=model, method=method, robust_loss=robust, robust_scale=robust_scale,
+                drop_bad_triangles=drop_bad_triangles, triangle_tolerance_mm=triangle_tolerance_mm,
+                max_iterations=max_iterations, identify_only=None if identify_only is None else list(identify_only),
+                threads=threads)
+    options(o.noise, a_mm=noise_a_mm, b_mm_per_m=noise_b_mm_per_m)
     return o
 
 
 def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Optional[Mechanism] = None,
-             model: str = "paper", method: str = "bundle", robust: str = "none", robust_scale: float = 3.0,
-             drop_bad_triangles: bool = False, triangle_tolerance_mm: float = 0.5, noise_a_mm: float = 0.015,
-             noise_b_mm_per_m: float = 0.0005, max_iterations: int = 50,
-             identify_only: Optional[Sequence[str]] = None, threads: int = 0) -> Calibration:
+             model: Optional[Choice] = None, method: Optional[Choice] = None, robust: Optional[str] = None,
+             robust_scale: Optional[float] = None, drop_bad_triangles: Optional[bool] = None,
+             triangle_tolerance_mm: Optional[float] = None, noise_a_mm: Optional[float] = None,
+             noise_b_mm_per_m: Optional[float] = None, max_iterations: Optional[int] = None,
+             identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None,
+             options: Optional[_core.IdentifyOptions] = None) -> Calibration:
     """Identifies the geometric errors.
 
     measurements: a measurement CSV path, a :class:`Measurements`, or an object with a
     ``measurements_csv`` attribute (a simulation result). method: paper-linear (one step of the
     paper's Eq. 36), linear (weighted, iterated Gauss-Newton on the exact model) or bundle
-    (Ceres on the reflector points with the tracker pose free). robust: none, huber or cauchy
-    (bundle), scale in sigmas. Tracker noise: sigma = noise_a_mm + noise_b_mm_per_m * distance.
+    (Ceres on the reflector points with the tracker pose free; the default). robust: none,
+    huber or cauchy (bundle), scale in sigmas. Tracker noise: sigma = noise_a_mm +
+    noise_b_mm_per_m * distance. Arguments left None keep the engine's defaults (or those of
+    ``options``, an IdentifyOptions).
     """
     mech = mechanism if mechanism is not None else Mechanism()
     o = identify_options(model, method, robust, robust_scale, drop_bad_triangles, triangle_tolerance_mm,
-                         noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads)
+                         noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads) \
+        if options is None else options
     if isinstance(measurements, Measurements):
-        pts = np.ascontiguousarray(np.asarray(measurements.points, dtype=float))
-        c = _core.identify_arrays(mech, list(measurements.set), np.asarray(measurements.config, dtype=np.int32),
-                                  np.asarray(measurements.repeat, dtype=np.int32),
-                                  np.ascontiguousarray(np.asarray(measurements.target, dtype=float)),
-                                  np.ascontiguousarray(np.asarray(measurements.q, dtype=float)), pts,
-                                  measurements.source, o)
+        m = measurements
+        table = _core.MeasurementTable.from_arrays(list(m.set), np.asarray(m.config, dtype=np.int32),
+                                                   np.asarray(m.repeat, dtype=np.int32), rows(m.target), rows(m.q),
+                                                   rows(m.points), m.source)
+        c = _core.identify(mech, table, o)
     elif hasattr(measurements, "measurements_csv"):
         c = _core.identify_text(mech, str(measurements.measurements_csv), "<simulation>", o)
     else:
         c = _core.identify_file(mech, os.fspath(measurements), o)
-    return _wrap(c)
+    return wrap_calibration(c)
 
 
 def load_calibration(path: PathLike) -> Calibration:
     """Reads a calibration file (format pdcal-calibration, version 1); errors name the key."""
-    return _wrap(_core.read_calibration(os.fspath(path)))
+    return wrap_calibration(_core.read_calibration(os.fspath(path)))
 
 
 def calibration_from_json(text: str, source: str = "<text>") -> Calibration:
-    return _wrap(_core.calibration_from_json(text, source))
+    return wrap_calibration(_core.calibration_from_json(text, source))
 
 
 def save_calibration(calibration: Calibration, path: PathLike) -> None:

@@ -7,21 +7,17 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import _core
+from ._convert import Choice, choice, given, options, rows
 from .mechanism import Mechanism
 
 
-def _kin(mechanism: Optional[Mechanism], errors: Optional[np.ndarray], model: str,
-         check_limits: bool = True, threads: int = 0) -> Any:
+def _kin(mechanism: Optional[Mechanism], errors: Optional[np.ndarray], model: Optional[Choice] = None,
+         check_limits: Optional[bool] = None, threads: Optional[int] = None) -> Any:
+    """The engine's Kinematics; arguments left None take the engine's defaults (KinematicsOptions)."""
     mech = mechanism if mechanism is not None else Mechanism()
     e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
-    return _core.Kinematics(mech, e, model, check_limits, threads)
-
-
-def _rows(a: np.ndarray, k: int, name: str) -> np.ndarray:
-    arr = np.atleast_2d(np.asarray(a, dtype=float))
-    if arr.ndim != 2 or arr.shape[1] != k:
-        raise _core.PdcalError(f"{name}: expected an N x {k} array, got shape {np.shape(a)}")
-    return np.ascontiguousarray(arr)
+    o = options(_core.KinematicsOptions(), model=model, check_limits=check_limits, threads=threads)
+    return _core.Kinematics(mech, e, o)
 
 
 @dataclass(frozen=True)
@@ -42,34 +38,34 @@ class FkResult:
 
 @dataclass(frozen=True)
 class WorkspaceResult:
-    summary: dict[str, Any]
+    summary: _core.WorkspaceSummary
     table: np.ndarray  # (N, 15): pose(5) gamma q(5) edf2 edf3 condition status
 
     @property
     def text(self) -> str:
-        return str(self.summary["text"])
+        return self.summary.text
 
 
 def ik(poses: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np.ndarray] = None,
-       model: str = "paper", check_limits: bool = True, threads: int = 0) -> IkResult:
-    """Poses X' = [x y z alpha beta] (N x 5, mm and rad) -> gamma and q = [g1..g5]."""
-    out = _kin(mechanism, errors, model, check_limits, threads).ik(_rows(poses, 5, "poses"))
+       model: Optional[Choice] = None, check_limits: Optional[bool] = None, threads: Optional[int] = None) -> IkResult:
+    """Poses X' = [x y z alpha beta] (N x 5, mm and rad) -> gamma and q = [g1..g5]. Options
+    left None take the engine's defaults (paper model, limits checked, all cores)."""
+    out = _kin(mechanism, errors, model, check_limits, threads).ik(rows(poses))
     return IkResult(gamma=out[:, 0].copy(), q=out[:, 1:].copy())
 
 
 def fk(q: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np.ndarray] = None,
-       model: str = "paper", check_limits: bool = True, starts: Optional[np.ndarray] = None,
-       threads: int = 0) -> FkResult:
+       model: Optional[Choice] = None, check_limits: Optional[bool] = None, starts: Optional[np.ndarray] = None,
+       threads: Optional[int] = None) -> FkResult:
     """Actuator commands (N x 5, mm) -> the pose of {O2} and the tool pose in the base frame."""
     k = _kin(mechanism, errors, model, check_limits, threads)
-    s = None if starts is None else _rows(starts, 6, "starts")
-    X = k.fk(_rows(q, 5, "q"), s)
+    X = k.fk(rows(q), None if starts is None else rows(starts))
     return FkResult(X=X, tool=k.tool_pose(X))
 
 
 def tool_pose(X: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np.ndarray] = None) -> np.ndarray:
     """Poses of {O2} (N x 6) -> tool poses in the base frame (N x 6)."""
-    return np.asarray(_kin(mechanism, errors, "paper").tool_pose(_rows(X, 6, "X")))
+    return np.asarray(_kin(mechanism, errors).tool_pose(rows(X)))
 
 
 def workspace_grid(mechanism: Optional[Mechanism] = None) -> np.ndarray:
@@ -77,8 +73,10 @@ def workspace_grid(mechanism: Optional[Mechanism] = None) -> np.ndarray:
     return np.asarray(_core.workspace_grid(mechanism if mechanism is not None else Mechanism()))
 
 
-def workspace_check(mechanism: Optional[Mechanism] = None, model: str = "paper", threads: int = 0,
-                    progress: Optional[Callable[[float], None]] = None) -> WorkspaceResult:
-    """Reachability, actuator limits and conditioning over the grid."""
-    summary, table = _core.check_workspace(mechanism if mechanism is not None else Mechanism(), model, threads, progress)
-    return WorkspaceResult(summary=dict(summary), table=np.asarray(table))
+def workspace_check(mechanism: Optional[Mechanism] = None, model: Optional[Choice] = None,
+                    threads: Optional[int] = None, progress: Optional[Callable[[float], None]] = None) -> WorkspaceResult:
+    """Reachability, actuator limits and conditioning over the grid (None: the engine's
+    defaults, paper model and all cores)."""
+    kw = given(model=None if model is None else choice(_core.StructuralModel, model), threads=threads)
+    w = _core.check_workspace(mechanism if mechanism is not None else Mechanism(), progress=progress, **kw)
+    return WorkspaceResult(summary=w.summary, table=np.asarray(w.table))

@@ -14,6 +14,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
+from ._convert import Choice, options, rows
 from .mechanism import Mechanism
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -56,39 +57,43 @@ class IdentifiabilityResult:
     json: str = ""
 
     @staticmethod
-    def _from(d: dict[str, Any]) -> "IdentifiabilityResult":
+    def _from(r: _core.IdentifiabilityResult,
+              m: Optional[_core.ModelIdentifiability] = None) -> "IdentifiabilityResult":
         return IdentifiabilityResult(
-            column_names=list(d["column_names"]), scaling=str(d["scaling"]), rank=int(d["rank"]),
-            zero_diagonal_columns=list(d["zero_diagonal_columns"]), zero_columns=list(d["zero_columns"]),
-            redundant=list(d["redundant"]), identifiable=list(d["identifiable"]),
-            redundant_indices=list(d["redundant_indices"]), identifiable_indices=list(d["identifiable_indices"]),
-            r_diagonal=np.asarray(d["r_diagonal"]), r_relative=np.asarray(d["r_relative"]),
-            relative_tolerance=float(d["relative_tolerance"]), tolerance=float(d["tolerance"]),
-            qr_smallest_kept=float(d["qr_smallest_kept"]), qr_largest_dropped=float(d["qr_largest_dropped"]),
-            pivoted_rank=int(d["pivoted_rank"]), pivot_order=list(d["pivot_order"]),
-            singular_values=np.asarray(d["singular_values"]), svd_rank=int(d["svd_rank"]),
-            svd_tolerance=float(d["svd_tolerance"]), gap=float(d["gap"]),
-            condition_number=float(d["condition_number"]), column_scales=np.asarray(d["column_scales"]),
-            n_rows=int(d["n_rows"]), text=str(d["text"]), model=str(d.get("model", "")),
-            method=str(d.get("method", "")), n_configurations=int(d.get("n_configurations", 0)),
-            json=str(d.get("json", "")))
+            column_names=list(r.column_names), scaling=r.scaling, rank=r.rank,
+            zero_diagonal_columns=list(r.zero_diagonal_columns), zero_columns=list(r.zero_columns),
+            redundant=list(r.redundant), identifiable=list(r.identifiable),
+            redundant_indices=list(r.redundant_indices), identifiable_indices=list(r.identifiable_indices),
+            r_diagonal=np.asarray(r.r_diagonal), r_relative=np.asarray(r.r_relative),
+            relative_tolerance=r.relative_tolerance, tolerance=r.tolerance, qr_smallest_kept=r.qr_smallest_kept,
+            qr_largest_dropped=r.qr_largest_dropped, pivoted_rank=r.pivoted_rank, pivot_order=list(r.pivot_order),
+            singular_values=np.asarray(r.singular_values), svd_rank=r.svd_rank, svd_tolerance=r.svd_tolerance,
+            gap=r.gap, condition_number=r.condition_number, column_scales=np.asarray(r.column_scales),
+            n_rows=r.n_rows, text=r.text, model="" if m is None else m.model, method="" if m is None else m.method,
+            n_configurations=0 if m is None else m.n_configurations, json="" if m is None else m.json)
 
 
-def analyze_identifiability(H: np.ndarray, column_names: Sequence[str], scaling: str = "none",
+def analyze_identifiability(H: np.ndarray, column_names: Sequence[str], scaling: Optional[Choice] = None,
                             expected_sizes: Optional[Sequence[float]] = None,
-                            relative_tolerance: float = 0.0) -> IdentifiabilityResult:
+                            relative_tolerance: Optional[float] = None) -> IdentifiabilityResult:
     """Analyses any stacked Jacobian (m x k), e.g. kinematic errors plus a tracker-pose block.
 
-    scaling: "none" (as given), "unit" (unit column norms) or "expected" (columns times the
-    expected size of their parameter: ``expected_sizes``, or 0.2 mm / 0.02 deg from error names).
+    scaling: "none" (as given; the default), "unit" (unit column norms) or "expected" (columns
+    times the expected size of their parameter: ``expected_sizes``, or 0.2 mm / 0.02 deg from
+    error names). Arguments left None keep the engine's defaults (IdentifiabilityOptions).
     """
     arr = np.asarray(H, dtype=float)
     if arr.ndim != 2:
         raise _core.PdcalError(f"H: expected a 2-D array, got shape {arr.shape}")
-    d = _core.analyze_identifiability(arr, list(column_names), scaling,
-                                      [] if expected_sizes is None else [float(s) for s in expected_sizes],
-                                      float(relative_tolerance))
-    return IdentifiabilityResult._from(d)
+    o = _analysis_options(scaling, expected_sizes, relative_tolerance)
+    return IdentifiabilityResult._from(_core.analyze_identifiability(arr, list(column_names), o))
+
+
+def _analysis_options(scaling: Optional[Choice], expected_sizes: Optional[Sequence[float]],
+                      relative_tolerance: Optional[float]) -> _core.IdentifiabilityOptions:
+    sizes = None if expected_sizes is None else [float(s) for s in expected_sizes]
+    return options(_core.IdentifiabilityOptions(), scaling=scaling, expected_sizes=sizes,
+                   relative_tolerance=relative_tolerance)
 
 
 def paper_reordered_names() -> list[str]:
@@ -102,31 +107,29 @@ def random_grid_poses(n: int, seed: int = 1, mechanism: Optional[Mechanism] = No
     return np.asarray(_core.random_grid_poses(mechanism if mechanism is not None else Mechanism(), int(n), int(seed)))
 
 
-def identifiability(model: str = "paper", n: int = 60, seed: int = 1, configurations: Optional[np.ndarray] = None,
-                    order: Optional[Union[str, Sequence[str]]] = None, scaling: str = "none", method: str = "auto",
-                    mechanism: Optional[Mechanism] = None, relative_tolerance: float = 0.0,
-                    threads: int = 0) -> IdentifiabilityResult:
+def identifiability(model: Optional[Choice] = None, n: int = 60, seed: int = 1,
+                    configurations: Optional[np.ndarray] = None, order: Optional[Union[str, Sequence[str]]] = None,
+                    scaling: Optional[Choice] = None, method: Optional[str] = None,
+                    mechanism: Optional[Mechanism] = None, relative_tolerance: Optional[float] = None,
+                    threads: Optional[int] = None) -> IdentifiabilityResult:
     """Identifiability of the 44 errors: J stacked over ``configurations`` (N x 5, mm and rad)
     or n configurations drawn from the grid with ``seed``. ``order``: error names to put first
     (the rest follow in the paper's order), or "paper-reordered". method: "auto" (paper's
-    analytic J for the paper model, exact J for joint-axes), "paper" or "exact"."""
+    analytic J for the paper model, exact J for joint-axes), "paper" or "exact". Arguments
+    left None keep the engine's defaults (ModelIdentifiabilityOptions: paper model, auto)."""
     mech = mechanism if mechanism is not None else Mechanism()
-    if configurations is None:
-        poses = random_grid_poses(n, seed, mech)
-    else:
-        poses = np.ascontiguousarray(np.atleast_2d(np.asarray(configurations, dtype=float)))
-        if poses.ndim != 2 or poses.shape[1] != 5:
-            raise _core.PdcalError(f"configurations: expected an N x 5 array, got shape {np.shape(configurations)}")
+    poses = random_grid_poses(n, seed, mech) if configurations is None else rows(configurations)
     if order is None:
-        names: list[str] = []
+        names: Optional[list[str]] = None
     elif isinstance(order, str):
         names = paper_reordered_names() if order == "paper-reordered" else [
             s.strip() for s in order.split(",") if s.strip()]
     else:
         names = list(order)
-    d = _core.model_identifiability(mech, poses, model, method, names, scaling, [], float(relative_tolerance),
-                                    int(threads))
-    return IdentifiabilityResult._from(d)
+    o = options(_core.ModelIdentifiabilityOptions(), model=model, method=method, order=names, threads=threads)
+    o.analysis = _analysis_options(scaling, None, relative_tolerance)
+    r = _core.model_identifiability(mech, poses, o)
+    return IdentifiabilityResult._from(r.result, r)
 
 
 @dataclass(frozen=True)
@@ -181,27 +184,26 @@ class ValidationResult:
         raise _core.PdcalError(f"validation: no case '{name}' (have {', '.join(c.name for c in self.cases)})")
 
 
-def validate_model(model: str = "paper", seed: int = 1, mechanism: Optional[Mechanism] = None,
-                   length_mm: float = 0.2, angle_deg: float = 0.02, threads: int = 0) -> ValidationResult:
+def validate_model(model: Optional[Choice] = None, seed: Optional[int] = None, mechanism: Optional[Mechanism] = None,
+                   length_mm: Optional[float] = None, angle_deg: Optional[float] = None,
+                   threads: Optional[int] = None) -> ValidationResult:
     """The paper's Section 2.4: 20 positions x Poses 1-3, errors random_errors(seed), exact
     perturbed FK against J dW. model "paper": cases "paper" (the paper's analytic J) and
     "paper-exact-J"; "joint-axes": cases "joint-axes" (its exact J) and
-    "joint-axes-vs-paper-model" (the paper's analytic J)."""
-    if int(seed) < 0:
+    "joint-axes-vs-paper-model" (the paper's analytic J). Arguments left None keep the
+    engine's defaults (ValidationOptions: paper model, seed 1, 0.2 mm, 0.02 deg)."""
+    if seed is not None and int(seed) < 0:
         raise _core.PdcalError(f"seed: must be >= 0, got {seed}")
-    d = _core.validate_model(mechanism if mechanism is not None else Mechanism(), model, int(seed),
-                             float(length_mm), float(angle_deg), int(threads))
-    cases = []
-    for c in d["cases"]:
-        cases.append(ValidationCase(
-            name=str(c["name"]), description=str(c["description"]), machine=str(c["machine"]),
-            linear_model=str(c["linear_model"]),
-            per_pose=[PoseMaximum(**{k: p[k] for k in PoseMaximum.__dataclass_fields__}) for p in c["per_pose"]],
-            columns=list(c["columns"]), table=np.asarray(c["table"]),
-            max_dp_percent=float(c["max_dp_percent"]), max_dOmega_percent=float(c["max_dOmega_percent"]),
-            csv=str(c["csv"])))
-    return ValidationResult(model=str(d["model"]), seed=int(d["seed"]), errors=np.asarray(d["errors"]),
-                            cases=cases, text=str(d["text"]), json=str(d["json"]))
+    o = options(_core.ValidationOptions(), model=model, seed=seed, length_mm=length_mm, angle_deg=angle_deg,
+                threads=threads)
+    r = _core.validate_model(mechanism if mechanism is not None else Mechanism(), o)
+    cases = [ValidationCase(
+        name=c.name, description=c.description, machine=c.machine, linear_model=c.linear_model,
+        per_pose=[PoseMaximum(**{k: getattr(p, k) for k in PoseMaximum.__dataclass_fields__}) for p in c.per_pose],
+        columns=list(c.columns), table=np.asarray(c.table), max_dp_percent=c.max_dp_percent,
+        max_dOmega_percent=c.max_dOmega_percent, csv=c.csv) for c in r.cases]
+    return ValidationResult(model=r.model, seed=r.seed, errors=np.asarray(r.errors), cases=cases, text=r.text,
+                            json=r.json)
 
 
 # ---- plots ---------------------------------------------------------------------------------

@@ -20,13 +20,16 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _core, progress
+from ._convert import Choice, choice, options, rows
+from ._files import write_text
 from .mechanism import Mechanism
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-INDICES = ("OT", "O1", "O2", "O3", "O4", "O5")
-METHODS = ("sffs", "greedy", "exchange", "random")
-SCALINGS = ("none", "unit", "expected")
+#: Names of the choices, in the engine's order (method "random": the seeded baseline, not a search).
+INDICES = tuple(str(v) for v in _core.ObservabilityIndex.__members__.values())
+METHODS = tuple(str(v).lower() for v in _core.PlanMethod.__members__.values()) + ("random",)
+SCALINGS = tuple(str(v) for v in _core.ColumnScaling.__members__.values())
 
 
 @dataclass
@@ -64,22 +67,19 @@ class Plan:
     files: list[str] = field(default_factory=list)
 
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> "Plan":
-        ik = np.asarray(d["ik"], dtype=float).reshape(-1, 6)
-        return Plan(index=d["index"], value=float(d["index_value"]), value_unscaled=float(d["index_value_unscaled"]),
-                    rank=int(d["rank"]), method=d["method"], model=d["model"], jacobian=d["jacobian"],
-                    scaling=d["scaling"], column_keys=list(d["column_keys"]),
-                    column_scales=np.asarray(d["column_scales"], dtype=float), redundant=list(d["redundant"]),
-                    candidates=d["candidates"], n_candidates=int(d["n_candidates"]),
-                    selected=np.asarray(d["selected"], dtype=int), run_order=np.asarray(d["run_order"], dtype=int),
-                    candidate=np.asarray(d["candidate"], dtype=int),
-                    poses=np.asarray(d["poses"], dtype=float).reshape(-1, 5), gamma=ik[:, 0].copy(),
-                    q=ik[:, 1:].copy(), history=[dict(c) for c in d["cycles"]],
-                    exact_evaluations=int(d["exact_evaluations"]), pruned=int(d["pruned"]),
-                    travel_run_order_mm=float(d["travel_run_order_mm"]),
-                    travel_selection_order_mm=float(d["travel_selection_order_mm"]),
-                    timings={k: float(v) for k, v in dict(d["timings"]).items()}, csv=d["csv"], json=d["json"],
-                    text=d["text"])
+    def from_run(r: _core.PlanRun, text: Optional[str] = None) -> "Plan":
+        """The engine's PlanRun (``text``: the terminal summary, default the run's)."""
+        ik = np.asarray(r.ik, dtype=float).reshape(-1, 6)
+        return Plan(index=r.index, value=r.result.index_value, value_unscaled=r.index_value_unscaled,
+                    rank=r.result.rank, method=r.method, model=r.model, jacobian=r.jacobian, scaling=r.scaling,
+                    column_keys=list(r.column_keys), column_scales=np.asarray(r.column_scales, dtype=float),
+                    redundant=list(r.redundant), candidates=r.candidates_source, n_candidates=r.n_candidates,
+                    selected=np.asarray(r.result.selected, dtype=int), run_order=np.asarray(r.run_order, dtype=int),
+                    candidate=np.asarray(r.candidate, dtype=int), poses=np.asarray(r.poses, dtype=float).reshape(-1, 5),
+                    gamma=ik[:, 0].copy(), q=ik[:, 1:].copy(), history=[_cycle(c) for c in r.result.cycles],
+                    exact_evaluations=r.result.exact_evaluations, pruned=r.result.pruned,
+                    travel_run_order_mm=r.travel_run_order_mm, travel_selection_order_mm=r.travel_selection_order_mm,
+                    timings=dict(r.timings), csv=r.csv, json=r.json, text=r.text if text is None else text)
 
     @property
     def n(self) -> int:
@@ -96,10 +96,13 @@ class Plan:
         csv_path = Path(csv_path)
         json_path = Path(json_path) if json_path is not None else csv_path.with_suffix(".json")
         for p, text in ((csv_path, self.csv), (json_path, self.json)):
-            tmp = p.with_name(p.name + ".tmp")
-            tmp.write_text(text)
-            os.replace(tmp, p)
+            write_text(p, text)
         return [str(csv_path), str(json_path)]
+
+
+def _cycle(c: _core.PlanCycle) -> dict[str, Any]:
+    """A search cycle as the plan summary JSON has it."""
+    return {k: getattr(c, k) for k in ("cycle", "set_size", "index_after_add", "index_best_delete", "deleted")}
 
 
 def _progress_callbacks(n: int, index: str, show: bool) -> tuple[Any, Optional[Callable[..., None]],
@@ -128,32 +131,41 @@ def _read_candidates(path: PathLike) -> np.ndarray:
     return read_targets(path)
 
 
-def plan(n: int = 30, *, index: str = "OT", method: str = "sffs",
-         candidates: Optional[Union[np.ndarray, PathLike]] = None, model: str = "paper", scaling: str = "none",
-         jacobian: str = "auto", mechanism: Optional[Mechanism] = None, threads: int = 0, seed: int = 1,
-         show_progress: bool = True) -> Plan:
+def plan_setup(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Optional[Choice] = None,
+               model: Optional[Choice] = None, scaling: Optional[Choice] = None, jacobian: Optional[str] = None,
+               threads: Optional[int] = None, seed: Optional[int] = None) -> _core.PlanSetup:
+    """The engine's PlanSetup; arguments left None keep the engine's defaults (30
+    configurations, OT, SFFS, the paper model, no scaling, the auto Jacobian, all cores).
+    method "random": the seeded baseline."""
+    random = method is not None and not isinstance(method, _core.PlanMethod) and str(method).lower() == "random"
+    return options(_core.PlanSetup(), n=n, index=index, method=None if random else method, model=model,
+                   scaling=scaling, jacobian=jacobian, threads=threads, seed=seed, random=random or None)
+
+
+def plan(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Optional[Choice] = None,
+         candidates: Optional[Union[np.ndarray, PathLike]] = None, model: Optional[Choice] = None,
+         scaling: Optional[Choice] = None, jacobian: Optional[str] = None, mechanism: Optional[Mechanism] = None,
+         threads: Optional[int] = None, seed: Optional[int] = None, show_progress: bool = True) -> Plan:
     """Chooses n configurations of `candidates` (N x 5, mm and rad, or a CSV with
     x_mm..beta_deg; None: the mechanism's workspace grid). method: sffs, greedy, exchange, or
-    random (n candidates drawn with `seed`: the baseline). See ``_core.plan``."""
+    random (n candidates drawn with `seed`: the baseline). See :func:`plan_setup`."""
     mech = mechanism if mechanism is not None else Mechanism()
-    source = ""
+    s = plan_setup(n, index=index, method=method, model=model, scaling=scaling, jacobian=jacobian, threads=threads,
+                   seed=seed)
     cand: Optional[np.ndarray] = None
     if candidates is not None:
         if isinstance(candidates, (str, os.PathLike)):
-            source = str(candidates)
+            s.candidates_source = str(candidates)
             cand = _read_candidates(candidates)
         else:
-            cand = np.ascontiguousarray(candidates, dtype=float)
-            if cand.ndim != 2 or cand.shape[1] != 5:
-                raise _core.PdcalError(f"candidates: expected an N x 5 array (x y z alpha beta), got {cand.shape}")
-            source = "candidates"
-    bar, on_progress, on_stage = _progress_callbacks(n, index, show_progress)
+            s.candidates_source = "candidates"
+            cand = rows(candidates)
+    bar, on_progress, on_stage = _progress_callbacks(s.n, str(s.index), show_progress)
     try:
-        d = _core.plan(mech, cand, n, index, method, model, scaling, jacobian, threads, source, seed, on_progress,
-                       on_stage)
+        r = _core.plan(mech, cand, s, on_progress, on_stage)
     finally:
         bar.close()
-    return Plan.from_dict(d)
+    return Plan.from_run(r)
 
 
 def run_command(*, output: str, n: int = 30, index: str = "OT", method: str = "sffs", candidates: str = "",
@@ -167,15 +179,19 @@ def run_command(*, output: str, n: int = 30, index: str = "OT", method: str = "s
                                summary, seed, on_progress, on_stage)
     finally:
         bar.close()
-    return Plan.from_dict(d), str(d["summary_path"])
+    return Plan.from_run(d["run"], text=str(d["text"])), str(d["summary_path"])
 
 
-def stacked_jacobian(poses: np.ndarray, columns: Optional[list[str]] = None, *, model: str = "paper",
+def stacked_jacobian(poses: np.ndarray, columns: Optional[list[str]] = None, *, model: Choice = "paper",
                      mechanism: Optional[Mechanism] = None, jacobian: str = "auto", threads: int = 0) -> np.ndarray:
     """The stacked (6N x k) identification Jacobian of poses (N x 5) at the nominal machine,
     on the errors named by `columns` (keys or bare names; None: all 44)."""
     mech = mechanism if mechanism is not None else Mechanism()
-    method = jacobian if jacobian != "auto" else ("paper" if model == "paper" else "exact")
+    m = choice(_core.StructuralModel, model)
+    if jacobian == "auto":
+        jac = _core.JacobianMethod.Paper if m == _core.StructuralModel.Paper else _core.JacobianMethod.Exact
+    else:
+        jac = choice(_core.JacobianMethod, jacobian)
     cols: list[int] = []
     if columns is not None:
         names = list(_core.error_names())
@@ -184,8 +200,7 @@ def stacked_jacobian(poses: np.ndarray, columns: Optional[list[str]] = None, *, 
             if bare not in names:
                 raise _core.PdcalError(f"columns: unknown error '{c}'")
             cols.append(names.index(bare))
-    return np.asarray(_core.identification_jacobians(mech, np.ascontiguousarray(poses, dtype=float), model, method,
-                                                     cols, threads))
+    return np.asarray(_core.identification_jacobians(mech, rows(poses), m, jac, cols, threads))
 
 
 # ---- what planning buys: study runs, planned against random ----------------------------------
@@ -354,7 +369,7 @@ def plot_plan(p: Plan, out_dir: PathLike, mechanism: Optional[Mechanism] = None)
     return [plot_history(p, d / "plan_history.png"), plot_configurations(p, d / "plan_configurations.png", mechanism)]
 
 
-__all__ = ["INDICES", "METHODS", "SCALINGS", "Plan", "plan", "plot_configurations", "plot_history", "plot_plan",
+__all__ = ["INDICES", "METHODS", "SCALINGS", "Plan", "plan", "plan_setup", "plot_configurations", "plot_history", "plot_plan",
            "run_command", "stacked_jacobian", "study_comparison"]
 
 

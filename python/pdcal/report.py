@@ -10,13 +10,13 @@ import base64
 import html
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
+from ._files import write_text
 from .identification import Calibration, PoseErrors, load_calibration
 from .mechanism import ERROR_NAMES, _IS_ANGLE
 from .paper import PAPER as PAPER_FIGURES
@@ -296,8 +296,8 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
     parts += [
         "<h2>Solver</h2>",
         _table(["method", "iterations", "initial cost", "final cost", "termination", "time s"],
-               [[solver.get("method", ""), solver.get("iterations", ""), f"{solver.get('initial_cost', 0):.6g}",
-                 f"{solver.get('final_cost', 0):.6g}", solver.get("termination", ""), f"{solver.get('time_s', 0):.4f}"]]),
+               [[solver.method, solver.iterations, f"{solver.initial_cost:.6g}", f"{solver.final_cost:.6g}",
+                 solver.termination, f"{solver.time_s:.4f}"]]),
         f"<p>Registration rms {cal.registration_rms_mm:.4f} mm; rms reflector residual "
         f"{cal.rms_point_residual_mm * 1000:.2f} um.</p>",
     ]
@@ -314,9 +314,5 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
     doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(inp.title)}</title>"
            f"<style>{style}</style></head><body>{''.join(parts)}</body></html>\n")
     target = out / "report.html"
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".report.", suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(doc)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, target)
+    write_text(target, doc)
     return target

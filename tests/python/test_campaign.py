@@ -51,7 +51,7 @@ def test_simulate_is_deterministic_and_exact() -> None:
 def test_compensate_with_the_true_errors_is_exact() -> None:
     e = pdcal.random_errors(7)
     X5 = campaign.random_configurations(20, 7)
-    T = np.asarray(_core.nominal_tool_targets(pdcal.Mechanism(), "paper", X5))
+    T = np.asarray(_core.nominal_tool_targets(pdcal.Mechanism(), _core.StructuralModel.Paper, X5))
     r = campaign.compensate(T[:, :5], errors=e)
     f = pdcal.fk(r.q, errors=e)
     assert np.max(np.abs(f.tool[:, :3] - T[:, :3])) < 1e-9
@@ -107,7 +107,7 @@ def test_compensate_cli_round_trip(cli: str, tmp_path: Path) -> None:
     e = pdcal.random_errors(12)
     cal = tmp_path / "cal.json"
     _cal_json(cal, e)
-    T = np.asarray(_core.nominal_tool_targets(pdcal.Mechanism(), "paper", campaign.random_configurations(5, 12)))
+    T = np.asarray(_core.nominal_tool_targets(pdcal.Mechanism(), _core.StructuralModel.Paper, campaign.random_configurations(5, 12)))
     tc = tmp_path / "targets.csv"
     _targets_csv(tc, T)
     out = tmp_path / "cmd.csv"

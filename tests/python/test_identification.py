@@ -79,7 +79,7 @@ def test_result_fields(bundle: pdcal.Calibration) -> None:
     assert np.all(bundle.stddev[~bundle.identified] == 0)
     assert {"x0", "y0", "z0", "a0", "b0", "c0"} <= set(bundle.fixed_names)
     assert bundle.point_residuals_mm.shape == (90, 3)
-    assert bundle.summary["converged"] and bundle.summary["termination"] == "CONVERGENCE"
+    assert bundle.summary.converged and bundle.summary.termination == "CONVERGENCE"
     assert bundle.before.select("verify").position_mm.shape == (20,)
     assert len(bundle.input_sha256) == 64
     assert bundle.input_sha256 == pdcal._core.sha256_hex(MEAS.read_bytes())

@@ -78,9 +78,9 @@ def test_mechanism_file(tmp_path: Path) -> None:
 
 def test_workspace_check_summary() -> None:
     w = pdcal.workspace_check()
-    assert w.summary["within_limits"] == 304920
+    assert w.summary.within_limits == 304920
     assert w.table.shape == (304920, 15)
-    assert abs(w.summary["q_min"][0] - 36.7) < 0.05
+    assert abs(w.summary.q_min[0] - 36.7) < 0.05
     assert "304920 configurations" in w.text
 
 

@@ -79,7 +79,8 @@ def test_joint_axes_model() -> None:
 
 def test_generic_stack_with_a_frame_block() -> None:
     P = model.random_grid_poses(30, seed=4)
-    J = pdcal._core.identification_jacobians(pdcal.Mechanism(), P, "paper", "paper")
+    J = pdcal._core.identification_jacobians(pdcal.Mechanism(), P, pdcal._core.StructuralModel.Paper,
+                                               pdcal._core.JacobianMethod.Paper)
     H = np.hstack([J, J[:, 38:44]])
     names = pdcal.ERROR_NAMES + ["tr_x", "tr_y", "tr_z", "tr_a", "tr_b", "tr_c"]
     r = model.analyze_identifiability(H, names)

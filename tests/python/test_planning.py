@@ -80,16 +80,18 @@ def test_fast_search_matches_naive_on_real_blocks() -> None:
         calls.append((cycle, size, value, action))
         ident.add(threading.get_ident())
 
-    fast = _core.plan_configurations(blocks, 10, "OT", "sffs", progress=cb)
-    naive = _core.plan_configurations(blocks, 10, "OT", "sffs", naive=True)
-    assert fast["selected"] == naive["selected"]
-    assert fast["index_value"] == pytest.approx(naive["index_value"], rel=1e-9)
-    assert fast["pruned"] > 0
+    o = _core.PlanOptions()
+    o.n, o.index, o.method = 10, _core.ObservabilityIndex.OT, _core.PlanMethod.SFFS
+    fast = _core.plan_configurations(blocks, o, progress=cb)
+    naive = _core.plan_configurations(blocks, o, naive=True)
+    assert fast.selected == naive.selected
+    assert fast.index_value == pytest.approx(naive.index_value, rel=1e-9)
+    assert fast.pruned > 0
     # progress on the calling thread, ending at the final set
     assert ident == {threading.get_ident()}
-    assert calls[-1][1] == 10 and calls[-1][2] == pytest.approx(fast["index_value"], rel=1e-9)
-    rank, ot = _core.set_observability(blocks, fast["selected"], "OT")
-    assert rank == 35 and ot == pytest.approx(fast["index_value"], rel=1e-12)
+    assert calls[-1][1] == 10 and calls[-1][2] == pytest.approx(fast.index_value, rel=1e-9)
+    s = _core.set_observability(blocks, fast.selected, _core.ObservabilityIndex.OT)
+    assert s.rank == 35 and s.value == pytest.approx(fast.index_value, rel=1e-12)
 
 
 def test_both_clis_write_the_same_plan_and_its_commands_are_the_nominal_ik(tmp_path: Path) -> None:
@@ -184,8 +186,8 @@ def test_random_baseline_is_seeded_and_the_same_in_both_clis(tmp_path: Path) -> 
     assert p.value * 2.5 < js["value"]
     other = planning.plan(30, method="random", seed=4, candidates=cand, show_progress=False)
     assert sorted(other.selected) != sorted(js["selected"])
-    with pytest.raises(pdcal.PdcalError, match="random"):
-        _core.plan_configurations(np.zeros((60, 3)), 2, "OT", "random")
+    with pytest.raises(pdcal.PdcalError, match="random"):  # a plan baseline, not a search method
+        _core.PlanMethod.parse("random")
 
 
 def test_study_comparison_averages_the_runs_per_arm(tmp_path: Path) -> None:
