@@ -108,3 +108,6 @@ if(PDCAL_BUILD_BENCH)
     target_link_libraries(${name} PRIVATE pdcal)
   endforeach()
 endif()
+
+# ---- the C API and the LinuxCNC kinematics module ------------------------------
+add_subdirectory(cpp/c)
