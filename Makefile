@@ -5,7 +5,9 @@ BIN := $(VENV)/bin
 CPP_BUILD := build/cpp
 OUT ?= out/demo
 
-.PHONY: demo test setup cpp test-cpp test-python typecheck bench clean
+SUDO := $(shell [ "$$(id -u)" -ne 0 ] && echo sudo)
+
+.PHONY: demo test setup cpp test-cpp test-python typecheck bench clean linuxcnc-module
 
 setup:
 	@bash scripts/setup.sh
@@ -20,7 +22,11 @@ cpp: setup
 test-cpp: cpp
 	cd $(CPP_BUILD) && ctest --output-on-failure -j2
 
-test-python: setup
+# LinuxCNC loads kinematics modules from its own directory only: install pdcalkins.so there.
+linuxcnc-module: cpp
+	@$(SUDO) cmake --install $(CPP_BUILD) --component linuxcnc
+
+test-python: setup linuxcnc-module
 	$(BIN)/python -m pytest -q tests/python
 
 typecheck: setup

@@ -26,6 +26,20 @@ if [ ${#todo[@]} -gt 0 ]; then
   $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q "${todo[@]}"
 fi
+# LinuxCNC 2.9 (POSIX non-realtime is enough) for the pdcalkins module and its headless test;
+# --no-install-recommends, or apt pulls in a real-time kernel.
+LCNC_PKGS=(linuxcnc-uspace linuxcnc-uspace-dev)
+lcnc_todo=()
+for p in "${LCNC_PKGS[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || lcnc_todo+=("$p")
+done
+if [ ${#lcnc_todo[@]} -gt 0 ]; then
+  echo "setup: installing Debian packages: ${lcnc_todo[*]} (without recommends)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${lcnc_todo[@]}"
+fi
 
 if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"

@@ -1,5 +1,8 @@
 # The C API (pdcal_c), its C test, and the LinuxCNC kinematics module pdcalkins (built when
 # LinuxCNC's headers, linuxcnc-uspace-dev, are found). Included from the top CMakeLists.txt.
+if(DEFINED SKBUILD)
+  return()  # the Python package does not use them
+endif()
 enable_language(C)
 
 # The runtime library: pdcal::runtime once the engine provides it, the whole engine until then.

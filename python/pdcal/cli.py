@@ -69,7 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that add subcommands: each has register(subparsers) and uses add_common().
-_AREAS: list[str] = ["pdcal.cli_campaign", "pdcal.cli_identify", "pdcal.cli_model", "pdcal.cli_report", "pdcal.cli_plan"]
+_AREAS: list[str] = ["pdcal.cli_campaign", "pdcal.cli_identify", "pdcal.cli_model", "pdcal.cli_report", "pdcal.cli_plan",
+                    "pdcal.linuxcnc"]
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -1,0 +1,340 @@
+"""A LinuxCNC 2.9 configuration for the calibrated machine (``pdcal linuxcnc-config``).
+
+The configuration drives simulated joints (motor command looped back to feedback, no
+hardware) through the kinematics module ``pdcalkins`` (``cpp/c/pdcalkins.c``), which reads
+the calibration at ``loadrt`` time. World coordinates X Y Z A B are the tool pose in the
+calibration's base frame (mm; A = alpha, B = beta in degrees); joints 0..4 are g1..g5 (mm).
+
+- Joint limits: the mechanism's actuator strokes.
+- Axis limits: the tool positions for which the platform stays inside the mechanism's
+  workspace box at every orientation of it (A, B: the workspace's alpha, beta ranges); every
+  corner of that box is checked to be reachable, within the strokes, by the machine.
+- Homing at the home pose without switches: HOME = HOME_OFFSET = the compensated commands of
+  the home tool pose (the nominal tool pose at the mechanism's home), search and latch
+  velocities 0.
+- No display-dependent HAL (no hal_manualtoolchange: tool changes are acknowledged at once),
+  so the configuration also runs headless with a Python ``[DISPLAY]DISPLAY`` program.
+
+Files in the output directory: one INI file (``pdcal.ini``), its HAL file (``pdcal.hal``), the
+tool table, a copy of the calibration (and mechanism) the module loads, and a G-code program
+through the workspace (``workspace-tour.ngc``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+
+from . import _core
+from .campaign import _write_text, compensate
+from .kinematics import ik, tool_pose
+from .mechanism import Mechanism
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: Where rtapi_app loads modules from (Debian's linuxcnc-uspace).
+MODULE_DIR = Path("/usr/lib/linuxcnc/modules")
+INI_NAME = "pdcal.ini"
+HAL_NAME = "pdcal.hal"
+TOUR_NAME = "workspace-tour.ngc"
+AXES = "XYZAB"
+
+# Speeds of the configuration (mm/s, deg/s and their accelerations per second).
+LINEAR_VELOCITY = 50.0
+LINEAR_ACCELERATION = 500.0
+ANGULAR_VELOCITY = 20.0
+ANGULAR_ACCELERATION = 200.0
+JOINT_VELOCITY = 100.0
+JOINT_ACCELERATION = 1000.0
+
+
+@dataclass(frozen=True)
+class LinuxcncConfig:
+    directory: Path
+    ini: Path
+    files: list[Path]
+    axis_limits: np.ndarray  # (5, 2): X Y Z (mm), A B (deg)
+    joint_limits: np.ndarray  # (5, 2): g1..g5 (mm)
+    home_world: np.ndarray  # (5,): X Y Z (mm), A B (deg)
+    home_joints: np.ndarray  # (5,): g1..g5 (mm)
+    tour: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 5)))  # the tour's targets (mm, deg)
+
+
+def _workspace(mech: Mechanism) -> dict[str, list[float]]:
+    return dict(json.loads(mech.to_json())["workspace"])
+
+
+def world_limits(mech: Mechanism) -> np.ndarray:
+    """Axis limits (5 x 2: X Y Z mm, A B deg) from the mechanism's workspace box of {O2}.
+
+    The tool offset p_tool - p over the workspace's orientations (and its x, z extremes, on
+    which the nominal gamma depends) shrinks the platform box to the tool positions that keep
+    the platform inside it at every A, B; rounded inwards to 1 um."""
+    w = _workspace(mech)
+    (x0, x1, _), (y0, y1, _), (z0, z1, _) = w["x_mm"], w["y_mm"], w["z_mm"]
+    a0, a1, na = w["alpha_deg"]
+    b0, b1, nb = w["beta_deg"]
+    a = np.radians(np.linspace(a0, a1, max(int(na), 2)))
+    b = np.radians(np.linspace(b0, b1, max(int(nb), 2)))
+    ym = 0.5 * (y0 + y1)
+    poses = np.array([[x, ym, z, ai, bi] for x in (x0, x1) for z in (z0, z1) for ai in a for bi in b])
+    r = ik(poses, mechanism=mech, check_limits=False)
+    X = np.column_stack([poses, r.gamma])
+    off = tool_pose(X, mechanism=mech)[:, :3] - poses[:, :3]
+    lo = np.array([x0, y0, z0]) + off.max(axis=0)
+    hi = np.array([x1, y1, z1]) + off.min(axis=0)
+    lim = np.zeros((5, 2))
+    lim[:3, 0] = np.ceil(lo * 1000 - 1e-9) / 1000
+    lim[:3, 1] = np.floor(hi * 1000 + 1e-9) / 1000
+    lim[3] = (a0, a1)
+    lim[4] = (b0, b1)
+    if np.any(lim[:, 0] >= lim[:, 1]):
+        raise _core.PdcalError(f"mechanism {mech.name}: the workspace leaves no tool positions for every orientation "
+                               f"(axis limits {lim.tolist()})")
+    return lim
+
+
+def _to_engine(world: np.ndarray) -> np.ndarray:
+    """X Y Z (mm), A B (deg) -> tool targets (mm, rad)."""
+    t = np.array(world, dtype=float).reshape(-1, 5).copy()
+    t[:, 3:] = np.radians(t[:, 3:])
+    return t
+
+
+def tour_targets(lim: np.ndarray, home: np.ndarray) -> np.ndarray:
+    """The endpoints of the workspace tour (mm, deg): linear moves that change X, Y, Z, A and B
+    together, an arc (see :func:`tour_program`) and a move to the workspace corner."""
+    lo, hi = lim[:, 0], lim[:, 1]
+    f = lambda s: lo + (hi - lo) * np.asarray(s, dtype=float)  # noqa: E731 - fractions of the box
+    return np.array([
+        home,
+        f([0.2, 0.25, 0.3, 0.2, 0.75]),
+        f([0.8, 0.7, 0.75, 0.8, 0.2]),
+        f([0.2, 0.7, 0.6, 0.3, 0.4]),   # the arc's end (G3 from the previous point)
+        f([1.0, 1.0, 1.0, 1.0, 1.0]),   # the workspace corner
+        f([0.0, 0.0, 0.0, 0.0, 0.0]),   # the opposite corner
+        home,
+    ])
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.6f}".rstrip("0").rstrip(".") if abs(v) < 1e9 else repr(v)
+
+
+def tour_program(targets: np.ndarray, feed_mm_min: float = 2400.0) -> str:
+    """G-code through the tour's targets; the move to target 3 is a counter-clockwise arc in
+    XY (centre halfway between its ends, shifted perpendicular), with Z, A and B changing
+    along it."""
+    def words(t: np.ndarray) -> str:
+        return " ".join(f"{ax}{_fmt(float(v))}" for ax, v in zip(AXES, t))
+
+    lines = ["(pdcal: a tour through the workspace; world = tool pose in the calibration's base frame)",
+             "G21 G90 G94 G17 G40 G49 G80", f"F{_fmt(feed_mm_min)}", f"G1 {words(targets[0])}"]
+    for i in range(1, len(targets)):
+        t = targets[i]
+        if i == 3:
+            p, q = targets[i - 1][:2], t[:2]
+            mid, d = 0.5 * (p + q), q - p
+            c = mid + 0.25 * np.array([-d[1], d[0]])  # the centre, left of the chord
+            ij = c - p
+            lines.append(f"G3 {words(t)} I{_fmt(float(ij[0]))} J{_fmt(float(ij[1]))}")
+        else:
+            lines.append(f"G1 {words(t)}")
+    lines.append("M2")
+    return "\n".join(lines) + "\n"
+
+
+def _ini_text(*, name: str, display: str, kinematics: str, lim: np.ndarray, jlim: np.ndarray, home_world: np.ndarray,
+              home_joints: np.ndarray, description: str) -> str:
+    lines = [
+        f"# LinuxCNC 2.9 configuration written by `pdcal linuxcnc-config` ({description}).",
+        "# Simulated joints: each joint's motor command is looped back to its feedback (pdcal.hal).",
+        "# World X Y Z A B: the tool pose in the calibration's base frame (mm, degrees);",
+        "# joints 0..4: the actuators g1..g5 (mm).",
+        "[EMC]", "VERSION = 1.1", f"MACHINE = {name}", "DEBUG = 0", "",
+        "[DISPLAY]", f"DISPLAY = {display}", "POSITION_OFFSET = RELATIVE", "POSITION_FEEDBACK = ACTUAL",
+        "CYCLE_TIME = 0.100", "PROGRAM_PREFIX = .", f"OPEN_FILE = ./{TOUR_NAME}",
+        f"MAX_LINEAR_VELOCITY = {_fmt(LINEAR_VELOCITY)}", f"MAX_ANGULAR_VELOCITY = {_fmt(ANGULAR_VELOCITY)}",
+        "INCREMENTS = 10 mm, 1 mm, 0.1 mm, 0.01 mm", "",
+        "[TASK]", "TASK = milltask", "CYCLE_TIME = 0.001", "",
+        "[RS274NGC]", "PARAMETER_FILE = pdcal.var", "RS274NGC_STARTUP_CODE = G21 G17 G40 G49 G54 G80 G90 G94", "",
+        "[EMCMOT]", "EMCMOT = motmod", "COMM_TIMEOUT = 4.0", "SERVO_PERIOD = 1000000", "",
+        "[EMCIO]", "EMCIO = io", "CYCLE_TIME = 0.100", "TOOL_TABLE = tool.tbl", "",
+        "[HAL]", f"HALFILE = {HAL_NAME}", "",
+        "[KINS]", f"KINEMATICS = {kinematics}", "JOINTS = 5", "",
+        "[TRAJ]", f"COORDINATES = {' '.join(AXES)}", "LINEAR_UNITS = mm", "ANGULAR_UNITS = degree",
+        f"HOME = {' '.join(_fmt(float(v)) for v in home_world)}",
+        f"DEFAULT_LINEAR_VELOCITY = {_fmt(LINEAR_VELOCITY / 2)}", f"MAX_LINEAR_VELOCITY = {_fmt(LINEAR_VELOCITY)}",
+        f"DEFAULT_ANGULAR_VELOCITY = {_fmt(ANGULAR_VELOCITY / 2)}", f"MAX_ANGULAR_VELOCITY = {_fmt(ANGULAR_VELOCITY)}",
+        f"MAX_LINEAR_ACCELERATION = {_fmt(LINEAR_ACCELERATION)}", "NO_FORCE_HOMING = 0", "",
+    ]
+    for i, ax in enumerate(AXES):
+        lin = i < 3
+        lines += [f"[AXIS_{ax}]", f"MIN_LIMIT = {_fmt(float(lim[i, 0]))}", f"MAX_LIMIT = {_fmt(float(lim[i, 1]))}",
+                  f"MAX_VELOCITY = {_fmt(LINEAR_VELOCITY if lin else ANGULAR_VELOCITY)}",
+                  f"MAX_ACCELERATION = {_fmt(LINEAR_ACCELERATION if lin else ANGULAR_ACCELERATION)}", ""]
+    for j in range(5):
+        h = repr(float(home_joints[j]))
+        lines += [f"[JOINT_{j}]", f"# actuator g{j + 1} (mm)", "TYPE = LINEAR",
+                  f"MIN_LIMIT = {_fmt(float(jlim[j, 0]))}", f"MAX_LIMIT = {_fmt(float(jlim[j, 1]))}",
+                  f"MAX_VELOCITY = {_fmt(JOINT_VELOCITY)}", f"MAX_ACCELERATION = {_fmt(JOINT_ACCELERATION)}",
+                  "FERROR = 1.0", "MIN_FERROR = 0.5", "BACKLASH = 0",
+                  f"HOME = {h}", f"HOME_OFFSET = {h}", "HOME_SEARCH_VEL = 0", "HOME_LATCH_VEL = 0",
+                  "HOME_USE_INDEX = NO", "HOME_IGNORE_LIMITS = NO", "HOME_SEQUENCE = 0", ""]
+    return "\n".join(lines)
+
+
+def _hal_text() -> str:
+    lines = [
+        "# HAL of the pdcal configuration: the kinematics module, motion, simulated joints.",
+        "loadrt [KINS]KINEMATICS",
+        "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS",
+        "addf motion-command-handler servo-thread",
+        "addf motion-controller servo-thread",
+        "# simulated joints: motor command looped back to feedback",
+    ]
+    lines += [f"net g{j + 1}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb" for j in range(5)]
+    lines += [
+        "# no E-stop chain and no manual tool change dialog (hal_manualtoolchange needs an X display)",
+        "net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
+        "net tool-prepare iocontrol.0.tool-prepare => iocontrol.0.tool-prepared",
+        "net tool-change iocontrol.0.tool-change => iocontrol.0.tool-changed",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _check_path(p: Path, what: str) -> None:
+    if any(c.isspace() for c in str(p)) or '"' in str(p):
+        raise _core.PdcalError(f"{what} {p}: the path has spaces or quotes, which a HAL loadrt argument cannot hold")
+
+
+def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanism: Optional[PathLike] = None,
+                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S") -> LinuxcncConfig:
+    """Writes a ready LinuxCNC configuration into ``out`` (see the module's docstring).
+
+    Everything is computed and checked before the first file is written; each file is written
+    whole (temporary file, then rename). Errors (a bad calibration or mechanism file, an
+    unreachable workspace corner, another INI file in ``out``) raise PdcalError naming it."""
+    d = Path(out).resolve()
+    _check_path(d, "output directory")
+    if d.exists() and not d.is_dir():
+        raise _core.PdcalError(f"output directory {d}: exists and is not a directory")
+    if d.is_dir():
+        others = sorted(p.name for p in d.glob("*.ini") if p.name != INI_NAME)
+        if others:
+            raise _core.PdcalError(f"output directory {d}: holds another INI file ({', '.join(others)}); "
+                                   "a configuration directory has exactly one")
+    cal_text: Optional[str] = None
+    mech_text: Optional[str] = None
+    cal_mech = None
+    cal_path = Path(calibration) if calibration else None
+    if cal_path is not None:
+        from .identification import load_calibration
+
+        load_calibration(cal_path)  # validates it, naming the file and key
+        cal_text = cal_path.read_text()
+        cal_mech = json.loads(cal_text).get("mechanism")
+    if mechanism:
+        mech = Mechanism.from_file(os.fspath(mechanism))
+        mech_text = Path(mechanism).read_text()
+    elif cal_mech:
+        mech = Mechanism.from_json(json.dumps(cal_mech), f"{calibration}: mechanism")
+    else:
+        mech = Mechanism()
+
+    lim = world_limits(mech)
+    jlim = np.column_stack([np.asarray(mech.q_lo, dtype=float), np.asarray(mech.q_hi, dtype=float)])
+    home_tool = np.asarray(_core.nominal_tool_targets(mech, "paper", np.asarray([mech.home()])))[0, :5]
+    home_world = home_tool.copy()
+    home_world[3:] = np.degrees(home_world[3:])
+    home_world = np.round(home_world, 9) + 0.0
+
+    # the machine the module drives: every axis-box corner and the home pose within reach
+    def commands(world: np.ndarray, what: str) -> np.ndarray:
+        try:
+            return compensate(_to_engine(world), cal_path, mechanism=mech).q
+        except ValueError as e:
+            raise _core.PdcalError(f"{what}: {e}") from None
+
+    corners = np.array([[lim[k, (i >> k) & 1] for k in range(5)] for i in range(32)])
+    for i, c in enumerate(corners):
+        commands(c, f"axis-box corner {i} ({', '.join(f'{a}={_fmt(float(v))}' for a, v in zip(AXES, c))})")
+    home_joints = commands(home_world, "the home pose")[0]
+    tour = tour_targets(lim, home_world)
+    commands(tour, "the workspace tour")
+
+    files: dict[str, str] = {}
+    kin = "pdcalkins"
+    desc = "the nominal machine"
+    if cal_text is not None and cal_path is not None:
+        files["calibration.json"] = cal_text
+        kin += f" calibration={d / 'calibration.json'}"
+        desc = f"calibration {cal_path.name}"
+    if mech_text is not None:
+        files["mechanism.json"] = mech_text
+        kin += f" mechanism={d / 'mechanism.json'}"
+    files[INI_NAME] = _ini_text(name=name, display=display, kinematics=kin, lim=lim, jlim=jlim, home_world=home_world,
+                                home_joints=home_joints, description=desc)
+    files[HAL_NAME] = _hal_text()
+    files["tool.tbl"] = "T1 P1 D0 Z0 ;pdcal: no tool offsets (the tool frame is the calibration's)\n"
+    files[TOUR_NAME] = tour_program(tour)
+
+    d.mkdir(parents=True, exist_ok=True)
+    written = []
+    for fname, text in files.items():
+        p = d / fname
+        _write_text(p, text)
+        os.chmod(p, 0o644)
+        written.append(p)
+    for stale, keep in (("calibration.json", cal_text), ("mechanism.json", mech_text)):
+        if keep is None and (d / stale).exists():
+            (d / stale).unlink()  # left from an earlier configuration in the same directory
+    if not _module_installed():
+        import sys
+
+        print(f"pdcal: note: {MODULE_DIR / 'pdcalkins.so'} is not installed; build and install it with "
+              "`make linuxcnc-module` (LinuxCNC loads modules from that directory only)", file=sys.stderr)
+    return LinuxcncConfig(directory=d, ini=d / INI_NAME, files=written, axis_limits=lim, joint_limits=jlim,
+                          home_world=home_world, home_joints=np.asarray(home_joints), tour=tour)
+
+
+def _module_installed() -> bool:
+    return (MODULE_DIR / "pdcalkins.so").is_file()
+
+
+def install_module(built: PathLike, module_dir: PathLike = MODULE_DIR) -> Path:
+    """Copies a built pdcalkins.so into LinuxCNC's module directory (whole: copy, then rename)."""
+    dst = Path(module_dir) / "pdcalkins.so"
+    tmp = dst.with_name(".pdcalkins.so.tmp")
+    shutil.copyfile(built, tmp)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, dst)
+    return dst
+
+
+# ---- the CLI: pdcal linuxcnc-config ------------------------------------------------------
+
+def _command(a: argparse.Namespace) -> int:
+    cfg = write_config(a.output, a.calibration or None, a.mechanism or None, display=a.display)
+    for p in cfg.files:
+        print(f"wrote {p}")
+    lim = cfg.axis_limits
+    print("axis limits: " + ", ".join(f"{ax} [{_fmt(float(lim[i, 0]))}, {_fmt(float(lim[i, 1]))}]"
+                                      for i, ax in enumerate(AXES)))
+    print(f"run it: linuxcnc {cfg.ini}")
+    return 0
+
+
+def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = sub.add_parser("linuxcnc-config", help="write a LinuxCNC 2.9 configuration (simulated joints) for a calibration")
+    p.add_argument("--calibration", default="", help="calibration JSON (default: the nominal machine)")
+    p.add_argument("--mechanism", default="", help="mechanism JSON file (default: the calibration's, or the embedded one)")
+    p.add_argument("--display", default="axis", help="[DISPLAY]DISPLAY: axis, or a program (e.g. a Python UI)")
+    p.add_argument("-o", "--output", required=True, help="configuration directory to write (one INI file)")
+    p.set_defaults(handler=_command)

@@ -1,0 +1,148 @@
+#!/usr/bin/python3
+"""A headless LinuxCNC UI ([DISPLAY]DISPLAY) for tests/python/test_linuxcnc.py, in the manner
+of LinuxCNC's own tests: it homes, runs the workspace tour sampling the joints, moves to each
+of the tour's targets by MDI (at-rest samples), runs a program that leaves the workspace, and
+checks that LinuxCNC still moves afterwards. Everything it sees goes to the JSON file named by
+PDCAL_UI_OUT; it always exits 0 so that LinuxCNC shuts down cleanly (the test judges).
+
+Runs under the system python3 (LinuxCNC's `linuxcnc` module), not the project's venv."""
+import json
+import os
+import sys
+import time
+import traceback
+
+import linuxcnc
+
+OUT = os.environ["PDCAL_UI_OUT"]
+TOUR = os.environ["PDCAL_UI_TOUR"]
+BAD = os.environ["PDCAL_UI_BAD"]
+TARGETS = json.loads(os.environ["PDCAL_UI_TARGETS"])  # the tour's targets, X Y Z A B
+res = {"samples": [], "rest": [], "errors": [], "ok": False}
+
+
+def save():
+    tmp = OUT + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(res, f)
+    os.replace(tmp, OUT)
+
+
+def wait_for_startup(s, timeout=30.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        s.poll()
+        if s.cycle_time > 0 and s.linear_units > 0 and s.task_state == linuxcnc.STATE_ESTOP and \
+                s.interp_state == linuxcnc.INTERP_IDLE and s.state == linuxcnc.RCS_DONE:
+            return
+        time.sleep(0.1)
+    raise RuntimeError("LinuxCNC did not start in %.0f s" % timeout)
+
+
+def drain(e):
+    while True:
+        m = e.poll()
+        if not m:
+            return
+        res["errors"].append([m[0], m[1]])
+
+
+def snapshot(s):
+    s.poll()
+    return {"joints": list(s.joint_actual_position[:5]), "actual": list(s.actual_position[:5]),
+            "commanded": list(s.position[:5])}
+
+
+def run_program(c, s, e, path, timeout, sample=False):
+    c.mode(linuxcnc.MODE_AUTO)
+    c.wait_complete()
+    c.program_open(path)
+    c.auto(linuxcnc.AUTO_RUN, 0)
+    t0 = time.time()
+    started = False
+    while time.time() - t0 < timeout:
+        s.poll()
+        if s.interp_state != linuxcnc.INTERP_IDLE:
+            started = True
+        if sample and s.interp_state != linuxcnc.INTERP_IDLE:
+            res["samples"].append(snapshot(s))
+        drain(e)
+        if (started or time.time() - t0 > 2) and s.interp_state == linuxcnc.INTERP_IDLE:
+            break
+        time.sleep(0.004)
+    else:
+        raise RuntimeError("%s did not finish in %.0f s" % (path, timeout))
+    time.sleep(0.2)
+    drain(e)
+
+
+def main():
+    c, s, e = linuxcnc.command(), linuxcnc.stat(), linuxcnc.error_channel()
+    wait_for_startup(s)
+    c.state(linuxcnc.STATE_ESTOP_RESET)
+    c.wait_complete()
+    c.state(linuxcnc.STATE_ON)
+    c.wait_complete()
+    c.mode(linuxcnc.MODE_MANUAL)
+    c.wait_complete()
+    c.home(-1)
+    c.wait_complete()
+    t0 = time.time()
+    while time.time() - t0 < 20:
+        s.poll()
+        if all(s.homed[:5]):
+            break
+        time.sleep(0.05)
+    else:
+        raise RuntimeError("homing did not finish: homed = %s" % (list(s.homed[:5]),))
+    time.sleep(0.2)
+    res["home"] = snapshot(s)
+    drain(e)
+
+    # the tour, sampled while it runs
+    run_program(c, s, e, TOUR, 180, sample=True)
+    res["tour_errors"] = list(res["errors"])
+
+    # each target at rest, by MDI
+    c.mode(linuxcnc.MODE_MDI)
+    c.wait_complete()
+    for t in TARGETS:
+        c.mdi("G1 X%.9f Y%.9f Z%.9f A%.9f B%.9f F2400" % tuple(t))
+        c.wait_complete(60)
+        time.sleep(0.05)
+        snap = snapshot(s)
+        snap["target"] = t
+        res["rest"].append(snap)
+    drain(e)
+    n_before = len(res["errors"])
+
+    # a program that leaves the workspace: motion refuses the move, the program stops
+    run_program(c, s, e, BAD, 60)
+    res["bad_errors"] = res["errors"][n_before:]
+    s.poll()
+    res["after_bad"] = {"task_state": s.task_state, "interp_state": s.interp_state, "line": s.current_line,
+                        "actual": list(s.actual_position[:5])}
+
+    # LinuxCNC keeps running: one more move works
+    c.mode(linuxcnc.MODE_MDI)
+    c.wait_complete()
+    t = TARGETS[1]
+    c.mdi("G1 X%.9f Y%.9f Z%.9f A%.9f B%.9f F2400" % tuple(t))
+    c.wait_complete(60)
+    time.sleep(0.05)
+    snap = snapshot(s)
+    snap["target"] = t
+    s.poll()
+    snap["task_state"] = s.task_state
+    res["after_recovery"] = snap
+    drain(e)
+    res["ok"] = True
+
+
+try:
+    main()
+except Exception:
+    res["exception"] = traceback.format_exc()
+finally:
+    save()
+    sys.exit(0)

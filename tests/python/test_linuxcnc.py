@@ -1,0 +1,345 @@
+"""LinuxCNC: the configuration writer (``pdcal linuxcnc-config``) and a headless run of the
+generated configuration through LinuxCNC 2.9 with the kinematics module pdcalkins.
+
+The headless run (as LinuxCNC's own tests: ``linuxcnc -r`` with a Python [DISPLAY] program,
+tests/python/linuxcnc_ui.py) homes, runs the workspace tour, moves to each target by MDI and
+runs a program that leaves the workspace. For every sample the joints must equal ``pdcal
+compensate`` of the world pose (1e-6 mm) and forward(inverse) must return the pose (1e-9).
+The commanded joints are then put into the simulated true machine: the calibrated
+configuration lands within the calibration's accuracy, the nominal one about 0.6 mm off.
+
+As root (CI), LinuxCNC runs with RTAPI_UID=65534 and a FIFO path that uid may write. The run
+is limited in time and every LinuxCNC process it started (told by its unique RTAPI_FIFO_PATH
+in the process environment) is ended by pid afterwards, also on failure."""
+from __future__ import annotations
+
+import configparser
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+import pytest
+
+import pdcal
+from pdcal import campaign, linuxcnc
+
+from conftest import ROOT, cli_path, run
+
+BUILT_MODULE = ROOT / "build" / "cpp" / "linuxcnc" / "pdcalkins.so"
+UI = Path(__file__).with_name("linuxcnc_ui.py")
+LCNC_PROCS = ("rtapi_app", "milltask", "io", "halui", "linuxcncsvr", "halcmd")
+
+
+def read_ini(path: Path) -> configparser.ConfigParser:
+    p = configparser.ConfigParser(interpolation=None, strict=True, inline_comment_prefixes=None)
+    p.optionxform = str  # type: ignore[assignment,method-assign]
+    p.read(path)
+    return p
+
+
+# ---- the writer --------------------------------------------------------------------------
+
+def test_nominal_config_limits_home_and_files(tmp_path: Path) -> None:
+    cfg = linuxcnc.write_config(tmp_path / "nom")
+    d = cfg.directory
+    assert sorted(p.name for p in d.glob("*.ini")) == ["pdcal.ini"]
+    assert {p.name for p in d.iterdir()} == {"pdcal.ini", "pdcal.hal", "tool.tbl", "workspace-tour.ngc"}
+    ini = read_ini(cfg.ini)
+    assert ini["KINS"]["KINEMATICS"] == "pdcalkins"
+    assert ini["KINS"]["JOINTS"] == "5"
+    assert ini["DISPLAY"]["DISPLAY"] == "axis"
+    assert ini["TRAJ"]["COORDINATES"] == "X Y Z A B"
+    assert ini["TRAJ"]["LINEAR_UNITS"] == "mm" and ini["TRAJ"]["ANGULAR_UNITS"] == "degree"
+    # joint limits = the strokes of the reference mechanism
+    strokes = [(0, 460), (280, 640), (280, 640), (140, 300), (140, 300)]
+    for j, (lo, hi) in enumerate(strokes):
+        sec = ini[f"JOINT_{j}"]
+        assert (float(sec["MIN_LIMIT"]), float(sec["MAX_LIMIT"])) == (lo, hi)
+        assert float(sec["HOME_SEARCH_VEL"]) == 0 and float(sec["HOME_LATCH_VEL"]) == 0
+        assert sec["HOME"] == sec["HOME_OFFSET"]
+    # home: the nominal IK of the mechanism's home X' = (0, 550, 500, 0, 0)
+    q_home = pdcal.ik(np.array([[0.0, 550.0, 500.0, 0.0, 0.0]])).q[0]
+    assert [float(ini[f"JOINT_{j}"]["HOME"]) for j in range(5)] == pytest.approx(q_home, abs=1e-12)
+    assert [float(v) for v in ini["TRAJ"]["HOME"].split()] == pytest.approx([0, 550, 580, 0, 0], abs=1e-9)
+    # axis limits: the platform box x [-100, 100], y [450, 650], z [420, 580] shrunk by the tool
+    # offset R e_z 80 mm over alpha, beta in [-5, 5] deg: 80 sin 5 deg in x, y, 80 cos^2 5 deg in z
+    s5, c5 = np.sin(np.radians(5)), np.cos(np.radians(5))
+    want = [(-100 + 80 * s5, 100 - 80 * s5), (450 + 80 * s5, 650 - 80 * s5), (420 + 80, 580 + 80 * c5 * c5),
+            (-5, 5), (-5, 5)]
+    for i, ax in enumerate("XYZAB"):
+        lo, hi = float(ini[f"AXIS_{ax}"]["MIN_LIMIT"]), float(ini[f"AXIS_{ax}"]["MAX_LIMIT"])
+        assert want[i][0] <= lo < want[i][0] + 1e-3 and want[i][1] - 1e-3 < hi <= want[i][1], (ax, lo, hi)
+    hal = (d / "pdcal.hal").read_text()
+    assert "loadrt [KINS]KINEMATICS" in hal and "loadusr" not in hal  # nothing that needs an X display
+    assert hal.count("motor-pos-cmd =>") == 5
+    tour = (d / "workspace-tour.ngc").read_text()
+    assert "G3 " in tour and tour.strip().endswith("M2")
+    assert "X93.027 Y643.027 Z659.392 A5 B5" in tour  # the workspace corner
+
+
+def test_calibrated_config_homes_at_the_compensated_commands(tmp_path: Path, calibration: Path) -> None:
+    out = tmp_path / "cal"
+    r = run([cli_path("pdcal"), "linuxcnc-config", "--calibration", str(calibration), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    assert "run it: linuxcnc" in r.stdout
+    ini = read_ini(out / "pdcal.ini")
+    assert ini["KINS"]["KINEMATICS"] == f"pdcalkins calibration={out.resolve() / 'calibration.json'}"
+    assert (out / "calibration.json").read_text() == calibration.read_text()
+    home = [float(v) for v in ini["TRAJ"]["HOME"].split()]
+    t = np.array([home[:3] + list(np.radians(home[3:]))])
+    q = campaign.compensate(t, calibration).q[0]
+    assert [float(ini[f"JOINT_{j}"]["HOME"]) for j in range(5)] == pytest.approx(q, abs=1e-12)
+    q_nom = pdcal.ik(np.array([[0.0, 550.0, 500.0, 0.0, 0.0]])).q[0]
+    assert np.max(np.abs(q - q_nom)) > 0.05  # the calibration moves the home commands
+    # the display is the user's to choose
+    r = run([cli_path("pdcal"), "linuxcnc-config", "--calibration", str(calibration), "--display", "./ui.py",
+             "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    assert read_ini(out / "pdcal.ini")["DISPLAY"]["DISPLAY"] == "./ui.py"
+
+
+def test_bad_input_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    bad = tmp_path / "cal.json"
+    bad.write_text('{"format": "pdcal-calibration", "version": 1}')
+    out = tmp_path / "out"
+    r = run([cli_path("pdcal"), "linuxcnc-config", "--calibration", str(bad), "-o", str(out)])
+    assert r.returncode == 2
+    assert str(bad) in r.stderr, r.stderr
+    assert not out.exists()
+    r = run([cli_path("pdcal"), "linuxcnc-config", "--calibration", str(tmp_path / "none.json"), "-o", str(out)])
+    assert r.returncode == 2 and "none.json" in r.stderr
+    out.mkdir()
+    (out / "other.ini").write_text("[EMC]\n")
+    r = run([cli_path("pdcal"), "linuxcnc-config", "-o", str(out)])
+    assert r.returncode == 2 and "other.ini" in r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["other.ini"]
+    r = run([cli_path("pdcal"), "linuxcnc-config", "-o", str(tmp_path / "with space")])
+    assert r.returncode == 2 and "spaces" in r.stderr
+
+
+# ---- a simulated campaign and its calibration ----------------------------------------------
+
+@pytest.fixture(scope="module")
+def campaign_sim(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """30 random configurations, tracker point noise, seed 5; bundle identification."""
+    d = tmp_path_factory.mktemp("campaign")
+    sim = campaign.simulate(seed=5, n_identify=30, n_verify=20, noise="point")
+    meas = d / "meas.csv"
+    sim.write(meas)
+    cal = pdcal.identify(meas, method="bundle")
+    path = d / "cal.json"
+    pdcal.save_calibration(cal, path)
+    return {"sim": sim, "cal": cal, "path": path}
+
+
+@pytest.fixture()
+def calibration(campaign_sim: dict[str, Any]) -> Path:
+    return Path(campaign_sim["path"])
+
+
+def true_tool_positions(q: np.ndarray, sim: Any, cal: Any) -> np.ndarray:
+    """The tool positions the simulated true machine reaches with commands q (N x 5), in the
+    calibration's base frame (as the engine's check_compensation sees them)."""
+    f = pdcal.fk(q, errors=sim.errors, check_limits=False)
+    T = np.asarray(sim.core.tracker_pose_in_base)  # x_true_base = T x_tracker
+    M = np.asarray(cal.tracker_to_base) @ np.linalg.inv(T)
+    P = np.column_stack([f.tool[:, :3], np.ones(len(q))])
+    return (P @ M.T)[:, :3]
+
+
+# ---- the headless run ----------------------------------------------------------------------
+
+def _module_ready() -> None:
+    assert shutil.which("linuxcnc"), "LinuxCNC is not installed (make test installs linuxcnc-uspace)"
+    installed = linuxcnc.MODULE_DIR / "pdcalkins.so"
+    if BUILT_MODULE.exists() and (not installed.exists() or installed.read_bytes() != BUILT_MODULE.read_bytes()):
+        if os.access(linuxcnc.MODULE_DIR, os.W_OK):
+            linuxcnc.install_module(BUILT_MODULE)
+    assert installed.exists(), f"{installed} is missing: run `make linuxcnc-module`"
+    if BUILT_MODULE.exists():
+        assert installed.read_bytes() == BUILT_MODULE.read_bytes(), \
+            f"{installed} is older than {BUILT_MODULE}: run `make linuxcnc-module`"
+
+
+def _our_processes(marker: str) -> list[int]:
+    """LinuxCNC processes whose environment holds our unique RTAPI_FIFO_PATH."""
+    pids = []
+    for p in Path("/proc").iterdir():
+        if not p.name.isdigit():
+            continue
+        try:
+            comm = (p / "comm").read_text().strip()
+            if comm not in LCNC_PROCS:
+                continue
+            if marker.encode() in (p / "environ").read_bytes():
+                pids.append(int(p.name))
+        except OSError:
+            continue
+    return pids
+
+
+def _end(pids: list[int]) -> None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        t0 = time.time()
+        while time.time() - t0 < 5 and any(Path(f"/proc/{pid}").exists() for pid in pids):
+            time.sleep(0.1)
+
+
+def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300) -> dict[str, Any]:
+    """Runs LinuxCNC on cfg_dir/pdcal.ini with the test UI; returns what the UI saw."""
+    work = Path(tempfile.mkdtemp(prefix="pdcal-lcnc-"))
+    os.chmod(work, 0o777)
+    run_dir = work / "config"
+    shutil.copytree(cfg_dir, run_dir)
+    ui = run_dir / "ui.py"
+    shutil.copyfile(UI, ui)
+    os.chmod(ui, 0o755)
+    ini = run_dir / "pdcal.ini"
+    text = ini.read_text()
+    ini.write_text(text.replace("DISPLAY = axis", "DISPLAY = ./ui.py"))
+    if "calibration=" in text:  # the copy's calibration
+        ini.write_text(ini.read_text().replace(str(cfg_dir.resolve()), str(run_dir)))
+    hi = [float(v) for v in read_ini(ini)["AXIS_Y"]["MAX_LIMIT"].split()][0]
+    (run_dir / "bad.ngc").write_text(f"G21 G90\nF2400\nG1 X0 Y{hi - 20:.3f}\nG1 X10 Y{hi + 20:.3f}\nG1 X0 Y{hi - 30}\nM2\n")
+    for p in run_dir.rglob("*"):
+        os.chmod(p, 0o777 if p.is_dir() else 0o666 if p != ui else 0o755)
+    os.chmod(run_dir, 0o777)
+    out = work / "ui.json"
+    fifo_dir = work / "fifo"
+    fifo_dir.mkdir()
+    env = dict(os.environ)
+    env.update({"PDCAL_UI_OUT": str(out), "PDCAL_UI_TOUR": str(run_dir / "workspace-tour.ngc"),
+                "PDCAL_UI_BAD": str(run_dir / "bad.ngc"), "PDCAL_UI_TARGETS": json.dumps(targets.tolist()),
+                "RTAPI_FIFO_PATH": str(fifo_dir / "rtapi_fifo"), "PYTHONPATH": ""})
+    env.pop("VIRTUAL_ENV", None)
+    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if str(Path(sys.executable).parent) != p)
+    if os.getuid() == 0:
+        env["RTAPI_UID"] = "65534"
+        os.chown(fifo_dir, 65534, -1)
+        os.chmod(work, 0o777)
+    log = work / "linuxcnc.log"
+    marker = str(fifo_dir / "rtapi_fifo")
+    try:
+        with open(log, "w") as lf:
+            proc = subprocess.Popen(["linuxcnc", "-r", str(ini)], cwd=run_dir, env=env, stdout=lf,
+                                    stderr=subprocess.STDOUT, start_new_session=True)
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGTERM)
+                proc.wait(10)
+                raise AssertionError(f"LinuxCNC did not finish in {timeout} s; log:\n{log.read_text()[-4000:]}")
+    finally:
+        left = _our_processes(marker)
+        _end(left)
+    logtext = log.read_text()
+    assert out.exists(), f"the UI wrote nothing; log:\n{logtext[-4000:]}"
+    res = dict(json.loads(out.read_text()))
+    res["log"] = logtext
+    res["left_processes"] = left
+    assert res.get("ok"), f"UI failed:\n{res.get('exception')}\nlog:\n{logtext[-4000:]}"
+    shutil.rmtree(work, ignore_errors=True)
+    return res
+
+
+def _engine(world: np.ndarray) -> np.ndarray:
+    t = np.array(world, dtype=float).reshape(-1, 5).copy()
+    t[:, 3:] = np.radians(t[:, 3:])
+    return t
+
+
+@pytest.fixture(scope="module")
+def headless(campaign_sim: dict[str, Any], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    _module_ready()
+    d = tmp_path_factory.mktemp("lcnc")
+    cal_cfg = linuxcnc.write_config(d / "calibrated", campaign_sim["path"])
+    nom_cfg = linuxcnc.write_config(d / "nominal")
+    assert np.allclose(cal_cfg.tour, nom_cfg.tour)
+    return {"cal_cfg": cal_cfg, "nom_cfg": nom_cfg, "cal": run_headless(cal_cfg.directory, cal_cfg.tour),
+            "nom": run_headless(nom_cfg.directory, nom_cfg.tour)}
+
+
+def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) -> dict[str, float]:
+    samples = res["samples"]
+    assert len(samples) > 200, f"only {len(samples)} samples of the tour"
+    J = np.array([s["joints"] for s in samples])
+    W = np.array([s["actual"] for s in samples])
+    # the tour went through the workspace: X, Y, Z, A and B all moved over most of their range
+    assert np.all(np.ptp(W, axis=0) > 0.6 * np.ptp(tour, axis=0)), np.ptp(W, axis=0)
+    comp = campaign.compensate(_engine(W), calibration)
+    dj = float(np.max(np.abs(comp.q - J)))
+    assert dj < 1e-6, f"joints differ from pdcal compensate of the world pose by {dj} mm"
+    # forward(inverse(pose)) with the identified machine = the pose
+    cal = pdcal.load_calibration(calibration) if calibration else None
+    f = pdcal.fk(comp.q, errors=None if cal is None else cal.errors, model="paper" if cal is None else cal.model)
+    back = f.tool[:, :5].copy()
+    back[:, 3:] = np.degrees(back[:, 3:])
+    dfi = float(np.max(np.abs(back - W) * np.array([1, 1, 1, np.radians(1) * 1000, np.radians(1) * 1000])))
+    assert dfi < 1e-9, f"forward(inverse(pose)) - pose = {dfi}"
+    # at rest on each target: the commanded world pose is the target, the joints its compensation,
+    # and the module's forward kinematics of those joints returns the target
+    rest = res["rest"]
+    assert len(rest) == len(tour)
+    T = np.array([r["target"] for r in rest])
+    Jr = np.array([r["joints"] for r in rest])
+    Wr = np.array([r["actual"] for r in rest])
+    assert np.allclose(np.array([r["commanded"] for r in rest]), T, atol=1e-9)
+    qr = campaign.compensate(_engine(T), calibration).q
+    djr = float(np.max(np.abs(qr - Jr)))
+    assert djr < 1e-6, f"at rest: joints differ from pdcal compensate of the target by {djr} mm"
+    dw = float(np.max(np.abs(Wr - T)))
+    assert dw < 1e-9, f"at rest: the module's forward of the joints differs from the target by {dw}"
+    # no kinematics failures in the tour
+    assert res["tour_errors"] == [], res["tour_errors"]
+    # a program that leaves the workspace stops with LinuxCNC's message; LinuxCNC keeps running
+    msgs = [m[1] for m in res["bad_errors"]]
+    assert any("would exceed Y's positive limit" in m for m in msgs), msgs
+    assert res["after_bad"]["interp_state"] == 1  # INTERP_IDLE: the program stopped
+    rec = res["after_recovery"]
+    assert rec["task_state"] == 4  # STATE_ON
+    assert np.allclose(rec["actual"], rec["target"], atol=1e-9)
+    assert "pdcalkins" not in "".join(m for m in msgs if "inverse" in m)
+    return {"joints_vs_compensate_mm": max(dj, djr), "forward_inverse": dfi, "samples": len(samples)}
+
+
+def test_headless_calibrated_run(headless: dict[str, Any], calibration: Path) -> None:
+    stats = _check_run(headless["cal"], calibration, headless["cal_cfg"].tour)
+    print(f"calibrated run: {stats}")
+
+
+def test_headless_nominal_run(headless: dict[str, Any]) -> None:
+    stats = _check_run(headless["nom"], None, headless["nom_cfg"].tour)
+    print(f"nominal run: {stats}")
+
+
+def test_landing_on_the_true_machine(headless: dict[str, Any], campaign_sim: dict[str, Any]) -> None:
+    """The joints LinuxCNC commanded at the G-code targets, put into the simulated true
+    machine: the calibrated configuration lands within the calibration's accuracy, the
+    nominal one about 0.6 mm off (the README's table)."""
+    sim, cal = campaign_sim["sim"], campaign_sim["cal"]
+    out = {}
+    for key in ("cal", "nom"):
+        rest = headless[key]["rest"]
+        T = np.array([r["target"] for r in rest])
+        P = true_tool_positions(np.array([r["joints"] for r in rest]), sim, cal)
+        e = np.linalg.norm(P - T[:, :3], axis=1)
+        out[key] = (float(e.mean()), float(e.max()))
+    print(f"landing error on the true machine (mean, max mm): calibrated {out['cal']}, nominal {out['nom']}")
+    verify = cal.stats("after", "verify")
+    print(f"calibration's own verification: {verify}")
+    assert out["cal"][1] < 0.02, out
+    assert out["nom"][0] > 0.2, out
+    assert out["nom"][0] > 20 * out["cal"][0], out
