@@ -49,14 +49,17 @@ static int last_reported = PDCAL_OK;
 
 #define DEG (3.14159265358979323846 / 180.0)
 
-static void report(const char* what, const double* v, const pdcal_detail* d) {
+/* The reason of a failure, once per change of status so that a failing move does not flood
+ * the log. Inverse failures are errors (ERR: the log and the UI's error channel, beside
+ * motion's own "fails kinematicsInverse"); forward failures only mark motion's Cartesian
+ * feedback invalid (e.g. for the unhomed joints at start-up) and are logged at INFO. */
+static void report(msg_level_t level, const char* what, const double* v, const pdcal_detail* d) {
   char text[200];
-  /* one message per change of status, so that a failing move does not flood the log */
   if (d->status == last_reported) return;
   last_reported = d->status;
   pdcal_format_detail(machine, d, text, sizeof text);
-  rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: %s of (%.6f, %.6f, %.6f, %.6f, %.6f) failed: %s\n", what, v[0], v[1],
-                  v[2], v[3], v[4], text);
+  rtapi_print_msg(level, "pdcalkins: %s of (%.6f, %.6f, %.6f, %.6f, %.6f) failed: %s\n", what, v[0], v[1], v[2],
+                  v[3], v[4], text);
 }
 
 int kinematicsInverse(const EmcPose* world, double* joints, const KINEMATICS_INVERSE_FLAGS* iflags,
@@ -81,7 +84,7 @@ int kinematicsInverse(const EmcPose* world, double* joints, const KINEMATICS_INV
     if (pins) *pins->inverse_failures += 1;
     tool[3] = world->a;
     tool[4] = world->b;
-    report("inverse kinematics", tool, &d);
+    report(RTAPI_MSG_ERR, "inverse kinematics", tool, &d);
     return -1;
   }
   last_reported = PDCAL_OK;
@@ -112,7 +115,7 @@ int kinematicsForward(const double* joints, EmcPose* world, const KINEMATICS_FOR
   if (pins) *pins->last_status = st;
   if (st != PDCAL_OK) {
     if (pins) *pins->forward_failures += 1;
-    report("forward kinematics", joints, &d);
+    report(RTAPI_MSG_INFO, "forward kinematics", joints, &d);
     return -1;
   }
   world->tran.x = tool[0];

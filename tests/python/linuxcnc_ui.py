@@ -123,6 +123,17 @@ def main():
     res["after_bad"] = {"task_state": s.task_state, "interp_state": s.interp_state, "line": s.current_line,
                         "actual": list(s.actual_position[:5])}
 
+    # optionally (a configuration with a wider X axis): a move beyond an actuator's stroke,
+    # which only the kinematics module can refuse
+    unreach = os.environ.get("PDCAL_UI_UNREACH")
+    if unreach:
+        n_before = len(res["errors"])
+        run_program(c, s, e, unreach, 60)
+        res["unreach_errors"] = res["errors"][n_before:]
+        s.poll()
+        res["after_unreach"] = {"task_state": s.task_state, "interp_state": s.interp_state,
+                                "joints": list(s.joint_actual_position[:5]), "actual": list(s.actual_position[:5])}
+
     # LinuxCNC keeps running: one more move works
     c.mode(linuxcnc.MODE_MDI)
     c.wait_complete()

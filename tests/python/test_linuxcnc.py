@@ -198,8 +198,10 @@ def _end(pids: list[int]) -> None:
             time.sleep(0.1)
 
 
-def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300) -> dict[str, Any]:
-    """Runs LinuxCNC on cfg_dir/pdcal.ini with the test UI; returns what the UI saw."""
+def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300, wide_x: float = 0) -> dict[str, Any]:
+    """Runs LinuxCNC on cfg_dir/pdcal.ini with the test UI; returns what the UI saw. wide_x > 0
+    widens the X axis of the copy to +-wide_x and adds a program to X = wide_x - 40, beyond
+    an actuator's stroke: only the kinematics module can refuse it."""
     work = Path(tempfile.mkdtemp(prefix="pdcal-lcnc-"))
     os.chmod(work, 0o777)
     run_dir = work / "config"
@@ -214,6 +216,11 @@ def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300) -> di
         ini.write_text(ini.read_text().replace(str(cfg_dir.resolve()), str(run_dir)))
     hi = [float(v) for v in read_ini(ini)["AXIS_Y"]["MAX_LIMIT"].split()][0]
     (run_dir / "bad.ngc").write_text(f"G21 G90\nF2400\nG1 X0 Y{hi - 20:.3f}\nG1 X10 Y{hi + 20:.3f}\nG1 X0 Y{hi - 30}\nM2\n")
+    extra = {}
+    if wide_x > 0:
+        ini.write_text(_set_axis_limits(ini.read_text(), "X", -wide_x, wide_x))
+        (run_dir / "unreach.ngc").write_text(f"G21 G90\nF2400\nG1 X0 Y550 Z580 A0 B0\nG1 X{wide_x - 40:.3f}\nM2\n")
+        extra["PDCAL_UI_UNREACH"] = str(run_dir / "unreach.ngc")
     for p in run_dir.rglob("*"):
         os.chmod(p, 0o777 if p.is_dir() else 0o666 if p != ui else 0o755)
     os.chmod(run_dir, 0o777)
@@ -223,7 +230,7 @@ def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300) -> di
     env = dict(os.environ)
     env.update({"PDCAL_UI_OUT": str(out), "PDCAL_UI_TOUR": str(run_dir / "workspace-tour.ngc"),
                 "PDCAL_UI_BAD": str(run_dir / "bad.ngc"), "PDCAL_UI_TARGETS": json.dumps(targets.tolist()),
-                "RTAPI_FIFO_PATH": str(fifo_dir / "rtapi_fifo"), "PYTHONPATH": ""})
+                "RTAPI_FIFO_PATH": str(fifo_dir / "rtapi_fifo"), "PYTHONPATH": ""}, **extra)
     env.pop("VIRTUAL_ENV", None)
     env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if str(Path(sys.executable).parent) != p)
     if os.getuid() == 0:
@@ -255,6 +262,19 @@ def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300) -> di
     return res
 
 
+def _set_axis_limits(text: str, axis: str, lo: float, hi: float) -> str:
+    out, sec = [], ""
+    for line in text.splitlines():
+        if line.startswith("["):
+            sec = line.strip()
+        elif sec == f"[AXIS_{axis}]" and line.startswith("MIN_LIMIT"):
+            line = f"MIN_LIMIT = {lo}"
+        elif sec == f"[AXIS_{axis}]" and line.startswith("MAX_LIMIT"):
+            line = f"MAX_LIMIT = {hi}"
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
 def _engine(world: np.ndarray) -> np.ndarray:
     t = np.array(world, dtype=float).reshape(-1, 5).copy()
     t[:, 3:] = np.radians(t[:, 3:])
@@ -269,7 +289,7 @@ def headless(campaign_sim: dict[str, Any], tmp_path_factory: pytest.TempPathFact
     nom_cfg = linuxcnc.write_config(d / "nominal")
     assert np.allclose(cal_cfg.tour, nom_cfg.tour)
     return {"cal_cfg": cal_cfg, "nom_cfg": nom_cfg, "cal": run_headless(cal_cfg.directory, cal_cfg.tour),
-            "nom": run_headless(nom_cfg.directory, nom_cfg.tour)}
+            "nom": run_headless(nom_cfg.directory, nom_cfg.tour, wide_x=300)}
 
 
 def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) -> dict[str, float]:
@@ -323,6 +343,23 @@ def test_headless_calibrated_run(headless: dict[str, Any], calibration: Path) ->
 def test_headless_nominal_run(headless: dict[str, Any]) -> None:
     stats = _check_run(headless["nom"], None, headless["nom_cfg"].tour)
     print(f"nominal run: {stats}")
+
+
+def test_headless_kinematics_refuses_a_move_beyond_the_strokes(headless: dict[str, Any]) -> None:
+    """With the X axis widened to +-300 mm, X = 260 is within the axis limits but beyond
+    actuator g2's stroke: pdcalkins refuses it, motion reports the move and stops, the joints
+    stay finite where they were, and LinuxCNC keeps running."""
+    res = headless["nom"]
+    msgs = [m[1] for m in res["unreach_errors"]]
+    assert any("fails kinematicsInverse" in m for m in msgs), msgs
+    assert any(m.startswith("pdcalkins: inverse kinematics of (260.000000") and "outside its stroke" in m
+               for m in msgs), msgs
+    after = res["after_unreach"]
+    assert after["interp_state"] == 1 and after["task_state"] == 4
+    assert np.all(np.isfinite(after["joints"])) and np.all(np.isfinite(after["actual"]))
+    assert after["actual"][0] <= 93.03  # refused at the start: the tool never left the workspace
+    rec = res["after_recovery"]
+    assert rec["task_state"] == 4 and np.allclose(rec["actual"], rec["target"], atol=1e-9)
 
 
 def test_landing_on_the_true_machine(headless: dict[str, Any], campaign_sim: dict[str, Any]) -> None:
