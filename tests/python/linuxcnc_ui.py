@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """A headless LinuxCNC UI ([DISPLAY]DISPLAY) for tests/python/test_linuxcnc.py, in the manner
-of LinuxCNC's own tests: it homes, runs the workspace tour sampling the joints, moves to each
+of LinuxCNC's own tests: it homes, runs the workspace tour sampling the joints (while it
+moves, every few ms; and standing on the path, at feed holds every 0.25 s), moves to each
 of the tour's targets by MDI (at-rest samples), runs a program that leaves the workspace, and
 checks that LinuxCNC still moves afterwards. Everything it sees goes to the JSON file named by
 PDCAL_UI_OUT; it always exits 0 so that LinuxCNC shuts down cleanly (the test judges).
@@ -18,7 +19,7 @@ OUT = os.environ["PDCAL_UI_OUT"]
 TOUR = os.environ["PDCAL_UI_TOUR"]
 BAD = os.environ["PDCAL_UI_BAD"]
 TARGETS = json.loads(os.environ["PDCAL_UI_TARGETS"])  # the tour's targets, X Y Z A B
-res = {"samples": [], "rest": [], "errors": [], "ok": False}
+res = {"samples": [], "paused": [], "rest": [], "errors": [], "ok": False}
 
 
 def save():
@@ -53,6 +54,31 @@ def snapshot(s):
             "commanded": list(s.position[:5])}
 
 
+def paused_sample(c, s):
+    """Feed hold, wait until the tool stands still on the path, sample twice (the same:
+    a consistent status), resume."""
+    c.auto(linuxcnc.AUTO_PAUSE)
+    t0 = time.time()
+    while time.time() - t0 < 3:
+        s.poll()
+        if s.paused and s.current_vel == 0:
+            break
+        time.sleep(0.005)
+    time.sleep(0.02)
+    a = snapshot(s)
+    time.sleep(0.01)
+    b = snapshot(s)
+    # standing still: the same joints (the forward solution may move in its last bits, as it
+    # is seeded with its previous result each cycle)
+    still = a["joints"] == b["joints"] and max(abs(x - y) for x, y in zip(a["actual"], b["actual"])) < 1e-9
+    if still and s.paused and s.current_vel == 0:
+        res["paused"].append(a)
+    else:
+        res.setdefault("paused_rejected", 0)
+        res["paused_rejected"] += 1
+    c.auto(linuxcnc.AUTO_RESUME)
+
+
 def run_program(c, s, e, path, timeout, sample=False):
     c.mode(linuxcnc.MODE_AUTO)
     c.wait_complete()
@@ -60,12 +86,16 @@ def run_program(c, s, e, path, timeout, sample=False):
     c.auto(linuxcnc.AUTO_RUN, 0)
     t0 = time.time()
     started = False
+    next_pause = time.time() + 0.3
     while time.time() - t0 < timeout:
         s.poll()
         if s.interp_state != linuxcnc.INTERP_IDLE:
             started = True
         if sample and s.interp_state != linuxcnc.INTERP_IDLE:
             res["samples"].append(snapshot(s))
+            if time.time() > next_pause and s.current_vel > 0:
+                paused_sample(c, s)
+                next_pause = time.time() + 0.25
         drain(e)
         if (started or time.time() - t0 > 2) and s.interp_state == linuxcnc.INTERP_IDLE:
             break

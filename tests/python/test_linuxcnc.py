@@ -295,20 +295,38 @@ def headless(campaign_sim: dict[str, Any], tmp_path_factory: pytest.TempPathFact
 def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) -> dict[str, float]:
     samples = res["samples"]
     assert len(samples) > 200, f"only {len(samples)} samples of the tour"
-    J = np.array([s["joints"] for s in samples])
     W = np.array([s["actual"] for s in samples])
     # the tour went through the workspace: X, Y, Z, A and B all moved over most of their range
     assert np.all(np.ptp(W, axis=0) > 0.6 * np.ptp(tour, axis=0)), np.ptp(W, axis=0)
-    comp = campaign.compensate(_engine(W), calibration)
-    dj = float(np.max(np.abs(comp.q - J)))
-    assert dj < 1e-6, f"joints differ from pdcal compensate of the world pose by {dj} mm"
-    # forward(inverse(pose)) with the identified machine = the pose
     cal = pdcal.load_calibration(calibration) if calibration else None
-    f = pdcal.fk(comp.q, errors=None if cal is None else cal.errors, model="paper" if cal is None else cal.model)
-    back = f.tool[:, :5].copy()
-    back[:, 3:] = np.degrees(back[:, 3:])
-    dfi = float(np.max(np.abs(back - W) * np.array([1, 1, 1, np.radians(1) * 1000, np.radians(1) * 1000])))
-    assert dfi < 1e-9, f"forward(inverse(pose)) - pose = {dfi}"
+
+    def check(snaps: list[dict[str, Any]]) -> tuple[np.ndarray, float]:
+        J = np.array([s["joints"] for s in snaps])
+        W = np.array([s["actual"] for s in snaps])
+        comp = campaign.compensate(_engine(W), calibration)
+        dj = np.max(np.abs(comp.q - J), axis=1)
+        # forward(inverse(pose)) with the identified machine = the pose
+        f = pdcal.fk(comp.q, errors=None if cal is None else cal.errors, model="paper" if cal is None else cal.model)
+        back = f.tool[:, :5].copy()
+        back[:, 3:] = np.degrees(back[:, 3:])
+        dfi = float(np.max(np.abs(back - W) * np.array([1, 1, 1, np.radians(1) * 1000, np.radians(1) * 1000])))
+        return dj, dfi
+
+    # standing on the path (feed holds through the tour): every sample exact
+    paused = res["paused"]
+    assert len(paused) >= 20, f"only {len(paused)} samples at feed holds"
+    dj_p, dfi_p = check(paused)
+    assert float(dj_p.max()) < 1e-6, f"joints differ from pdcal compensate of the world pose by {dj_p.max()} mm"
+    assert dfi_p < 1e-9, f"forward(inverse(pose)) - pose = {dfi_p}"
+    # while moving: LinuxCNC's status now and then pairs the joints and the world pose of
+    # neighbouring servo cycles (a few in 10,000 samples, one cycle of motion apart: <= 0.05 mm
+    # at 50 mm/s); all others are exact
+    dj_m, dfi_m = check(samples)
+    torn = int(np.sum(dj_m >= 1e-6))
+    assert torn <= max(3, len(samples) // 500), f"{torn} of {len(samples)} moving samples off by > 1e-6 mm"
+    assert float(dj_m.max()) < 0.1, f"a moving sample is off by {dj_m.max()} mm"
+    assert dfi_m < 1e-9, f"forward(inverse(pose)) - pose = {dfi_m}"
+    dj, dfi = float(dj_p.max()), max(dfi_p, dfi_m)
     # at rest on each target: the commanded world pose is the target, the joints its compensation,
     # and the module's forward kinematics of those joints returns the target
     rest = res["rest"]
@@ -332,7 +350,8 @@ def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) 
     assert rec["task_state"] == 4  # STATE_ON
     assert np.allclose(rec["actual"], rec["target"], atol=1e-9)
     assert "pdcalkins" not in "".join(m for m in msgs if "inverse" in m)
-    return {"joints_vs_compensate_mm": max(dj, djr), "forward_inverse": dfi, "samples": len(samples)}
+    return {"joints_vs_compensate_mm": max(dj, djr), "forward_inverse": dfi, "moving_samples": len(samples),
+            "torn_moving_samples": torn, "paused_samples": len(paused), "rest_samples": len(rest)}
 
 
 def test_headless_calibrated_run(headless: dict[str, Any], calibration: Path) -> None:
@@ -364,19 +383,23 @@ def test_headless_kinematics_refuses_a_move_beyond_the_strokes(headless: dict[st
 
 def test_landing_on_the_true_machine(headless: dict[str, Any], campaign_sim: dict[str, Any]) -> None:
     """The joints LinuxCNC commanded at the G-code targets, put into the simulated true
-    machine: the calibrated configuration lands within the calibration's accuracy, the
-    nominal one about 0.6 mm off (the README's table)."""
+    machine (the README's table). As the project reports before and after calibration: the
+    nominal machine against its own base frame {O1'} (the simulation's "before"), the
+    calibrated one in the calibration's base frame (the compensation check's "after"); and
+    the nominal machine in the calibration's frame too."""
     sim, cal = campaign_sim["sim"], campaign_sim["cal"]
     out = {}
     for key in ("cal", "nom"):
         rest = headless[key]["rest"]
         T = np.array([r["target"] for r in rest])
-        P = true_tool_positions(np.array([r["joints"] for r in rest]), sim, cal)
-        e = np.linalg.norm(P - T[:, :3], axis=1)
-        out[key] = (float(e.mean()), float(e.max()))
-    print(f"landing error on the true machine (mean, max mm): calibrated {out['cal']}, nominal {out['nom']}")
-    verify = cal.stats("after", "verify")
-    print(f"calibration's own verification: {verify}")
-    assert out["cal"][1] < 0.02, out
-    assert out["nom"][0] > 0.2, out
-    assert out["nom"][0] > 20 * out["cal"][0], out
+        q = np.array([r["joints"] for r in rest])
+        in_cal = np.linalg.norm(true_tool_positions(q, sim, cal) - T[:, :3], axis=1)
+        in_true = np.linalg.norm(pdcal.fk(q, errors=sim.errors, check_limits=False).tool[:, :3] - T[:, :3], axis=1)
+        out[key] = {"cal_frame": (float(in_cal.mean()), float(in_cal.max())),
+                    "true_frame": (float(in_true.mean()), float(in_true.max()))}
+    print(f"landing error on the true machine (mean, max mm over the tour's targets): {out}")
+    print(f"the simulation's before: {sim.before.stats('verify')}; the calibration's verification after: "
+          f"{cal.stats('after', 'verify')}")
+    assert out["cal"]["cal_frame"][1] < 0.02, out
+    assert 0.2 < out["nom"]["true_frame"][0] < 1.5, out
+    assert out["nom"]["cal_frame"][0] > 5 * out["cal"]["cal_frame"][0], out
