@@ -23,7 +23,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -214,7 +214,7 @@ def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300, wide_
     ini.write_text(text.replace("DISPLAY = axis", "DISPLAY = ./ui.py"))
     if "calibration=" in text:  # the copy's calibration
         ini.write_text(ini.read_text().replace(str(cfg_dir.resolve()), str(run_dir)))
-    hi = [float(v) for v in read_ini(ini)["AXIS_Y"]["MAX_LIMIT"].split()][0]
+    hi = float(read_ini(ini)["AXIS_Y"]["MAX_LIMIT"])
     (run_dir / "bad.ngc").write_text(f"G21 G90\nF2400\nG1 X0 Y{hi - 20:.3f}\nG1 X10 Y{hi + 20:.3f}\nG1 X0 Y{hi - 30}\nM2\n")
     extra = {}
     if wide_x > 0:
