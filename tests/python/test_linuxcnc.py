@@ -201,8 +201,16 @@ def _end(pids: list[int]) -> None:
 def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300, wide_x: float = 0) -> dict[str, Any]:
     """Runs LinuxCNC on cfg_dir/pdcal.ini with the test UI; returns what the UI saw. wide_x > 0
     widens the X axis of the copy to +-wide_x and adds a program to X = wide_x - 40, beyond
-    an actuator's stroke: only the kinematics module can refuse it."""
+    an actuator's stroke: only the kinematics module can refuse it. The run's directory is
+    removed afterwards, also on failure (the assertion messages carry the log)."""
     work = Path(tempfile.mkdtemp(prefix="pdcal-lcnc-"))
+    try:
+        return _run_headless(work, cfg_dir, targets, timeout, wide_x)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _run_headless(work: Path, cfg_dir: Path, targets: np.ndarray, timeout: float, wide_x: float) -> dict[str, Any]:
     os.chmod(work, 0o777)
     run_dir = work / "config"
     shutil.copytree(cfg_dir, run_dir)
@@ -258,7 +266,6 @@ def run_headless(cfg_dir: Path, targets: np.ndarray, timeout: float = 300, wide_
     res["log"] = logtext
     res["left_processes"] = left
     assert res.get("ok"), f"UI failed:\n{res.get('exception')}\nlog:\n{logtext[-4000:]}"
-    shutil.rmtree(work, ignore_errors=True)
     return res
 
 
