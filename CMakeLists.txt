@@ -169,3 +169,6 @@ if(PDCAL_BUILD_BENCH)
     target_link_libraries(${name} PRIVATE pdcal_internal)
   endforeach()
 endif()
+
+# ---- the C API and the LinuxCNC kinematics module ------------------------------
+add_subdirectory(cpp/c)

@@ -22,7 +22,7 @@ PROG = "pdcal"
 Handler = Callable[[argparse.Namespace], int]
 
 # Modules that add the Python subcommands: each has register(subparsers) and uses add_command().
-_AREAS: list[str] = ["pdcal.cli_campaign", "pdcal.cli_report"]
+_AREAS: list[str] = ["pdcal.cli_campaign", "pdcal.cli_report", "pdcal.linuxcnc"]
 _PYTHON_COMMANDS: dict[str, str] = {}  # name -> one-line help, listed in the top-level help
 
 
