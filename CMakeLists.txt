@@ -40,6 +40,7 @@ set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 # error model, the calibration file and the compensator; Eigen and a JSON reader, no Ceres.
 set(PDCAL_RUNTIME_SOURCES
   cpp/core/common.cpp
+  cpp/core/random.cpp
   cpp/model/mechanism.cpp
   cpp/model/kinematics.cpp
   cpp/model/errormodel.cpp
@@ -88,6 +89,7 @@ target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_j
 add_library(pdcal_internal INTERFACE)
 target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
+target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
 # ---- the compiled CLI --------------------------------------------------------
 add_executable(pdcal_cpp cpp/app/main.cpp)

@@ -14,6 +14,7 @@
 
 #include "pdcal/errormodel.hpp"
 #include "core/parallel.hpp"
+#include "core/random.hpp"
 #include "core/table.hpp"
 
 namespace pdcal {
@@ -222,13 +223,10 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
   po.max_cycles = s.max_cycles;
   po.progress = progress;
   if (s.random) {
-    std::mt19937_64 rng(s.seed);
-    std::set<int> seen;
+    Rng rng = Rng::unmixed(s.seed);
     std::vector<int> sel;
-    while (static_cast<int>(sel.size()) < s.n) {
-      const int c = static_cast<int>(rng() % static_cast<unsigned long long>(r.n_candidates));
-      if (seen.insert(c).second) sel.push_back(c);
-    }
+    for (std::uint64_t c : distinct_indices(rng, s.n, static_cast<std::uint64_t>(r.n_candidates), IndexDraw::Modulo))
+      sel.push_back(static_cast<int>(c));
     const SetScore sc = set_score_svd(blocks, sel, s.index, po.rank_tol);
     r.result.selected = sel;
     r.result.index_value = sc.value;

@@ -10,8 +10,8 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
-#include <random>
 
+#include "core/random.hpp"
 #include "pdcal/kinematics.hpp"
 #include "pdcal/mechanism.hpp"
 
@@ -276,27 +276,8 @@ std::string IdentifiabilityResult::summary() const {
 }
 
 MatrixXdR random_grid_poses(const Mechanism& m, int n, unsigned seed) {
-  const auto& grid = m.nominal().grid;
-  long long total = 1;
-  for (const auto& a : grid) total *= a.count;
-  if (n < 1 || n > total)
-    throw Error("n: number of configurations must be in [1, " + std::to_string(total) + "], got " + std::to_string(n));
-  std::mt19937_64 rng(seed);
-  std::set<long long> seen;
-  MatrixXdR P(n, 5);
-  int row = 0;
-  while (row < n) {
-    const long long id = static_cast<long long>(rng() % static_cast<unsigned long long>(total));
-    if (!seen.insert(id).second) continue;
-    long long rest = id;
-    for (int a = 4; a >= 0; --a) {  // x slowest, beta fastest (as workspace_grid)
-      const int i = static_cast<int>(rest % grid[a].count);
-      rest /= grid[a].count;
-      P(row, a) = grid[a].value(i);
-    }
-    ++row;
-  }
-  return P;
+  Rng rng = Rng::unmixed(seed);
+  return sample_grid(m, n, rng, IndexDraw::Modulo, 1);
 }
 
 std::vector<std::string> error_names() {

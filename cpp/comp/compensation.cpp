@@ -50,6 +50,139 @@ double size_of(const Vec5& r) {
   return s.norm();
 }
 
+// The damped Newton iteration of tool_ik_solve on X' (fixed sizes: no allocation, no exception).
+class ToolNewton {
+ public:
+  enum class Step { Accepted, Stalled, Failed };
+  ToolNewton(const Geometry& g, StructuralModel model, const Vec5& target, const CompensationOptions& o) noexcept
+      : g_(g), model_(model), target_(target), o_(o) {}
+  // Both residual parts within `scale` times the tolerances.
+  bool converged(const Vec5& res, double scale) const noexcept {
+    return res.head<3>().cwiseAbs().maxCoeff() <= scale * o_.tolerance_mm &&
+           res.tail<2>().cwiseAbs().maxCoeff() <= scale * o_.tolerance_rad;
+  }
+  bool converged() const noexcept { return converged(r_, 1.0); }
+  KinStatus start() noexcept;
+  KinStatus jacobian() noexcept;
+  Step step(KinStatus* st, bool* need_jacobian) noexcept;
+  KinStatus finish(int iterations, const std::array<double, 5>* lo, const std::array<double, 5>* hi,
+                   CompensationDetail* out) const noexcept;
+
+ private:
+  const Geometry& g_;
+  StructuralModel model_;
+  const Vec5& target_;
+  const CompensationOptions& o_;
+  Vec5 X5_, r_;
+  IkSolution s_;
+  Vec6 tool_;
+  double size_ = 0;
+  Eigen::PartialPivLU<Eigen::Matrix<double, 5, 5>> lu_;
+};
+
+// Initial guess: the target mapped through the base errors and the tool offset, with
+// gamma = 0 (gamma is small; Newton corrects the rest), and its residual.
+KinStatus ToolNewton::start() noexcept {
+  const Mat3 Rt = rot_xyz(target_[3], target_[4], 0.0);
+  const Mat3 R = g_.R0 * Rt;
+  const Vec3 P(target_[0], target_[1], target_[2]);
+  const Vec3 p = g_.R0 * P + g_.p0 - R * g_.t;
+  const Vec3 eu = euler_xyz(R);
+  X5_ << p, eu[0], eu[1];
+  const KinStatus st = evaluate(g_, model_, X5_, target_, &r_, &s_, &tool_);
+  if (st.ok()) size_ = size_of(r_);
+  return st;
+}
+
+// The residual's Jacobian by forward differences (the map is near the identity, so a few
+// digits suffice), factorised; Singular when it is.
+KinStatus ToolNewton::jacobian() noexcept {
+  KinStatus st;
+  Eigen::Matrix<double, 5, 5> J;
+  for (int k = 0; k < 5; ++k) {
+    const double h = k < 3 ? 1e-6 : 1e-8;
+    Vec5 Xh = X5_;
+    Xh[k] += h;
+    Vec5 rh;
+    IkSolution sh;
+    Vec6 th;
+    st = evaluate(g_, model_, Xh, target_, &rh, &sh, &th);
+    if (!st.ok()) return st;
+    J.col(k) = (rh - r_) / h;
+  }
+  lu_.compute(J);
+  if (!(lu_.rcond() > 1e-14)) {
+    st.code = KinCode::Singular;
+    st.value = 1.0 / std::max(lu_.rcond(), 1e-300);
+  }
+  return st;
+}
+
+// One Newton step, halved while the residual grows (at most 8 times). A failed evaluation
+// is left in *st; Stalled: no step helped (and *st is ok), Failed: *st says why.
+ToolNewton::Step ToolNewton::step(KinStatus* st, bool* need_jacobian) noexcept {
+  const Vec5 dx = lu_.solve(-r_);
+  if (!finite5(dx.data())) {
+    st->code = KinCode::Singular;
+    return Step::Failed;
+  }
+  double t = 1.0;
+  bool accepted = false;
+  Vec5 Xn, rn;
+  IkSolution sn;
+  Vec6 tn;
+  double sizen = 0;
+  for (int h = 0; h < 8; ++h, t *= 0.5) {
+    Xn = X5_ + t * dx;
+    KinStatus sth = evaluate(g_, model_, Xn, target_, &rn, &sn, &tn);
+    if (!sth.ok()) {
+      *st = sth;
+      continue;
+    }
+    sizen = size_of(rn);
+    if (sizen < size_ || converged(rn, 1.0)) {
+      accepted = true;
+      break;
+    }
+  }
+  if (!accepted) return st->ok() ? Step::Stalled : Step::Failed;
+  if (sizen > 0.25 * size_) *need_jacobian = true;  // slow: refresh the Jacobian
+  X5_ = Xn;
+  r_ = rn;
+  s_ = sn;
+  tool_ = tn;
+  size_ = sizen;
+  return Step::Accepted;
+}
+
+// The judgement of the final residual, the stroke check and the result.
+KinStatus ToolNewton::finish(int iterations, const std::array<double, 5>* lo, const std::array<double, 5>* hi,
+                             CompensationDetail* out) const noexcept {
+  KinStatus st;
+  if (!converged(r_, 100.0)) {
+    st.code = KinCode::NotConverged;
+    st.value = size_;
+    return st;
+  }
+  if (lo && hi) {
+    for (int k = 0; k < 5; ++k) {
+      if (s_.q[k] < (*lo)[k] || s_.q[k] > (*hi)[k]) {
+        st.code = KinCode::ActuatorLimit;
+        st.actuator = k + 1;
+        st.value = s_.q[k];
+        return st;
+      }
+    }
+  }
+  out->q = s_.q;
+  out->gamma = tool_[5];
+  out->X << X5_, s_.gamma;
+  out->iterations = iterations;
+  out->residual_mm = r_.head<3>().cwiseAbs().maxCoeff();
+  out->residual_rad = r_.tail<2>().cwiseAbs().maxCoeff();
+  return st;
+}
+
 }  // namespace
 
 KinStatus tool_ik_solve(const Geometry& g, StructuralModel model, const Vec5& target, const CompensationOptions& o,
@@ -61,112 +194,22 @@ KinStatus tool_ik_solve(const Geometry& g, StructuralModel model, const Vec5& ta
     return st;
   }
   const int max_it = std::max(1, std::min(o.max_iterations, 100));
-  // Initial guess: the target mapped through the base errors and the tool offset, with
-  // gamma = 0 (gamma is small; Newton corrects the rest).
-  const Mat3 Rt = rot_xyz(target[3], target[4], 0.0);
-  const Mat3 R = g.R0 * Rt;
-  const Vec3 P(target[0], target[1], target[2]);
-  const Vec3 p = g.R0 * P + g.p0 - R * g.t;
-  const Vec3 eu = euler_xyz(R);
-  Vec5 X5;
-  X5 << p, eu[0], eu[1];
-
-  Vec5 r;
-  IkSolution s;
-  Vec6 tool;
-  st = evaluate(g, model, X5, target, &r, &s, &tool);
+  ToolNewton newton(g, model, target, o);
+  st = newton.start();
   if (!st.ok()) return st;
-  double size = size_of(r);
-  auto converged = [&](const Vec5& res, double scale) {
-    return res.head<3>().cwiseAbs().maxCoeff() <= scale * o.tolerance_mm &&
-           res.tail<2>().cwiseAbs().maxCoeff() <= scale * o.tolerance_rad;
-  };
-  Eigen::PartialPivLU<Eigen::Matrix<double, 5, 5>> lu;
   bool need_jacobian = true;
   int it = 0;
-  for (; it < max_it && !converged(r, 1.0); ++it) {
+  for (; it < max_it && !newton.converged(); ++it) {
     if (need_jacobian) {
-      // forward differences; the map is near the identity, so a few digits suffice
-      Eigen::Matrix<double, 5, 5> J;
-      for (int k = 0; k < 5; ++k) {
-        const double h = k < 3 ? 1e-6 : 1e-8;
-        Vec5 Xh = X5;
-        Xh[k] += h;
-        Vec5 rh;
-        IkSolution sh;
-        Vec6 th;
-        st = evaluate(g, model, Xh, target, &rh, &sh, &th);
-        if (!st.ok()) return st;
-        J.col(k) = (rh - r) / h;
-      }
-      lu.compute(J);
-      if (!(lu.rcond() > 1e-14)) {
-        st.code = KinCode::Singular;
-        st.value = 1.0 / std::max(lu.rcond(), 1e-300);
-        return st;
-      }
+      st = newton.jacobian();
+      if (!st.ok()) return st;
       need_jacobian = false;
     }
-    const Vec5 dx = lu.solve(-r);
-    if (!finite5(dx.data())) {
-      st.code = KinCode::Singular;
-      return st;
-    }
-    // damped step: halve while the residual grows
-    double t = 1.0;
-    bool accepted = false;
-    Vec5 Xn, rn;
-    IkSolution sn;
-    Vec6 tn;
-    double sizen = 0;
-    for (int h = 0; h < 8; ++h, t *= 0.5) {
-      Xn = X5 + t * dx;
-      KinStatus sth = evaluate(g, model, Xn, target, &rn, &sn, &tn);
-      if (!sth.ok()) {
-        st = sth;
-        continue;
-      }
-      sizen = size_of(rn);
-      if (sizen < size || converged(rn, 1.0)) {
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
-      if (!st.ok()) return st;
-      break;  // no progress: stop and judge the residual below
-    }
-    if (sizen > 0.25 * size) need_jacobian = true;  // slow: refresh the Jacobian
-    X5 = Xn;
-    r = rn;
-    s = sn;
-    tool = tn;
-    size = sizen;
+    const ToolNewton::Step step = newton.step(&st, &need_jacobian);
+    if (step == ToolNewton::Step::Failed) return st;
+    if (step == ToolNewton::Step::Stalled) break;  // no progress: stop and judge the residual
   }
-  st = KinStatus();
-  if (!converged(r, 100.0)) {
-    st.code = KinCode::NotConverged;
-    st.value = size;
-    return st;
-  }
-  // the commands, with the stroke check
-  if (lo && hi) {
-    for (int k = 0; k < 5; ++k) {
-      if (s.q[k] < (*lo)[k] || s.q[k] > (*hi)[k]) {
-        st.code = KinCode::ActuatorLimit;
-        st.actuator = k + 1;
-        st.value = s.q[k];
-        return st;
-      }
-    }
-  }
-  out->q = s.q;
-  out->gamma = tool[5];
-  out->X << X5, s.gamma;
-  out->iterations = it;
-  out->residual_mm = r.head<3>().cwiseAbs().maxCoeff();
-  out->residual_rad = r.tail<2>().cwiseAbs().maxCoeff();
-  return st;
+  return newton.finish(it, lo, hi, out);
 }
 
 Compensator::Compensator(const Mechanism& m, const ErrorVector& e, StructuralModel model, const CompensationOptions& o)

@@ -3,10 +3,10 @@
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <set>
 #include <sstream>
 
+#include "core/random.hpp"
 #include "pdcal/kinematics.hpp"
 
 namespace pdcal {
@@ -273,10 +273,10 @@ std::string errors_to_json(const ErrorVector& e) {
 }
 
 ErrorVector random_errors(unsigned seed, double length_mm, double angle_deg) {
-  std::mt19937_64 rng(seed);
+  Rng rng = Rng::unmixed(seed);
   ErrorVector e;
   for (int i = 0; i < kNumErrors; ++i) {
-    double u = (rng() >> 11) * (1.0 / 9007199254740992.0);  // [0, 1), platform independent
+    const double u = rng.uniform();
     double r = error_table()[i].angle ? angle_deg * kDeg : length_mm;
     e[i] = (2 * u - 1) * r;
   }

@@ -399,18 +399,16 @@ double ritz_min_bound(const Y& Yl, const Eigen::VectorXd& lambda_low) {
   return std::min(dmin, x.dot(A * x));
 }
 
-// The same bound for the fixed subspace size P (plain arrays, no dynamic sizes): the
-// projected matrix A = diag(lambda_low) + Yl^T Yl, its Cholesky factor, kInverseSteps
-// steps of inverse iteration from e_j0 (j0 the first smallest diagonal entry), and the
-// Rayleigh quotient x^T A x = sum lambda_low_j x_j^2 + |Yl x|^2.
+// The steps of ritz_min_bound_fixed, on plain arrays of the fixed subspace size P.
+// The projected matrix A = diag(lambda_low) + Yl^T Yl (lower triangle; y = Yl as an
+// array); returns the first smallest diagonal entry's index j0 and value dmin.
 template <int P, class Y>
-double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
-  double y[6][P];
+int ritz_project(const Y& Yl, const Eigen::VectorXd& lambda_low, double (&y)[6][P], double (&A)[P][P],
+                 double* dmin) {
   for (int j = 0; j < P; ++j)
     for (int i = 0; i < 6; ++i) y[i][j] = Yl(i, j);
-  double A[P][P];
   int j0 = 0;
-  double dmin = kInf;
+  *dmin = kInf;
   for (int i = 0; i < P; ++i) {
     for (int j = 0; j <= i; ++j) {
       double t = 0.0;
@@ -418,17 +416,21 @@ double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
       A[i][j] = t;
     }
     A[i][i] += lambda_low(i);
-    if (A[i][i] < dmin) {
-      dmin = A[i][i];
+    if (A[i][i] < *dmin) {
+      *dmin = A[i][i];
       j0 = i;
     }
   }
-  // Cholesky A = L L^T (lower triangles only).
-  double L[P][P];
+  return j0;
+}
+
+// Cholesky A = L L^T (lower triangles only); false when A is not positive definite.
+template <int P>
+bool ritz_cholesky(const double (&A)[P][P], double (&L)[P][P]) {
   for (int j = 0; j < P; ++j) {
     double d = A[j][j];
     for (int q = 0; q < j; ++q) d -= L[j][q] * L[j][q];
-    if (!(d > 0.0)) return dmin;
+    if (!(d > 0.0)) return false;
     const double ljj = std::sqrt(d);
     L[j][j] = ljj;
     const double inv = 1.0 / ljj;
@@ -438,9 +440,13 @@ double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
       L[i][j] = t * inv;
     }
   }
-  // L^-1, so that each inverse-iteration step is two triangular matrix-vector products
-  // (independent accumulations instead of dependent substitutions).
-  double Li[P][P];  // L^-1, lower
+  return true;
+}
+
+// Li = L^-1 (lower), so that each inverse-iteration step is two triangular matrix-vector
+// products (independent accumulations instead of dependent substitutions).
+template <int P>
+void ritz_invert_lower(const double (&L)[P][P], double (&Li)[P][P]) {
   for (int i = 0; i < P; ++i) {
     double acc[P];
     for (int j = 0; j < P; ++j) acc[j] = 0.0;
@@ -453,8 +459,12 @@ double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
     Li[i][i] = d;
     for (int j = i + 1; j < P; ++j) Li[i][j] = 0.0;
   }
-  // x <- A^-1 x = L^-T (L^-1 x): two triangular matrix-vector products per step.
-  double x[P];
+}
+
+// kInverseSteps steps x <- A^-1 x / |A^-1 x| = L^-T (L^-1 x), normalised, from e_j0;
+// false when x degenerates.
+template <int P>
+bool ritz_inverse_iteration(const double (&Li)[P][P], int j0, double (&x)[P]) {
   for (int i = 0; i < P; ++i) x[i] = 0.0;
   x[j0] = 1.0;
   for (int step = 0; step < kInverseSteps; ++step) {
@@ -471,10 +481,16 @@ double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
     }
     double nn = 0.0;
     for (int i = 0; i < P; ++i) nn += x[i] * x[i];
-    if (!(nn > 0.0) || !std::isfinite(nn)) return dmin;
+    if (!(nn > 0.0) || !std::isfinite(nn)) return false;
     const double sc = 1.0 / std::sqrt(nn);
     for (int i = 0; i < P; ++i) x[i] *= sc;
   }
+  return true;
+}
+
+// The Rayleigh quotient x^T A x = sum lambda_low_j x_j^2 + |Yl x|^2.
+template <int P>
+double ritz_rayleigh(const double (&y)[6][P], const Eigen::VectorXd& lambda_low, const double (&x)[P]) {
   double rq = 0.0;
   for (int i = 0; i < P; ++i) rq += lambda_low(i) * x[i] * x[i];
   for (int q = 0; q < 6; ++q) {
@@ -482,7 +498,267 @@ double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
     for (int i = 0; i < P; ++i) t += y[q][i] * x[i];
     rq += t * t;
   }
+  return rq;
+}
+
+// ritz_min_bound for the fixed subspace size P (plain arrays, no dynamic sizes): the
+// projected matrix, its Cholesky factor, inverse iteration from e_j0 (j0 the first
+// smallest diagonal entry) and the Rayleigh quotient.
+template <int P, class Y>
+double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
+  double y[6][P], A[P][P], L[P][P], Li[P][P], x[P];
+  double dmin = kInf;
+  const int j0 = ritz_project<P>(Yl, lambda_low, y, A, &dmin);
+  if (!ritz_cholesky<P>(A, L)) return dmin;
+  ritz_invert_lower<P>(L, Li);
+  if (!ritz_inverse_iteration<P>(Li, j0, x)) return dmin;
+  const double rq = ritz_rayleigh<P>(y, lambda_low, x);
   return std::isfinite(rq) ? std::min(dmin, rq) : dmin;
+}
+
+// What the bound pass of one set multiplies the candidates by, and the constants of its bounds.
+struct BoundSetup {
+  int k = 0, r = 0;               // columns, rank of the set
+  bool full_rank = false;
+  bool probe = false;             // full rank and OT/O2/O3/O4: the Rayleigh-Ritz bounds
+  int high = 0, low = 0;          // largest / smallest eigenvectors of M in P (probe)
+  Eigen::VectorXd lambda_low;     // the eigenvalues of the smallest ones, smallest first (probe)
+  Eigen::MatrixXd P;              // the columns of V the bound pass multiplies by
+  double interlace = kInf;        // 7th smallest lambda (full rank, k >= 7)
+  double logdet_m = 0.0;          // sum log lambda (full rank, O1)
+  Eigen::VectorXd inv_lambda;     // 1 / lambda (full rank, O1)
+};
+
+BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index) {
+  BoundSetup bs;
+  const int k = sc.columns();
+  const Eigen::VectorXd& lambda = sc.lambda();
+  bs.k = k;
+  bs.r = sc.rank();
+  bs.full_rank = bs.r == k;
+  bs.probe = bs.full_rank && k > kRitzHigh &&
+             (index == ObservabilityIndex::OT || index == ObservabilityIndex::O2 ||
+              index == ObservabilityIndex::O3 || index == ObservabilityIndex::O4);
+  std::vector<int> p_index;  // eigenvalue indices of the columns of P
+  bs.high = std::min(kRitzHigh, k);
+  bs.low = std::min(kRitzLow, k - bs.high);
+  if (bs.probe) {
+    for (int t = 0; t < bs.high; ++t) p_index.push_back(t);         // largest
+    for (int t = 0; t < bs.low; ++t) p_index.push_back(k - 1 - t);  // smallest
+    bs.lambda_low = lambda.tail(bs.low).reverse();
+  } else {
+    p_index.resize(k);
+    std::iota(p_index.begin(), p_index.end(), 0);
+  }
+  bs.P.resize(k, static_cast<Eigen::Index>(p_index.size()));
+  for (std::size_t j = 0; j < p_index.size(); ++j) bs.P.col(j) = sc.basis().col(p_index[j]);
+  bs.interlace = (bs.full_rank && k >= 7) ? lambda(k - 7) : kInf;
+  if (bs.full_rank && index == ObservabilityIndex::O1) {
+    bs.logdet_m = lambda.array().log().sum();
+    bs.inv_lambda = lambda.cwiseInverse();
+  }
+  return bs;
+}
+
+// Full rank, OT/O2/O3/O4: Ritz bounds from Yc = J P, capped by interlacing.
+template <class Yb>
+EigenBounds probe_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda) {
+  EigenBounds eb;
+  eb.count = bs.k;
+  eb.lmax_lb = ritz_max(Yc.leftCols(bs.high), lambda);
+  const double rb = bs.low == kRitzLow ? ritz_min_bound_fixed<kRitzLow>(Yc.rightCols(bs.low), bs.lambda_low)
+                                       : ritz_min_bound(Yc.rightCols(bs.low), bs.lambda_low);
+  eb.lmin_ub = std::min(bs.interlace, rb);
+  return eb;
+}
+
+// Full rank, O1 / O5: the diagonal of C from B = Yc; O1 exactly, det(I + B diag(1/lambda) B^T).
+template <class Yb>
+EigenBounds full_rank_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda,
+                             ObservabilityIndex index, Eigen::VectorXd& diag) {
+  diag.head(bs.k) = lambda + Yc.colwise().squaredNorm().transpose();
+  EigenBounds eb = bounds_from_diagonal(diag.head(bs.k));
+  if (index == ObservabilityIndex::O1) {
+    Eigen::Matrix<double, 6, 6> G = Yc * bs.inv_lambda.asDiagonal() * Yc.transpose();
+    G.diagonal().array() += 1.0;
+    Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
+    eb.logdet_ub = bs.logdet_m + 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  }
+  return eb;
+}
+
+// Rank deficient: range columns give C_jj = lambda_j + |b_j|^2; the new directions the
+// eigenvalues g of the Gram B0 B0^T, inflated by their rounding so that they stay optimistic.
+template <class Yb>
+EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda, double tol,
+                             Eigen::VectorXd& diag) {
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
+  const int r = bs.r, nn = bs.k - r;
+  diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
+  const Eigen::Matrix<double, 6, 6> G = Yc.rightCols(nn) * Yc.rightCols(nn).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(G, Eigen::EigenvaluesOnly);
+  const Eigen::Matrix<double, 6, 1>& g = es.eigenvalues();  // ascending
+  const double gmax = std::max(g(5), 0.0);
+  const double noise = 1e3 * kEps * gmax;
+  const double threshold = tol * tol * ((r > 0 ? lambda(0) : 0.0) + gmax);
+  int rho = 0;
+  for (int j = 5; j >= 0 && rho < std::min(nn, 6); --j)
+    if (g(j) + noise > threshold) diag(r + rho++) = std::max(g(j), 0.0) + noise;
+  return bounds_from_diagonal(diag.head(r + rho));
+}
+
+// The bound pass: rank bound and optimistic index of every candidate not excluded (one
+// GEMM per chunk of candidates); excluded ones keep rank_ub -1.
+void bound_pass(const IncrementalScorer& sc, const BoundSetup& bs, const std::vector<char>& excluded,
+                ObservabilityIndex index, int threads, std::vector<int>& rank_ub, std::vector<double>& bound) {
+  const BlocksView v = PlanningInternals::view(sc);
+  const Eigen::VectorXd& lambda = sc.lambda();
+  const double tol = PlanningInternals::tol(sc);
+  parallel_chunks(static_cast<std::size_t>(v.n_candidates), threads, [&](std::size_t b, std::size_t e, int) {
+    Eigen::MatrixXd Y;
+    Eigen::VectorXd diag(bs.k + 6);
+    for (std::size_t s = b; s < e; s += kChunk) {
+      const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
+      Y.noalias() = v.rows(static_cast<int>(s), len) * bs.P;
+      for (int t = 0; t < len; ++t) {
+        const int c = static_cast<int>(s) + t;
+        if (excluded[c]) continue;
+        const auto Yc = Y.middleRows(6 * t, 6);
+        const EigenBounds eb = bs.probe       ? probe_bounds(bs, Yc, lambda)
+                               : bs.full_rank ? full_rank_bounds(bs, Yc, lambda, index, diag)
+                                              : deficient_bounds(bs, Yc, lambda, tol, diag);
+        rank_ub[c] = eb.count;
+        bound[c] = optimistic_index(index, eb);
+      }
+    }
+  });
+}
+
+// The order of exact evaluation: rank bound (higher first), then bound (most promising
+// first, NaN first), then candidate index.
+struct BoundOrder {
+  const std::vector<int>& rank_ub;
+  const std::vector<double>& bound;
+  bool mini;
+  bool operator()(int a, int b) const {
+    if (rank_ub[a] != rank_ub[b]) return rank_ub[a] > rank_ub[b];
+    const double x = bound[a], y = bound[b];
+    if (std::isnan(x) != std::isnan(y)) return std::isnan(x);
+    if (!std::isnan(x) && x != y) return mini ? x < y : x > y;
+    return a < b;
+  }
+};
+
+// The exact evaluations of best_addition, in batches: the best set score so far and the outcome.
+class ExactPass {
+ public:
+  ExactPass(const IncrementalScorer& sc, const BoundSetup& bs, ObservabilityIndex index, const SetScore* incumbent,
+            int threads)
+      : sc_(sc), bs_(bs), index_(index), threads_(threads), scores_(kBatch), done_(kBatch, 1) {
+    if (incumbent) {
+      best_ = *incumbent;
+      have_best_ = true;
+    }
+  }
+  // Can a candidate with this rank bound and optimistic index beat (or tie) the best so far?
+  bool promising(int rank_ub, double bound) const { return can_beat(rank_ub, bound, best_, have_best_, index_); }
+  // Exact scores of the batch (in parallel), then the best taken in batch order.
+  void evaluate(const std::vector<int>& batch);
+  AddOutcome out;
+
+ private:
+  bool screen(const Eigen::MatrixXd& C, const Eigen::MatrixXd& B, const SetScore& best0, bool have_best0) const;
+  void take(const std::vector<int>& batch);
+
+  const IncrementalScorer& sc_;
+  const BoundSetup& bs_;
+  ObservabilityIndex index_;
+  int threads_;
+  SetScore best_;
+  bool have_best_ = false;
+  std::vector<SetScore> scores_;
+  std::vector<char> done_;
+};
+
+// Before an exact evaluation in the probe case: a Rayleigh bound on the full C (a few steps
+// of inverse iteration with its Cholesky factor, from the smallest direction of M) against
+// the best known when the batch started (so independent of the thread count).
+bool ExactPass::screen(const Eigen::MatrixXd& C, const Eigen::MatrixXd& B, const SetScore& best0,
+                       bool have_best0) const {
+  if (!have_best0) return true;
+  const int k = bs_.k;
+  Eigen::LLT<Eigen::MatrixXd> llt(C);
+  if (llt.info() != Eigen::Success) return true;
+  EigenBounds eb;
+  eb.count = k;
+  eb.lmax_lb = std::max(ritz_max(B.leftCols(bs_.high), sc_.lambda()), C.diagonal().maxCoeff());
+  Eigen::VectorXd x = Eigen::VectorXd::Unit(k, k - 1);
+  for (int step = 0; step < kScreenSteps; ++step) {
+    x = llt.solve(x);
+    const double nx = x.norm();
+    if (!(nx > 0.0) || !std::isfinite(nx)) return true;
+    x /= nx;
+  }
+  const double rq = x.dot(C * x);
+  if (!std::isfinite(rq)) return true;
+  eb.lmin_ub = std::min({bs_.interlace, C.diagonal().minCoeff(), rq});
+  return can_beat(k, optimistic_index(index_, eb), best0, have_best0, index_);
+}
+
+void ExactPass::evaluate(const std::vector<int>& batch) {
+  using PI = PlanningInternals;
+  const SetScore best0 = best_;
+  const bool have_best0 = have_best_;
+  auto screen = [&](const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) { return this->screen(C, B, best0, have_best0); };
+  parallel_for(batch.size(), threads_, [&](std::size_t i) {
+    if (bs_.probe) {
+      Eigen::VectorXd sv;
+      done_[i] = PI::screened_singular_values_with(sc_, batch[i], screen, sv);
+      if (done_[i]) scores_[i] = score_from_singular_values(sv, index_, PI::tol(sc_));
+    } else {
+      done_[i] = 1;
+      scores_[i] = score_from_singular_values(PI::singular_values_with(sc_, batch[i]), index_, PI::tol(sc_));
+    }
+  });
+  take(batch);
+}
+
+// The best of the batch in order: strictly better, or as good with a lower candidate index.
+void ExactPass::take(const std::vector<int>& batch) {
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    if (!done_[i]) continue;
+    ++out.exact;
+    const int c = batch[i];
+    const SetScore& s = scores_[i];
+    const bool wins = out.candidate < 0 ? (!have_best_ || better(s, best_, index_))
+                                        : (better(s, best_, index_) || (!better(best_, s, index_) && c < out.candidate));
+    if (wins) {
+      out.candidate = c;
+      out.score = s;
+      best_ = s;
+      have_best_ = true;
+    }
+  }
+}
+
+// The candidates in `order` (sorted by BoundOrder), evaluated in batches of kBatch until
+// the next one's bound cannot beat the best.
+void evaluate_in_order(ExactPass& pass, const std::vector<int>& order, const std::vector<int>& rank_ub,
+                       const std::vector<double>& bound) {
+  std::vector<int> batch;
+  for (std::size_t pos = 0; pos < order.size();) {
+    batch.clear();
+    while (pos < order.size() && static_cast<int>(batch.size()) < kBatch) {
+      const int c = order[pos];
+      if (!pass.promising(rank_ub[c], bound[c])) {
+        pos = order.size();  // sorted: nothing later can beat it either
+        break;
+      }
+      batch.push_back(c);
+      ++pos;
+    }
+    if (!batch.empty()) pass.evaluate(batch);
+  }
 }
 
 // The best candidate c (not excluded) for set + c, strictly better than *incumbent when
@@ -506,105 +782,12 @@ double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
 // candidates that cannot beat it; the exact values themselves are computed unchanged.
 AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& excluded,
                          ObservabilityIndex index, const SetScore* incumbent, int threads) {
-  using PI = PlanningInternals;
-  const BlocksView v = PI::view(sc);
-  const int N = v.n_candidates, k = v.k, r = sc.rank();
-  const Eigen::VectorXd& lambda = sc.lambda();
-  const Eigen::MatrixXd& V = sc.basis();
-  const double tol = PI::tol(sc);
-  constexpr double kEps = std::numeric_limits<double>::epsilon();
-
-  const bool full_rank = r == k;
-  const bool probe = full_rank && k > kRitzHigh &&
-                     (index == ObservabilityIndex::OT || index == ObservabilityIndex::O2 ||
-                      index == ObservabilityIndex::O3 || index == ObservabilityIndex::O4);
-  // The columns of V the bound pass multiplies by, and their eigenvalue indices.
-  std::vector<int> p_index;
-  const int high = std::min(kRitzHigh, k), low = std::min(kRitzLow, k - high);
-  Eigen::VectorXd lambda_low;
-  if (probe) {
-    for (int t = 0; t < high; ++t) p_index.push_back(t);  // largest
-    for (int t = 0; t < low; ++t) p_index.push_back(k - 1 - t);  // smallest
-    lambda_low = lambda.tail(low).reverse();
-  } else {
-    p_index.resize(k);
-    std::iota(p_index.begin(), p_index.end(), 0);
-  }
-  Eigen::MatrixXd P(k, static_cast<Eigen::Index>(p_index.size()));
-  for (std::size_t j = 0; j < p_index.size(); ++j) P.col(j) = V.col(p_index[j]);
-  const double interlace = (full_rank && k >= 7) ? lambda(k - 7) : kInf;  // 7th smallest
-  double logdet_m = 0.0;
-  Eigen::VectorXd inv_lambda;
-  if (full_rank && index == ObservabilityIndex::O1) {
-    logdet_m = lambda.array().log().sum();
-    inv_lambda = lambda.cwiseInverse();
-  }
-
+  const int N = PlanningInternals::view(sc).n_candidates;
+  const BoundSetup bs = bound_setup(sc, index);
   std::vector<int> rank_ub(N, -1);
   std::vector<double> bound(N, kNaN);
-  parallel_chunks(static_cast<std::size_t>(N), threads, [&](std::size_t b, std::size_t e, int) {
-    Eigen::MatrixXd Y;
-    Eigen::VectorXd diag(k + 6);
-    for (std::size_t s = b; s < e; s += kChunk) {
-      const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
-      Y.noalias() = v.rows(static_cast<int>(s), len) * P;
-      for (int t = 0; t < len; ++t) {
-        const int c = static_cast<int>(s) + t;
-        if (excluded[c]) continue;
-        const auto Yc = Y.middleRows(6 * t, 6);
-        EigenBounds eb;
-        if (probe) {
-          eb.count = k;
-          eb.lmax_lb = ritz_max(Yc.leftCols(high), lambda);
-          const double rb = low == kRitzLow ? ritz_min_bound_fixed<kRitzLow>(Yc.rightCols(low), lambda_low)
-                                            : ritz_min_bound(Yc.rightCols(low), lambda_low);
-          eb.lmin_ub = std::min(interlace, rb);
-        } else if (full_rank) {
-          diag.head(k) = lambda + Yc.colwise().squaredNorm().transpose();
-          eb = bounds_from_diagonal(diag.head(k));
-          if (index == ObservabilityIndex::O1) {  // exact: det(I + B diag(1/lambda) B^T)
-            Eigen::Matrix<double, 6, 6> G = Yc * inv_lambda.asDiagonal() * Yc.transpose();
-            G.diagonal().array() += 1.0;
-            Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
-            eb.logdet_ub = logdet_m + 2.0 * llt.matrixLLT().diagonal().array().log().sum();
-          }
-        } else {
-          const int nn = k - r;
-          diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
-          const Eigen::Matrix<double, 6, 6> G = Yc.rightCols(nn) * Yc.rightCols(nn).transpose();
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(G, Eigen::EigenvaluesOnly);
-          const Eigen::Matrix<double, 6, 1>& g = es.eigenvalues();  // ascending
-          const double gmax = std::max(g(5), 0.0);
-          const double noise = 1e3 * kEps * gmax;
-          const double threshold = tol * tol * ((r > 0 ? lambda(0) : 0.0) + gmax);
-          int rho = 0;
-          for (int j = 5; j >= 0 && rho < std::min(nn, 6); --j)
-            if (g(j) + noise > threshold) diag(r + rho++) = std::max(g(j), 0.0) + noise;
-          eb = bounds_from_diagonal(diag.head(r + rho));
-        }
-        rank_ub[c] = eb.count;
-        bound[c] = optimistic_index(index, eb);
-      }
-    }
-  });
-
-  // Order: rank bound (higher first), then bound (most promising first, NaN first), index.
-  const bool mini = minimised(index);
-  auto key_less = [&](int a, int b) {
-    if (rank_ub[a] != rank_ub[b]) return rank_ub[a] > rank_ub[b];
-    const double x = bound[a], y = bound[b];
-    if (std::isnan(x) != std::isnan(y)) return std::isnan(x);
-    if (!std::isnan(x) && x != y) return mini ? x < y : x > y;
-    return a < b;
-  };
-
-  AddOutcome out;
-  SetScore best;
-  bool have_best = false;
-  if (incumbent) {
-    best = *incumbent;
-    have_best = true;
-  }
+  bound_pass(sc, bs, excluded, index, threads, rank_ub, bound);
+  const BoundOrder key_less{rank_ub, bound, minimised(index)};
   long long open = 0;
   int first = -1;
   for (int c = 0; c < N; ++c) {
@@ -612,84 +795,17 @@ AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& e
     ++open;
     if (first < 0 || key_less(c, first)) first = c;
   }
-  if (first < 0) return out;
-
-  std::vector<SetScore> scores(kBatch);
-  // Before an exact evaluation in the probe case: a Rayleigh bound on the full C (a few
-  // steps of inverse iteration with its Cholesky factor, from the smallest direction of M),
-  // against the best known when the batch started (so independent of the thread count).
-  std::vector<char> done(kBatch, 1);
-  auto evaluate = [&](const std::vector<int>& batch) {
-    const SetScore best0 = best;
-    const bool have_best0 = have_best;
-    auto screen = [&](const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) {
-      if (!have_best0) return true;
-      Eigen::LLT<Eigen::MatrixXd> llt(C);
-      if (llt.info() != Eigen::Success) return true;
-      EigenBounds eb;
-      eb.count = k;
-      eb.lmax_lb = std::max(ritz_max(B.leftCols(high), lambda), C.diagonal().maxCoeff());
-      Eigen::VectorXd x = Eigen::VectorXd::Unit(k, k - 1);
-      for (int step = 0; step < kScreenSteps; ++step) {
-        x = llt.solve(x);
-        const double nx = x.norm();
-        if (!(nx > 0.0) || !std::isfinite(nx)) return true;
-        x /= nx;
-      }
-      const double rq = x.dot(C * x);
-      if (!std::isfinite(rq)) return true;
-      eb.lmin_ub = std::min({interlace, C.diagonal().minCoeff(), rq});
-      return can_beat(k, optimistic_index(index, eb), best0, have_best0, index);
-    };
-    parallel_for(batch.size(), threads, [&](std::size_t i) {
-      if (probe) {
-        Eigen::VectorXd sv;
-        done[i] = PI::screened_singular_values_with(sc, batch[i], screen, sv);
-        if (done[i]) scores[i] = score_from_singular_values(sv, index, PI::tol(sc));
-      } else {
-        done[i] = 1;
-        scores[i] = score_from_singular_values(PI::singular_values_with(sc, batch[i]), index, PI::tol(sc));
-      }
-    });
-    for (std::size_t i = 0; i < batch.size(); ++i) {
-      if (!done[i]) continue;
-      ++out.exact;
-      const int c = batch[i];
-      const SetScore& s = scores[i];
-      const bool take = out.candidate < 0 ? (!have_best || better(s, best, index))
-                                          : (better(s, best, index) || (!better(best, s, index) && c < out.candidate));
-      if (take) {
-        out.candidate = c;
-        out.score = s;
-        best = s;
-        have_best = true;
-      }
-    }
-  };
-
+  ExactPass pass(sc, bs, index, incumbent, threads);
+  if (first < 0) return pass.out;
   // The most promising candidate first: its exact value prunes most of the rest.
-  if (can_beat(rank_ub[first], bound[first], best, have_best, index)) evaluate({first});
+  if (pass.promising(rank_ub[first], bound[first])) pass.evaluate({first});
   std::vector<int> order;
   for (int c = 0; c < N; ++c)
-    if (rank_ub[c] >= 0 && c != first && can_beat(rank_ub[c], bound[c], best, have_best, index))
-      order.push_back(c);
+    if (rank_ub[c] >= 0 && c != first && pass.promising(rank_ub[c], bound[c])) order.push_back(c);
   std::sort(order.begin(), order.end(), key_less);
-  std::vector<int> batch;
-  for (std::size_t pos = 0; pos < order.size();) {
-    batch.clear();
-    while (pos < order.size() && static_cast<int>(batch.size()) < kBatch) {
-      const int c = order[pos];
-      if (!can_beat(rank_ub[c], bound[c], best, have_best, index)) {
-        pos = order.size();  // sorted: nothing later can beat it either
-        break;
-      }
-      batch.push_back(c);
-      ++pos;
-    }
-    if (!batch.empty()) evaluate(batch);
-  }
-  out.pruned = open - out.exact;
-  return out;
+  evaluate_in_order(pass, order, rank_ub, bound);
+  pass.out.pruned = open - pass.out.exact;
+  return pass.out;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -744,124 +860,156 @@ void validate(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt)
   }
 }
 
+// One run of a search: the set, the candidates excluded from additions, the cycles and the counts.
+class Search {
+ public:
+  Search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt, const AddFn& add)
+      : blocks_(blocks), opt_(opt), add_(add), excluded_(static_cast<std::size_t>(blocks.rows() / 6), 0) {
+    res_.exact_evaluations = 0;
+    res_.pruned = 0;
+  }
+  PlanResult run();
+
+ private:
+  SetScore score_of(const std::vector<int>& s) const { return set_score_svd(blocks_, s, opt_.index, opt_.rank_tol); }
+  void report(const SetScore& s, const char* action) const {
+    if (opt_.progress) opt_.progress(PlanProgress{cycle_, static_cast<int>(set_.size()), s.value, action});
+  }
+  AddOutcome add(const std::vector<int>& set, const SetScore* incumbent) {
+    const AddOutcome a = add_(set, excluded_, incumbent);
+    res_.exact_evaluations += a.exact;
+    res_.pruned += a.pruned;
+    return a;
+  }
+  void forward(bool floating);
+  void float_deletions(int added, PlanCycle& pc, std::vector<SetScore>& best);
+  void exchange();
+  bool best_exchange(int* best_p, int* best_c, SetScore* best_s);
+
+  const Eigen::Ref<const MatrixXdR>& blocks_;
+  const PlanOptions& opt_;
+  const AddFn& add_;
+  PlanResult res_;
+  std::vector<int> set_;
+  std::vector<char> excluded_;
+  int cycle_ = 0;
+};
+
+// Forward selection up to n, with SFFS conditional deletions when `floating`.
+void Search::forward(bool floating) {
+  std::vector<SetScore> best(opt_.n + 1);  // best set value per size
+  std::vector<char> have_best(opt_.n + 1, 0);
+  while (static_cast<int>(set_.size()) < opt_.n) {
+    ++cycle_;
+    const AddOutcome a = add(set_, nullptr);
+    if (a.candidate < 0) throw Error("planning: no candidate left to add");
+    set_.push_back(a.candidate);
+    excluded_[a.candidate] = 1;
+    const SetScore current = score_of(set_);
+    const std::size_t size = set_.size();
+    if (!have_best[size] || better(current, best[size], opt_.index)) {
+      best[size] = current;
+      have_best[size] = 1;
+    }
+    PlanCycle pc{cycle_, static_cast<int>(size), current.value, kNaN, false};
+    report(current, "add");
+    if (floating) float_deletions(a.candidate, pc, best);
+    pc.set_size = static_cast<int>(set_.size());
+    res_.cycles.push_back(pc);
+  }
+}
+
+// SFFS: X-, the member (not the one just added) whose removal leaves the best set, is
+// removed while that set beats the best set of its size found so far.
+void Search::float_deletions(int added, PlanCycle& pc, std::vector<SetScore>& best) {
+  const ObservabilityIndex index = opt_.index;
+  bool first_try = true;
+  while (cycle_ <= opt_.max_cycles && set_.size() > 2) {
+    const std::size_t m = set_.size();
+    std::vector<SetScore> rest(m);
+    parallel_for(m, opt_.threads, [&](std::size_t p) {
+      if (set_[p] == added) return;
+      std::vector<int> s2 = set_;
+      s2.erase(s2.begin() + static_cast<std::ptrdiff_t>(p));
+      rest[p] = score_of(s2);
+    });
+    int bp = -1;
+    for (std::size_t p = 0; p < m; ++p) {
+      if (set_[p] == added) continue;
+      if (bp < 0 || better(rest[p], rest[bp], index) || (!better(rest[bp], rest[p], index) && set_[p] < set_[bp]))
+        bp = static_cast<int>(p);
+    }
+    if (bp < 0) break;
+    if (first_try) pc.index_best_delete = rest[bp].value;
+    first_try = false;
+    // Sizes below the current one have all been reached, so best[m - 1] is set.
+    if (!better(rest[bp], best[m - 1], index)) break;
+    excluded_[set_[bp]] = 0;
+    set_.erase(set_.begin() + bp);
+    best[m - 1] = rest[bp];
+    pc.deleted = true;
+    report(rest[bp], "delete");
+  }
+}
+
+// The best single exchange (remove member p, add the best other candidate) that beats
+// *best_s; false if there is none.
+bool Search::best_exchange(int* best_p, int* best_c, SetScore* best_s) {
+  for (std::size_t p = 0; p < set_.size(); ++p) {
+    std::vector<int> rest = set_;
+    rest.erase(rest.begin() + static_cast<std::ptrdiff_t>(p));
+    const AddOutcome a = add(rest, best_s);  // set_[p] stays excluded
+    if (a.candidate < 0) continue;
+    rest.push_back(a.candidate);
+    const SetScore s = score_of(rest);
+    if (better(s, *best_s, opt_.index)) {
+      *best_s = s;
+      *best_p = static_cast<int>(p);
+      *best_c = a.candidate;
+    }
+  }
+  return *best_p >= 0;
+}
+
+// Exchange: from the initial set (or the greedy one), best single exchanges while they improve.
+void Search::exchange() {
+  if (opt_.initial.empty()) {
+    forward(false);
+  } else {
+    set_ = opt_.initial;
+    for (int c : set_) excluded_[c] = 1;
+  }
+  SetScore current = score_of(set_);
+  for (int step = 0; step < opt_.max_cycles; ++step) {
+    int best_p = -1, best_c = -1;
+    SetScore best_s = current;
+    if (!best_exchange(&best_p, &best_c, &best_s)) break;
+    ++cycle_;
+    excluded_[set_[best_p]] = 0;
+    set_.erase(set_.begin() + best_p);
+    set_.push_back(best_c);
+    excluded_[best_c] = 1;
+    current = best_s;
+    res_.cycles.push_back(PlanCycle{cycle_, static_cast<int>(set_.size()), current.value, kNaN, false});
+    report(current, "exchange");
+  }
+}
+
+PlanResult Search::run() {
+  if (opt_.method == PlanMethod::Exchange)
+    exchange();
+  else
+    forward(opt_.method == PlanMethod::SFFS);
+  const SetScore final_score = score_of(set_);
+  res_.selected = set_;
+  res_.index_value = final_score.value;
+  res_.rank = final_score.rank;
+  return res_;
+}
+
 PlanResult run_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt, const AddFn& add) {
   validate(blocks, opt);
-  const int N = static_cast<int>(blocks.rows() / 6);
-  const ObservabilityIndex index = opt.index;
-  PlanResult res;
-  res.exact_evaluations = 0;
-  res.pruned = 0;
-  std::vector<int> set;
-  std::vector<char> excluded(N, 0);
-  auto score_of = [&](const std::vector<int>& s) { return set_score_svd(blocks, s, index, opt.rank_tol); };
-  auto report = [&](int cyc, const SetScore& s, const char* action) {
-    if (opt.progress) opt.progress(PlanProgress{cyc, static_cast<int>(set.size()), s.value, action});
-  };
-  auto count = [&](const AddOutcome& a) {
-    res.exact_evaluations += a.exact;
-    res.pruned += a.pruned;
-  };
-  int cycle = 0;
-
-  // Forward selection up to n, with SFFS conditional deletions when `floating`.
-  auto forward = [&](bool floating) {
-    std::vector<SetScore> best(opt.n + 1);  // best set value per size
-    std::vector<char> have_best(opt.n + 1, 0);
-    while (static_cast<int>(set.size()) < opt.n) {
-      ++cycle;
-      const AddOutcome a = add(set, excluded, nullptr);
-      count(a);
-      if (a.candidate < 0) throw Error("planning: no candidate left to add");
-      set.push_back(a.candidate);
-      excluded[a.candidate] = 1;
-      SetScore current = score_of(set);
-      const std::size_t size = set.size();
-      if (!have_best[size] || better(current, best[size], index)) {
-        best[size] = current;
-        have_best[size] = 1;
-      }
-      PlanCycle pc{cycle, static_cast<int>(size), current.value, kNaN, false};
-      report(cycle, current, "add");
-      bool first_try = true;
-      while (floating && cycle <= opt.max_cycles && set.size() > 2) {
-        // X-: the member (not the one just added) whose removal leaves the best set.
-        const std::size_t m = set.size();
-        std::vector<SetScore> rest(m);
-        parallel_for(m, opt.threads, [&](std::size_t p) {
-          if (set[p] == a.candidate) return;
-          std::vector<int> s2 = set;
-          s2.erase(s2.begin() + static_cast<std::ptrdiff_t>(p));
-          rest[p] = score_of(s2);
-        });
-        int bp = -1;
-        for (std::size_t p = 0; p < m; ++p) {
-          if (set[p] == a.candidate) continue;
-          if (bp < 0 || better(rest[p], rest[bp], index) ||
-              (!better(rest[bp], rest[p], index) && set[p] < set[bp]))
-            bp = static_cast<int>(p);
-        }
-        if (bp < 0) break;
-        if (first_try) pc.index_best_delete = rest[bp].value;
-        first_try = false;
-        // Sizes below the current one have all been reached, so best[m - 1] is set.
-        if (!better(rest[bp], best[m - 1], index)) break;
-        excluded[set[bp]] = 0;
-        set.erase(set.begin() + bp);
-        current = rest[bp];
-        best[m - 1] = current;
-        pc.deleted = true;
-        report(cycle, current, "delete");
-      }
-      pc.set_size = static_cast<int>(set.size());
-      res.cycles.push_back(pc);
-    }
-  };
-
-  if (opt.method == PlanMethod::Exchange) {
-    if (opt.initial.empty()) {
-      forward(false);
-    } else {
-      set = opt.initial;
-      for (int c : set) excluded[c] = 1;
-    }
-    SetScore current = score_of(set);
-    for (int step = 0; step < opt.max_cycles; ++step) {
-      // Best single exchange: remove member p, add the best other candidate.
-      int best_p = -1, best_c = -1;
-      SetScore best_s = current;
-      for (std::size_t p = 0; p < set.size(); ++p) {
-        std::vector<int> rest = set;
-        rest.erase(rest.begin() + static_cast<std::ptrdiff_t>(p));
-        const AddOutcome a = add(rest, excluded, &best_s);  // set[p] stays excluded
-        count(a);
-        if (a.candidate < 0) continue;
-        rest.push_back(a.candidate);
-        const SetScore s = score_of(rest);
-        if (better(s, best_s, index)) {
-          best_s = s;
-          best_p = static_cast<int>(p);
-          best_c = a.candidate;
-        }
-      }
-      if (best_p < 0) break;
-      ++cycle;
-      excluded[set[best_p]] = 0;
-      set.erase(set.begin() + best_p);
-      set.push_back(best_c);
-      excluded[best_c] = 1;
-      current = best_s;
-      res.cycles.push_back(PlanCycle{cycle, static_cast<int>(set.size()), current.value, kNaN, false});
-      report(cycle, current, "exchange");
-    }
-  } else {
-    forward(opt.method == PlanMethod::SFFS);
-  }
-
-  const SetScore final_score = score_of(set);
-  res.selected = set;
-  res.index_value = final_score.value;
-  res.rank = final_score.rank;
-  return res;
+  return Search(blocks, opt, add).run();
 }
 
 }  // namespace

@@ -1,73 +1,17 @@
 #include "pdcal/simulation.hpp"
 
+#include "core/random.hpp"
+
 #include <cmath>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <sstream>
 
 namespace pdcal {
 
-// ---- random numbers ------------------------------------------------------------------
-namespace {
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-}  // namespace
-
-Rng::Rng(std::uint64_t seed, std::uint64_t stream) : g_(splitmix64(seed ^ splitmix64(stream + 0x5EED))) {}
-
-double Rng::uniform() { return static_cast<double>(g_() >> 11) * (1.0 / 9007199254740992.0); }
-
-double Rng::normal() {
-  if (has_spare_) {
-    has_spare_ = false;
-    return spare_;
-  }
-  const double u1 = (static_cast<double>(g_() >> 11) + 1.0) * (1.0 / 9007199254740992.0);  // (0, 1]
-  const double u2 = uniform();
-  const double r = std::sqrt(-2.0 * std::log(u1));
-  spare_ = r * std::sin(2 * kPi * u2);
-  has_spare_ = true;
-  return r * std::cos(2 * kPi * u2);
-}
-
-std::uint64_t Rng::below(std::uint64_t n) {
-  if (n == 0) return 0;
-  const std::uint64_t limit = (~std::uint64_t(0)) - (~std::uint64_t(0)) % n;  // multiple of n
-  std::uint64_t x;
-  do x = g_();
-  while (x >= limit);
-  return x % n;
-}
-
 // ---- configurations -------------------------------------------------------------------
 MatrixXdR random_grid_configurations(const Mechanism& m, int n, std::uint64_t seed) {
-  const auto& G = m.nominal().grid;
-  std::uint64_t total = 1;
-  for (const auto& a : G) total *= static_cast<std::uint64_t>(a.count);
-  if (n < 0) throw Error("random configurations: the count must be >= 0, got " + std::to_string(n));
-  if (static_cast<std::uint64_t>(n) > total)
-    throw Error("random configurations: " + std::to_string(n) + " requested, but the grid has only " +
-                std::to_string(total));
   Rng rng(seed, 1);
-  std::set<std::uint64_t> used;
-  MatrixXdR out(n, 5);
-  for (int i = 0; i < n; ++i) {
-    std::uint64_t idx;
-    do idx = rng.below(total);
-    while (!used.insert(idx).second);
-    // x slowest, beta fastest (workspace_grid order)
-    std::uint64_t r = idx;
-    for (int k = 4; k >= 0; --k) {
-      const auto c = static_cast<std::uint64_t>(G[k].count);
-      out(i, k) = G[k].value(static_cast<int>(r % c));
-      r /= c;
-    }
-  }
-  return out;
+  return sample_grid(m, n, rng, IndexDraw::Exact);
 }
 
 // ---- options ----------------------------------------------------------------------------

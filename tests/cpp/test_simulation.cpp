@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 
 #include "app/commands_campaign.hpp"
+#include "core/random.hpp"
 #include "pdcal/simulation.hpp"
 #include "core/table.hpp"
 #include "test_util.hpp"

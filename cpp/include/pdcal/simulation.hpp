@@ -11,7 +11,6 @@
 // standard) and uniform/normal variates made here from its raw bits.
 #pragma once
 #include <cstdint>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -21,22 +20,6 @@
 #include "pdcal/measurement.hpp"
 
 namespace pdcal {
-
-// ---- random numbers ------------------------------------------------------------------
-class Rng {
- public:
-  // Stream `stream` of seed `seed` (independent streams for errors, picks and noise).
-  explicit Rng(std::uint64_t seed, std::uint64_t stream = 0);
-  std::uint64_t bits() { return g_(); }
-  double uniform();                       // [0, 1), 53 bits
-  double normal();                        // N(0, 1), Box-Muller
-  std::uint64_t below(std::uint64_t n);   // uniform in [0, n), exact (rejection); n > 0
-
- private:
-  std::mt19937_64 g_;
-  bool has_spare_ = false;
-  double spare_ = 0;
-};
 
 // ---- configurations -------------------------------------------------------------------
 // `n_identify` + `n_verify` distinct configurations drawn uniformly from the mechanism's
