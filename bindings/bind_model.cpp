@@ -6,6 +6,7 @@
 #include "pdcal/identifiability.hpp"
 #include "core/table.hpp"
 #include "pdcal/validation.hpp"
+#include "model/validation_table.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;

@@ -6,8 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <random>
-#include <set>
+#include <numeric>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -107,84 +106,63 @@ std::vector<int> actuator_tour(const MatrixXdR& q, const Vec5& start) {
 
 // ---- planning ----------------------------------------------------------------------------
 
-PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const PlanSetup& s,
-                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
-  const auto t_total = Clock::now();
-  auto say = [&](const std::string& st, const std::string& detail) {
-    if (stage) stage(st, detail);
-  };
-  PlanRun r;
-  r.index = to_string(s.index);
-  r.method = s.random ? "Random" : to_string(s.method);
-  r.model = to_string(s.model);
+namespace {
+
+// The setup as names in the run, and the checks that need no candidates.
+JacobianMethod begin_run(const PlanSetup& s, PlanRun* r) {
+  r->index = to_string(s.index);
+  r->method = s.random ? "Random" : to_string(s.method);
+  r->model = to_string(s.model);
   const JacobianMethod jm = resolve_jacobian(s.jacobian, s.model);
-  r.jacobian = to_string(jm);
-  r.scaling = to_string(s.scaling);
-  r.candidates_source = s.candidates_source;
+  r->jacobian = to_string(jm);
+  r->scaling = to_string(s.scaling);
+  r->candidates_source = s.candidates_source;
   if (jm == JacobianMethod::Paper && s.model != StructuralModel::Paper)
     throw Error("jacobian: the paper's analytic Jacobian exists for the paper structural model only; use exact");
   if (s.n <= 0) throw Error("n: must be positive, got " + std::to_string(s.n));
   if (s.identifiability_n < 1) throw Error("identifiability_n: must be >= 1");
+  return jm;
+}
 
-  MatrixXdR grid;
-  if (!candidates) grid = workspace_grid(m);
-  const MatrixXdR& cand = candidates ? *candidates : grid;
+void check_candidates(const MatrixXdR& cand, const PlanSetup& s) {
   if (cand.cols() != 5) throw Error("candidates: expected 5 columns (x y z alpha beta)");
   if (cand.rows() < 1) throw Error(s.candidates_source + ": no candidate configurations");
   if (!cand.allFinite()) throw Error(s.candidates_source + ": a candidate holds a non-finite value");
-  r.n_candidates = static_cast<int>(cand.rows());
-  if (s.n > r.n_candidates)
+  if (s.n > cand.rows())
     throw Error("n = " + std::to_string(s.n) + " is larger than the number of candidates (" +
-                std::to_string(r.n_candidates) + " in " + s.candidates_source + ")");
+                std::to_string(cand.rows()) + " in " + s.candidates_source + ")");
+}
 
-  // 1. The identifiable set.
-  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations");
-  auto t0 = Clock::now();
+// Step 1: the identifiable errors (columns, keys, redundant names) on seeded grid configurations.
+void identifiable_columns(const Mechanism& m, const PlanSetup& s, PlanRun* r) {
   ModelIdentifiabilityOptions mio;
   mio.model = s.model;
-  mio.method = r.jacobian == "paper" ? "paper" : "exact";
+  mio.method = r->jacobian == "paper" ? "paper" : "exact";
   mio.order = paper_reordered_names();
   mio.threads = s.threads;
-  long long grid_size = 1;
-  for (const GridAxis& ax : m.nominal().grid) grid_size *= ax.count;
-  const int n_id = static_cast<int>(std::min<long long>(s.identifiability_n, grid_size));
+  const int n_id = static_cast<int>(std::min<std::uint64_t>(s.identifiability_n, grid_size(m.nominal().grid)));
   const ModelIdentifiability mi = model_identifiability(m, random_grid_poses(m, n_id, s.identifiability_seed), mio);
-  for (int j : mi.result.identifiable_indices) r.columns.push_back(mi.order[j]);
-  std::sort(r.columns.begin(), r.columns.end());
-  for (int c : r.columns) r.column_keys.push_back(error_key(c));
-  r.redundant = mi.result.redundant;
-  r.time_identifiability_s = seconds_since(t0);
-  if (r.columns.empty()) throw Error("identifiability: no identifiable error");
+  for (int j : mi.result.identifiable_indices) r->columns.push_back(mi.order[j]);
+  std::sort(r->columns.begin(), r->columns.end());
+  for (int c : r->columns) r->column_keys.push_back(error_key(c));
+  r->redundant = mi.result.redundant;
+  if (r->columns.empty()) throw Error("identifiability: no identifiable error");
+}
 
-  // 2. IK with the limits: every candidate must be runnable.
-  say("ik", std::to_string(r.n_candidates) + " candidates");
-  t0 = Clock::now();
-  KinematicsOptions ko;
-  ko.model = s.model;
-  ko.threads = s.threads;
-  ko.check_limits = true;
-  const Kinematics kin(m, ErrorVector::Zero(), ko);
-  MatrixXdR cand_ik;
+// Step 2: the candidates' nominal IK with the actuator limits ([gamma, g1..g5] per row).
+MatrixXdR candidate_ik(const Kinematics& kin, const MatrixXdR& cand, const PlanSetup& s) {
   try {
-    cand_ik = kin.ik_batch(cand);
+    return kin.ik_batch(cand);
   } catch (const Error& e) {
     throw Error(s.candidates_source + ": " + e.what());
   }
-  r.time_ik_s = seconds_since(t0);
+}
 
-  // 3. The blocks, straight into the final matrix.
-  say("jacobians", std::to_string(r.n_candidates) + " x 6 x " + std::to_string(r.columns.size()));
-  t0 = Clock::now();
-  MatrixXdR blocks;
-  try {
-    blocks = identification_jacobians(m, cand, s.model, jm, r.columns, s.threads);
-  } catch (const Error& e) {
-    throw Error(s.candidates_source + ": " + e.what());
-  }
-  // 4. Column scaling, in place.
+// Step 4: the multiplier of each column of the candidates' blocks.
+std::vector<double> plan_column_scales(const MatrixXdR& blocks, const PlanSetup& s, const PlanRun& r) {
   const int k = static_cast<int>(r.columns.size());
-  r.column_scales.assign(k, 1.0);
-  if (s.scaling == ColumnScaling::Unit) {
+  std::vector<double> scales(k, 1.0);
+  if (s.scaling == PlanScaling::Rms) {
     const int t = resolve_threads(s.threads);
     std::vector<Eigen::VectorXd> partial(t, Eigen::VectorXd::Zero(k));
     parallel_chunks(static_cast<std::size_t>(blocks.rows()), t, [&](std::size_t b, std::size_t e, int th) {
@@ -194,27 +172,54 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
     for (auto& p : partial) ss += p;
     for (int j = 0; j < k; ++j) {
       const double rms = std::sqrt(ss(j) / r.n_candidates);
-      if (!(rms > 0)) throw Error("scaling unit: column " + r.column_keys[j] + " is zero on every candidate");
-      r.column_scales[j] = 1.0 / rms;
+      if (!(rms > 0)) throw Error("scaling rms: column " + r.column_keys[j] + " is zero on every candidate");
+      scales[j] = 1.0 / rms;
     }
-  } else if (s.scaling == ColumnScaling::Expected) {
-    for (int j = 0; j < k; ++j) {
-      const std::string& key = r.column_keys[j];
-      const bool angle = key.size() > 4 && key.compare(key.size() - 4, 4, "_deg") == 0;
-      r.column_scales[j] = angle ? 0.02 * kDeg : 0.2;
-    }
+  } else if (s.scaling == PlanScaling::Expected) {
+    const IdentifiabilityOptions sizes;  // the expected error sizes of the identifiability analysis
+    for (int j = 0; j < k; ++j)
+      scales[j] = error_table()[r.columns[j]].angle ? sizes.expected_angle_deg * kDeg : sizes.expected_length_mm;
   }
-  if (s.scaling != ColumnScaling::None) {
-    const Eigen::Map<const Eigen::RowVectorXd> sc(r.column_scales.data(), k);
+  return scales;
+}
+
+// Steps 3 and 4: the blocks of the identifiable columns, scaled in place.
+MatrixXdR candidate_blocks(const Mechanism& m, const MatrixXdR& cand, const PlanSetup& s, JacobianMethod jm,
+                           PlanRun* r) {
+  MatrixXdR blocks;
+  try {
+    blocks = identification_jacobians(m, cand, s.model, jm, r->columns, s.threads);
+  } catch (const Error& e) {
+    throw Error(s.candidates_source + ": " + e.what());
+  }
+  r->column_scales = plan_column_scales(blocks, s, *r);
+  if (s.scaling != PlanScaling::None) {
+    const Eigen::Map<const Eigen::RowVectorXd> sc(r->column_scales.data(), static_cast<Eigen::Index>(r->columns.size()));
     parallel_for(static_cast<std::size_t>(blocks.rows()), s.threads, [&](std::size_t i) {
       blocks.row(static_cast<Eigen::Index>(i)).array() *= sc.array();
     });
   }
-  r.time_jacobians_s = seconds_since(t0);
+  return blocks;
+}
 
-  // 5. The search.
-  say("search", r.method + " for " + std::to_string(s.n) + " configurations on " + r.index);
-  t0 = Clock::now();
+// The seeded baseline: n distinct candidates (Rng::unmixed(seed), index = bits() % N,
+// repeats drawn again), scored by a full SVD.
+PlanResult random_baseline(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates, double rank_tol) {
+  Rng rng = Rng::unmixed(s.seed);
+  PlanResult res;
+  for (std::uint64_t c : distinct_indices(rng, s.n, static_cast<std::uint64_t>(n_candidates), IndexDraw::Modulo))
+    res.selected.push_back(static_cast<int>(c));
+  const SetScore sc = set_score_svd(blocks, res.selected, s.index, rank_tol);
+  res.index_value = sc.value;
+  res.rank = sc.rank;
+  res.exact_evaluations = 0;
+  res.pruned = 0;
+  return res;
+}
+
+// Step 5: the search (or the baseline).
+PlanResult search(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates,
+                  const std::function<void(const PlanProgress&)>& progress) {
   PlanOptions po;
   po.n = s.n;
   po.index = s.index;
@@ -222,55 +227,94 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
   po.threads = s.threads;
   po.max_cycles = s.max_cycles;
   po.progress = progress;
-  if (s.random) {
-    Rng rng = Rng::unmixed(s.seed);
-    std::vector<int> sel;
-    for (std::uint64_t c : distinct_indices(rng, s.n, static_cast<std::uint64_t>(r.n_candidates), IndexDraw::Modulo))
-      sel.push_back(static_cast<int>(c));
-    const SetScore sc = set_score_svd(blocks, sel, s.index, po.rank_tol);
-    r.result.selected = sel;
-    r.result.index_value = sc.value;
-    r.result.rank = sc.rank;
-    r.result.exact_evaluations = 0;
-    r.result.pruned = 0;
-  } else {
-    r.result = plan_configurations(blocks, po);
-  }
-  r.time_search_s = seconds_since(t0);
+  if (s.random) return random_baseline(blocks, s, n_candidates, po.rank_tol);
+  return plan_configurations(blocks, po);
+}
 
-  // The index on the unscaled Jacobian of the chosen set.
-  if (s.scaling == ColumnScaling::None) {
-    r.index_value_unscaled = r.result.index_value;
-  } else {
-    MatrixXdR sel(static_cast<Eigen::Index>(r.result.selected.size()), 5);
-    for (std::size_t i = 0; i < r.result.selected.size(); ++i) sel.row(i) = cand.row(r.result.selected[i]);
-    const MatrixXdR H = identification_jacobians(m, sel, s.model, jm, r.columns, s.threads);
-    std::vector<int> all(r.result.selected.size());
-    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-    r.index_value_unscaled = set_observability_svd(H, all, s.index, po.rank_tol);
+// The chosen set's index on the unscaled Jacobian.
+double unscaled_index(const Mechanism& m, const MatrixXdR& cand, const PlanSetup& s, JacobianMethod jm,
+                      const PlanRun& r) {
+  if (s.scaling == PlanScaling::None) return r.result.index_value;
+  const std::size_t n = r.result.selected.size();
+  MatrixXdR sel(static_cast<Eigen::Index>(n), 5);
+  for (std::size_t i = 0; i < n; ++i) sel.row(i) = cand.row(r.result.selected[i]);
+  const MatrixXdR H = identification_jacobians(m, sel, s.model, jm, r.columns, s.threads);
+  std::vector<int> all(n);
+  std::iota(all.begin(), all.end(), 0);
+  return set_observability_svd(H, all, s.index, PlanOptions().rank_tol);
+}
+
+// Step 6: the run order from the home pose's commands, and the plan's rows in it.
+void order_plan(const Mechanism& m, const Kinematics& kin, const MatrixXdR& cand, const MatrixXdR& cand_ik,
+                PlanRun* r) {
+  const int n = static_cast<int>(r->result.selected.size());
+  MatrixXdR q(n, 5);
+  for (int i = 0; i < n; ++i) q.row(i) = cand_ik.row(r->result.selected[i]).tail<5>();
+  const Vec5 home_q = kin.ik(m.home(), "home pose").q;
+  r->run_order = actuator_tour(q, home_q);
+  std::vector<int> sel_order(n);
+  std::iota(sel_order.begin(), sel_order.end(), 0);
+  r->travel_run_order_mm = path_length(q, home_q, r->run_order);
+  r->travel_selection_order_mm = path_length(q, home_q, sel_order);
+  r->poses.resize(n, 5);
+  r->ik.resize(n, 6);
+  for (int i = 0; i < n; ++i) {
+    const int c = r->result.selected[r->run_order[i]];
+    r->candidate.push_back(c);
+    r->poses.row(i) = cand.row(c);
+    r->ik.row(i) = cand_ik.row(c);
   }
+}
+
+Kinematics nominal_kinematics(const Mechanism& m, const PlanSetup& s) {
+  KinematicsOptions ko;
+  ko.model = s.model;
+  ko.threads = s.threads;
+  ko.check_limits = true;
+  return Kinematics(m, ErrorVector::Zero(), ko);
+}
+
+}  // namespace
+
+PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const PlanSetup& s,
+                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
+  const auto t_total = Clock::now();
+  auto say = [&](const std::string& st, const std::string& detail) {
+    if (stage) stage(st, detail);
+  };
+  PlanRun r;
+  const JacobianMethod jm = begin_run(s, &r);
+  const MatrixXdR grid = candidates ? MatrixXdR() : workspace_grid(m);
+  const MatrixXdR& cand = candidates ? *candidates : grid;
+  check_candidates(cand, s);
+  r.n_candidates = static_cast<int>(cand.rows());
+
+  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations");
+  auto t0 = Clock::now();
+  identifiable_columns(m, s, &r);
+  r.time_identifiability_s = seconds_since(t0);
+
+  say("ik", std::to_string(r.n_candidates) + " candidates");
+  t0 = Clock::now();
+  const Kinematics kin = nominal_kinematics(m, s);
+  const MatrixXdR cand_ik = candidate_ik(kin, cand, s);
+  r.time_ik_s = seconds_since(t0);
+
+  say("jacobians", std::to_string(r.n_candidates) + " x 6 x " + std::to_string(r.columns.size()));
+  t0 = Clock::now();
+  MatrixXdR blocks = candidate_blocks(m, cand, s, jm, &r);
+  r.time_jacobians_s = seconds_since(t0);
+
+  say("search", r.method + " for " + std::to_string(s.n) + " configurations on " + r.index);
+  t0 = Clock::now();
+  r.result = search(blocks, s, r.n_candidates, progress);
+  r.time_search_s = seconds_since(t0);
+  r.index_value_unscaled = unscaled_index(m, cand, s, jm, r);
   blocks.resize(0, 0);
 
-  // 6. The run order.
   say("order", "nearest-neighbour tour in actuator space");
   t0 = Clock::now();
-  const int n = static_cast<int>(r.result.selected.size());
-  MatrixXdR q(n, 5);
-  for (int i = 0; i < n; ++i) q.row(i) = cand_ik.row(r.result.selected[i]).tail<5>();
-  const Vec5 home_q = kin.ik(m.home(), "home pose").q;
-  r.run_order = actuator_tour(q, home_q);
-  std::vector<int> sel_order(n);
-  for (int i = 0; i < n; ++i) sel_order[i] = i;
-  r.travel_run_order_mm = path_length(q, home_q, r.run_order);
-  r.travel_selection_order_mm = path_length(q, home_q, sel_order);
-  r.poses.resize(n, 5);
-  r.ik.resize(n, 6);
-  for (int i = 0; i < n; ++i) {
-    const int c = r.result.selected[r.run_order[i]];
-    r.candidate.push_back(c);
-    r.poses.row(i) = cand.row(c);
-    r.ik.row(i) = cand_ik.row(c);
-  }
+  order_plan(m, kin, cand, cand_ik, &r);
   r.time_order_s = seconds_since(t0);
   r.time_total_s = seconds_since(t_total);
   return r;
@@ -401,11 +445,7 @@ PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a) {
   s.model = structural_model_from_string(o.model);
   s.jacobian = a.jacobian;
   resolve_jacobian(a.jacobian, s.model);
-  try {
-    s.scaling = column_scaling_from_string(a.scaling);
-  } catch (const Error&) {
-    throw Error("scaling: unknown column scaling '" + a.scaling + "' (expected none, unit or expected)");
-  }
+  s.scaling = plan_scaling_from_string(a.scaling);
   s.threads = o.threads;
   s.candidates_source = a.candidates.empty() ? "workspace grid" : a.candidates;
   return s;

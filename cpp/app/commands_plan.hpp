@@ -10,10 +10,10 @@
 //  2. the candidates' nominal IK with the actuator limits checked (a plan must be runnable);
 //  3. their 6 x k Jacobians straight into one row-major (6N x k) matrix (k identifiable
 //     columns, in the 44-error order; no 44-column copy: 304,920 x 6 x 35 doubles = 512 MB);
-//  4. column scaling, in place: none (mm and rad, as the paper), unit (every column divided by
-//     its RMS norm per configuration over the candidates: the stacked candidate matrix gets
-//     columns of norm sqrt(N)), expected (every column times its parameter's expected size,
-//     0.2 mm or 0.02 deg in rad);
+//  4. column scaling, in place (PlanScaling, planning.hpp): none (mm and rad, as the paper),
+//     rms (every column divided by its RMS norm per configuration over the candidates: the
+//     stacked candidate matrix gets columns of norm sqrt(N)), expected (every column times its
+//     parameter's expected size, IdentifiabilityOptions' 0.2 mm or 0.02 deg in rad);
 //  5. plan_configurations;
 //  6. the run order: a nearest-neighbour tour in actuator space (Euclidean norm of the
 //     command change, mm) from the home pose's commands, improved by 2-opt with the start
@@ -35,14 +35,14 @@ struct PlanSetup {
   PlanMethod method = PlanMethod::SFFS;
   StructuralModel model = StructuralModel::Paper;
   std::string jacobian = "auto";  // auto (paper's analytic J for the paper model, exact otherwise) | paper | exact
-  ColumnScaling scaling = ColumnScaling::None;
+  PlanScaling scaling = PlanScaling::None;
   int threads = 0;
   int identifiability_n = 60;
   unsigned identifiability_seed = 1;
   int max_cycles = 1000;
   // The baseline instead of a search: n distinct candidates drawn with the seed
-  // (std::mt19937_64, index = rng() % N, repeats skipped; on the workspace grid the same
-  // configurations as random_grid_poses(m, n, seed)). Reported as method "Random".
+  // (Rng::unmixed(seed), index = bits() % N, repeats drawn again; on the workspace grid the
+  // same configurations as random_grid_poses(m, n, seed)). Reported as method "Random".
   bool random = false;
   unsigned seed = 1;
   std::string candidates_source = "workspace grid";  // for the report
@@ -102,7 +102,7 @@ struct PlanArgs {
   std::string method = "sffs";     // sffs | greedy | exchange | random (case-insensitive)
   unsigned seed = 1;               // method random
   std::string candidates;          // CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg; empty: the grid
-  std::string scaling = "none";    // none | unit | expected
+  std::string scaling = "none";    // none | rms | expected
   std::string jacobian = "auto";   // auto | paper | exact
   std::string output;              // PLAN.csv (required)
   std::string summary;             // JSON; empty: output with its extension replaced by .json

@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
   plc->add_option("--method", pla.method, "search: sffs, greedy or exchange; random: the seeded baseline");
   plc->add_option("--seed", pla.seed, "seed of --method random");
   plc->add_option("--candidates", pla.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
-  plc->add_option("--scaling", pla.scaling, "column scaling: none (mm, rad), unit or expected (0.2 mm, 0.02 deg)");
+  plc->add_option("--scaling", pla.scaling, "column scaling: none (mm, rad), rms (1/RMS per configuration) or expected (0.2 mm, 0.02 deg)");
   plc->add_option("--jacobian", pla.jacobian, "auto (paper for --model paper, exact otherwise), paper or exact");
   plc->add_option("--summary", pla.summary, "summary JSON (default: the output with .json)");
   plc->add_option("--plots", pl_plots, "plot directory (the Python pdcal draws the plots; ignored here)");

@@ -402,46 +402,38 @@ MatrixXdR workspace_grid(const Mechanism& m) {
   return out;
 }
 
-WorkspaceCheck check_workspace(const Mechanism& m, StructuralModel model, int threads,
-                               const std::function<void(double)>& progress) {
-  const MatrixXdR grid = workspace_grid(m);
-  const auto& n = m.nominal();
-  const Geometry g = make_geometry(n, ErrorVector::Zero());
-  const std::size_t N = grid.rows();
-  WorkspaceCheck wc;
-  wc.table.setZero(N, 15);
-  std::vector<KinStatus> status(N);
-  const std::size_t block = 16384;
-  for (std::size_t b0 = 0; b0 < N; b0 += block) {
-    const std::size_t b1 = std::min(N, b0 + block);
-    parallel_for(b1 - b0, threads, [&](std::size_t k) {
-      const std::size_t i = b0 + k;
-      IkSolution s;
-      const Vec5 pose = grid.row(i).transpose();
-      KinStatus st = ik_solve(g, pose, model, &s, nullptr, nullptr);
-      auto row = wc.table.row(i);
-      row.head<5>() = pose.transpose();
-      if (st.code == KinCode::Ok || st.code == KinCode::ActuatorLimit) {
-        row[5] = s.gamma;
-        row.segment<5>(6) = s.q.transpose();
-        subloop_angle(n.l[4], n.l[5], s.q[3], &row[11]);
-        subloop_angle(n.l[8], n.l[9], s.q[4], &row[12]);
-        Vec6 X;
-        X << pose, s.gamma;
-        Eigen::JacobiSVD<Mat6> svd(constraint_jacobian(g, X, s.q.data(), model));
-        row[13] = svd.singularValues()[0] / svd.singularValues()[5];
-        st = check_limits(s.q, &n.q_lo, &n.q_hi);
-        if (st.ok() && !(row[13] < 1e12)) {
-          st.code = KinCode::Singular;
-          st.value = row[13];
-        }
-      }
-      row[14] = static_cast<double>(st.code);
-      status[i] = st;
-    });
-    if (progress) progress(double(b1) / N);
+namespace {
+
+// One grid configuration's row of the workspace table (gamma, commands, sub-loop angles,
+// condition number of the constraint Jacobian, status code) and its status.
+template <class Row>
+KinStatus check_configuration(const Nominal& n, const Geometry& g, StructuralModel model, const Vec5& pose, Row row) {
+  IkSolution s;
+  KinStatus st = ik_solve(g, pose, model, &s, nullptr, nullptr);
+  row.template head<5>() = pose.transpose();
+  if (st.code == KinCode::Ok || st.code == KinCode::ActuatorLimit) {
+    row[5] = s.gamma;
+    row.template segment<5>(6) = s.q.transpose();
+    subloop_angle(n.l[4], n.l[5], s.q[3], &row[11]);
+    subloop_angle(n.l[8], n.l[9], s.q[4], &row[12]);
+    Vec6 X;
+    X << pose, s.gamma;
+    Eigen::JacobiSVD<Mat6> svd(constraint_jacobian(g, X, s.q.data(), model));
+    row[13] = svd.singularValues()[0] / svd.singularValues()[5];
+    st = check_limits(s.q, &n.q_lo, &n.q_hi);
+    if (st.ok() && !(row[13] < 1e12)) {
+      st.code = KinCode::Singular;
+      st.value = row[13];
+    }
   }
-  WorkspaceSummary& S = wc.summary;
+  row[14] = static_cast<double>(st.code);
+  return st;
+}
+
+// Ranges over the reachable configurations, counts and the first failure.
+WorkspaceSummary summarise_workspace(const MatrixXdR& table, const std::vector<KinStatus>& status) {
+  const std::size_t N = status.size();
+  WorkspaceSummary S;
   S.n = N;
   const double inf = std::numeric_limits<double>::infinity();
   S.q_min.fill(inf);
@@ -453,7 +445,7 @@ WorkspaceCheck check_workspace(const Mechanism& m, StructuralModel model, int th
   std::vector<double> conds;
   conds.reserve(N);
   for (std::size_t i = 0; i < N; ++i) {
-    const auto row = wc.table.row(i);
+    const auto row = table.row(i);
     const KinCode c = status[i].code;
     if (c == KinCode::Ok || c == KinCode::ActuatorLimit || c == KinCode::Singular) {
       ++S.reachable;
@@ -482,6 +474,30 @@ WorkspaceCheck check_workspace(const Mechanism& m, StructuralModel model, int th
     std::nth_element(conds.begin(), conds.begin() + conds.size() / 2, conds.end());
     S.cond_median = conds[conds.size() / 2];
   }
+  return S;
+}
+
+}  // namespace
+
+WorkspaceCheck check_workspace(const Mechanism& m, StructuralModel model, int threads,
+                               const std::function<void(double)>& progress) {
+  const MatrixXdR grid = workspace_grid(m);
+  const auto& n = m.nominal();
+  const Geometry g = make_geometry(n, ErrorVector::Zero());
+  const std::size_t N = grid.rows();
+  WorkspaceCheck wc;
+  wc.table.setZero(N, 15);
+  std::vector<KinStatus> status(N);
+  const std::size_t block = 16384;
+  for (std::size_t b0 = 0; b0 < N; b0 += block) {
+    const std::size_t b1 = std::min(N, b0 + block);
+    parallel_for(b1 - b0, threads, [&](std::size_t k) {
+      const std::size_t i = b0 + k;
+      status[i] = check_configuration(n, g, model, grid.row(i).transpose(), wc.table.row(i));
+    });
+    if (progress) progress(double(b1) / N);
+  }
+  wc.summary = summarise_workspace(wc.table, status);
   return wc;
 }
 

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "core/table.hpp"
+#include "model/validation_table.hpp"
 
 namespace pdcal {
 

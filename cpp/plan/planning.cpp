@@ -127,6 +127,22 @@ PlanMethod plan_method_from_string(const std::string& name) {
   throw Error("unknown planning method '" + name + "' (expected SFFS, Greedy or Exchange)");
 }
 
+std::string to_string(PlanScaling scaling) {
+  switch (scaling) {
+    case PlanScaling::None: return "none";
+    case PlanScaling::Rms: return "rms";
+    case PlanScaling::Expected: return "expected";
+  }
+  return "?";
+}
+
+PlanScaling plan_scaling_from_string(const std::string& name) {
+  for (auto s : {PlanScaling::None, PlanScaling::Rms, PlanScaling::Expected})
+    if (to_string(s) == name) return s;
+  throw Error("scaling: unknown column scaling '" + name +
+              "' (expected none, rms (1/RMS per configuration) or expected (0.2 mm, 0.02 deg))");
+}
+
 bool minimised(ObservabilityIndex index) { return index == ObservabilityIndex::OT; }
 
 // The index formulas, on the nonzero singular values only.

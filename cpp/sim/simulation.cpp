@@ -85,8 +85,10 @@ PoseErrors tool_pose_errors(const MatrixXdR& reached, const MatrixXdR& target, c
 }
 
 // ---- the simulation -----------------------------------------------------------------
-SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors, const MatrixXdR& identify,
-                                   const MatrixXdR& verify, const SimulationOptions& o) {
+namespace {
+
+void check_simulation_inputs(const ErrorVector& errors, const MatrixXdR& identify, const MatrixXdR& verify,
+                             const SimulationOptions& o) {
   if (identify.cols() != 5 || verify.cols() != 5)
     throw Error("simulate: targets must be N x 5 (x, y, z, alpha, beta)");
   if (o.repeats < 1 || o.repeats > 100000) throw Error("simulate: repeats must be in 1..100000, got " + std::to_string(o.repeats));
@@ -96,88 +98,128 @@ SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors
       !std::isfinite(o.tracker.b_mm_per_m))
     throw Error("simulate: noise sigmas must be finite and >= 0");
   if (!o.tracker_pose_in_base.matrix().allFinite()) throw Error("simulate: the tracker pose is not finite");
+}
 
-  const Nominal& nom = m.nominal();
-  const Geometry gn = make_geometry(nom, ErrorVector::Zero());
+KinematicsOptions truth_kinematics_options(const SimulationOptions& o) {
   KinematicsOptions ko;
   ko.model = o.model;
-  ko.check_limits = false;  // the commands are checked against the strokes below
-  Kinematics truth(m, errors, ko);
-  const Mat3 layout = nom.reflectors;
-  const Eigen::Isometry3d base_to_tracker = o.tracker_pose_in_base.inverse();
+  ko.check_limits = false;  // the commands are checked against the strokes by the nominal IK
+  return ko;
+}
 
-  SimulationResult res;
-  res.errors = errors;
-  res.options = o;
-  res.table.source = "simulation";
-  Rng rng(o.seed, 2);
+// The machine of one campaign: the nominal IK gives the commands, the machine with errors
+// goes where they take it, the tracker sees its reflectors (with the noise stream).
+class CampaignSimulator {
+ public:
+  CampaignSimulator(const Mechanism& m, const ErrorVector& errors, const SimulationOptions& o)
+      : nom_(m.nominal()),
+        gn_(make_geometry(nom_, ErrorVector::Zero())),
+        truth_(m, errors, truth_kinematics_options(o)),
+        base_to_tracker_(o.tracker_pose_in_base.inverse()),
+        o_(o),
+        rng_(o.seed, 2) {}
+  // Target i of `set`: commands, reached pose and tool poses (*R: the reached tool
+  // orientation); throws Error naming it.
+  TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) const;
+  // Repeat r of the tracker's measurement of a reached pose (draws the noise).
+  MeasurementRow measure(const TruthPose& tp, const Mat3& R, int r);
 
-  const MatrixXdR* sets[2] = {&identify, &verify};
-  const char* names[2] = {"identify", "verify"};
-  for (int s = 0; s < 2; ++s) {
-    const MatrixXdR& T = *sets[s];
-    for (Eigen::Index i = 0; i < T.rows(); ++i) {
-      const std::string what = std::string(names[s]) + " configuration " + std::to_string(i);
-      TruthPose tp;
-      tp.set = names[s];
-      tp.config = static_cast<int>(i);
-      tp.target = T.row(i).transpose();
-      IkSolution ik;
-      KinStatus st = ik_solve(gn, tp.target, o.model, &ik, o.check_limits ? &nom.q_lo : nullptr,
-                              o.check_limits ? &nom.q_hi : nullptr);
-      if (!st.ok()) throw Error("simulate: " + what + ": nominal inverse kinematics: " + st.message());
-      tp.q = ik.q;
-      Vec6 Xn;
-      Xn << tp.target, ik.gamma;
-      tp.target_tool = tool_pose6(gn, Xn);
-      Kinematics::FkResult fr;
-      st = truth.fk_solve(tp.q, &Xn, &fr);
-      if (!st.ok()) throw Error("simulate: " + what + ": forward kinematics of the machine with errors: " + st.message());
-      tp.X = fr.X;
-      Vec3 P;
-      Mat3 R;
-      tool_pose_in_base(truth.geometry(), tp.X.data(), &P, &R);
-      tp.tool << P, euler_xyz(R);
-      for (int r = 0; r < o.repeats; ++r) {
-        Vec3 Pm = P;
-        Mat3 Rm = R;
-        if (o.noise == NoiseKind::Pose) {
-          Vec6 tn = tp.tool;
-          for (int k = 0; k < 3; ++k) tn[k] += o.pose_sigma_mm * rng.normal();
-          for (int k = 3; k < 6; ++k) tn[k] += o.pose_sigma_rad * rng.normal();
-          Pm = tn.head<3>();
-          Rm = rot_xyz(tn[3], tn[4], tn[5]);
-        }
-        MeasurementRow row;
-        row.set = names[s];
-        row.config = static_cast<int>(i);
-        row.repeat = r;
-        row.target = tp.target;
-        row.q = tp.q;
-        for (int k = 0; k < 3; ++k) {
-          Vec3 x = base_to_tracker * (Pm + Rm * layout.col(k));
-          if (o.noise == NoiseKind::Point) {
-            const double sigma = o.tracker.sigma(x.norm());
-            for (int c = 0; c < 3; ++c) x[c] += sigma * rng.normal();
-          }
-          row.points.col(k) = x;
-        }
-        res.table.rows.push_back(row);
-      }
-      res.poses.push_back(tp);
-    }
+ private:
+  const Nominal& nom_;
+  const Geometry gn_;
+  const Kinematics truth_;
+  const Eigen::Isometry3d base_to_tracker_;
+  const SimulationOptions& o_;
+  Rng rng_;
+};
+
+TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) const {
+  const std::string what = std::string(set) + " configuration " + std::to_string(i);
+  TruthPose tp;
+  tp.set = set;
+  tp.config = static_cast<int>(i);
+  tp.target = target;
+  IkSolution ik;
+  KinStatus st = ik_solve(gn_, tp.target, o_.model, &ik, o_.check_limits ? &nom_.q_lo : nullptr,
+                          o_.check_limits ? &nom_.q_hi : nullptr);
+  if (!st.ok()) throw Error("simulate: " + what + ": nominal inverse kinematics: " + st.message());
+  tp.q = ik.q;
+  Vec6 Xn;
+  Xn << tp.target, ik.gamma;
+  tp.target_tool = tool_pose6(gn_, Xn);
+  Kinematics::FkResult fr;
+  st = truth_.fk_solve(tp.q, &Xn, &fr);
+  if (!st.ok()) throw Error("simulate: " + what + ": forward kinematics of the machine with errors: " + st.message());
+  tp.X = fr.X;
+  Vec3 P;
+  tool_pose_in_base(truth_.geometry(), tp.X.data(), &P, R);
+  tp.tool << P, euler_xyz(*R);
+  return tp;
+}
+
+MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, int r) {
+  Vec3 Pm = tp.tool.head<3>();
+  Mat3 Rm = R;
+  if (o_.noise == NoiseKind::Pose) {
+    Vec6 tn = tp.tool;
+    for (int k = 0; k < 3; ++k) tn[k] += o_.pose_sigma_mm * rng_.normal();
+    for (int k = 3; k < 6; ++k) tn[k] += o_.pose_sigma_rad * rng_.normal();
+    Pm = tn.head<3>();
+    Rm = rot_xyz(tn[3], tn[4], tn[5]);
   }
-  const Eigen::Index n = static_cast<Eigen::Index>(res.poses.size());
+  MeasurementRow row;
+  row.set = tp.set;
+  row.config = tp.config;
+  row.repeat = r;
+  row.target = tp.target;
+  row.q = tp.q;
+  for (int k = 0; k < 3; ++k) {
+    Vec3 x = base_to_tracker_ * (Pm + Rm * nom_.reflectors.col(k));
+    if (o_.noise == NoiseKind::Point) {
+      const double sigma = o_.tracker.sigma(x.norm());
+      for (int c = 0; c < 3; ++c) x[c] += sigma * rng_.normal();
+    }
+    row.points.col(k) = x;
+  }
+  return row;
+}
+
+// Reached against target tool poses of every simulated configuration (noise-free).
+PoseErrors errors_before(const std::vector<TruthPose>& poses) {
+  const Eigen::Index n = static_cast<Eigen::Index>(poses.size());
   MatrixXdR reached(n, 6), target(n, 6);
   std::vector<std::string> set;
   std::vector<int> config;
   for (Eigen::Index i = 0; i < n; ++i) {
-    reached.row(i) = res.poses[i].tool.transpose();
-    target.row(i) = res.poses[i].target_tool.transpose();
-    set.push_back(res.poses[i].set);
-    config.push_back(res.poses[i].config);
+    reached.row(i) = poses[i].tool.transpose();
+    target.row(i) = poses[i].target_tool.transpose();
+    set.push_back(poses[i].set);
+    config.push_back(poses[i].config);
   }
-  res.before = tool_pose_errors(reached, target, set, config);
+  return tool_pose_errors(reached, target, set, config);
+}
+
+}  // namespace
+
+SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors, const MatrixXdR& identify,
+                                   const MatrixXdR& verify, const SimulationOptions& o) {
+  check_simulation_inputs(errors, identify, verify, o);
+  CampaignSimulator sim(m, errors, o);
+  SimulationResult res;
+  res.errors = errors;
+  res.options = o;
+  res.table.source = "simulation";
+  const MatrixXdR* sets[2] = {&identify, &verify};
+  const char* names[2] = {"identify", "verify"};
+  for (int s = 0; s < 2; ++s) {
+    for (Eigen::Index i = 0; i < sets[s]->rows(); ++i) {
+      Mat3 R;
+      const TruthPose tp = sim.pose(names[s], i, sets[s]->row(i).transpose(), &R);
+      for (int r = 0; r < o.repeats; ++r) res.table.rows.push_back(sim.measure(tp, R, r));
+      res.poses.push_back(tp);
+    }
+  }
+  res.before = errors_before(res.poses);
   return res;
 }
 

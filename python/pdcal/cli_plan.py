@@ -42,7 +42,7 @@ def register(sub: Any) -> None:
     p.add_argument("--candidates", default="",
                    help="CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)")
     p.add_argument("--scaling", default="none",
-                   help="column scaling: none (mm, rad), unit or expected (0.2 mm, 0.02 deg)")
+                   help="column scaling: none (mm, rad), rms (1/RMS per configuration) or expected (0.2 mm, 0.02 deg)")
     p.add_argument("--jacobian", default="auto", help="auto (paper for --model paper, exact otherwise), paper or exact")
     p.add_argument("--summary", default="", help="summary JSON (default: the output with .json)")
     p.add_argument("--plots", default="", help="directory for the PNG plots (index per cycle, chosen configurations)")

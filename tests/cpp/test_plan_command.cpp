@@ -125,19 +125,19 @@ TEST(PlanCommand, FastSearchMatchesNaiveOnRealBlocks) {
 TEST(PlanCommand, ScalingIsAppliedAndReported) {
   const Mechanism m;
   const MatrixXdR cand = random_grid_poses(m, 400, 9);
-  for (ColumnScaling sc : {ColumnScaling::Expected, ColumnScaling::Unit}) {
+  for (PlanScaling sc : {PlanScaling::Expected, PlanScaling::Rms}) {
     PlanSetup s;
     s.n = 12;
     s.scaling = sc;
     const PlanRun r = plan_measurements(m, &cand, s);
     ASSERT_EQ(r.column_scales.size(), r.columns.size());
-    if (sc == ColumnScaling::Expected) {
+    if (sc == PlanScaling::Expected) {
       for (std::size_t j = 0; j < r.columns.size(); ++j) {
         const bool angle = r.column_keys[j].find("_deg") != std::string::npos;
         EXPECT_DOUBLE_EQ(r.column_scales[j], angle ? 0.02 * kDeg : 0.2) << r.column_keys[j];
       }
     } else {
-      // Unit: the candidates' stacked column has norm sqrt(N).
+      // Rms: the candidates' stacked column has norm sqrt(N).
       const MatrixXdR all = identification_jacobians(m, cand, StructuralModel::Paper, JacobianMethod::Paper, r.columns);
       for (std::size_t j = 0; j < r.columns.size(); ++j)
         EXPECT_NEAR(all.col(j).norm() * r.column_scales[j], std::sqrt(400.0), 1e-9) << r.column_keys[j];
@@ -149,6 +149,8 @@ TEST(PlanCommand, ScalingIsAppliedAndReported) {
     EXPECT_NE(r.result.index_value, r.index_value_unscaled);
     EXPECT_NE(plan_to_json(r).find("\"kind\": \"" + to_string(sc) + "\""), std::string::npos);
   }
+  // "unit" means unit column norm (identifiability); planning's 1/RMS scaling is "rms".
+  EXPECT_THROW(plan_scaling_from_string("unit"), Error);
 }
 
 TEST(PlanCommand, TourIsAPermutationAndNoLongerThanNearestNeighbour) {

@@ -19,10 +19,14 @@
 
 namespace pdcal {
 
+// Model: exact IK of the identified machine; Paper: the paper's Q_a = Q_n - dQ'_n (Eq. 35).
 enum class CompensationMethod { Model, Paper };
+// "model" or "paper".
 std::string to_string(CompensationMethod m);
-CompensationMethod compensation_method_from_string(const std::string& s);  // "model" | "paper"
+// "model" | "paper"; throws Error naming an unknown name.
+CompensationMethod compensation_method_from_string(const std::string& s);
 
+// The method, the iteration bound and tolerances of the Newton solve, the stroke check.
 struct CompensationOptions {
   CompensationMethod method = CompensationMethod::Model;
   int max_iterations = 20;        // Newton iterations (capped at 100): the time bound
@@ -31,6 +35,7 @@ struct CompensationOptions {
   bool check_limits = true;       // commands outside the strokes -> KinCode::ActuatorLimit
 };
 
+// One compensated target: the commands, the predicted gamma, the reached pose, the convergence.
 struct CompensationDetail {
   Vec5 q = Vec5::Zero();      // commands g1..g5 (mm)
   double gamma = 0;           // predicted tool gamma in the base frame (rad)
@@ -40,6 +45,7 @@ struct CompensationDetail {
   double residual_rad = 0;    // final max |alpha, beta - target|
 };
 
+// Compensated actuator commands of one machine: built once (allocates, may throw), then called per move.
 class Compensator {
  public:
   // The identified machine of a calibration (its errors and structural model).
@@ -57,9 +63,9 @@ class Compensator {
   // with `what` (e.g. the file name) as prefix.
   MatrixXdR compensate_batch(const MatrixXdR& targets, const std::string& what = "targets") const;
 
-  const Geometry& geometry() const { return g_; }
-  const CompensationOptions& options() const { return o_; }
-  StructuralModel model() const { return model_; }
+  const Geometry& geometry() const { return g_; }              // the compensated machine's geometry
+  const CompensationOptions& options() const { return o_; }   // the options it was built with
+  StructuralModel model() const { return model_; }            // its structural model
 
  private:
   Nominal nom_;
@@ -71,7 +77,7 @@ class Compensator {
 
 // The exact tool-pose inverse kinematics of a machine: X' of {O2} (and gamma) such that the
 // tool pose in the base frame has position and alpha, beta equal to `target`.
-// No allocation, no exception.
+// No allocation, no exception, at most o.max_iterations (capped at 100) Newton steps.
 KinStatus tool_ik_solve(const Geometry& g, StructuralModel model, const Vec5& target, const CompensationOptions& o,
                         const std::array<double, 5>* lo, const std::array<double, 5>* hi,
                         CompensationDetail* out) noexcept;

@@ -26,14 +26,22 @@ namespace pdcal {
 // OT = smax/smin (paper Eq. 37, minimised); O1 = (prod s_i)^(1/s); O2 = smin/smax;
 // O3 = smin; O4 = smin^2/smax; O5 = 1/sum(1/s_i) (O1..O5 maximised).
 enum class ObservabilityIndex { OT, O1, O2, O3, O4, O5 };
+// SFFS (the paper's Fig. 13), plain greedy forward selection, or exchange refinement.
 enum class PlanMethod { SFFS, Greedy, Exchange };
+// Column scaling of the candidates' Jacobian before the search: none (mm and rad, as the
+// paper), rms (each column divided by its RMS norm per configuration over the candidates),
+// expected (each column times its parameter's expected size). Not identifiability's "unit".
+enum class PlanScaling { None, Rms, Expected };
 
-std::string to_string(ObservabilityIndex index);
-std::string to_string(PlanMethod method);
+std::string to_string(ObservabilityIndex index);  // "OT", "O1".."O5"
+std::string to_string(PlanMethod method);         // "SFFS", "Greedy", "Exchange"
 // "OT", "O1".."O5" / "SFFS", "Greedy", "Exchange" (exact spelling); throws Error naming
 // an unknown name.
 ObservabilityIndex observability_index_from_string(const std::string& name);
 PlanMethod plan_method_from_string(const std::string& name);
+std::string to_string(PlanScaling scaling);
+// "none", "rms" or "expected"; throws Error naming an unknown name.
+PlanScaling plan_scaling_from_string(const std::string& name);
 // True for OT (smaller is better), false for O1..O5.
 bool minimised(ObservabilityIndex index);
 
@@ -53,10 +61,11 @@ SetScore score_from_singular_values(const Eigen::VectorXd& singular_values,
 // equal and its index is strictly better. A NaN value never beats anything at equal rank.
 bool better(const SetScore& a, const SetScore& b, ObservabilityIndex index);
 
-// Reference: stacks the blocks of `set` (in order) and takes a full SVD (JacobiSVD).
+// The score of a set by the reference: stacks the blocks of `set` (in order) and takes a full SVD (JacobiSVD).
 // Empty set: rank 0, value NaN. Throws Error on an out-of-range candidate index.
 SetScore set_score_svd(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
                        ObservabilityIndex index, double tol = 1e-10);
+// set_score_svd's value alone.
 double set_observability_svd(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
                              ObservabilityIndex index, double tol = 1e-10);
 
@@ -88,6 +97,7 @@ class IncrementalScorer {
   Eigen::MatrixXd V_;
 };
 
+// What the search reports after each step (to PlanOptions::progress).
 struct PlanProgress {
   int cycle;
   int set_size;
@@ -95,6 +105,7 @@ struct PlanProgress {
   std::string action;  // "add" / "delete" / "exchange"
 };
 
+// The search's size, index, method and limits.
 struct PlanOptions {
   int n = 30;  // configurations to select
   ObservabilityIndex index = ObservabilityIndex::OT;
@@ -106,6 +117,7 @@ struct PlanOptions {
   std::vector<int> initial;  // Exchange: start set (size n); empty = greedy result
 };
 
+// One cycle of the search's history (Fig. 14).
 struct PlanCycle {
   int cycle;
   int set_size;            // after the cycle
@@ -114,6 +126,7 @@ struct PlanCycle {
   bool deleted;              // at least one deletion made in this cycle
 };
 
+// The chosen set, its index and the search's history and counts.
 struct PlanResult {
   std::vector<int> selected;  // candidate indices in order of selection
   double index_value;         // index of the selected set (full SVD)

@@ -7,8 +7,7 @@
 // angle of the tool pose), or none. The output is a measurement table (measurement.hpp)
 // and the truth (errors, tracker pose, true and target tool poses).
 //
-// Deterministic for a seed on every platform: std::mt19937_64 (fully specified by the
-// standard) and uniform/normal variates made here from its raw bits.
+// Deterministic for a seed on every platform (the engine's one seeded generator).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -22,17 +21,17 @@
 namespace pdcal {
 
 // ---- configurations -------------------------------------------------------------------
-// `n_identify` + `n_verify` distinct configurations drawn uniformly from the mechanism's
-// workspace grid (workspace_grid order), seeded; the first n_identify rows are the
-// identification set. N x 5 (mm, rad).
+// n distinct configurations drawn uniformly from the mechanism's workspace grid, seeded
+// (stream 1 of the seed, exact draws); n x 5 (mm, rad). Throws Error unless 0 <= n <= grid size.
 MatrixXdR random_grid_configurations(const Mechanism& m, int n, std::uint64_t seed);
 
 // ---- the simulation -----------------------------------------------------------------
+// The measurement noise: none, the paper's pose-level noise, or the tracker's point noise.
 enum class NoiseKind { None, Pose, Point };
-std::string to_string(NoiseKind k);
-NoiseKind noise_kind_from_string(const std::string& s);  // "none" | "pose" | "point"
+std::string to_string(NoiseKind k);                      // "none" | "pose" | "point"
+NoiseKind noise_kind_from_string(const std::string& s);  // "none" | "pose" | "point"; throws Error otherwise
 
-// Where the shared data's tracker stands: about 3.2 m from the base, translation
+// Where the tracker of data/tracker-sim-A stands: about 3.2 m from the base, translation
 // (2500, -1800, 900) mm, rotation rot_xyz(0.3, -0.2, 2.4) rad (data/tracker-sim-A/truth.json).
 Eigen::Isometry3d default_tracker_pose();
 // x_mm, y_mm, z_mm, a_deg, b_deg, c_deg (R = rot_xyz(a, b, c)) -> the pose (engine units in,
@@ -41,6 +40,7 @@ Eigen::Isometry3d pose_from_xyzabc(const Vec6& xyzabc_rad);
 // Parses "x,y,z,a,b,c" (mm, degrees); throws Error naming `what` on a bad string.
 Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string& what = "--tracker-pose");
 
+// The structural model, the noise and its seed, the repeats and where the tracker stands.
 struct SimulationOptions {
   StructuralModel model = StructuralModel::Paper;
   NoiseKind noise = NoiseKind::Point;
@@ -64,6 +64,7 @@ struct TruthPose {
   Vec6 target_tool = Vec6::Zero();  // nominal tool pose of the target (gamma of the nominal IK)
 };
 
+// A simulated campaign: the measurements, the truth and the errors before calibration.
 struct SimulationResult {
   MeasurementTable table;          // rows: identify configs then verify, repeat-minor
   ErrorVector errors = ErrorVector::Zero();
@@ -101,15 +102,16 @@ struct TrueMachine {
   Eigen::Isometry3d tracker_pose_in_base = Eigen::Isometry3d::Identity();  // x_base = T x_tracker
 };
 
+// What check_compensation finds: the commands, the poses reached and their errors.
+struct CompensationCheck {
+  MatrixXdR q;        // N x 5 commands
+  MatrixXdR reached;  // N x 6 tool poses in the calibration's base frame
+  PoseErrors errors;  // reached against the targets
+};
 // Compensates tool targets (N x 6, base frame of the calibration; the first 5 are used, the
 // 6th is the gamma the errors are taken against) with `comp`, commands the result on the
 // true machine (exact FK), sees the tool through the tracker and expresses it in the
 // calibration's base frame (cal_tracker_to_base); returns the errors against the targets.
-struct CompensationCheck {
-  MatrixXdR q;        // N x 5 commands
-  MatrixXdR reached;  // N x 6 tool poses in the calibration's base frame
-  PoseErrors errors;
-};
 CompensationCheck check_compensation(const Mechanism& m, const TrueMachine& truth, const Compensator& comp,
                                      const Eigen::Isometry3d& cal_tracker_to_base, const MatrixXdR& tool_targets,
                                      const std::vector<std::string>& set, const std::vector<int>& config);

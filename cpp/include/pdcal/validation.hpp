@@ -18,6 +18,7 @@
 
 namespace pdcal {
 
+// What validate_model simulates: the machine, its random errors, the configurations.
 struct ValidationOptions {
   StructuralModel model = StructuralModel::Paper;  // the machine the exact kinematics simulate
   unsigned seed = 1;                               // random_errors(seed, length_mm, angle_deg)
@@ -32,8 +33,10 @@ struct ValidationOptions {
 // 20 positions spread over the mechanism's workspace box, deterministic: x at 5 levels,
 // (y, z) at 4 combinations, each at 10 % / 90 % of its axis or interleaved in between.
 std::vector<Vec3> validation_positions(const Mechanism& m);
+// The paper's three orientations [alpha, beta] (rad): (0, 0), (5, -5), (-5, 5) deg.
 std::vector<std::array<double, 2>> paper_validation_orientations();
 
+// One configuration: the exact and the linear tool-pose errors and their deviations.
 struct ValidationRow {
   int pose = 0;      // 1-based orientation index
   int position = 0;  // 1-based position index
@@ -45,6 +48,7 @@ struct ValidationRow {
   double dp_vector_deviation = 0, dOmega_vector_deviation = 0;  // |exact - linear| (mm, rad)
 };
 
+// The largest deviations over the positions of one orientation.
 struct ValidationPoseMax {
   int pose = 0;
   double alpha = 0, beta = 0;  // rad
@@ -52,6 +56,7 @@ struct ValidationPoseMax {
   double dp_vector_deviation = 0, dOmega_vector_deviation = 0;
 };
 
+// One comparison (an exact machine against a linear model) over every configuration.
 struct ValidationCase {
   std::string name;  // file-friendly: "paper", "paper-exact-J", "joint-axes", "joint-axes-vs-paper-model"
   std::string description;  // e.g. "exact joint-axes machine vs the paper's linear model"
@@ -62,6 +67,7 @@ struct ValidationCase {
   double max_dp_percent = 0, max_dOmega_percent = 0;
 };
 
+// The random errors and the cases of one validation.
 struct ValidationResult {
   std::string model;
   unsigned seed = 1;
@@ -74,15 +80,14 @@ struct ValidationResult {
   std::string summary() const;  // the table for the terminal
 };
 
+// The paper's Section 2.4 check for o.model (two cases per model, see ValidationResult).
 ValidationResult validate_model(const Mechanism& m, const ValidationOptions& o = {});
 
 // The rows of a case as a CSV text (columns pose, position, x_mm .. beta_deg, the errors
 // dx_exact_mm .. dgamma_linear_deg, dp_exact_mm, dp_linear_mm, dp_deviation_mm,
 // dp_deviation_percent, dOmega_exact_deg, ..., dp_vector_deviation_mm, dOmega_vector_deviation_deg).
 std::string validation_case_csv(const ValidationCase& c);
-// The same as a table (file units: mm, degrees, percent).
-struct Table;
-Table validation_case_table(const ValidationCase& c);
+// The whole result as JSON (model, seed, errors, every case with its rows and per-pose maxima).
 std::string validation_to_json(const ValidationResult& r);
 
 }  // namespace pdcal
