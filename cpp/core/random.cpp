@@ -66,8 +66,8 @@ MatrixXdR sample_grid(const Mechanism& m, int n, Rng& rng, IndexDraw draw, int m
   const auto& grid = m.nominal().grid;
   const std::uint64_t total = grid_size(grid);
   if (n < min_n || static_cast<std::uint64_t>(n) > total)
-    throw Error("random grid configurations: the number of configurations must be in [" + std::to_string(min_n) +
-                ", " + std::to_string(total) + "] (the workspace grid's size), got " + std::to_string(n));
+    throw Error("n: the number of random grid configurations must be in [" + std::to_string(min_n) + ", " +
+                std::to_string(total) + "] (the workspace grid's size), got " + std::to_string(n));
   const std::vector<std::uint64_t> idx = distinct_indices(rng, n, total, draw);
   MatrixXdR out(n, 5);
   for (int i = 0; i < n; ++i) {
