@@ -7,6 +7,7 @@
 #include "core/table.hpp"
 #include "pdcal/validation.hpp"
 #include "convert.hpp"
+#include "model/validation_table.hpp"
 #include "registry.hpp"
 
 namespace py = pybind11;

@@ -95,5 +95,5 @@ if(PDCAL_BUILD_BENCH)
     COMPILE_DEFINITIONS "RTAPI;_GNU_SOURCE;realtime;USPACE;__MODULE__;SIM")
   target_compile_definitions(bench_pdcalkins PRIVATE PDCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              PDCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  target_link_libraries(bench_pdcalkins PRIVATE pdcal_c m)
+  target_link_libraries(bench_pdcalkins PRIVATE pdcal_c pdcal m)  # the bench identifies its calibration first
 endif()

@@ -3,21 +3,6 @@
 
 namespace pdcal {
 
-MatrixXdR nominal_tool_targets(const Mechanism& m, StructuralModel model, const MatrixXdR& targets) {
-  if (targets.cols() != 5) throw Error("targets: expected N x 5 (x, y, z, alpha, beta)");
-  const Geometry gn = make_geometry(m.nominal(), ErrorVector::Zero());
-  MatrixXdR out(targets.rows(), 6);
-  for (Eigen::Index i = 0; i < targets.rows(); ++i) {
-    IkSolution s;
-    KinStatus st = ik_solve(gn, targets.row(i).transpose(), model, &s);
-    if (!st.ok()) throw Error("target " + std::to_string(i) + ": " + st.message());
-    Vec6 X;
-    X << targets.row(i).transpose(), s.gamma;
-    out.row(i) = tool_pose6(gn, X).transpose();
-  }
-  return out;
-}
-
 CompensationCheck check_compensation(const Mechanism& m, const TrueMachine& truth, const Compensator& comp,
                                      const Eigen::Isometry3d& cal_tracker_to_base, const MatrixXdR& tool_targets,
                                      const std::vector<std::string>& set, const std::vector<int>& config) {
