@@ -40,6 +40,7 @@ set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 # error model, the calibration file and the compensator; Eigen and a JSON reader, no Ceres.
 set(PDCAL_RUNTIME_SOURCES
   cpp/core/common.cpp
+  cpp/core/rotation.cpp
   cpp/model/mechanism.cpp
   cpp/model/kinematics.cpp
   cpp/model/errormodel.cpp
@@ -48,12 +49,19 @@ set(PDCAL_RUNTIME_SOURCES
 # pdcal (pdcal::pdcal): everything else, on Ceres.
 set(PDCAL_SOURCES
   cpp/core/table.cpp
+  cpp/core/sha256.cpp
   cpp/model/errormodel_exact.cpp
   cpp/model/validation.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/measurement.cpp
-  cpp/calib/identification.cpp
+  cpp/calib/problem.cpp
+  cpp/calib/gauge.cpp
+  cpp/calib/covariance.cpp
+  cpp/calib/residuals.cpp
+  cpp/calib/paper_linear.cpp
+  cpp/calib/linear.cpp
   cpp/calib/bundle.cpp
+  cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
@@ -88,6 +96,7 @@ target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_j
 add_library(pdcal_internal INTERFACE)
 target_include_directories(pdcal_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_json)
+target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
 # ---- the compiled CLI --------------------------------------------------------
 add_executable(pdcal_cpp cpp/app/main.cpp)
@@ -139,7 +148,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
-    tests/cpp/test_plan_command.cpp)
+    tests/cpp/test_plan_command.cpp tests/cpp/test_rotation.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   target_link_libraries(pdcal_tests PRIVATE pdcal_internal GTest::gtest GTest::gtest_main)
   target_compile_definitions(pdcal_tests PRIVATE

@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "app/commands_identify.hpp"
+#include "core/sha256.hpp"
 #include "pdcal/identification.hpp"
 #include "convert.hpp"
 #include "registry.hpp"

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "core/sha256.hpp"
+
 namespace pdcal {
 
 namespace {

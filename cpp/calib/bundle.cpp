@@ -1,27 +1,51 @@
-// The bundle-style calibration on Ceres: residuals on the raw reflector points of every
-// repeat, x_tracker = R_bt (P + R M_k) + t_bt with (P, R) the tool pose in the base frame of
-// the machine with the current errors (exact FK at the commands), weighted by the tracker
-// noise sigma = a + b * distance. Parameter blocks: the errors of limb 1 (g1..phi1), limb 2
-// (g2..g4), limb 3 (g3..g5), the tool offset (tx..tz), and the base-to-tracker pose
-// [qx qy qz qw tx ty tz] on ProductManifold(EigenQuaternionManifold, EuclideanManifold<3>).
-// Errors not solved for are held by a SubsetManifold (or the whole block constant); the base
-// errors x0..c0 are not unknowns (the pose block takes their place). Analytic Jacobians from
-// exact_sensitivity (dP, dTheta), shared by the three reflectors and all repeats of one
-// configuration through a small per-configuration cache.
+// The bundle method: the identifiability of the problem as posed (point level, tracker pose
+// free), then Ceres on the raw reflector points of every repeat, x_tracker = R_bt (P + R M_k) +
+// t_bt with (P, R) the tool pose in the base frame of the machine with the current errors
+// (exact FK at the commands), weighted by the tracker noise sigma = a + b * distance, then the
+// gauge fix. Parameter blocks: the errors of limb 1 (g1..phi1), limb 2 (g2..g4), limb 3
+// (g3..g5), the tool offset (tx..tz), and the base-to-tracker pose [qx qy qz qw tx ty tz] on
+// ProductManifold(EigenQuaternionManifold, EuclideanManifold<3>). Errors not solved for are
+// held by a SubsetManifold (or the whole block constant); the base errors x0..c0 are not
+// unknowns (the pose block takes their place: both move every point rigidly), so they are held
+// at the linear values, which keeps the base frame the registered one up to the (small)
+// correction the bundle gives T. Analytic Jacobians from exact_sensitivity (dP, dTheta),
+// shared by the three reflectors and all repeats of one configuration through a small
+// per-configuration cache.
+#include "calib/bundle.hpp"
+
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
 #include <ceres/product_manifold.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <mutex>
 #include <thread>
 
-#include "pdcal/identification.hpp"
+#include "calib/gauge.hpp"
+#include "calib/methods.hpp"
 
 namespace pdcal {
 namespace detail {
+
+Eigen::Matrix<double, 9, 6 + kNumErrors> point_jacobian(const ExactSensitivity& s, const Mat3& layout,
+                                                        const Eigen::Isometry3d& base_to_tracker) {
+  Eigen::Matrix<double, 9, 6 + kNumErrors> J;
+  const Mat3 Rbt = base_to_tracker.linear();
+  const Eigen::Matrix<double, 3, kNumErrors> dP = s.dtool.topRows<3>();
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 RM = s.R * layout.col(k);
+    const Vec3 xb = s.P + RM;
+    J.block<3, 3>(3 * k, 0) = -skew<double>(Rbt * xb);
+    J.block<3, 3>(3 * k, 3) = Mat3::Identity();
+    J.block<3, kNumErrors>(3 * k, 6) = Rbt * (dP - skew<double>(RM) * s.dTheta);
+  }
+  return J;
+}
+
 namespace {
 
 struct BlockDef {
@@ -48,6 +72,13 @@ struct Shared {
   ErrorVector fixed;  // values of the errors that are not in any block (base errors)
 };
 
+// The tool pose (and its sensitivity) of the machine e at one configuration.
+struct ToolAt {
+  Vec3 P;
+  Mat3 R;
+  Eigen::Matrix<double, 3, kNumErrors> dP, dTheta;
+};
+
 class PointCost final : public ceres::CostFunction {
  public:
   PointCost(const Shared* sh, ConfigCache* cache, const Vec5& q, const Vec3& layout_point, const Vec3& measured,
@@ -66,69 +97,65 @@ class PointCost final : public ceres::CostFunction {
     if (!e.allFinite()) return false;
     for (int k = 0; k < 7; ++k)
       if (!std::isfinite(pose[k])) return false;
-    const bool need_jac = jacobians != nullptr;
-    Vec3 P;
-    Mat3 R;
-    Eigen::Matrix<double, 3, kNumErrors> dP, dTheta;
-    {
-      std::lock_guard<std::mutex> lk(cache_->mu);
-      const bool same = cache_->valid && cache_->e == e;
-      if (!same || (need_jac && !cache_->has_sens)) {
-        if (!same) {
-          const Kinematics kin(sh_->mech, e, sh_->ko);
-          Kinematics::FkResult fk;
-          const Vec6 start = cache_->X;
-          if (!kin.fk_solve(q_, &start, &fk).ok()) return false;
-          cache_->X = fk.X;
-          cache_->e = e;
-          cache_->valid = true;
-          cache_->has_sens = false;
-          tool_pose_in_base(kin.geometry(), fk.X.data(), &cache_->P, &cache_->R);
-        }
-        if (need_jac) {
-          const ExactSensitivity s = exact_sensitivity(*sh_->nominal, e, cache_->X, q_, sh_->model);
-          cache_->dP = s.dtool.topRows<3>();
-          cache_->dTheta = s.dTheta;
-          cache_->has_sens = true;
-        }
-      }
-      P = cache_->P;
-      R = cache_->R;
-      if (need_jac) {
-        dP = cache_->dP;
-        dTheta = cache_->dTheta;
-      }
-    }
+    ToolAt t;
+    if (!tool_at(e, jacobians != nullptr, &t)) return false;
     const Eigen::Quaterniond qt(pose[3], pose[0], pose[1], pose[2]);
     const Mat3 Rbt = qt.normalized().toRotationMatrix();
     const Vec3 tbt(pose[4], pose[5], pose[6]);
-    const Vec3 RM = R * M_;
-    const Vec3 xb = P + RM;
+    const Vec3 RM = t.R * M_;
+    const Vec3 xb = t.P + RM;
     const Vec3 r = (Rbt * xb + tbt - m_) * inv_sigma_;
     for (int k = 0; k < 3; ++k) residuals[k] = r[k];
-    if (!jacobians) return true;
-    const Eigen::Matrix<double, 3, kNumErrors> D = Rbt * (dP - skew<double>(RM) * dTheta) * inv_sigma_;
+    if (jacobians) fill_jacobians(t, Rbt, RM, xb, pose, jacobians);
+    return true;
+  }
+
+ private:
+  // The machine at this configuration, through the cache; false when FK fails.
+  bool tool_at(const ErrorVector& e, bool need_jac, ToolAt* t) const {
+    std::lock_guard<std::mutex> lk(cache_->mu);
+    const bool same = cache_->valid && cache_->e == e;
+    if (!same) {
+      const Kinematics kin(sh_->mech, e, sh_->ko);
+      Kinematics::FkResult fk;
+      const Vec6 start = cache_->X;
+      if (!kin.fk_solve(q_, &start, &fk).ok()) return false;
+      cache_->X = fk.X;
+      cache_->e = e;
+      cache_->valid = true;
+      cache_->has_sens = false;
+      tool_pose_in_base(kin.geometry(), fk.X.data(), &cache_->P, &cache_->R);
+    }
+    if (need_jac && !cache_->has_sens) {
+      const ExactSensitivity s = exact_sensitivity(*sh_->nominal, e, cache_->X, q_, sh_->model);
+      cache_->dP = s.dtool.topRows<3>();
+      cache_->dTheta = s.dTheta;
+      cache_->has_sens = true;
+    }
+    t->P = cache_->P;
+    t->R = cache_->R;
+    if (need_jac) {
+      t->dP = cache_->dP;
+      t->dTheta = cache_->dTheta;
+    }
+    return true;
+  }
+
+  void fill_jacobians(const ToolAt& t, const Mat3& Rbt, const Vec3& RM, const Vec3& xb, const double* pose,
+                      double** jacobians) const {
+    const Eigen::Matrix<double, 3, kNumErrors> D = Rbt * (t.dP - skew<double>(RM) * t.dTheta) * inv_sigma_;
     for (int b = 0; b < 4; ++b) {
       if (!jacobians[b]) continue;
       Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> J(jacobians[b], 3, kBlocks[b].size);
       J = D.middleCols(kBlocks[b].start, kBlocks[b].size);
     }
     if (jacobians[4]) {
-      // d(R(q) v)/dq for the unit quaternion q = (u, w): R v = v + 2w u x v + 2 u x (u x v).
       Eigen::Map<Eigen::Matrix<double, 3, 7, Eigen::RowMajor>> J(jacobians[4]);
-      const Vec3 u(pose[0], pose[1], pose[2]);
-      const double w = pose[3];
-      const Vec3& v = xb;
-      const Mat3 du = -2.0 * w * skew<double>(v) +
-                      2.0 * (u.dot(v) * Mat3::Identity() + u * v.transpose() - 2.0 * v * u.transpose());
-      J.block<3, 3>(0, 0) = du * inv_sigma_;
-      J.block<3, 1>(0, 3) = 2.0 * u.cross(v) * inv_sigma_;
+      J.leftCols<4>() = quaternion_rotation_jacobian(pose, xb) * inv_sigma_;
       J.block<3, 3>(0, 4) = Mat3::Identity() * inv_sigma_;
     }
-    return true;
   }
 
- private:
   const Shared* sh_;
   ConfigCache* cache_;
   Vec5 q_;
@@ -147,74 +174,96 @@ std::string termination_name(ceres::TerminationType t) {
   return "UNKNOWN";
 }
 
-}  // namespace
-
-BundleOutput run_bundle(const BundleInput& in) {
-  const auto t0 = std::chrono::steady_clock::now();
+void validate_input(const BundleInput& in) {
   if (in.mechanism == nullptr) throw Error("bundle: no mechanism");
   if (in.configs.empty()) throw Error("bundle: no identification configurations");
   if (!in.e0.allFinite() || !in.base_to_tracker0.matrix().allFinite())
     throw Error("bundle: the initial guess is not finite");
   for (int f : in.free)
     if (f < 0 || f >= err::x0) throw Error("bundle: error index " + std::to_string(f) + " cannot be a free error");
-  const IdentifyOptions& o = in.options;
+}
 
-  Shared sh{&in.mechanism->nominal(), in.model, *in.mechanism, KinematicsOptions(), in.e0};
-  sh.ko.model = in.model;
-  sh.ko.check_limits = false;
-
-  // Parameter blocks in stable buffers.
-  std::vector<std::vector<double>> blocks(4);
-  for (int b = 0; b < 4; ++b)
-    for (int k = 0; k < kBlocks[b].size; ++k) blocks[b].push_back(in.e0[kBlocks[b].start + k]);
-  const Eigen::Quaterniond q0(in.base_to_tracker0.linear());
-  std::vector<double> pose = {q0.x(), q0.y(), q0.z(), q0.w(), in.base_to_tracker0.translation()[0],
-                              in.base_to_tracker0.translation()[1], in.base_to_tracker0.translation()[2]};
-
+// The Ceres problem with its parameters in one buffer, blocks 0..3 then the pose: Ceres
+// orders the blocks of its covariance by address, so this keeps that order (and the
+// covariance's rounding) independent of the heap.
+constexpr int kNumParameters = 9 + 13 + 13 + 3 + 7;
+struct BundleProblem {
+  explicit BundleProblem(const BundleInput& in)
+      : sh{&in.mechanism->nominal(), in.model, *in.mechanism, KinematicsOptions(), in.e0} {
+    sh.ko.model = in.model;
+    sh.ko.check_limits = false;
+  }
+  Shared sh;
+  std::array<double, kNumParameters> params{};
+  double* block(int b) { return params.data() + kBlocks[b].start; }  // error blocks: offsets in ErrorVector order
+  double* pose() { return params.data() + kNumParameters - 7; }
+  const double* block(int b) const { return params.data() + kBlocks[b].start; }
+  const double* pose() const { return params.data() + kNumParameters - 7; }
   std::vector<std::unique_ptr<ConfigCache>> caches;
+  std::unique_ptr<ceres::Problem> problem;
+  std::vector<double*> pblocks, free_blocks;
+  int n_res = 0;
+};
+
+void add_parameter_blocks(const BundleInput& in, BundleProblem* bp) {
+  for (int b = 0; b < 4; ++b)
+    for (int k = 0; k < kBlocks[b].size; ++k) bp->block(b)[k] = in.e0[kBlocks[b].start + k];
+  const Eigen::Quaterniond q0(in.base_to_tracker0.linear());
+  const Vec3 t0 = in.base_to_tracker0.translation();
+  const double pose[7] = {q0.x(), q0.y(), q0.z(), q0.w(), t0[0], t0[1], t0[2]};
+  std::copy(pose, pose + 7, bp->pose());
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::TAKE_OWNERSHIP;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  std::vector<double*> pblocks = {blocks[0].data(), blocks[1].data(), blocks[2].data(), blocks[3].data(), pose.data()};
-  for (int b = 0; b < 4; ++b) problem.AddParameterBlock(pblocks[b], kBlocks[b].size);
-  problem.AddParameterBlock(pose.data(), 7,
-                            new ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>>());
-  int n_res = 0;
+  bp->problem = std::make_unique<ceres::Problem>(po);
+  bp->pblocks = {bp->block(0), bp->block(1), bp->block(2), bp->block(3), bp->pose()};
+  for (int b = 0; b < 4; ++b) bp->problem->AddParameterBlock(bp->pblocks[b], kBlocks[b].size);
+  bp->problem->AddParameterBlock(
+      bp->pose(), 7, new ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>>());
+}
+
+void add_residuals(const BundleInput& in, BundleProblem* bp) {
+  const IdentifyOptions& o = in.options;
   for (const BundleConfig& c : in.configs) {
-    caches.push_back(std::make_unique<ConfigCache>());
-    caches.back()->X = c.X0;
+    bp->caches.push_back(std::make_unique<ConfigCache>());
+    bp->caches.back()->X = c.X0;
     for (const Mat3& rep : c.repeats)
       for (int k = 0; k < 3; ++k) {
         const double sigma = o.noise.sigma(rep.col(k).norm());
         ceres::LossFunction* loss = nullptr;
         if (o.robust_loss == "huber") loss = new ceres::HuberLoss(o.robust_scale);
         if (o.robust_loss == "cauchy") loss = new ceres::CauchyLoss(o.robust_scale);
-        problem.AddResidualBlock(new PointCost(&sh, caches.back().get(), c.q, in.layout.col(k), rep.col(k), sigma),
-                                 loss, pblocks);
-        n_res += 3;
+        bp->problem->AddResidualBlock(
+            new PointCost(&bp->sh, bp->caches.back().get(), c.q, in.layout.col(k), rep.col(k), sigma), loss,
+            bp->pblocks);
+        bp->n_res += 3;
       }
   }
-  // Hold what is not free.
-  std::vector<double*> free_blocks;
+}
+
+// Holds what is not free; collects the free blocks (the pose block last).
+void hold_fixed(const BundleInput& in, BundleProblem* bp) {
   for (int b = 0; b < 4; ++b) {
     std::vector<int> constant;
     for (int k = 0; k < kBlocks[b].size; ++k)
       if (std::find(in.free.begin(), in.free.end(), kBlocks[b].start + k) == in.free.end()) constant.push_back(k);
     if (static_cast<int>(constant.size()) == kBlocks[b].size) {
-      problem.SetParameterBlockConstant(pblocks[b]);
+      bp->problem->SetParameterBlockConstant(bp->pblocks[b]);
     } else {
-      if (!constant.empty()) problem.SetManifold(pblocks[b], new ceres::SubsetManifold(kBlocks[b].size, constant));
-      free_blocks.push_back(pblocks[b]);
+      if (!constant.empty())
+        bp->problem->SetManifold(bp->pblocks[b], new ceres::SubsetManifold(kBlocks[b].size, constant));
+      bp->free_blocks.push_back(bp->pblocks[b]);
     }
   }
-  free_blocks.push_back(pose.data());
+  bp->free_blocks.push_back(bp->pose());
   const int n_free = static_cast<int>(in.free.size()) + 6;
-  if (n_res < n_free)
-    throw Error("bundle: " + std::to_string(n_res) + " point residuals cannot determine " + std::to_string(n_free) +
-                " unknowns");
+  if (bp->n_res < n_free)
+    throw Error("bundle: " + std::to_string(bp->n_res) + " point residuals cannot determine " +
+                std::to_string(n_free) + " unknowns");
+}
 
+ceres::Solver::Options solver_options(const IdentifyOptions& o) {
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
   // The linear start is close: begin as Gauss-Newton (LM's default damping crawls along the
@@ -227,54 +276,123 @@ BundleOutput run_bundle(const BundleInput& in) {
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
   so.num_threads = o.threads > 0 ? o.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
+  return so;
+}
 
-  BundleOutput out;
-  out.summary.method = "bundle";
-  out.summary.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  out.summary.initial_cost = summary.initial_cost;
-  out.summary.final_cost = summary.final_cost;
-  out.summary.termination = termination_name(summary.termination_type);
-  out.summary.converged = summary.termination_type == ceres::CONVERGENCE;
+// The summary, errors and pose of the solution.
+void read_solution(const BundleInput& in, const BundleProblem& bp, const ceres::Solver::Summary& summary,
+                   BundleOutput* out) {
+  out->summary.method = "bundle";
+  out->summary.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  out->summary.initial_cost = summary.initial_cost;
+  out->summary.final_cost = summary.final_cost;
+  out->summary.termination = termination_name(summary.termination_type);
+  out->summary.converged = summary.termination_type == ceres::CONVERGENCE;
   if (summary.termination_type == ceres::FAILURE || !summary.IsSolutionUsable())
     throw Error("bundle adjustment failed: " + summary.message);
-
-  out.e = in.e0;
+  out->e = in.e0;
   for (int b = 0; b < 4; ++b)
-    for (int k = 0; k < kBlocks[b].size; ++k) out.e[kBlocks[b].start + k] = blocks[b][k];
+    for (int k = 0; k < kBlocks[b].size; ++k) out->e[kBlocks[b].start + k] = bp.block(b)[k];
+  const double* pose = bp.pose();
   Eigen::Quaterniond qf(pose[3], pose[0], pose[1], pose[2]);
   qf.normalize();
-  out.base_to_tracker = Eigen::Isometry3d::Identity();
-  out.base_to_tracker.linear() = qf.toRotationMatrix();
-  out.base_to_tracker.translation() = Vec3(pose[4], pose[5], pose[6]);
+  out->base_to_tracker = Eigen::Isometry3d::Identity();
+  out->base_to_tracker.linear() = qf.toRotationMatrix();
+  out->base_to_tracker.translation() = Vec3(pose[4], pose[5], pose[6]);
+}
 
-  // Covariance of the solution (residuals are in sigmas, so no rescaling).
+// Covariance of the solution (residuals are in sigmas, so no rescaling), in the tangent space
+// of the free blocks: the error blocks' tangent coordinates are their free entries in order
+// (SubsetManifold), i.e. `in.free` (sorted), then the pose block's (left rotation, translation).
+void solution_covariance(const BundleInput& in, BundleProblem* bp, int num_threads, BundleOutput* out) {
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::SPARSE_QR;  // rank-revealing QR of J (DENSE_SVD judges J^T J, whose mm/rad scaling over a 3 m lever arm reads as near-singular)
-  co.num_threads = so.num_threads;
+  co.num_threads = num_threads;
   co.apply_loss_function = true;
   ceres::Covariance covariance(co);
+  const std::vector<double*>& fb = bp->free_blocks;
   std::vector<std::pair<const double*, const double*>> pairs;
-  for (std::size_t a = 0; a < free_blocks.size(); ++a)
-    for (std::size_t b = a; b < free_blocks.size(); ++b) pairs.push_back({free_blocks[a], free_blocks[b]});
-  if (!covariance.Compute(pairs, &problem))
+  for (std::size_t a = 0; a < fb.size(); ++a)
+    for (std::size_t b = a; b < fb.size(); ++b) pairs.push_back({fb[a], fb[b]});
+  if (!covariance.Compute(pairs, bp->problem.get()))
     throw Error("bundle: the covariance of the solution does not exist (the problem is not well posed: some "
                 "combination of the free errors and the tracker pose is not determined by the data)");
-  // Joint covariance in the tangent space of the free blocks: the error blocks' tangent
-  // coordinates are their free entries in order (SubsetManifold), i.e. `in.free` (sorted), then
-  // the pose block's (rotation as a left perturbation, translation).
   const Eigen::Index nf = static_cast<Eigen::Index>(in.free.size());
-  std::vector<const double*> cb(free_blocks.begin(), free_blocks.end());
+  std::vector<const double*> cb(fb.begin(), fb.end());
   std::vector<double> buf(static_cast<std::size_t>((nf + 6) * (nf + 6)));
   if (!covariance.GetCovarianceMatrixInTangentSpace(cb, buf.data()))
     throw Error("bundle: covariance extraction failed");
-  out.joint_covariance =
+  out->joint_covariance =
       Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(buf.data(), nf + 6, nf + 6);
-  out.covariance = out.joint_covariance.topLeftCorner(nf, nf);
-  out.pose_covariance = out.joint_covariance.bottomRightCorner<6, 6>();
+  out->covariance = out->joint_covariance.topLeftCorner(nf, nf);
+  out->pose_covariance = out->joint_covariance.bottomRightCorner<6, 6>();
+}
+
+// The bundle's input from the linear solution and the free set.
+BundleInput bundle_input(const Prepared& p, const GaussNewton& gn, const std::vector<int>& free) {
+  BundleInput in;
+  in.mechanism = p.mechanism;
+  in.model = p.options->model;
+  in.layout = p.mechanism->nominal().reflectors;
+  in.options = *p.options;
+  in.e0 = gn.r.e;
+  in.free = free;
+  in.base_to_tracker0 = p.T.inverse();
+  for (int j = 0; j < p.nid(); ++j) {
+    BundleConfig bc;
+    bc.q = p.cm[p.id[j]].q;
+    bc.X0 = gn.X[j];
+    bc.repeats = p.repeats[p.id[j]];
+    in.configs.push_back(bc);
+  }
+  return in;
+}
+
+}  // namespace
+
+BundleOutput run_bundle(const BundleInput& in) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate_input(in);
+  BundleProblem bp(in);
+  add_parameter_blocks(in, &bp);
+  add_residuals(in, &bp);
+  hold_fixed(in, &bp);
+  const ceres::Solver::Options so = solver_options(in.options);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, bp.problem.get(), &summary);
+  BundleOutput out;
+  read_solution(in, bp, summary, &out);
+  solution_covariance(in, &bp, so.num_threads, &out);
   out.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
+}
+
+MethodResult identify_bundle(const Prepared& p) {
+  const IdentifyOptions& o = *p.options;
+  const int nid = p.nid();
+  // As the bundle's start, a looser stop: Ceres refines.
+  const GaussNewton gn = gauss_newton(p, std::max(o.step_tolerance, 1e-4));
+  MethodResult res = gn.r;
+  // Identifiability of the problem as posed: [tracker pose (6), 44 errors], point level
+  // (decided at the nominal machine, where the structural dependencies are exact).
+  const Eigen::Isometry3d Tbt = p.T.inverse();
+  const Mat3& layout = p.mechanism->nominal().reflectors;
+  Eigen::MatrixXd H(9 * nid, 6 + kNumErrors);
+  for (int j = 0; j < nid; ++j) H.block(9 * j, 0, 9, 6 + kNumErrors) = point_jacobian(gn.s_nominal[j], layout, Tbt);
+  std::vector<int> border = {0, 1, 2, 3, 4, 5};
+  for (int c : p.order) border.push_back(c + 6);
+  const std::vector<int> sred = structural_redundant(*p.mechanism, o.model, Level::Point, border);
+  const std::vector<int> base = {err::x0, err::y0, err::z0, err::a0, err::b0, err::c0};
+  res.free = choose_free(H, border, 6, sred, o, nid, base, &res.rank);
+  const BundleOutput out = run_bundle(bundle_input(p, gn, res.free));
+  res.e = out.e;
+  res.cov = out.covariance;
+  res.summary = out.summary;
+  res.summary.method = "bundle";
+  res.joint_cov = out.joint_covariance;
+  res.t_old = out.base_to_tracker.translation();
+  fix_bundle_gauge(p, out.base_to_tracker, gn.X, &res);
+  return res;
 }
 
 }  // namespace detail

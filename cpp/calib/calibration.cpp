@@ -208,31 +208,29 @@ struct Reader {
 };
 }  // namespace
 
-Calibration calibration_from_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const std::exception& ex) {
-    throw Error(source + ": not valid JSON: " + ex.what());
-  }
-  Reader rd{source};
-  if (!j.is_object()) throw Error(source + ": expected a JSON object (a pdcal calibration)");
+namespace {
+
+// format, version, structural_model, method.
+void read_head(const Reader& rd, const json& j, Calibration* c) {
   const json& fmtj = rd.at(j, "format", "");
   if (!fmtj.is_string() || fmtj.get<std::string>() != "pdcal-calibration")
     rd.fail("format", "expected \"pdcal-calibration\"");
   const json& ver = rd.at(j, "version", "");
   if (!ver.is_number_integer() || ver.get<int>() != 1) rd.fail("version", "expected 1 (the only version this pdcal reads)");
-  Calibration c;
   const json& model = rd.at(j, "structural_model", "");
   if (!model.is_string()) rd.fail("structural_model", "expected a string");
   try {
-    c.model = structural_model_from_string(model.get<std::string>());
+    c->model = structural_model_from_string(model.get<std::string>());
   } catch (const Error& ex) {
     rd.fail("structural_model", ex.what());
   }
   const json& meth = rd.at(j, "method", "");
   if (!meth.is_string()) rd.fail("method", "expected a string");
-  c.method = meth.get<std::string>();
+  c->method = meth.get<std::string>();
+}
+
+// errors, identified, stddev: objects keyed by the 44 error keys.
+void read_errors(const Reader& rd, const json& j, Calibration* c) {
   const json& errs = rd.at(j, "errors", "");
   const json& ident = rd.at(j, "identified", "");
   const json& sd = rd.at(j, "stddev", "");
@@ -247,99 +245,121 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   }
   for (int i = 0; i < kNumErrors; ++i) {
     const std::string k = error_key(i);
-    c.errors[i] = rd.num(rd.at(errs, k, "errors"), "errors." + k) / file_scale(i);
+    c->errors[i] = rd.num(rd.at(errs, k, "errors"), "errors." + k) / file_scale(i);
     const json& f = rd.at(ident, k, "identified");
     if (!f.is_boolean()) rd.fail("identified." + k, "expected true or false");
-    c.identified[i] = f.get<bool>();
-    c.stddev[i] = rd.num(rd.at(sd, k, "stddev"), "stddev." + k) / file_scale(i);
-    if (c.stddev[i] < 0) rd.fail("stddev." + k, "must not be negative");
-    if (c.identified[i]) c.identified_indices.push_back(i);
+    c->identified[i] = f.get<bool>();
+    c->stddev[i] = rd.num(rd.at(sd, k, "stddev"), "stddev." + k) / file_scale(i);
+    if (c->stddev[i] < 0) rd.fail("stddev." + k, "must not be negative");
+    if (c->identified[i]) c->identified_indices.push_back(i);
   }
+}
+
+void read_tracker_to_base(const Reader& rd, const json& j, Calibration* c) {
   const Eigen::MatrixXd T = rd.matrix(rd.at(j, "tracker_to_base", ""), "tracker_to_base", 4, 4);
   const Mat3 R = T.topLeftCorner<3, 3>();
   if ((R.transpose() * R - Mat3::Identity()).norm() > 1e-6 || R.determinant() < 0)
     rd.fail("tracker_to_base", "the upper-left 3x3 block is not a rotation");
   if (std::abs(T(3, 0)) + std::abs(T(3, 1)) + std::abs(T(3, 2)) + std::abs(T(3, 3) - 1) > 1e-12)
     rd.fail("tracker_to_base", "the last row must be 0 0 0 1");
-  c.tracker_to_base.matrix() = T;
-  const std::size_t k = c.identified_indices.size();
-  auto cj = j.find("covariance");
-  if (cj != j.end()) {
-    const json& keys = rd.at(*cj, "keys", "covariance");
-    if (!keys.is_array() || keys.size() != k) rd.fail("covariance.keys", "expected the keys of the identified errors");
-    for (std::size_t a = 0; a < k; ++a)
-      if (!keys[a].is_string() || keys[a].get<std::string>() != error_key(c.identified_indices[a]))
-        rd.fail("covariance.keys", "expected the identified errors in index order");
-    const Eigen::Index kk = static_cast<Eigen::Index>(k);
-    c.covariance = rd.matrix(rd.at(*cj, "matrix", "covariance"), "covariance.matrix", kk, kk);
-    for (Eigen::Index a = 0; a < kk; ++a)
-      for (Eigen::Index b = 0; b < kk; ++b)
-        c.covariance(a, b) /= file_scale(c.identified_indices[a]) * file_scale(c.identified_indices[b]);
-    c.correlation = rd.matrix(rd.at(*cj, "correlation", "covariance"), "covariance.correlation", kk, kk);
+  c->tracker_to_base.matrix() = T;
+}
+
+void read_covariance(const Reader& rd, const json& cj, Calibration* c) {
+  const std::size_t k = c->identified_indices.size();
+  const json& keys = rd.at(cj, "keys", "covariance");
+  if (!keys.is_array() || keys.size() != k) rd.fail("covariance.keys", "expected the keys of the identified errors");
+  for (std::size_t a = 0; a < k; ++a)
+    if (!keys[a].is_string() || keys[a].get<std::string>() != error_key(c->identified_indices[a]))
+      rd.fail("covariance.keys", "expected the identified errors in index order");
+  const Eigen::Index kk = static_cast<Eigen::Index>(k);
+  c->covariance = rd.matrix(rd.at(cj, "matrix", "covariance"), "covariance.matrix", kk, kk);
+  for (Eigen::Index a = 0; a < kk; ++a)
+    for (Eigen::Index b = 0; b < kk; ++b)
+      c->covariance(a, b) /= file_scale(c->identified_indices[a]) * file_scale(c->identified_indices[b]);
+  c->correlation = rd.matrix(rd.at(cj, "correlation", "covariance"), "covariance.correlation", kk, kk);
+}
+
+// An optional integer r[name] into *v.
+void read_int(const Reader& rd, const json& r, const std::string& name, const std::string& key, int* v) {
+  if (!r.contains(name)) return;
+  if (!r[name].is_number_integer()) rd.fail(key, "expected an integer");
+  *v = r[name].get<int>();
+}
+
+void read_residuals(const Reader& rd, const json& r, Calibration* c) {
+  read_int(rd, r, "rank", "residuals.rank", &c->rank);
+  if (r.contains("registration_rms_mm")) c->registration_rms_mm = rd.num(r["registration_rms_mm"], "residuals.registration_rms_mm");
+  if (r.contains("rms_point_residual_mm"))
+    c->rms_point_residual_mm = rd.num(r["rms_point_residual_mm"], "residuals.rms_point_residual_mm");
+  read_int(rd, r, "n_rejected_repeats", "residuals.n_rejected_repeats", &c->n_rejected);
+  if (r.contains("point_residuals_mm")) {
+    const json& pr = r["point_residuals_mm"];
+    c->point_residuals_mm = pr.is_array() && pr.empty() ? Eigen::MatrixXd(0, 3)
+                                                       : rd.matrix(pr, "residuals.point_residuals_mm", -1, 3);
   }
-  auto rj = j.find("residuals");
-  if (rj != j.end()) {
-    const json& r = *rj;
-    if (r.contains("rank")) {
-      if (!r["rank"].is_number_integer()) rd.fail("residuals.rank", "expected an integer");
-      c.rank = r["rank"].get<int>();
-    }
-    if (r.contains("registration_rms_mm")) c.registration_rms_mm = rd.num(r["registration_rms_mm"], "residuals.registration_rms_mm");
-    if (r.contains("rms_point_residual_mm"))
-      c.rms_point_residual_mm = rd.num(r["rms_point_residual_mm"], "residuals.rms_point_residual_mm");
-    if (r.contains("n_rejected_repeats")) {
-      if (!r["n_rejected_repeats"].is_number_integer()) rd.fail("residuals.n_rejected_repeats", "expected an integer");
-      c.n_rejected = r["n_rejected_repeats"].get<int>();
-    }
-    if (r.contains("point_residuals_mm")) {
-      const json& pr = r["point_residuals_mm"];
-      c.point_residuals_mm = pr.is_array() && pr.empty() ? Eigen::MatrixXd(0, 3)
-                                                        : rd.matrix(pr, "residuals.point_residuals_mm", -1, 3);
-    }
-    if (r.contains("repeat_spread_mm")) c.repeat_spread_mm = rd.vec(r["repeat_spread_mm"], "residuals.repeat_spread_mm");
-    if (r.contains("before")) c.before = rd.pose_errors(r["before"], "residuals.before");
-    if (r.contains("after")) c.after = rd.pose_errors(r["after"], "residuals.after");
-    if (r.contains("predicted_sd")) c.predicted_sd = rd.pose_errors(r["predicted_sd"], "residuals.predicted_sd");
+  if (r.contains("repeat_spread_mm")) c->repeat_spread_mm = rd.vec(r["repeat_spread_mm"], "residuals.repeat_spread_mm");
+  if (r.contains("before")) c->before = rd.pose_errors(r["before"], "residuals.before");
+  if (r.contains("after")) c->after = rd.pose_errors(r["after"], "residuals.after");
+  if (r.contains("predicted_sd")) c->predicted_sd = rd.pose_errors(r["predicted_sd"], "residuals.predicted_sd");
+}
+
+void read_solver(const Reader& rd, const json& s, Calibration* c) {
+  if (!s.is_object()) rd.fail("solver", "expected an object");
+  if (s.contains("method") && s["method"].is_string()) c->summary.method = s["method"].get<std::string>();
+  read_int(rd, s, "iterations", "solver.iterations", &c->summary.iterations);
+  if (s.contains("initial_cost")) c->summary.initial_cost = rd.num(s["initial_cost"], "solver.initial_cost");
+  if (s.contains("final_cost")) c->summary.final_cost = rd.num(s["final_cost"], "solver.final_cost");
+  if (s.contains("termination")) {
+    if (!s["termination"].is_string()) rd.fail("solver.termination", "expected a string");
+    c->summary.termination = s["termination"].get<std::string>();
   }
-  auto sj = j.find("solver");
-  if (sj != j.end()) {
-    const json& s = *sj;
-    if (!s.is_object()) rd.fail("solver", "expected an object");
-    if (s.contains("method") && s["method"].is_string()) c.summary.method = s["method"].get<std::string>();
-    if (s.contains("iterations")) {
-      if (!s["iterations"].is_number_integer()) rd.fail("solver.iterations", "expected an integer");
-      c.summary.iterations = s["iterations"].get<int>();
-    }
-    if (s.contains("initial_cost")) c.summary.initial_cost = rd.num(s["initial_cost"], "solver.initial_cost");
-    if (s.contains("final_cost")) c.summary.final_cost = rd.num(s["final_cost"], "solver.final_cost");
-    if (s.contains("termination")) {
-      if (!s["termination"].is_string()) rd.fail("solver.termination", "expected a string");
-      c.summary.termination = s["termination"].get<std::string>();
-    }
-    if (s.contains("converged")) {
-      if (!s["converged"].is_boolean()) rd.fail("solver.converged", "expected true or false");
-      c.summary.converged = s["converged"].get<bool>();
-    }
-    if (s.contains("time_s")) c.summary.time_s = rd.num(s["time_s"], "solver.time_s");
+  if (s.contains("converged")) {
+    if (!s["converged"].is_boolean()) rd.fail("solver.converged", "expected true or false");
+    c->summary.converged = s["converged"].get<bool>();
   }
-  auto pj = j.find("provenance");
-  if (pj != j.end()) {
-    const json& p = *pj;
-    if (p.contains("input_sha256")) {
-      if (!p["input_sha256"].is_string()) rd.fail("provenance.input_sha256", "expected a string");
-      c.input_sha256 = p["input_sha256"].get<std::string>();
-    }
-    if (p.contains("options")) c.options_json = p["options"].dump();
+  if (s.contains("time_s")) c->summary.time_s = rd.num(s["time_s"], "solver.time_s");
+}
+
+void read_provenance(const Reader& rd, const json& p, Calibration* c) {
+  if (p.contains("input_sha256")) {
+    if (!p["input_sha256"].is_string()) rd.fail("provenance.input_sha256", "expected a string");
+    c->input_sha256 = p["input_sha256"].get<std::string>();
   }
-  auto mj = j.find("mechanism");
-  if (mj != j.end() && mj->is_object() && !mj->empty()) {
-    c.mechanism_json = mj->dump(2) + "\n";
-    try {
-      Mechanism::from_json(c.mechanism_json, source + " (key 'mechanism')");
-    } catch (const Error& ex) {
-      rd.fail("mechanism", ex.what());
-    }
+  if (p.contains("options")) c->options_json = p["options"].dump();
+}
+
+// The embedded mechanism, checked by parsing it.
+void read_mechanism(const Reader& rd, const json& mj, Calibration* c) {
+  if (!mj.is_object() || mj.empty()) return;
+  c->mechanism_json = mj.dump(2) + "\n";
+  try {
+    Mechanism::from_json(c->mechanism_json, rd.source + " (key 'mechanism')");
+  } catch (const Error& ex) {
+    rd.fail("mechanism", ex.what());
   }
+}
+
+}  // namespace
+
+Calibration calibration_from_json(const std::string& text, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const std::exception& ex) {
+    throw Error(source + ": not valid JSON: " + ex.what());
+  }
+  Reader rd{source};
+  if (!j.is_object()) throw Error(source + ": expected a JSON object (a pdcal calibration)");
+  Calibration c;
+  read_head(rd, j, &c);
+  read_errors(rd, j, &c);
+  read_tracker_to_base(rd, j, &c);
+  if (j.contains("covariance")) read_covariance(rd, j["covariance"], &c);
+  if (j.contains("residuals")) read_residuals(rd, j["residuals"], &c);
+  if (j.contains("solver")) read_solver(rd, j["solver"], &c);
+  if (j.contains("provenance")) read_provenance(rd, j["provenance"], &c);
+  if (j.contains("mechanism")) read_mechanism(rd, j["mechanism"], &c);
   return c;
 }
 

@@ -35,22 +35,6 @@ ColumnScaling column_scaling_from_string(const std::string& s) {
 
 namespace {
 
-// "b1y" or "b1y_mm" / "phi1_deg" -> the error index, or -1.
-int error_index_or_none(const std::string& name) {
-  std::string bare = name;
-  for (const char* suffix : {"_mm", "_deg"}) {
-    const std::string s(suffix);
-    if (bare.size() > s.size() && bare.compare(bare.size() - s.size(), s.size(), s) == 0) {
-      bare = bare.substr(0, bare.size() - s.size());
-      break;
-    }
-  }
-  const auto& t = error_table();
-  for (int i = 0; i < kNumErrors; ++i)
-    if (bare == t[i].name) return i;
-  return -1;
-}
-
 std::string bare_name(const std::string& name) {
   for (const char* suffix : {"_mm", "_deg"}) {
     const std::string s(suffix);
@@ -58,6 +42,161 @@ std::string bare_name(const std::string& name) {
       return name.substr(0, name.size() - s.size());
   }
   return name;
+}
+
+// "b1y" or "b1y_mm" / "phi1_deg" -> the error index, or -1.
+int error_index_or_none(const std::string& name) {
+  const std::string bare = bare_name(name);
+  const auto& t = error_table();
+  for (int i = 0; i < kNumErrors; ++i)
+    if (bare == t[i].name) return i;
+  return -1;
+}
+
+void check_input(const Eigen::MatrixXd& H, const std::vector<std::string>& column_names,
+                 const IdentifiabilityOptions& o) {
+  const int m = static_cast<int>(H.rows()), k = static_cast<int>(H.cols());
+  if (k < 1 || m < 1) throw Error("identifiability: the Jacobian is empty");
+  if (static_cast<int>(column_names.size()) != k)
+    throw Error("identifiability: " + std::to_string(column_names.size()) + " column names for " + std::to_string(k) +
+                " columns");
+  for (int j = 0; j < k; ++j)
+    for (int i = 0; i < m; ++i)
+      if (!std::isfinite(H(i, j)))
+        throw Error("identifiability: non-finite entry in row " + std::to_string(i) + ", column '" + column_names[j] +
+                    "'");
+  if (o.relative_tolerance < 0 || !std::isfinite(o.relative_tolerance))
+    throw Error("identifiability: relative tolerance must be >= 0");
+  if (o.expected_length_mm <= 0 || o.expected_angle_deg <= 0)
+    throw Error("identifiability: expected error sizes must be > 0");
+}
+
+// The multiplier of each column (options.scaling).
+std::vector<double> column_scales(const Eigen::MatrixXd& H, const std::vector<std::string>& column_names,
+                                  const IdentifiabilityOptions& o) {
+  const int k = static_cast<int>(H.cols());
+  std::vector<double> scale(k, 1.0);
+  if (o.scaling == ColumnScaling::Unit) {
+    for (int j = 0; j < k; ++j) {
+      const double nj = H.col(j).norm();
+      scale[j] = nj > 0 ? 1.0 / nj : 1.0;
+    }
+  } else if (o.scaling == ColumnScaling::Expected && !o.expected_sizes.empty()) {
+    if (static_cast<int>(o.expected_sizes.size()) != k)
+      throw Error("identifiability: " + std::to_string(o.expected_sizes.size()) + " expected sizes for " +
+                  std::to_string(k) + " columns");
+    for (int j = 0; j < k; ++j) {
+      if (!(o.expected_sizes[j] > 0) || !std::isfinite(o.expected_sizes[j]))
+        throw Error("identifiability: expected size of column '" + column_names[j] + "' must be > 0");
+      scale[j] = o.expected_sizes[j];
+    }
+  } else if (o.scaling == ColumnScaling::Expected) {
+    for (int j = 0; j < k; ++j) {
+      const int e = error_index_or_none(column_names[j]);
+      if (e < 0)
+        throw Error("identifiability: expected scaling needs a size for column '" + column_names[j] +
+                    "' (not an error name)");
+      scale[j] = error_table()[e].angle ? o.expected_angle_deg * kDeg : o.expected_length_mm;
+    }
+  }
+  return scale;
+}
+
+// One pass of the plain QR (Householder, no pivoting) on the scaled H, the paper's method.
+// Column by column in the given order; a column found dependent gets no Householder
+// reflector (in exact arithmetic its reflector is the identity; in floating point it would be
+// a reflection about a rounding-noise direction that disturbs the later diagonals). |R_jj| is
+// then the distance of h_j from the span of the columns before it, for every j. Pass 0 uses
+// the column-norm criterion only; pass 1 also r.tolerance (from pass 0's max_i |R_ii|).
+void plain_qr_pass(const Eigen::MatrixXd& H, double rtol, int pass, IdentifiabilityResult* r) {
+  const int m = static_cast<int>(H.rows()), k = static_cast<int>(H.cols());
+  const double max_norm = *std::max_element(r->column_norms.begin(), r->column_norms.end());
+  const double tiny = std::numeric_limits<double>::min();
+  r->zero_columns.clear();
+  r->zero_diagonal_columns.clear();
+  r->redundant_indices.clear();
+  r->redundant.clear();
+  r->identifiable_indices.clear();
+  r->identifiable.clear();
+  Eigen::MatrixXd A = H;
+  int p = 0;  // next pivot row
+  r->r_diagonal.assign(k, 0.0);
+  r->r_relative.assign(k, 0.0);
+  double kept_min = std::numeric_limits<double>::infinity(), dropped_max = 0;
+  for (int j = 0; j < k; ++j) {
+    const double nj = r->column_norms[j];
+    const double rjj = p < m ? A.col(j).segment(p, m - p).norm() : 0.0;
+    r->r_diagonal[j] = rjj;
+    r->r_relative[j] = nj > tiny ? rjj / nj : 0.0;
+    const bool zero_col = nj == 0 || nj <= rtol * max_norm;
+    const bool zero = p >= m || zero_col || rjj <= rtol * nj || (pass == 1 && rjj <= r->tolerance);
+    if (zero_col) r->zero_columns.push_back(j + 1);
+    if (zero) {
+      r->zero_diagonal_columns.push_back(j + 1);
+      r->redundant_indices.push_back(j);
+      r->redundant.push_back(r->column_names[j]);
+      dropped_max = std::max(dropped_max, r->r_relative[j]);
+      continue;
+    }
+    r->identifiable_indices.push_back(j);
+    r->identifiable.push_back(r->column_names[j]);
+    kept_min = std::min(kept_min, r->r_relative[j]);
+    // Householder reflector for rows p..m-1 of column j, applied to the columns after it.
+    Eigen::VectorXd v = A.col(j).segment(p, m - p);
+    const double alpha = v[0] >= 0 ? -rjj : rjj;
+    v[0] -= alpha;
+    const double vv = v.squaredNorm();
+    if (vv > 0 && j + 1 < k) {
+      auto block = A.block(p, j + 1, m - p, k - j - 1);
+      const Eigen::RowVectorXd w = (v.transpose() * block) * (2.0 / vv);
+      block.noalias() -= v * w;
+    }
+    ++p;
+  }
+  r->qr_smallest_kept = std::isfinite(kept_min) ? kept_min : 0.0;
+  r->qr_largest_dropped = dropped_max;
+}
+
+// Column-pivoted QR rank and order.
+void pivoted_qr(const Eigen::MatrixXd& H, double rtol, IdentifiabilityResult* r) {
+  const int m = static_cast<int>(H.rows()), k = static_cast<int>(H.cols());
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> cp(H);
+  cp.setThreshold(rtol);
+  r->pivoted_rank = static_cast<int>(cp.rank());
+  const auto& perm = cp.colsPermutation().indices();
+  for (int j = 0; j < k; ++j) r->pivot_order.push_back(perm[j]);
+  for (int j = 0; j < std::min(m, k); ++j) r->pivoted_diagonal.push_back(std::abs(cp.matrixQR()(j, j)));
+}
+
+// The singular values, the SVD rank, the gap at it and the condition number. H = Q R: the
+// singular values of H are those of the k x k triangle R (one-sided Jacobi: accurate small
+// singular values, which the gap needs).
+void svd_rank(const Eigen::MatrixXd& H, double rtol, IdentifiabilityResult* r) {
+  const int m = static_cast<int>(H.rows()), k = static_cast<int>(H.cols());
+  Eigen::VectorXd s;
+  if (m >= k) {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(H);
+    const Eigen::MatrixXd R = qr.matrixQR().topRows(k).triangularView<Eigen::Upper>();
+    s = Eigen::JacobiSVD<Eigen::MatrixXd>(R).singularValues();
+  } else {
+    s = Eigen::JacobiSVD<Eigen::MatrixXd>(H).singularValues();
+  }
+  r->singular_values.assign(s.data(), s.data() + s.size());
+  const double smax = s.size() ? s[0] : 0.0;
+  r->svd_tolerance = rtol * smax;
+  int sr = 0;
+  for (int i = 0; i < s.size(); ++i)
+    if (s[i] > r->svd_tolerance) ++sr;
+  r->svd_rank = sr;
+  if (sr == 0) {
+    r->gap = 0;
+    r->condition_number = std::numeric_limits<double>::infinity();
+  } else {
+    // The next singular value: a missing one (k > m, or full rank) counts as zero.
+    const double next = sr < s.size() ? s[sr] : 0.0;
+    r->gap = next > 0 ? s[sr - 1] / next : std::numeric_limits<double>::infinity();
+    r->condition_number = s[0] / s[sr - 1];
+  }
 }
 
 }  // namespace
@@ -84,155 +223,27 @@ std::vector<int> column_order_from_names(const std::vector<std::string>& order, 
 
 IdentifiabilityResult analyze_identifiability(const Eigen::MatrixXd& H_in, const std::vector<std::string>& column_names,
                                               const IdentifiabilityOptions& o) {
-  const int m = static_cast<int>(H_in.rows()), k = static_cast<int>(H_in.cols());
-  if (k < 1 || m < 1) throw Error("identifiability: the Jacobian is empty");
-  if (static_cast<int>(column_names.size()) != k)
-    throw Error("identifiability: " + std::to_string(column_names.size()) + " column names for " + std::to_string(k) +
-                " columns");
-  for (int j = 0; j < k; ++j)
-    for (int i = 0; i < m; ++i)
-      if (!std::isfinite(H_in(i, j)))
-        throw Error("identifiability: non-finite entry in row " + std::to_string(i) + ", column '" + column_names[j] +
-                    "'");
-  if (o.relative_tolerance < 0 || !std::isfinite(o.relative_tolerance))
-    throw Error("identifiability: relative tolerance must be >= 0");
-  if (o.expected_length_mm <= 0 || o.expected_angle_deg <= 0)
-    throw Error("identifiability: expected error sizes must be > 0");
-
+  check_input(H_in, column_names, o);
+  const int k = static_cast<int>(H_in.cols());
   IdentifiabilityResult r;
-  r.n_rows = m;
+  r.n_rows = static_cast<int>(H_in.rows());
   r.n_columns = k;
   r.column_names = column_names;
   const double rtol = o.relative_tolerance > 0 ? o.relative_tolerance : 1e-9;
   r.relative_tolerance = rtol;
-
-  // ---- scaling ----
-  std::vector<double> scale(k, 1.0);
-  if (o.scaling == ColumnScaling::Unit) {
-    for (int j = 0; j < k; ++j) {
-      const double nj = H_in.col(j).norm();
-      scale[j] = nj > 0 ? 1.0 / nj : 1.0;
-    }
-  } else if (o.scaling == ColumnScaling::Expected) {
-    if (!o.expected_sizes.empty()) {
-      if (static_cast<int>(o.expected_sizes.size()) != k)
-        throw Error("identifiability: " + std::to_string(o.expected_sizes.size()) + " expected sizes for " +
-                    std::to_string(k) + " columns");
-      for (int j = 0; j < k; ++j) {
-        if (!(o.expected_sizes[j] > 0) || !std::isfinite(o.expected_sizes[j]))
-          throw Error("identifiability: expected size of column '" + column_names[j] + "' must be > 0");
-        scale[j] = o.expected_sizes[j];
-      }
-    } else {
-      for (int j = 0; j < k; ++j) {
-        const int e = error_index_or_none(column_names[j]);
-        if (e < 0)
-          throw Error("identifiability: expected scaling needs a size for column '" + column_names[j] +
-                      "' (not an error name)");
-        scale[j] = error_table()[e].angle ? o.expected_angle_deg * kDeg : o.expected_length_mm;
-      }
-    }
-  }
-  r.column_scales = scale;
+  r.column_scales = column_scales(H_in, column_names, o);
   r.scaling = to_string(o.scaling);
   Eigen::MatrixXd H = H_in;
-  for (int j = 0; j < k; ++j) H.col(j) *= scale[j];
+  for (int j = 0; j < k; ++j) H.col(j) *= r.column_scales[j];
   r.column_norms.resize(k);
   for (int j = 0; j < k; ++j) r.column_norms[j] = H.col(j).norm();
-  const double max_norm = *std::max_element(r.column_norms.begin(), r.column_norms.end());
-  const double tiny = std::numeric_limits<double>::min();
-
-  // ---- plain QR (Householder, no pivoting), the paper's method ----
-  // Column by column in the given order; a column found dependent gets no Householder
-  // reflector (in exact arithmetic its reflector is the identity; in floating point it would
-  // be a reflection about a rounding-noise direction that disturbs the later diagonals).
-  // |R_jj| is then the distance of h_j from the span of the columns before it, for every j.
-  // Run twice: first with the column-norm criterion only (for max_i |R_ii|), then with both.
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(H);  // for the SVD below
-  const Eigen::MatrixXd& QR = qr.matrixQR();
   r.tolerance = 0;
-  for (int pass = 0; pass < 2; ++pass) {
-    r.zero_columns.clear();
-    r.zero_diagonal_columns.clear();
-    r.redundant_indices.clear();
-    r.redundant.clear();
-    r.identifiable_indices.clear();
-    r.identifiable.clear();
-    Eigen::MatrixXd A = H;
-    int p = 0;  // next pivot row
-    r.r_diagonal.assign(k, 0.0);
-    r.r_relative.assign(k, 0.0);
-    double kept_min = std::numeric_limits<double>::infinity(), dropped_max = 0;
-    for (int j = 0; j < k; ++j) {
-      const double nj = r.column_norms[j];
-      const double rjj = p < m ? A.col(j).segment(p, m - p).norm() : 0.0;
-      r.r_diagonal[j] = rjj;
-      r.r_relative[j] = nj > tiny ? rjj / nj : 0.0;
-      const bool zero_col = nj == 0 || nj <= rtol * max_norm;
-      const bool zero = p >= m || zero_col || rjj <= rtol * nj || (pass == 1 && rjj <= r.tolerance);
-      if (zero_col) r.zero_columns.push_back(j + 1);
-      if (zero) {
-        r.zero_diagonal_columns.push_back(j + 1);
-        r.redundant_indices.push_back(j);
-        r.redundant.push_back(column_names[j]);
-        dropped_max = std::max(dropped_max, r.r_relative[j]);
-        continue;
-      }
-      r.identifiable_indices.push_back(j);
-      r.identifiable.push_back(column_names[j]);
-      kept_min = std::min(kept_min, r.r_relative[j]);
-      // Householder reflector for rows p..m-1 of column j, applied to the columns after it.
-      Eigen::VectorXd v = A.col(j).segment(p, m - p);
-      const double alpha = v[0] >= 0 ? -rjj : rjj;
-      v[0] -= alpha;
-      const double vv = v.squaredNorm();
-      if (vv > 0 && j + 1 < k) {
-        auto block = A.block(p, j + 1, m - p, k - j - 1);
-        const Eigen::RowVectorXd w = (v.transpose() * block) * (2.0 / vv);
-        block.noalias() -= v * w;
-      }
-      ++p;
-    }
-    r.qr_smallest_kept = std::isfinite(kept_min) ? kept_min : 0.0;
-    r.qr_largest_dropped = dropped_max;
-    if (pass == 0) r.tolerance = rtol * *std::max_element(r.r_diagonal.begin(), r.r_diagonal.end());
-  }
+  plain_qr_pass(H, rtol, 0, &r);
+  r.tolerance = rtol * *std::max_element(r.r_diagonal.begin(), r.r_diagonal.end());
+  plain_qr_pass(H, rtol, 1, &r);
   r.rank = static_cast<int>(r.identifiable_indices.size());
-
-  // ---- column-pivoted QR ----
-  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> cp(H);
-  cp.setThreshold(rtol);
-  r.pivoted_rank = static_cast<int>(cp.rank());
-  const auto& perm = cp.colsPermutation().indices();
-  for (int j = 0; j < k; ++j) r.pivot_order.push_back(perm[j]);
-  for (int j = 0; j < std::min(m, k); ++j) r.pivoted_diagonal.push_back(std::abs(cp.matrixQR()(j, j)));
-
-  // ---- SVD ----
-  // H = Q R: the singular values of H are those of the k x k triangle R (one-sided Jacobi:
-  // accurate small singular values, which the gap needs).
-  Eigen::VectorXd s;
-  if (m >= k) {
-    const Eigen::MatrixXd R = QR.topRows(k).triangularView<Eigen::Upper>();
-    s = Eigen::JacobiSVD<Eigen::MatrixXd>(R).singularValues();
-  } else {
-    s = Eigen::JacobiSVD<Eigen::MatrixXd>(H).singularValues();
-  }
-  r.singular_values.assign(s.data(), s.data() + s.size());
-  const double smax = s.size() ? s[0] : 0.0;
-  r.svd_tolerance = rtol * smax;
-  int sr = 0;
-  for (int i = 0; i < s.size(); ++i)
-    if (s[i] > r.svd_tolerance) ++sr;
-  r.svd_rank = sr;
-  if (sr == 0) {
-    r.gap = 0;
-    r.condition_number = std::numeric_limits<double>::infinity();
-  } else {
-    // The next singular value: a missing one (k > m, or full rank) counts as zero.
-    const double next = sr < s.size() ? s[sr] : 0.0;
-    r.gap = next > 0 ? s[sr - 1] / next : std::numeric_limits<double>::infinity();
-    r.condition_number = s[0] / s[sr - 1];
-  }
+  pivoted_qr(H, rtol, &r);
+  svd_rank(H, rtol, &r);
   return r;
 }
 
@@ -305,21 +316,24 @@ std::vector<std::string> error_names() {
   return v;
 }
 
+std::vector<int> paper_qr_order() {
+  std::vector<int> o;
+  for (int i = 0; i < kNumErrors; ++i) o.push_back(i);
+  // l2 l3 l4 l5 -> l4 l5 l2 l3 ; l6 l7 l8 l9 -> l8 l9 l6 l7
+  o[err::l2] = err::l4;
+  o[err::l3] = err::l5;
+  o[err::l4] = err::l2;
+  o[err::l5] = err::l3;
+  o[err::l6] = err::l8;
+  o[err::l7] = err::l9;
+  o[err::l8] = err::l6;
+  o[err::l9] = err::l7;
+  return o;
+}
+
 std::vector<std::string> paper_reordered_names() {
   std::vector<std::string> v;
-  for (const auto& e : error_table()) {
-    const std::string n = e.name;
-    if (n == "l2" || n == "l3" || n == "l6" || n == "l7") continue;
-    v.push_back(n);
-    if (n == "l5") {
-      v.push_back("l2");
-      v.push_back("l3");
-    }
-    if (n == "l9") {
-      v.push_back("l6");
-      v.push_back("l7");
-    }
-  }
+  for (int i : paper_qr_order()) v.emplace_back(error_table()[i].name);
   return v;
 }
 

@@ -11,6 +11,9 @@
 #include <tuple>
 #include <utility>
 
+#include "core/table.hpp"
+#include "pdcal/mechanism.hpp"
+
 namespace pdcal {
 
 namespace {
@@ -57,26 +60,6 @@ const std::vector<Column>& columns() {
 std::string unit_word(const std::string& unit) { return unit == "deg" ? "degrees" : "millimetres"; }
 
 // ---- small text helpers -------------------------------------------------------
-
-std::string trim(const std::string& s) {
-  const char* ws = " \t\r\n\f\v";
-  std::size_t b = s.find_first_not_of(ws);
-  if (b == std::string::npos) return "";
-  std::size_t e = s.find_last_not_of(ws);
-  return s.substr(b, e - b + 1);
-}
-
-std::vector<std::string> split_fields(const std::string& line) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    std::size_t comma = line.find(',', start);
-    out.push_back(trim(line.substr(start, comma == std::string::npos ? std::string::npos : comma - start)));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
 
 // "SOURCE:LINE: " (or "SOURCE: " without a line).
 std::string where(const std::string& source, int line) {
@@ -226,134 +209,134 @@ const std::vector<std::string>& measurement_columns() {
   return names;
 }
 
+namespace {
+
+// The header: the field index of each known column.
+struct Header {
+  int line = 0;
+  std::size_t n_fields = 0;
+  std::vector<int> field_of;  // per columns() entry
+};
+
+// A header name that is no column: a known quantity with a wrong (or no) unit gives its error
+// and marks the quantity (reported, not "missing"); else false.
+bool wrong_unit_error(const std::string& name, std::vector<bool>* wrong_unit, std::vector<std::string>* errors) {
+  const auto& cols = columns();
+  std::size_t us = name.rfind('_');
+  std::string base = us == std::string::npos ? name : name.substr(0, us);
+  auto known = std::find_if(cols.begin(), cols.end(),
+                            [&](const Column& c) { return !c.unit.empty() && (c.base == base || c.base == name); });
+  if (known == cols.end()) return false;
+  std::string unit = (known->base == name) ? "" : name.substr(us + 1);
+  (*wrong_unit)[static_cast<std::size_t>(known - cols.begin())] = true;
+  errors->push_back("column " + name + ": " +
+                    (unit.empty() ? std::string("no unit in the name") : "wrong unit '" + unit + "'") + ", expected " +
+                    known->name + " (" + unit_word(known->unit) + ")");
+  return true;
+}
+
+Header parse_header(const CsvLine& l, const std::string& source) {
+  const auto& cols = columns();
+  Header h;
+  h.line = l.line;
+  h.n_fields = l.fields.size();
+  h.field_of.assign(cols.size(), -1);
+  std::vector<std::string> unknown, errors;
+  std::vector<bool> wrong_unit(cols.size(), false);
+  for (std::size_t f = 0; f < l.fields.size(); ++f) {
+    const std::string& name = l.fields[f];
+    if (name.empty()) {
+      errors.push_back("field " + std::to_string(f + 1) + " of the header is empty");
+      continue;
+    }
+    auto it = std::find_if(cols.begin(), cols.end(), [&](const Column& c) { return c.name == name; });
+    if (it != cols.end()) {
+      std::size_t k = static_cast<std::size_t>(it - cols.begin());
+      if (h.field_of[k] >= 0)
+        errors.push_back("column " + name + ": appears twice (fields " + std::to_string(h.field_of[k] + 1) + " and " +
+                         std::to_string(f + 1) + ")");
+      else
+        h.field_of[k] = static_cast<int>(f);
+      continue;
+    }
+    if (!wrong_unit_error(name, &wrong_unit, &errors)) unknown.push_back(name);
+  }
+  if (!unknown.empty())
+    errors.push_back(std::string(unknown.size() == 1 ? "unknown column " : "unknown columns ") + join(unknown) +
+                     " (extra columns are not ignored; remove them)");
+  std::vector<std::string> missing;
+  for (std::size_t k = 0; k < cols.size(); ++k)
+    if (h.field_of[k] < 0 && !wrong_unit[k]) missing.push_back(cols[k].name);
+  if (!missing.empty())
+    errors.push_back(std::string(missing.size() == 1 ? "missing column " : "missing columns ") + join(missing));
+  if (!errors.empty()) throw Error(where(source, l.line) + "header: " + join(errors, "; "));
+  return h;
+}
+
+// Sets the value of column c in row from its field; false (and why) when the field is bad.
+bool set_field(const Column& c, const std::string& field, MeasurementRow* row, std::string* why) {
+  double v = 0;
+  switch (c.kind) {
+    case Kind::Set:
+      if (set_order(field) < 0) {
+        *why = "'" + field + "' is not a set, expected identify or verify";
+        return false;
+      }
+      row->set = field;
+      return true;
+    case Kind::Config: return parse_index(field, row->config, *why);
+    case Kind::Repeat: return parse_index(field, row->repeat, *why);
+    case Kind::Target:
+      if (!parse_number(field, v, *why)) return false;
+      row->target(c.index) = c.unit == "deg" ? v * kDeg : v;
+      return true;
+    case Kind::Command:
+      if (!parse_number(field, v, *why)) return false;
+      row->q(c.index) = v;
+      return true;
+    case Kind::Point:
+      if (!parse_number(field, v, *why)) return false;
+      row->points(c.index % 3, c.index / 3) = v;
+      return true;
+  }
+  return true;
+}
+
+MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& source) {
+  if (l.fields.size() != h.n_fields)
+    throw Error(where(source, l.line) + "wrong number of fields: expected " + std::to_string(h.n_fields) +
+                " (as the header on line " + std::to_string(h.line) + "), found " + std::to_string(l.fields.size()));
+  const auto& cols = columns();
+  MeasurementRow row;
+  row.line = l.line;
+  for (std::size_t k = 0; k < cols.size(); ++k) {
+    std::string why;
+    if (!set_field(cols[k], l.fields[static_cast<std::size_t>(h.field_of[k])], &row, &why))
+      throw Error(where(source, l.line) + "column " + cols[k].name + ": " + why);
+  }
+  return row;
+}
+
+}  // namespace
+
 MeasurementTable parse_measurements(const std::string& text, const std::string& source) {
   MeasurementTable table;
   table.source = source;
-  const auto& cols = columns();
-
-  // Field index of each known column; -1 until the header names it.
-  std::vector<int> field_of(cols.size(), -1);
-  std::size_t n_fields = 0;
-  int header_line = 0;
-
-  std::istringstream in(text);
-  std::string raw;
-  int line_no = 0;
+  const std::vector<CsvLine> lines = csv_lines(text);
+  if (lines.empty()) throw Error(where(source, 0) + "empty file, expected a header line naming the columns");
+  const Header h = parse_header(lines[0], source);
   // (set, config) -> index of its first row; (set, config, repeat) -> line.
   std::map<std::pair<std::string, int>, std::size_t> first_of_config;
   std::map<std::tuple<std::string, int, int>, int> line_of_key;
-
-  while (std::getline(in, raw)) {
-    ++line_no;
-    std::string line = trim(raw);
-    if (line.empty()) continue;
-    std::vector<std::string> fields = split_fields(line);
-
-    if (header_line == 0) {
-      // ---- header ----
-      header_line = line_no;
-      n_fields = fields.size();
-      std::vector<std::string> unknown, errors;
-      std::vector<bool> wrong_unit(cols.size(), false);  // named with a wrong unit: reported, not "missing"
-      for (std::size_t f = 0; f < fields.size(); ++f) {
-        const std::string& name = fields[f];
-        if (name.empty()) {
-          errors.push_back("field " + std::to_string(f + 1) + " of the header is empty");
-          continue;
-        }
-        auto it = std::find_if(cols.begin(), cols.end(), [&](const Column& c) { return c.name == name; });
-        if (it != cols.end()) {
-          std::size_t k = static_cast<std::size_t>(it - cols.begin());
-          if (field_of[k] >= 0) {
-            errors.push_back("column " + name + ": appears twice (fields " + std::to_string(field_of[k] + 1) +
-                             " and " + std::to_string(f + 1) + ")");
-          } else {
-            field_of[k] = static_cast<int>(f);
-          }
-          continue;
-        }
-        // A known quantity with the wrong (or no) unit?
-        std::size_t us = name.rfind('_');
-        std::string base = us == std::string::npos ? name : name.substr(0, us);
-        auto known = std::find_if(cols.begin(), cols.end(), [&](const Column& c) {
-          return !c.unit.empty() && (c.base == base || c.base == name);
-        });
-        if (known != cols.end()) {
-          std::string unit = (known->base == name) ? "" : name.substr(us + 1);
-          wrong_unit[static_cast<std::size_t>(known - cols.begin())] = true;
-          errors.push_back("column " + name + ": " +
-                           (unit.empty() ? std::string("no unit in the name") : "wrong unit '" + unit + "'") +
-                           ", expected " + known->name + " (" + unit_word(known->unit) + ")");
-          continue;
-        }
-        unknown.push_back(name);
-      }
-      if (!unknown.empty())
-        errors.push_back(std::string(unknown.size() == 1 ? "unknown column " : "unknown columns ") + join(unknown) +
-                         " (extra columns are not ignored; remove them)");
-      std::vector<std::string> missing;
-      for (std::size_t k = 0; k < cols.size(); ++k)
-        if (field_of[k] < 0 && !wrong_unit[k]) missing.push_back(cols[k].name);
-      if (!missing.empty())
-        errors.push_back(std::string(missing.size() == 1 ? "missing column " : "missing columns ") + join(missing));
-      if (!errors.empty()) throw Error(where(source, line_no) + "header: " + join(errors, "; "));
-      continue;
-    }
-
-    // ---- data row ----
-    if (fields.size() != n_fields)
-      throw Error(where(source, line_no) + "wrong number of fields: expected " + std::to_string(n_fields) +
-                  " (as the header on line " + std::to_string(header_line) + "), found " +
-                  std::to_string(fields.size()));
-    MeasurementRow row;
-    row.line = line_no;
-    for (std::size_t k = 0; k < cols.size(); ++k) {
-      const Column& c = cols[k];
-      const std::string& field = fields[static_cast<std::size_t>(field_of[k])];
-      std::string why;
-      auto fail = [&]() { throw Error(where(source, line_no) + "column " + c.name + ": " + why); };
-      switch (c.kind) {
-        case Kind::Set:
-          if (set_order(field) < 0) {
-            why = "'" + field + "' is not a set, expected identify or verify";
-            fail();
-          }
-          row.set = field;
-          break;
-        case Kind::Config:
-          if (!parse_index(field, row.config, why)) fail();
-          break;
-        case Kind::Repeat:
-          if (!parse_index(field, row.repeat, why)) fail();
-          break;
-        case Kind::Target: {
-          double v = 0;
-          if (!parse_number(field, v, why)) fail();
-          row.target(c.index) = c.unit == "deg" ? v * kDeg : v;
-          break;
-        }
-        case Kind::Command: {
-          double v = 0;
-          if (!parse_number(field, v, why)) fail();
-          row.q(c.index) = v;
-          break;
-        }
-        case Kind::Point: {
-          double v = 0;
-          if (!parse_number(field, v, why)) fail();
-          row.points(c.index % 3, c.index / 3) = v;
-          break;
-        }
-      }
-    }
-
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    MeasurementRow row = parse_row(lines[i], h, source);
     // Unique (set, config, repeat); repeats of a configuration agree.
     auto key = std::make_tuple(row.set, row.config, row.repeat);
     auto dup = line_of_key.find(key);
     if (dup != line_of_key.end())
-      throw Error(where(source, line_no) + "column repeat: " + row.set + " config " + std::to_string(row.config) +
+      throw Error(where(source, row.line) + "column repeat: " + row.set + " config " + std::to_string(row.config) +
                   " repeat " + std::to_string(row.repeat) + " duplicates line " + std::to_string(dup->second));
-    line_of_key[key] = line_no;
+    line_of_key[key] = row.line;
     auto cfg = std::make_pair(row.set, row.config);
     auto first = first_of_config.find(cfg);
     if (first != first_of_config.end())
@@ -362,9 +345,7 @@ MeasurementTable parse_measurements(const std::string& text, const std::string& 
       first_of_config[cfg] = table.rows.size();
     table.rows.push_back(std::move(row));
   }
-
-  if (header_line == 0) throw Error(where(source, 0) + "empty file, expected a header line naming the columns");
-  if (table.rows.empty()) throw Error(where(source, header_line) + "no data rows after the header");
+  if (table.rows.empty()) throw Error(where(source, h.line) + "no data rows after the header");
   return table;
 }
 
@@ -443,14 +424,7 @@ Eigen::Isometry3d tool_pose_from_reflectors(const Mat3& measured_points, const M
   return triangle_frame(measured_points) * triangle_frame(layout).inverse();
 }
 
-Mat3 reference_reflector_layout() {
-  const double s = 80.0 * std::sqrt(3.0) / 2.0;  // 69.282032...
-  Mat3 L;
-  L.col(0) = Vec3(0, 80, 0);
-  L.col(1) = Vec3(s, -40, 0);
-  L.col(2) = Vec3(-s, -40, 0);
-  return L;
-}
+Mat3 reference_reflector_layout() { return Nominal().reflectors; }
 
 TriangleCheck check_triangle(const Mat3& measured, const Mat3& layout, double tolerance_mm) {
   TriangleCheck c;
@@ -563,8 +537,8 @@ Registration register_points(const Eigen::Matrix3Xd& tracker_points, const Eigen
   const double st = check_spread(ct, "tracker");
   const double sb = check_spread(cb, "base");
 
-  // z = sum b_i t_i^T = U S V^T maximises trace(R z^T) with R = U D V^T (Eqs. 43-44,
-  // read as in paper-notes.md); D = diag(1, 1, det(U V^T)) keeps det(R) = +1.
+  // z = sum b_i t_i^T = U S V^T maximises trace(R z^T) with R = U D V^T (Eqs. 43-44, with
+  // the sign fix); D = diag(1, 1, det(U V^T)) keeps det(R) = +1.
   const Mat3 z = cb * ct.transpose();
   Eigen::JacobiSVD<Mat3> svd(z, Eigen::ComputeFullU | Eigen::ComputeFullV);
   if (svd.singularValues()(1) <= 1e-12 * st * sb * static_cast<double>(n))

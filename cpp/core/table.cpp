@@ -14,15 +14,19 @@ int Table::column(const std::string& name) const {
 
 namespace {
 std::string trim(const std::string& s) {
-  size_t b = s.find_first_not_of(" \t\r"), e = s.find_last_not_of(" \t\r");
+  const char* ws = " \t\r\f\v";
+  size_t b = s.find_first_not_of(ws), e = s.find_last_not_of(ws);
   return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
 }
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> out;
-  std::string cur;
-  std::istringstream ss(line);
-  while (std::getline(ss, cur, ',')) out.push_back(trim(cur));
-  if (!line.empty() && line.back() == ',') out.push_back("");
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    out.push_back(trim(line.substr(start, comma == std::string::npos ? std::string::npos : comma - start)));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
   return out;
 }
 std::string stem(const std::string& name) {
@@ -31,48 +35,58 @@ std::string stem(const std::string& name) {
 }
 }  // namespace
 
-Table parse_table(const std::string& text, const std::string& source) {
-  Table t;
-  t.source = source;
+std::vector<CsvLine> csv_lines(const std::string& text) {
+  std::vector<CsvLine> out;
   std::istringstream in(text);
   std::string line;
   int lineno = 0;
-  std::vector<std::vector<double>> rows;
-  bool header = false;
   while (std::getline(in, line)) {
     ++lineno;
-    if (trim(line).empty()) continue;
-    auto f = split(trim(line));
-    if (!header) {
-      for (auto& c : f) {
-        if (c.empty()) throw Error(source + ":" + std::to_string(lineno) + ": empty column name in the header");
-        for (auto& o : t.columns)
-          if (o == c) throw Error(source + ":" + std::to_string(lineno) + ": column " + c + " appears twice");
-        t.columns.push_back(c);
-      }
-      header = true;
-      continue;
-    }
-    if (f.size() != t.columns.size())
-      throw Error(source + ":" + std::to_string(lineno) + ": expected " + std::to_string(t.columns.size()) +
-                  " fields, got " + std::to_string(f.size()));
-    std::vector<double> r(f.size());
-    for (size_t k = 0; k < f.size(); ++k) {
-      char* end = nullptr;
-      const char* s = f[k].c_str();
-      double v = std::strtod(s, &end);
-      if (f[k].empty() || *end != '\0')
-        throw Error(source + ":" + std::to_string(lineno) + ": column " + t.columns[k] + ": '" + f[k] + "' is not a number");
-      if (!std::isfinite(v))
-        throw Error(source + ":" + std::to_string(lineno) + ": column " + t.columns[k] + ": '" + f[k] + "' is not a finite number");
-      r[k] = v;
-    }
-    rows.push_back(std::move(r));
+    const std::string t = trim(line);
+    if (!t.empty()) out.push_back({lineno, split(t)});
   }
-  if (!header) throw Error(source + ": empty file (no header)");
-  t.data.resize(rows.size(), t.columns.size());
-  for (size_t i = 0; i < rows.size(); ++i)
-    for (size_t k = 0; k < rows[i].size(); ++k) t.data(i, k) = rows[i][k];
+  return out;
+}
+
+namespace {
+void parse_header(const CsvLine& l, const std::string& source, Table* t) {
+  for (auto& c : l.fields) {
+    if (c.empty()) throw Error(source + ":" + std::to_string(l.line) + ": empty column name in the header");
+    for (auto& o : t->columns)
+      if (o == c) throw Error(source + ":" + std::to_string(l.line) + ": column " + c + " appears twice");
+    t->columns.push_back(c);
+  }
+}
+std::vector<double> parse_row(const CsvLine& l, const std::string& source, const Table& t) {
+  const auto& f = l.fields;
+  const std::string where = source + ":" + std::to_string(l.line) + ": ";
+  if (f.size() != t.columns.size())
+    throw Error(where + "expected " + std::to_string(t.columns.size()) + " fields, got " + std::to_string(f.size()));
+  std::vector<double> r(f.size());
+  for (size_t k = 0; k < f.size(); ++k) {
+    char* end = nullptr;
+    const char* s = f[k].c_str();
+    double v = std::strtod(s, &end);
+    if (f[k].empty() || *end != '\0') throw Error(where + "column " + t.columns[k] + ": '" + f[k] + "' is not a number");
+    if (!std::isfinite(v))
+      throw Error(where + "column " + t.columns[k] + ": '" + f[k] + "' is not a finite number");
+    r[k] = v;
+  }
+  return r;
+}
+}  // namespace
+
+Table parse_table(const std::string& text, const std::string& source) {
+  Table t;
+  t.source = source;
+  const std::vector<CsvLine> lines = csv_lines(text);
+  if (lines.empty()) throw Error(source + ": empty file (no header)");
+  parse_header(lines[0], source, &t);
+  t.data.resize(static_cast<Eigen::Index>(lines.size() - 1), static_cast<Eigen::Index>(t.columns.size()));
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<double> r = parse_row(lines[i], source, t);
+    for (size_t k = 0; k < r.size(); ++k) t.data(static_cast<Eigen::Index>(i - 1), static_cast<Eigen::Index>(k)) = r[k];
+  }
   return t;
 }
 

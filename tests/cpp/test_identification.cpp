@@ -13,8 +13,11 @@
 #include <vector>
 
 #include "app/commands_identify.hpp"
+#include "calib/bundle.hpp"
+#include "core/sha256.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/identification.hpp"
+#include "test_util.hpp"
 
 using namespace pdcal;
 
@@ -253,7 +256,7 @@ TEST(Identification, PointJacobianMatchesFiniteDifferences) {
   const Vec6 X = kin.fk(q).X;
   const ExactSensitivity s = exact_sensitivity(m.nominal(), e, X, q, StructuralModel::Paper);
   const Eigen::Isometry3d Tbt = test_tracker_pose().inverse();
-  const auto J = point_jacobian(s, m.nominal().reflectors, Tbt);
+  const auto J = detail::point_jacobian(s, m.nominal().reflectors, Tbt);
   auto points = [&](const ErrorVector& ee, const Eigen::Isometry3d& T) {
     const Kinematics k(m, ee);
     const Vec6 Xe = k.fk(q, &X).X;
@@ -265,29 +268,23 @@ TEST(Identification, PointJacobianMatchesFiniteDifferences) {
     return v;
   };
   const double h = 1e-6;
+  // Errors: the 44 columns after the pose block.
+  const Eigen::MatrixXd Je = pdcal_test::numeric_jacobian(
+      [&](const Eigen::VectorXd& x) { return points(ErrorVector(x), Tbt); }, Eigen::VectorXd(e), h);
+  // Pose: a left perturbation so3_exp(w) of the rotation (the translation is not rotated),
+  // then the translation.
+  const Eigen::MatrixXd Jt = pdcal_test::numeric_jacobian(
+      [&](const Eigen::VectorXd& x) {
+        Eigen::Isometry3d T = Tbt;
+        T.linear() = so3_exp(Vec3(x.head<3>())) * Tbt.linear();
+        T.translation() += x.tail<3>();
+        return points(e, T);
+      },
+      Eigen::VectorXd::Zero(6), h);
   double worst = 0;
-  for (int c = 0; c < kNumErrors; ++c) {
-    ErrorVector ep = e, em = e;
-    ep[c] += h;
-    em[c] -= h;
-    const Eigen::Matrix<double, 9, 1> fd = (points(ep, Tbt) - points(em, Tbt)) / (2 * h);
-    worst = std::max(worst, (fd - J.col(6 + c)).norm() / std::max(1.0, fd.norm()));
-  }
-  for (int c = 0; c < 6; ++c) {
-    Vec3 w = Vec3::Zero();
-    w[c % 3] = h;
-    Eigen::Isometry3d Tp = Tbt, Tm = Tbt;
-    if (c < 3) {
-      Tp.linear() = Eigen::AngleAxisd(h, w.normalized()).toRotationMatrix() * Tbt.linear();
-      Tm.linear() = Eigen::AngleAxisd(-h, w.normalized()).toRotationMatrix() * Tbt.linear();
-      // left perturbation of the rotation only (the translation is not rotated)
-    } else {
-      Tp.translation() += w;
-      Tm.translation() -= w;
-    }
-    const Eigen::Matrix<double, 9, 1> fd = (points(e, Tp) - points(e, Tm)) / (2 * h);
-    worst = std::max(worst, (fd - J.col(c)).norm() / std::max(1.0, fd.norm()));
-  }
+  for (int c = 0; c < kNumErrors; ++c)
+    worst = std::max(worst, (Je.col(c) - J.col(6 + c)).norm() / std::max(1.0, Je.col(c).norm()));
+  for (int c = 0; c < 6; ++c) worst = std::max(worst, (Jt.col(c) - J.col(c)).norm() / std::max(1.0, Jt.col(c).norm()));
   EXPECT_LT(worst, 1e-6);
 }
 

@@ -1,4 +1,5 @@
-// Helpers shared by the C++ tests: a scratch folder per suite, writing files, running pdcal_cpp.
+// Helpers shared by the C++ tests: a scratch folder per suite, writing files, running pdcal_cpp,
+// central-difference Jacobians.
 #pragma once
 #include <sys/wait.h>
 
@@ -31,6 +32,22 @@ inline int run_cli(const std::string& dir, const std::string& args, std::string*
   const int rc = std::system(cmd.c_str());
   if (err) *err = pdcal::read_file(ef);
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+// Central-difference Jacobian of f at x: column k is (f(x + h e_k) - f(x - h e_k)) / (2 h).
+// f maps an Eigen::VectorXd to something convertible to an Eigen::VectorXd.
+template <class F>
+Eigen::MatrixXd numeric_jacobian(F f, const Eigen::VectorXd& x, double h) {
+  Eigen::MatrixXd J;
+  for (Eigen::Index k = 0; k < x.size(); ++k) {
+    Eigen::VectorXd xp = x, xm = x;
+    xp[k] += h;
+    xm[k] -= h;
+    const Eigen::VectorXd d = (Eigen::VectorXd(f(xp)) - Eigen::VectorXd(f(xm))) / (2 * h);
+    if (k == 0) J.resize(d.size(), x.size());
+    J.col(k) = d;
+  }
+  return J;
 }
 
 }  // namespace pdcal_test

@@ -92,9 +92,11 @@ MatrixXdR random_grid_poses(const Mechanism& m, int n, unsigned seed);
 
 // The paper's 44 errors by bare name, in the paper's order ("g1", "c1x", ...).
 std::vector<std::string> error_names();
-// The paper's reordering (Section 3.2): its column order in which plain QR leaves the
-// redundant set b1y, b2y, l2, l3, b3y, l6, l7, ty, y0: l4, l5 before l2, l3 and l8, l9
-// before l6, l7, everything else as in the paper's order.
+// The paper's reordering (Section 3.2) as error indices: the column order in which plain QR
+// leaves the redundant set b1y, b2y, l2, l3, b3y, l6, l7, ty, y0: l4, l5 before l2, l3 and
+// l8, l9 before l6, l7, everything else as in the paper's order.
+std::vector<int> paper_qr_order();
+// The names of paper_qr_order().
 std::vector<std::string> paper_reordered_names();
 
 struct ModelIdentifiabilityOptions {

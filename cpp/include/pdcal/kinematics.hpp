@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pdcal/mechanism.hpp"
+#include "pdcal/rotation.hpp"
 
 namespace pdcal {
 
@@ -35,22 +36,6 @@ struct KinStatus {
 const char* to_string(KinCode c);
 
 // ---- small formulas in one place ------------------------------------------------------
-// omega = J dOmega for R = Rot(x,a) Rot(y,b) Rot(z,c) (paper Eq. 4).
-template <class T>
-Eigen::Matrix<T, 3, 3> euler_rate_matrix(const T& a, const T& b) {
-  using std::cos;
-  using std::sin;
-  Eigen::Matrix<T, 3, 3> J;
-  J << T(1), T(0), sin(b), T(0), cos(a), -sin(a) * cos(b), T(0), sin(a), cos(a) * cos(b);
-  return J;
-}
-template <class T>
-Eigen::Matrix<T, 3, 3> skew(const Eigen::Matrix<T, 3, 1>& v) {
-  Eigen::Matrix<T, 3, 3> S;
-  S << T(0), -v[2], v[1], v[2], T(0), -v[0], -v[1], v[0], T(0);
-  return S;
-}
-
 // The paper's structural constraint (Eq. 16): gamma from x, z, alpha, beta and h.
 template <class T>
 T paper_gamma(const T& x, const T& z, const T& a, const T& b, double h) {

@@ -1,7 +1,7 @@
 // Laser-tracker measurements: the measurement CSV (reading, checking, writing), the
 // tool pose from the three reflector centres (paper Eq. 38), averaging of repeated
 // measurements, and the SVD registration of the tracker frame to the base frame
-// (paper Eqs. 39-44, with the sign fix of design/paper-notes.md).
+// (paper Eqs. 39-44, with the sign of the rotation fixed so that det(R) = +1).
 //
 // Units: engine mm and radians; the file says its units in the column names
 // (x_mm, alpha_deg, ...), and only those units are accepted.
@@ -27,6 +27,7 @@ struct MeasurementRow {
   int line = 0;                // 1-based line number in the source text (0: not from a file)
 };
 
+// The rows of a measurement file.
 struct MeasurementTable {
   std::string source;  // file name (or any label) used in error messages
   std::vector<MeasurementRow> rows;  // in file order
@@ -37,14 +38,14 @@ struct MeasurementTable {
 // m1x_mm, m1y_mm, m1z_mm, m2x_mm, ..., m3z_mm.
 const std::vector<std::string>& measurement_columns();
 
-// Parses the CSV text. The first non-empty line is the header; columns may come in
-// any order. Fields and names are trimmed (spaces, tabs, a trailing \r); empty lines
-// are skipped. Throws Error "SOURCE:LINE: column NAME: ..." on: a missing column (all
-// missing ones named), an unknown or duplicated column, a column with a wrong unit
-// (x_m, alpha_rad, ...: the message says the unit expected), a wrong number of
-// fields, a non-number, NaN or inf, a set other than identify/verify, a negative or
-// non-integer config/repeat, a duplicated (set, config, repeat), repeats of one
-// (set, config) whose target or commands differ, and a file with no data rows.
+// Parses the CSV text: blank lines are skipped, fields split at every comma (no quoting, no
+// comments) and trimmed of spaces, tabs, \r, \f and \v (the engine's one CSV rule). The first
+// line is the header; columns may come in any order. Throws Error "SOURCE:LINE: column NAME:
+// ..." on: a missing column (all missing ones named), an unknown or duplicated column, a
+// column with a wrong unit (x_m, alpha_rad, ...: the message says the unit expected), a wrong
+// number of fields, a non-number, NaN or inf, a set other than identify/verify, a negative or
+// non-integer config/repeat, a duplicated (set, config, repeat), repeats of one (set, config)
+// whose target or commands differ, and a file with no data rows.
 MeasurementTable parse_measurements(const std::string& text, const std::string& source);
 // read_file + parse_measurements, with the path as the source.
 MeasurementTable read_measurements(const std::string& path);
@@ -74,8 +75,8 @@ Eigen::Isometry3d triangle_frame(const Mat3& points);
 // triangle_frame(layout)^-1. For the reference layout triangle_frame(layout) = I.
 Eigen::Isometry3d tool_pose_from_reflectors(const Mat3& measured_points, const Mat3& layout);
 
-// The reference reflector layout of design/reference-mechanism.md (columns M1..M3 in
-// {O3}): an equilateral triangle of circumradius 80 mm in the z = 0 plane, M1 on +y.
+// The reference mechanism's reflector layout, Nominal().reflectors (columns M1..M3 in {O3};
+// docs/reference-mechanism.md): an equilateral triangle of circumradius 80 mm in z = 0, M1 on +y.
 Mat3 reference_reflector_layout();
 
 // Side lengths of the measured triangle against the layout's.
@@ -85,6 +86,7 @@ struct TriangleCheck {
   double max_deviation_mm = 0;         // max |measured - nominal| over the sides
   bool ok = true;                      // max_deviation_mm <= tolerance_mm
 };
+// The side check of one measured triangle against the layout with tolerance_mm.
 TriangleCheck check_triangle(const Mat3& measured, const Mat3& layout, double tolerance_mm);
 
 // ---- averaging repeats ----------------------------------------------------------
@@ -114,6 +116,7 @@ std::vector<ConfigMeasurement> average_repeats(const MeasurementTable& table, co
 
 // ---- registration of the tracker frame to the base frame (Eqs. 39-44) --------
 
+// The rigid transform of the tracker frame to the base frame, with its residuals.
 struct Registration {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // x_base = T * x_tracker; det(R) = +1
   Eigen::VectorXd residuals_mm;  // per point |T x_tracker - x_base|

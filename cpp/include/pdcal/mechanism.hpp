@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pdcal/common.hpp"
+#include "pdcal/rotation.hpp"
 
 namespace pdcal {
 
@@ -78,29 +79,6 @@ struct GeometryT {
   double h_nominal;         // the paper's structural model uses the nominal h
 };
 using Geometry = GeometryT<double>;
-
-// Rot(x,a) Rot(y,b) Rot(z,c), templated.
-template <class T>
-Eigen::Matrix<T, 3, 3> rot_xyz(const T& a, const T& b, const T& c) {
-  using std::cos;
-  using std::sin;
-  T ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
-  Eigen::Matrix<T, 3, 3> R;
-  R << cb * cc, -cb * sc, sb,
-       ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -cb * sa,
-       sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb;
-  return R;
-}
-// X-Y-Z Euler angles of a rotation (beta in [-90, 90] degrees).
-template <class T>
-Eigen::Matrix<T, 3, 1> euler_xyz(const Eigen::Matrix<T, 3, 3>& R) {
-  using std::asin;
-  using std::atan2;
-  T s = R(0, 2);
-  if (s > T(1)) s = T(1);
-  if (s < T(-1)) s = T(-1);
-  return Eigen::Matrix<T, 3, 1>(atan2(-R(1, 2), R(2, 2)), asin(s), atan2(-R(0, 1), R(0, 0)));
-}
 
 template <class T>
 GeometryT<T> make_geometry_t(const Nominal& n, const T* e) {

@@ -1,0 +1,51 @@
+// The bundle-style calibration on Ceres (internal to cpp/calib; bundle.cpp): the point-level
+// Jacobian of the problem as posed and the solver's input and output.
+#pragma once
+#include <vector>
+
+#include "pdcal/identification.hpp"
+
+namespace pdcal {
+namespace detail {
+
+// The identification Jacobian of the problem as the bundle poses it, at one configuration:
+// the 9 coordinates of the reflector points M1..M3 in the tracker frame
+// (x_t = R_bt (P + R M_k) + t_bt, base_to_tracker = [R_bt, t_bt]) with respect to
+// [rotation of base_to_tracker (left perturbation, 3), its translation (3), the 44 errors].
+Eigen::Matrix<double, 9, 6 + kNumErrors> point_jacobian(const ExactSensitivity& s, const Mat3& layout,
+                                                        const Eigen::Isometry3d& base_to_tracker);
+
+// One identification configuration of the bundle.
+struct BundleConfig {
+  Vec5 q = Vec5::Zero();
+  Vec6 X0 = Vec6::Zero();          // start of forward kinematics
+  std::vector<Mat3> repeats;       // raw reflector points (tracker frame) of the used repeats
+};
+
+// The bundle's problem: machine, start, free errors and the configurations.
+struct BundleInput {
+  const Mechanism* mechanism = nullptr;
+  StructuralModel model = StructuralModel::Paper;
+  Mat3 layout = Mat3::Zero();
+  IdentifyOptions options;
+  std::vector<BundleConfig> configs;  // identify set
+  ErrorVector e0 = ErrorVector::Zero();  // start; entries not free are held at these values
+  std::vector<int> free;                 // indices of the errors solved for
+  Eigen::Isometry3d base_to_tracker0 = Eigen::Isometry3d::Identity();
+};
+
+// The bundle's solution and its covariance.
+struct BundleOutput {
+  ErrorVector e = ErrorVector::Zero();
+  Eigen::Isometry3d base_to_tracker = Eigen::Isometry3d::Identity();
+  Eigen::MatrixXd covariance;    // over `free`, engine units
+  Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();  // tangent (rot, trans)
+  Eigen::MatrixXd joint_covariance;  // [free errors, pose tangent (left rotation, translation)]
+  SolverSummary summary;
+};
+
+// Solves the bundle adjustment; throws Error when it fails or its covariance does not exist.
+BundleOutput run_bundle(const BundleInput& in);
+
+}  // namespace detail
+}  // namespace pdcal
