@@ -18,17 +18,20 @@ struct PoseErrors {
   Eigen::VectorXd orientation_deg;  // the paper's |dOmega| (Euler-angle differences incl. gamma)
   Eigen::VectorXd alpha_beta_deg;   // over the commanded alpha, beta alone
 };
+// Mean and maximum of the pose errors over one set.
 struct ErrorStats {
   double mean_position_mm = 0, max_position_mm = 0;
   double mean_orientation_deg = 0, max_orientation_deg = 0;
   double mean_alpha_beta_deg = 0, max_alpha_beta_deg = 0;
 };
+// The statistics of e over set "identify", "verify" or "" (all).
 ErrorStats error_stats(const PoseErrors& e, const std::string& set);
 // The pose error of one configuration, as the paper measures it: |dp| (mm), |dOmega| over the
 // X-Y-Z Euler-angle differences (deg, wrapped to (-180, 180]) and over alpha, beta alone (deg).
 // Poses are [x y z alpha beta gamma] (mm, rad). The one place this formula lives.
-void tool_pose_error(const Vec6& reached, const Vec6& target, double* dp_mm, double* dom_deg, double* dab_deg);  // set: "identify", "verify" or "" (all)
+void tool_pose_error(const Vec6& reached, const Vec6& target, double* dp_mm, double* dom_deg, double* dab_deg);
 
+// What the solver of an identification did.
 struct SolverSummary {
   std::string method;
   int iterations = 0;
@@ -60,7 +63,6 @@ struct Calibration {
   std::string input_sha256;
   std::string options_json;
   std::string mechanism_json;
-  // Added by the implementation:
   double registration_rms_mm = 0;  // SVD registration of measured to nominal tool positions (identify set)
   int rank = 0;                    // rank of the identification problem as posed (incl. the pose block: bundle)
   Eigen::VectorXd repeat_spread_mm;  // per configuration (order of before.set/config): max repeat spread
@@ -73,8 +75,11 @@ struct Calibration {
   std::vector<std::string> fixed_names() const;
 };
 
+// The calibration file's text (JSON, format "pdcal-calibration", version 1).
 std::string calibration_to_json(const Calibration& c);
+// Parses a calibration file's text; throws Error naming `source` and the key.
 Calibration calibration_from_json(const std::string& text, const std::string& source);
+// read_file + calibration_from_json, with the path as the source.
 Calibration read_calibration(const std::string& path);
 
 }  // namespace pdcal

@@ -22,10 +22,14 @@
 
 namespace pdcal {
 
+// How the columns are scaled before the analysis (see above).
 enum class ColumnScaling { None, Unit, Expected };
+// "none", "unit" or "expected".
 std::string to_string(ColumnScaling s);
-ColumnScaling column_scaling_from_string(const std::string& s);  // none | unit | expected
+// The scaling named "none", "unit" or "expected"; throws Error otherwise.
+ColumnScaling column_scaling_from_string(const std::string& s);
 
+// Options of analyze_identifiability().
 struct IdentifiabilityOptions {
   ColumnScaling scaling = ColumnScaling::None;
   // Expected scaling: the expected size of each column's parameter (engine units). Empty:
@@ -41,6 +45,7 @@ struct IdentifiabilityOptions {
   double relative_tolerance = 0;
 };
 
+// The rank decisions, diagonals and spectrum of one analysis.
 struct IdentifiabilityResult {
   int n_rows = 0, n_columns = 0;
   std::vector<std::string> column_names;  // in the order used (as given)
@@ -99,6 +104,7 @@ std::vector<int> paper_qr_order();
 // The names of paper_qr_order().
 std::vector<std::string> paper_reordered_names();
 
+// Options of model_identifiability().
 struct ModelIdentifiabilityOptions {
   StructuralModel model = StructuralModel::Paper;
   // Jacobian: "auto" = the paper's analytic J for the paper model, the exact one for
@@ -108,6 +114,7 @@ struct ModelIdentifiabilityOptions {
   IdentifiabilityOptions analysis;
   int threads = 0;
 };
+// The analysis of the 44-error model at some configurations.
 struct ModelIdentifiability {
   std::string model, method;
   int n_configurations = 0;
