@@ -41,6 +41,7 @@ set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 set(PDCAL_RUNTIME_SOURCES
   cpp/core/common.cpp
   cpp/core/random.cpp
+  cpp/core/rotation.cpp
   cpp/model/mechanism.cpp
   cpp/model/kinematics.cpp
   cpp/model/errormodel.cpp
@@ -49,12 +50,19 @@ set(PDCAL_RUNTIME_SOURCES
 # pdcal (pdcal::pdcal): everything else, on Ceres.
 set(PDCAL_SOURCES
   cpp/core/table.cpp
+  cpp/core/sha256.cpp
   cpp/model/errormodel_exact.cpp
   cpp/model/validation.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/measurement.cpp
-  cpp/calib/identification.cpp
+  cpp/calib/problem.cpp
+  cpp/calib/gauge.cpp
+  cpp/calib/covariance.cpp
+  cpp/calib/residuals.cpp
+  cpp/calib/paper_linear.cpp
+  cpp/calib/linear.cpp
   cpp/calib/bundle.cpp
+  cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
@@ -144,7 +152,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
-    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp)
+    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")

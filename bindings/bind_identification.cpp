@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "app/commands_identify.hpp"
+#include "core/sha256.hpp"
 #include "pdcal/identification.hpp"
 #include "convert.hpp"
 #include "registry.hpp"

@@ -32,7 +32,8 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
-from .campaign import _write_text, compensate
+from ._files import atomic_path, write_text
+from .campaign import compensate
 from .kinematics import ik, tool_pose
 from .mechanism import Mechanism
 
@@ -289,8 +290,7 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     written = []
     for fname, text in files.items():
         p = d / fname
-        _write_text(p, text)
-        os.chmod(p, 0o644)
+        write_text(p, text)  # readable by all: LinuxCNC may run as another user
         written.append(p)
     for stale, keep in (("calibration.json", cal_text), ("mechanism.json", mech_text)):
         if keep is None and (d / stale).exists():
@@ -311,10 +311,8 @@ def _module_installed() -> bool:
 def install_module(built: PathLike, module_dir: PathLike = MODULE_DIR) -> Path:
     """Copies a built pdcalkins.so into LinuxCNC's module directory (whole: copy, then rename)."""
     dst = Path(module_dir) / "pdcalkins.so"
-    tmp = dst.with_name(".pdcalkins.so.tmp")
-    shutil.copyfile(built, tmp)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, dst)
+    with atomic_path(dst) as tmp:
+        shutil.copyfile(built, tmp)
     return dst
 
 
