@@ -14,7 +14,7 @@ endif()
 
 add_library(pdcal_c STATIC pdcal_c.cpp)
 add_library(pdcal::c ALIAS pdcal_c)
-set_target_properties(pdcal_c PROPERTIES POSITION_INDEPENDENT_CODE ON)
+set_target_properties(pdcal_c PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME c)
 target_include_directories(pdcal_c PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -103,13 +103,9 @@ static double round_trips(const pdcal_machine* m, int n, long* allocs, int* bad)
   return worst;
 }
 
-int main(int argc, char** argv) {
+/* creation failures name the file */
+static void check_creation_failures(void) {
   char msg[512];
-  double tool[5], q[5], q0[5], home_tool[5], home_q[5], gamma = 0, lo[5], hi[5];
-  pdcal_detail d;
-  int bad;
-  long allocs;
-
   /* creation failures name the file */
   pdcal_machine* m = pdcal_create(NULL, "/nonexistent/cal.json", msg, sizeof msg);
   CHECK(m == NULL, "a missing calibration file must fail");
@@ -119,15 +115,24 @@ int main(int argc, char** argv) {
   CHECK(m == NULL && strstr(msg, "README.md") != NULL, "a bad mechanism file must fail naming it: %s", msg);
   printf("bad mechanism: %s\n", msg);
 
-  /* the nominal machine; creation allocates, which shows the counter sees the engine's new */
+}
+
+/* the nominal machine (creation allocates, which shows the counter sees the engine's new): home,
+ * round trips without allocation, the limits */
+static pdcal_machine* check_nominal(double home_tool[5], double home_q[5]) {
+  char msg[512];
+  double q[5], gamma = 0, lo[5], hi[5];
+  pdcal_detail d;
+  int bad;
+  long allocs;
   allocations = 0;
   counting = 1;
-  m = pdcal_create(NULL, NULL, msg, sizeof msg);
+  pdcal_machine* m = pdcal_create(NULL, NULL, msg, sizeof msg);
   counting = 0;
   CHECK(allocations > 0, "the allocation counter sees pdcal_create's allocations");
   printf("pdcal_create: %ld allocations (counter check)\n", allocations);
   CHECK(m != NULL, "nominal machine: %s", msg);
-  if (!m) return 1;
+  if (!m) return NULL;
   printf("%s\n", pdcal_describe(m));
   pdcal_home(m, home_tool, home_q);
   printf("home tool %.6f %.6f %.6f %.6f %.6f, joints %.6f %.6f %.6f %.6f %.6f\n", home_tool[0], home_tool[1],
@@ -147,7 +152,14 @@ int main(int argc, char** argv) {
   pdcal_actuator_limits(m, lo, hi);
   CHECK(lo[0] == 0 && hi[0] == 460 && lo[1] == 280 && hi[4] == 300, "actuator limits");
 
-  /* failures: codes and texts, outputs untouched, no allocation */
+  return m;
+}
+
+/* failures: codes and texts, outputs untouched, no allocation */
+static void check_failures(pdcal_machine* m, const double home_tool[5], const double home_q[5]) {
+  char msg[512];
+  double tool[5], q[5], q0[5], gamma = 0;
+  pdcal_detail d;
   for (int k = 0; k < 5; ++k) q0[k] = q[k] = -12345.0;
   double far[5] = {0, 550, 2000, 0, 0};
   counting = 1;
@@ -179,29 +191,42 @@ int main(int argc, char** argv) {
   /* forward without a seed starts at home */
   CHECK(pdcal_forward(m, home_q, NULL, tool, &gamma, &d) == PDCAL_OK && max_pose_diff(tool, home_tool) < 1e-9,
         "forward of the home joints");
-  pdcal_destroy(m);
+}
 
-  /* a calibrated machine */
-  if (argc > 1) {
-    pdcal_machine* c = pdcal_create(NULL, argv[1], msg, sizeof msg);
-    CHECK(c != NULL, "calibration %s: %s", argv[1], msg);
-    if (c) {
-      printf("%s\n", pdcal_describe(c));
-      double cq[5], ch[5];
-      pdcal_home(c, ch, cq);
-      CHECK(max_pose_diff(ch, home_tool) < 1e-9, "the home tool pose is the nominal one");
-      double dq = max_joint_diff(cq, home_q);
-      printf("calibrated home joints differ from the nominal ones by up to %.4f mm\n", dq);
-      CHECK(dq > 0.01 && dq < 2, "the calibration changes the commands (%.4f mm)", dq);
-      lcg = 12345;
-      worst = round_trips(c, 2000, &allocs, &bad);
-      printf("calibrated: 2000 poses, forward(inverse) worst %.3g (mm, mrad), %ld allocations, %d failures\n",
-             worst, allocs, bad);
-      CHECK(bad == 0 && worst < 1e-9, "calibrated round trips");
-      CHECK(allocs == 0, "the per-call functions allocate nothing (%ld allocations)", allocs);
-      pdcal_destroy(c);
-    }
+/* a calibrated machine: other commands at home, round trips, no allocation */
+static void check_calibrated(const char* path, const double home_tool[5], const double home_q[5]) {
+  char msg[512];
+  int bad;
+  long allocs;
+  double worst;
+  pdcal_machine* c = pdcal_create(NULL, path, msg, sizeof msg);
+  CHECK(c != NULL, "calibration %s: %s", path, msg);
+  if (c) {
+    printf("%s\n", pdcal_describe(c));
+    double cq[5], ch[5];
+    pdcal_home(c, ch, cq);
+    CHECK(max_pose_diff(ch, home_tool) < 1e-9, "the home tool pose is the nominal one");
+    double dq = max_joint_diff(cq, home_q);
+    printf("calibrated home joints differ from the nominal ones by up to %.4f mm\n", dq);
+    CHECK(dq > 0.01 && dq < 2, "the calibration changes the commands (%.4f mm)", dq);
+    lcg = 12345;
+    worst = round_trips(c, 2000, &allocs, &bad);
+    printf("calibrated: 2000 poses, forward(inverse) worst %.3g (mm, mrad), %ld allocations, %d failures\n",
+           worst, allocs, bad);
+    CHECK(bad == 0 && worst < 1e-9, "calibrated round trips");
+    CHECK(allocs == 0, "the per-call functions allocate nothing (%ld allocations)", allocs);
+    pdcal_destroy(c);
   }
+}
+
+int main(int argc, char** argv) {
+  double home_tool[5], home_q[5];
+  check_creation_failures();
+  pdcal_machine* m = check_nominal(home_tool, home_q);
+  if (!m) return 1;
+  check_failures(m, home_tool, home_q);
+  pdcal_destroy(m);
+  if (argc > 1) check_calibrated(argv[1], home_tool, home_q);
   if (failures) {
     fprintf(stderr, "%d checks failed\n", failures);
     return 1;

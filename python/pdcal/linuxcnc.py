@@ -215,14 +215,7 @@ def _check_path(p: Path, what: str) -> None:
         raise _core.PdcalError(f"{what} {p}: the path has spaces or quotes, which a HAL loadrt argument cannot hold")
 
 
-def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanism: Optional[PathLike] = None,
-                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S") -> LinuxcncConfig:
-    """Writes a ready LinuxCNC configuration into ``out`` (see the module's docstring).
-
-    Everything is computed and checked before the first file is written; each file is written
-    whole (temporary file, then rename). Errors (a bad calibration or mechanism file, an
-    unreachable workspace corner, another INI file in ``out``) raise PdcalError naming it."""
-    d = Path(out).resolve()
+def _check_output_dir(d: Path) -> None:
     _check_path(d, "output directory")
     if d.exists() and not d.is_dir():
         raise _core.PdcalError(f"output directory {d}: exists and is not a directory")
@@ -231,6 +224,19 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
         if others:
             raise _core.PdcalError(f"output directory {d}: holds another INI file ({', '.join(others)}); "
                                    "a configuration directory has exactly one")
+
+
+@dataclass
+class _Inputs:
+    mech: Mechanism
+    cal_path: Optional[Path]
+    cal_text: Optional[str]
+    mech_text: Optional[str]
+
+
+def _load_inputs(calibration: Optional[PathLike], mechanism: Optional[PathLike]) -> _Inputs:
+    """The calibration (validated, naming the file and key) and the mechanism: given, else the
+    calibration's, else the embedded one."""
     cal_text: Optional[str] = None
     mech_text: Optional[str] = None
     cal_mech = None
@@ -238,7 +244,7 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     if cal_path is not None:
         from .identification import load_calibration
 
-        load_calibration(cal_path)  # validates it, naming the file and key
+        load_calibration(cal_path)
         cal_text = cal_path.read_text()
         cal_mech = json.loads(cal_text).get("mechanism")
     if mechanism:
@@ -248,18 +254,22 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
         mech = Mechanism.from_json(json.dumps(cal_mech), f"{calibration}: mechanism")
     else:
         mech = Mechanism()
+    return _Inputs(mech, cal_path, cal_text, mech_text)
 
-    lim = world_limits(mech)
-    jlim = np.column_stack([np.asarray(mech.q_lo, dtype=float), np.asarray(mech.q_hi, dtype=float)])
-    home_tool = np.asarray(_core.nominal_tool_targets(mech, "paper", np.asarray([mech.home()])))[0, :5]
-    home_world = home_tool.copy()
-    home_world[3:] = np.degrees(home_world[3:])
-    home_world = np.round(home_world, 9) + 0.0
 
-    # the machine the module drives: every axis-box corner and the home pose within reach
+def _home_world(mech: Mechanism) -> np.ndarray:
+    """The tool pose of the home configuration in world units (mm, deg)."""
+    home = np.asarray(_core.nominal_tool_targets(mech, _core.StructuralModel.Paper, np.asarray([mech.home()])))[0, :5]
+    home[3:] = np.degrees(home[3:])
+    return np.asarray(np.round(home, 9) + 0.0)
+
+
+def _check_reach(inp: _Inputs, lim: np.ndarray, home_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every axis-box corner, the home pose and the tour within reach of the machine the module
+    drives; returns the home joints and the tour."""
     def commands(world: np.ndarray, what: str) -> np.ndarray:
         try:
-            return compensate(_to_engine(world), cal_path, mechanism=mech).q
+            return compensate(_to_engine(world), inp.cal_path, mechanism=inp.mech).q
         except ValueError as e:
             raise _core.PdcalError(f"{what}: {e}") from None
 
@@ -269,16 +279,34 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     home_joints = commands(home_world, "the home pose")[0]
     tour = tour_targets(lim, home_world)
     commands(tour, "the workspace tour")
+    return home_joints, tour
+
+
+def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanism: Optional[PathLike] = None,
+                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S") -> LinuxcncConfig:
+    """Writes a ready LinuxCNC configuration into ``out`` (see the module's docstring).
+
+    Everything is computed and checked before the first file is written; each file is written
+    whole (temporary file, then rename). Errors (a bad calibration or mechanism file, an
+    unreachable workspace corner, another INI file in ``out``) raise PdcalError naming it."""
+    d = Path(out).resolve()
+    _check_output_dir(d)
+    inp = _load_inputs(calibration, mechanism)
+    mech = inp.mech
+    lim = world_limits(mech)
+    jlim = np.column_stack([np.asarray(mech.q_lo, dtype=float), np.asarray(mech.q_hi, dtype=float)])
+    home_world = _home_world(mech)
+    home_joints, tour = _check_reach(inp, lim, home_world)
 
     files: dict[str, str] = {}
     kin = "pdcalkins"
     desc = "the nominal machine"
-    if cal_text is not None and cal_path is not None:
-        files["calibration.json"] = cal_text
+    if inp.cal_text is not None and inp.cal_path is not None:
+        files["calibration.json"] = inp.cal_text
         kin += f" calibration={d / 'calibration.json'}"
-        desc = f"calibration {cal_path.name}"
-    if mech_text is not None:
-        files["mechanism.json"] = mech_text
+        desc = f"calibration {inp.cal_path.name}"
+    if inp.mech_text is not None:
+        files["mechanism.json"] = inp.mech_text
         kin += f" mechanism={d / 'mechanism.json'}"
     files[INI_NAME] = _ini_text(name=name, display=display, kinematics=kin, lim=lim, jlim=jlim, home_world=home_world,
                                 home_joints=home_joints, description=desc)
@@ -289,10 +317,9 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     d.mkdir(parents=True, exist_ok=True)
     written = []
     for fname, text in files.items():
-        p = d / fname
-        write_text(p, text)  # readable by all: LinuxCNC may run as another user
-        written.append(p)
-    for stale, keep in (("calibration.json", cal_text), ("mechanism.json", mech_text)):
+        write_text(d / fname, text)  # mode 0644: LinuxCNC may run as another user
+        written.append(d / fname)
+    for stale, keep in (("calibration.json", inp.cal_text), ("mechanism.json", inp.mech_text)):
         if keep is None and (d / stale).exists():
             (d / stale).unlink()  # left from an earlier configuration in the same directory
     if not _module_installed():

@@ -13,7 +13,7 @@ namespace pdcal {
 constexpr int kNumErrors = 44;
 using ErrorVector = Eigen::Matrix<double, kNumErrors, 1>;
 
-// Indices (0-based) of the 44 errors in the paper's order (reference-mechanism.md).
+// Indices (0-based) of the 44 errors in the paper's order (docs/reference-mechanism.md).
 namespace err {
 enum : int {
   g1 = 0, c1x, c1y, c1z, b1x, b1y, b1z, l1, phi1,
@@ -34,7 +34,7 @@ int error_index(const std::string& name);
 // "c1x_mm", "phi1_deg": the key of an error in files.
 std::string error_key(int index);
 
-// Which structural constraint fixes the parasitic rotation gamma (reference-mechanism.md).
+// Which structural constraint fixes the parasitic rotation gamma (docs/reference-mechanism.md).
 enum class StructuralModel { Paper, JointAxes };
 std::string to_string(StructuralModel m);
 StructuralModel structural_model_from_string(const std::string& s);
