@@ -3,6 +3,7 @@
 #include <random>
 
 #include "pdcal/errormodel.hpp"
+#include "test_util.hpp"
 
 using namespace pdcal;
 
@@ -63,16 +64,17 @@ TEST(ErrorModel, ExactJacobianMatchesFiniteDifferencesOfFk) {
       Vec6 X;
       X << pose, s.gamma;
       ExactSensitivity ex = exact_sensitivity(m.nominal(), e, X, s.q, model);
-      for (int c = 0; c < kNumErrors; ++c) {
-        const double h = error_table()[c].angle ? 1e-6 : 1e-4;
-        ErrorVector ep = e, em = e;
-        ep[c] += h;
-        em[c] -= h;
-        Kinematics kp(m, ep, ko), km(m, em, ko);
-        Vec6 tp = kp.tool_pose(kp.fk(s.q, &X).X), tm = km.tool_pose(km.fk(s.q, &X).X);
-        Vec6 fd = (tp - tm) / (2 * h);
-        EXPECT_LT((fd - ex.dtool.col(c)).norm(), 1e-6 * std::max(1.0, fd.norm())) << to_string(model) << " " << error_key(c);
-      }
+      Eigen::VectorXd h(kNumErrors);
+      for (int c = 0; c < kNumErrors; ++c) h[c] = error_table()[c].angle ? 1e-6 : 1e-4;
+      const Eigen::MatrixXd fd = pdcal_test::numeric_jacobian(
+          [&](const Eigen::VectorXd& ev) {
+            Kinematics kk(m, ErrorVector(ev), ko);
+            return Vec6(kk.tool_pose(kk.fk(s.q, &X).X));
+          },
+          Eigen::VectorXd(e), h);
+      for (int c = 0; c < kNumErrors; ++c)
+        EXPECT_LT((fd.col(c) - ex.dtool.col(c)).norm(), 1e-6 * std::max(1.0, fd.col(c).norm()))
+            << to_string(model) << " " << error_key(c);
     }
   }
 }

@@ -5,6 +5,7 @@
 
 #include "app/commands.hpp"
 #include "pdcal/kinematics.hpp"
+#include "test_util.hpp"
 
 using namespace pdcal;
 
@@ -101,16 +102,17 @@ TEST(Kinematics, ConstraintJacobianMatchesJetsAndFiniteDifferences) {
       for (int c = 0; c < 6; ++c) EXPECT_NEAR(J(r, c), Fj[r].v[c], 1e-9 * std::max(1.0, std::fabs(J(r, c)))) << r << "," << c;
     }
     // central differences of the residuals
-    for (int c = 0; c < 6; ++c) {
-      const double h = c < 3 ? 1e-5 : 1e-7;
-      Vec6 Xp = X, Xm = X;
-      Xp[c] += h;
-      Xm[c] -= h;
-      double Fp[6], Fm[6];
-      constraint_residuals(g, Xp.data(), q, model, Fp);
-      constraint_residuals(g, Xm.data(), q, model, Fm);
-      for (int r = 0; r < 6; ++r) EXPECT_NEAR(J(r, c), (Fp[r] - Fm[r]) / (2 * h), 1e-6 * std::max(1.0, std::fabs(J(r, c))));
-    }
+    Eigen::VectorXd h(6);
+    h << 1e-5, 1e-5, 1e-5, 1e-7, 1e-7, 1e-7;
+    const Eigen::MatrixXd fd = pdcal_test::numeric_jacobian(
+        [&](const Eigen::VectorXd& x) {
+          Vec6 F;
+          constraint_residuals(g, x.data(), q, model, F.data());
+          return F;
+        },
+        Eigen::VectorXd(X), h);
+    for (int c = 0; c < 6; ++c)
+      for (int r = 0; r < 6; ++r) EXPECT_NEAR(J(r, c), fd(r, c), 1e-6 * std::max(1.0, std::fabs(J(r, c))));
   }
 }
 
@@ -122,15 +124,12 @@ TEST(Kinematics, SubloopEquationAndItsInverse) {
   // gradient against central differences
   Vec5 grad = subloop_length_gradient(242, 245, 100, 200, 237.3);
   double a[5] = {242, 245, 100, 200, 237.3};
-  for (int k = 0; k < 5; ++k) {
-    double ap[5], am[5];
-    std::copy(a, a + 5, ap);
-    std::copy(a, a + 5, am);
-    ap[k] += 1e-5;
-    am[k] -= 1e-5;
-    double fd = (subloop_length(ap[0], ap[1], ap[2], ap[3], ap[4]) - subloop_length(am[0], am[1], am[2], am[3], am[4])) / 2e-5;
-    EXPECT_NEAR(grad[k], fd, 1e-7);
-  }
+  const Eigen::MatrixXd fd = pdcal_test::numeric_jacobian(
+      [](const Eigen::VectorXd& v) {
+        return Eigen::Matrix<double, 1, 1>(subloop_length(v[0], v[1], v[2], v[3], v[4]));
+      },
+      Eigen::Map<const Eigen::VectorXd>(a, 5), 1e-5);
+  for (int k = 0; k < 5; ++k) EXPECT_NEAR(grad[k], fd(0, k), 1e-7);
   double ang;
   EXPECT_FALSE(subloop_angle(100, 200, 301, &ang));  // longer than l4 + l5: the triangle cannot close
   EXPECT_FALSE(subloop_angle(100, 200, 99, &ang));   // shorter than |l4 - l5|

@@ -34,20 +34,25 @@ inline int run_cli(const std::string& dir, const std::string& args, std::string*
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
-// Central-difference Jacobian of f at x: column k is (f(x + h e_k) - f(x - h e_k)) / (2 h).
+// Central-difference Jacobian of f at x: column k is (f(x + h_k e_k) - f(x - h_k e_k)) / (2 h_k).
 // f maps an Eigen::VectorXd to something convertible to an Eigen::VectorXd.
 template <class F>
-Eigen::MatrixXd numeric_jacobian(F f, const Eigen::VectorXd& x, double h) {
+Eigen::MatrixXd numeric_jacobian(F f, const Eigen::VectorXd& x, const Eigen::VectorXd& h) {
   Eigen::MatrixXd J;
   for (Eigen::Index k = 0; k < x.size(); ++k) {
     Eigen::VectorXd xp = x, xm = x;
-    xp[k] += h;
-    xm[k] -= h;
-    const Eigen::VectorXd d = (Eigen::VectorXd(f(xp)) - Eigen::VectorXd(f(xm))) / (2 * h);
+    xp[k] += h[k];
+    xm[k] -= h[k];
+    const Eigen::VectorXd d = (Eigen::VectorXd(f(xp)) - Eigen::VectorXd(f(xm))) / (2 * h[k]);
     if (k == 0) J.resize(d.size(), x.size());
     J.col(k) = d;
   }
   return J;
+}
+// The same with one step for every coordinate.
+template <class F>
+Eigen::MatrixXd numeric_jacobian(F f, const Eigen::VectorXd& x, double h) {
+  return numeric_jacobian(f, x, Eigen::VectorXd::Constant(x.size(), h));
 }
 
 }  // namespace pdcal_test
