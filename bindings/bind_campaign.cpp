@@ -79,6 +79,9 @@ void BindSimulationResult(py::module_& m) {
         return v;
       })
       .def_readonly("before", &R::before, "reached vs target tool poses (noise-free)")
+      .def_property_readonly(
+          "tracker_pose_in_base", [](const R& r) { return Eigen::Matrix4d(r.options.tracker_pose_in_base.matrix()); },
+          "4 x 4: x_base = T x_tracker, the simulated tracker's pose")
       .def_readonly("options", &R::options);
 }
 

@@ -33,6 +33,10 @@ void BindPlanChoices(py::module_& m) {
       m, "PlanMethod", "The search: SFFS, greedy forward selection or exchange.",
       {{"SFFS", PlanMethod::SFFS}, {"Greedy", PlanMethod::Greedy}, {"Exchange", PlanMethod::Exchange}},
       &plan_method_from_string);
+  pdcal_py::bind_choice<PlanScaling>(
+      m, "PlanScaling", "Column scaling of a plan: none (mm, rad), rms (each column by its RMS), expected sizes.",
+      {{"None_", PlanScaling::None}, {"Rms", PlanScaling::Rms}, {"Expected", PlanScaling::Expected}},
+      &plan_scaling_from_string);
   py::class_<SetScore>(m, "SetScore", "A set's rank and index.")
       .def_readonly("rank", &SetScore::rank, "number of nonzero singular values")
       .def_readonly("value", &SetScore::value, "the index on those values");
@@ -57,7 +61,7 @@ void BindPlanOptions(py::module_& m) {
       .def_readwrite("method", &S::method, "the search")
       .def_readwrite("model", &S::model, "structural model")
       .def_readwrite("jacobian", &S::jacobian, "auto (paper for the paper model, exact otherwise), paper or exact")
-      .def_readwrite("scaling", &S::scaling, "column scaling: none, unit or expected")
+      .def_readwrite("scaling", &S::scaling, "column scaling: none, rms or expected")
       .def_readwrite("threads", &S::threads, "0 = all cores")
       .def_readwrite("identifiability_n", &S::identifiability_n, "configurations of the identifiability analysis")
       .def_readwrite("identifiability_seed", &S::identifiability_seed, "their seed")

@@ -16,6 +16,7 @@ import numpy as np
 from . import _core
 from ._convert import Choice, options, rows
 from .mechanism import Mechanism
+from ._plots import pyplot
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -208,20 +209,12 @@ def validate_model(model: Optional[Choice] = None, seed: Optional[int] = None, m
 
 # ---- plots ---------------------------------------------------------------------------------
 
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
 
 def plot_validation(result: ValidationResult, out_dir: PathLike) -> list[str]:
     """Figures like the paper's Figs. 10-12: for each case and pose, (a) the position error
     |dp| simulated (exact) and calculated (linear) per configuration with the D-value, and
     (b) the same for the orientation error |dOmega|. Returns the PNG paths written."""
-    plt = _pyplot()
+    plt = pyplot()
     os.makedirs(out_dir, exist_ok=True)
     paths = []
     for c in result.cases:
@@ -263,7 +256,7 @@ def plot_validation(result: ValidationResult, out_dir: PathLike) -> list[str]:
 
 def plot_singular_values(result: IdentifiabilityResult, path: PathLike) -> str:
     """The singular-value spectrum with the tolerance and the rank decision (PNG)."""
-    plt = _pyplot()
+    plt = pyplot()
     s = np.maximum(result.singular_values, np.finfo(float).tiny)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(np.arange(1, len(s) + 1), s, "o-")

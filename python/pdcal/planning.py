@@ -23,13 +23,14 @@ from . import _core, progress
 from ._convert import Choice, choice, options, rows
 from ._files import write_text
 from .mechanism import Mechanism
+from ._plots import pyplot, save
 
 PathLike = Union[str, "os.PathLike[str]"]
 
 #: Names of the choices, in the engine's order (method "random": the seeded baseline, not a search).
 INDICES = tuple(str(v) for v in _core.ObservabilityIndex.__members__.values())
 METHODS = tuple(str(v).lower() for v in _core.PlanMethod.__members__.values()) + ("random",)
-SCALINGS = tuple(str(v) for v in _core.ColumnScaling.__members__.values())
+SCALINGS = tuple(str(v) for v in _core.PlanScaling.__members__.values())
 
 
 @dataclass
@@ -43,7 +44,7 @@ class Plan:
     method: str  # SFFS, Greedy, Exchange
     model: str
     jacobian: str  # paper | exact
-    scaling: str  # none | unit | expected
+    scaling: str  # none | rms | expected
     column_keys: list[str]  # identifiable errors ("g1_mm", ...)
     column_scales: np.ndarray
     redundant: list[str]
@@ -256,19 +257,11 @@ def study_comparison(arms: dict[str, list[PathLike]], *, set_name: str = "verify
 
 # ---- plots -------------------------------------------------------------------------------
 
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
 
 def plot_history(p: Plan, path: PathLike) -> str:
     """The index per cycle (the paper's Fig. 14): O(Q_k) after each cycle's addition and
     O(Q_k \\ X-) of the best deletion tried; deletions marked."""
-    plt = _pyplot()
+    plt = pyplot()
     cyc = np.array([h["cycle"] for h in p.history], dtype=float)
     add = np.array([np.nan if h["index_after_add"] is None else h["index_after_add"] for h in p.history], dtype=float)
     dele = np.array([np.nan if h["index_best_delete"] is None else h["index_best_delete"] for h in p.history],
@@ -289,16 +282,13 @@ def plot_history(p: Plan, path: PathLike) -> str:
     ax.set_title(f"{p.method} on {p.index}: {p.n} of {p.n_candidates} configurations, final {p.value:.4g}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 120)
 
 
 def plot_configurations(p: Plan, path: PathLike, mechanism: Optional[Mechanism] = None) -> str:
     """The chosen configurations (the paper's Fig. 15): positions in the workspace box (3D,
     numbered in run order) and the alpha-beta orientations."""
-    plt = _pyplot()
+    plt = pyplot()
     mech = mechanism if mechanism is not None else Mechanism()
     grid = np.asarray(_core.workspace_grid(mech))
     lo, hi = grid.min(axis=0), grid.max(axis=0)
@@ -342,10 +332,7 @@ def plot_configurations(p: Plan, path: PathLike, mechanism: Optional[Mechanism] 
     ax2.set_aspect("equal")
     ax2.set_title("orientations (marker size: configurations)")
     ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 120)
 
 
 def plot_plan(p: Plan, out_dir: PathLike, mechanism: Optional[Mechanism] = None) -> list[str]:

@@ -21,17 +21,10 @@ from .identification import Calibration, PoseErrors, load_calibration
 from .mechanism import ERROR_NAMES, _IS_ANGLE
 from .paper import PAPER as PAPER_FIGURES
 from .planning import Plan, load_plan, plot_configurations, plot_history
+from ._plots import pyplot, save
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 @dataclass
@@ -57,7 +50,7 @@ def plot_errors_per_configuration(before: PoseErrors, after: PoseErrors, path: P
                                   alpha_beta: bool = False) -> str:
     """Position and orientation errors per configuration, before and after (paper Figs. 17, 18, 21);
     with alpha_beta, a third panel over the commanded angles alone (gamma is not commanded)."""
-    plt = _pyplot()
+    plt = pyplot()
     panels = [("position_mm", "position |dp| (mm)"), ("orientation_deg", "orientation |dOmega| (deg)")]
     if alpha_beta:
         panels.append(("alpha_beta_deg", "alpha, beta alone (deg)"))
@@ -87,15 +80,12 @@ def plot_errors_per_configuration(before: PoseErrors, after: PoseErrors, path: P
                      ha="center")
     axes[-1].set_xlabel("configuration")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 110)
 
 
 def plot_point_residuals(cal: Calibration, path: PathLike) -> str:
     """Residual of each reflector after identification, per identification configuration."""
-    plt = _pyplot()
+    plt = pyplot()
     r = np.linalg.norm(cal.point_residuals_mm, axis=1).reshape(-1, 3) * 1000.0
     fig, ax = plt.subplots(figsize=(10, 3.5))
     x = np.arange(1, r.shape[0] + 1)
@@ -106,15 +96,12 @@ def plot_point_residuals(cal: Calibration, path: PathLike) -> str:
     ax.set_title(f"Reflector residuals after identification (rms {cal.rms_point_residual_mm * 1000:.1f} um)")
     ax.legend()
     ax.grid(True, axis="y", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 110)
 
 
 def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.ndarray] = None) -> str:
     """The identified errors with 2-sigma bars (file units), the fixed ones marked, the truth if known."""
-    plt = _pyplot()
+    plt = pyplot()
     scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
     val = cal.errors * scale
     sd = cal.stddev * scale
@@ -136,14 +123,11 @@ def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(fontsize=8, ncol=3)
     axes[0].set_title("Identified geometric errors")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 110)
 
 
 def plot_correlation(cal: Calibration, path: PathLike) -> str:
-    plt = _pyplot()
+    plt = pyplot()
     C = cal.correlation
     names = cal.identified_names
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
@@ -154,14 +138,11 @@ def plot_correlation(cal: Calibration, path: PathLike) -> str:
     ax.set_yticklabels(names, fontsize=6)
     fig.colorbar(im, ax=ax, shrink=0.8)
     ax.set_title("Correlation of the identified errors")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 110)
 
 
 def plot_spectrum(sv: np.ndarray, tol: Optional[float], path: PathLike) -> str:
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.5))
     s = np.sort(np.asarray(sv))[::-1]
     ax.semilogy(np.arange(1, len(s) + 1), np.maximum(s, 1e-18), "o-", ms=4)
@@ -172,10 +153,7 @@ def plot_spectrum(sv: np.ndarray, tol: Optional[float], path: PathLike) -> str:
     ax.set_ylabel("singular value")
     ax.set_title("Singular values of the stacked identification matrix (44 columns)")
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path, 110)
 
 
 # ---- HTML -------------------------------------------------------------------------------------
@@ -212,14 +190,10 @@ def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> 
     return rows
 
 
-def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *,
-                 inputs: Optional[ReportInputs] = None, truth: Optional[PathLike] = None,
-                 measurements: Optional[PathLike] = None, plan: Optional[PathLike] = None,
-                 title: str = "pdcal calibration report") -> Path:
-    """Writes out_dir/report.html (self-contained) and the PNGs; returns the HTML path."""
-    cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
-    inp = inputs if inputs is not None else ReportInputs(calibration=cal, title=title)
-    inp.calibration = cal
+def _fill_inputs(inp: ReportInputs, cal: Calibration, truth: Optional[PathLike], measurements: Optional[PathLike],
+                 plan: Optional[PathLike]) -> None:
+    """What the files given add to the report: the true errors, the spectrum of the
+    identification configurations, the plan."""
     if truth is not None and inp.truth_errors is None:
         from .mechanism import errors_from_dict
 
@@ -238,8 +212,10 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
     if plan is not None and inp.plan is None:
         inp.plan = load_plan(plan)
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+
+
+def _figures(inp: ReportInputs, cal: Calibration, out: Path) -> list[tuple[str, str]]:
+    """The report's PNGs (path, caption)."""
     figs: list[tuple[str, str]] = []
     figs.append((plot_errors_per_configuration(cal.before, cal.after, out / "errors_model.png",
                                                "Pose errors before calibration and model residuals after identification",
@@ -266,17 +242,28 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
         figs.append((plot_configurations(inp.plan, out / "plan_configurations.png"),
                      "The chosen configurations, numbered in run order (Fig. 15)"))
 
+    return figs
+
+
+def _errors_table(cal: Calibration, truth: Optional[np.ndarray]) -> tuple[list[str], list[list[str]]]:
+    """The 44 errors: status, value, sigma (and the truth)."""
     scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
     err_rows = []
     for i, name in enumerate(ERROR_NAMES):
         unit = "deg" if _IS_ANGLE[i] else "mm"
         row = [f"{i + 1}", name, unit, "identified" if cal.identified[i] else "fixed",
                f"{cal.errors[i] * scale[i]:+.5f}", f"{cal.stddev[i] * scale[i]:.5f}" if cal.identified[i] else ""]
-        if inp.truth_errors is not None:
-            row.append(f"{inp.truth_errors[i] * scale[i]:+.5f}")
+        if truth is not None:
+            row.append(f"{truth[i] * scale[i]:+.5f}")
         err_rows.append(row)
-    err_header = ["#", "error", "unit", "status", "value", "sigma"] + (["truth"] if inp.truth_errors is not None else [])
+    err_header = ["#", "error", "unit", "status", "value", "sigma"] + (["truth"] if truth is not None else [])
 
+    return err_header, err_rows
+
+
+def _body(inp: ReportInputs, cal: Calibration, figs: list[tuple[str, str]]) -> list[str]:
+    """The HTML of the report's sections."""
+    err_header, err_rows = _errors_table(cal, inp.truth_errors)
     paper_rows = [[k, f"{v['before'][0]:.3f} / {v['before'][1]:.3f}" if "before" in v else "",
                    f"{v['after'][0]:.3f} / {v['after'][1]:.3f}"] for k, v in PAPER_FIGURES.items()]
     solver = cal.summary
@@ -307,12 +294,31 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
     parts += ["<h2>The 44 geometric errors</h2>", _table(err_header, err_rows)]
     for n in inp.notes:
         parts.append(f"<p>{html.escape(n)}</p>")
+    return parts
+
+
+def _page(title: str, parts: list[str]) -> str:
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
              "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:2px 8px;"
              "font-size:13px;text-align:right}th{background:#f0f0f0}figure{margin:1em 0}img{max-width:100%}"
              "figcaption{font-size:13px;color:#555}")
-    doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(inp.title)}</title>"
+    doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
            f"<style>{style}</style></head><body>{''.join(parts)}</body></html>\n")
+    return doc
+
+
+def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *,
+                 inputs: Optional[ReportInputs] = None, truth: Optional[PathLike] = None,
+                 measurements: Optional[PathLike] = None, plan: Optional[PathLike] = None,
+                 title: str = "pdcal calibration report") -> Path:
+    """Writes out_dir/report.html (self-contained) and the PNGs; returns the HTML path."""
+    cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
+    inp = inputs if inputs is not None else ReportInputs(calibration=cal, title=title)
+    inp.calibration = cal
+    _fill_inputs(inp, cal, truth, measurements, plan)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = _figures(inp, cal, out)
     target = out / "report.html"
-    write_text(target, doc)
+    write_text(target, _page(inp.title, _body(inp, cal, figs)))
     return target
