@@ -51,7 +51,7 @@ if [ ! -f "$stamp_deps" ] || [ pyproject.toml -nt "$stamp_deps" ]; then
   echo "setup: installing Python packages"
   $PY -m pip install -q --upgrade pip
   $PY -m pip install -q "scikit-build-core>=0.10" "pybind11>=3" "numpy>=1.22" "matplotlib>=3.5" "tqdm>=4.60" \
-      "pytest>=7" "scipy>=1.8" "mypy>=1.5"
+      "pytest>=7" "scipy>=1.8" "mypy>=1.5" "hypothesis>=6"
   touch "$stamp_deps"
 fi
 stamp=.venv/.pdcal-installed

@@ -6,6 +6,9 @@
 #include <cstdio>
 #include <functional>
 #include <iostream>
+#include <new>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "app/commands_campaign.hpp"
 #include "app/commands_identify.hpp"
@@ -69,7 +72,7 @@ void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
   if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
   c->add_option("--model", o->model, "structural model of the PUU limb: paper or joint-axes")
       ->check(CLI::IsMember({"paper", "joint-axes"}));
-  c->add_option("--threads", o->threads, "threads for batch work (0: all cores)");
+  c->add_option("--threads", o->threads, "threads for batch work (0: all cores)")->check(CLI::NonNegativeNumber);
 }
 
 // The tracker's noise model, sigma = a + b * distance (TrackerNoise): its two options.
@@ -274,6 +277,18 @@ int execute(Cli& s, const std::string& prog) {
     return kExitOk;
   } catch (const Error& e) {
     std::cerr << prog << ": error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const nlohmann::json::exception& e) {  // a JSON value a reader did not check
+    std::cerr << prog << ": error: bad JSON input: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::bad_alloc&) {  // a size asked for that does not fit in memory
+    std::cerr << prog << ": error: out of memory (an input or a count too large?)\n";
+    return kExitBadInput;
+  } catch (const std::invalid_argument& e) {  // a value a library rejected
+    std::cerr << prog << ": error: invalid value: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::out_of_range& e) {
+    std::cerr << prog << ": error: value out of range: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << prog << ": internal error: " << e.what() << "\n";

@@ -7,35 +7,55 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <sys/stat.h>
 #include <unistd.h>
+#include <vector>
 
 namespace pdcal {
 
+namespace {
+
+// Writes all of text to fd; false on a write error.
+bool write_all(int fd, const std::string& text) {
+  const char* p = text.data();
+  size_t left = text.size();
+  while (left > 0) {
+    ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+  return true;
+}
+
+}  // namespace
+
+// A temporary file of its own (mkstemp: two writers never share one) next to path, synced,
+// made rw-r--r-- (as the Python helper), then renamed over path: a reader sees the old file or the whole new one, never a part.
 void write_file_atomic(const std::string& path, const std::string& text) {
   if (path == "-") {
     std::cout << text;
     std::cout.flush();
     return;
   }
-  std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("cannot write " + path + ": " + std::strerror(errno));
-    out << text;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw Error("cannot write " + path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw Error("cannot write " + path + ": " + why);
-  }
+  std::vector<char> tmp(path.begin(), path.end());
+  for (char c : std::string(".tmp.XXXXXX")) tmp.push_back(c);
+  tmp.push_back('\0');
+  int fd = ::mkstemp(tmp.data());
+  if (fd < 0) throw Error("cannot write " + path + ": " + std::strerror(errno));
+  bool ok = ::fchmod(fd, 0644) == 0 && write_all(fd, text) && ::fsync(fd) == 0;
+  std::string why = std::strerror(errno);
+  ok = (::close(fd) == 0) && ok;
+  if (ok && std::rename(tmp.data(), path.c_str()) == 0) return;
+  if (ok) why = std::strerror(errno);
+  std::remove(tmp.data());
+  throw Error("cannot write " + path + ": " + why);
 }
 
 std::string read_file(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw Error("cannot read " + path + ": is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("cannot read " + path + ": " + std::strerror(errno));
   std::ostringstream ss;

@@ -10,9 +10,18 @@ from typing import Iterator, Union
 PathLike = Union[str, "os.PathLike[str]"]
 
 
+def _fsync(path: Path) -> None:
+    """Puts the file's bytes on disk before it is renamed (a crash leaves it whole or absent)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 @contextmanager
 def atomic_path(path: PathLike) -> Iterator[Path]:
-    """A temporary file next to ``path`` (same extension, so writers that go by it work) that
+    """A temporary file of its own (mkstemp: concurrent writers never share one) next to ``path`` (same extension, so writers that go by it work) that
     replaces ``path`` when the block ends without an error; on an error it is removed and
     ``path`` is left as it was. The parent directory is created."""
     target = Path(path)
@@ -23,6 +32,7 @@ def atomic_path(path: PathLike) -> Iterator[Path]:
     try:
         yield tmp
         os.chmod(tmp, 0o644)
+        _fsync(tmp)
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
