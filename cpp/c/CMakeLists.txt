@@ -38,6 +38,10 @@ if(PDCAL_BUILD_TESTS)
   set_tests_properties(c_api_calibration PROPERTIES FIXTURES_SETUP c_api_cal)
   add_test(NAME c_api COMMAND pdcal_c_test ${CMAKE_BINARY_DIR}/c_api_cal.json)
   set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED c_api_cal)
+  # pdcal_create on one mechanism and calibration file (the errors catalog's C API entries)
+  add_executable(pdcal_c_create pdcal_c_create.c)
+  set_target_properties(pdcal_c_create PROPERTIES LINKER_LANGUAGE CXX)
+  target_link_libraries(pdcal_c_create PRIVATE pdcal_c)
 endif()
 
 # ---- LinuxCNC: the kinematics module pdcalkins.so -------------------------------------

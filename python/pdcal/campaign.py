@@ -106,8 +106,8 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
     o = simulation_options(seed=seed, noise=noise, repeats=repeats, tracker_pose=tracker_pose, model=model,
                            point_a_mm=point_a_mm, point_b_mm_per_m=point_b_mm_per_m, pose_sigma_mm=pose_sigma_mm,
                            pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
-    id_t = None if identify is None else rows(identify)
-    ve_t = None if verify is None else rows(verify)
+    id_t = None if identify is None else rows(identify, "identify")
+    ve_t = None if verify is None else rows(verify, "verify")
     n_rand = (n_identify if id_t is None else 0) + (n_verify if ve_t is None else 0)
     rnd = random_configurations(n_rand, o.seed, mech) if n_rand else np.zeros((0, 5))
     if id_t is None:
@@ -148,7 +148,7 @@ def compensate(targets: np.ndarray, calibration: Optional[PathLike] = None, *, e
     """Tool targets (N x 5: x, y, z mm, alpha, beta rad, base frame) -> commands and gamma."""
     c = compensator(calibration, errors=errors, model=model, method=method, mechanism=mechanism,
                     check_limits=check_limits)
-    out = np.asarray(c.compensate(rows(targets)))
+    out = np.asarray(c.compensate(rows(targets, "targets")))
     return CompensationResult(q=out[:, :5].copy(), gamma=out[:, 5].copy())
 
 

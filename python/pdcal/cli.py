@@ -123,6 +123,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (ValueError, OSError) as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
+    except MemoryError:  # as the engine's std::bad_alloc: a count or an input too large
+        print(f"{PROG}: error: out of memory (an input or a count too large?)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
     except Exception as e:  # noqa: BLE001 - one line, never a traceback

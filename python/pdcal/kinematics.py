@@ -50,7 +50,7 @@ def ik(poses: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optiona
        model: Optional[Choice] = None, check_limits: Optional[bool] = None, threads: Optional[int] = None) -> IkResult:
     """Poses X' = [x y z alpha beta] (N x 5, mm and rad) -> gamma and q = [g1..g5]. Options
     left None take the engine's defaults (paper model, limits checked, all cores)."""
-    out = _kin(mechanism, errors, model, check_limits, threads).ik(rows(poses))
+    out = _kin(mechanism, errors, model, check_limits, threads).ik(rows(poses, "poses"))
     return IkResult(gamma=out[:, 0].copy(), q=out[:, 1:].copy())
 
 
@@ -59,13 +59,13 @@ def fk(q: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np
        threads: Optional[int] = None) -> FkResult:
     """Actuator commands (N x 5, mm) -> the pose of {O2} and the tool pose in the base frame."""
     k = _kin(mechanism, errors, model, check_limits, threads)
-    X = k.fk(rows(q), None if starts is None else rows(starts))
+    X = k.fk(rows(q, "q"), None if starts is None else rows(starts, "starts"))
     return FkResult(X=X, tool=k.tool_pose(X))
 
 
 def tool_pose(X: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np.ndarray] = None) -> np.ndarray:
     """Poses of {O2} (N x 6) -> tool poses in the base frame (N x 6)."""
-    return np.asarray(_kin(mechanism, errors).tool_pose(rows(X)))
+    return np.asarray(_kin(mechanism, errors).tool_pose(rows(X, "X")))
 
 
 def workspace_grid(mechanism: Optional[Mechanism] = None) -> np.ndarray:

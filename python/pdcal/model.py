@@ -118,7 +118,7 @@ def identifiability(model: Optional[Choice] = None, n: int = 60, seed: int = 1,
     analytic J for the paper model, exact J for joint-axes), "paper" or "exact". Arguments
     left None keep the engine's defaults (ModelIdentifiabilityOptions: paper model, auto)."""
     mech = mechanism if mechanism is not None else Mechanism()
-    poses = random_grid_poses(n, seed, mech) if configurations is None else rows(configurations)
+    poses = random_grid_poses(n, seed, mech) if configurations is None else rows(configurations, "configurations")
     if order is None:
         names: Optional[list[str]] = None
     elif isinstance(order, str):

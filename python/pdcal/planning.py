@@ -159,7 +159,7 @@ def plan(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Opt
             cand = _read_candidates(candidates)
         else:
             s.candidates_source = "candidates"
-            cand = rows(candidates)
+            cand = rows(candidates, "candidates")
     bar, on_progress, on_stage = _progress_callbacks(s.n, str(s.index), show_progress)
     try:
         r = _core.plan(mech, cand, s, on_progress, on_stage)
@@ -186,7 +186,7 @@ def stacked_jacobian(poses: np.ndarray, columns: Optional[list[str]] = None, *, 
             if bare not in names:
                 raise _core.PdcalError(f"columns: unknown error '{c}'")
             cols.append(names.index(bare))
-    return np.asarray(_core.identification_jacobians(mech, rows(poses), m, jac, cols, threads))
+    return np.asarray(_core.identification_jacobians(mech, rows(poses, "poses"), m, jac, cols, threads))
 
 
 # ---- what planning buys: study runs, planned against random ----------------------------------
