@@ -1,6 +1,7 @@
 #include "app/commands_identify.hpp"
 
 #include <cstdio>
+#include <iostream>
 #include <sstream>
 
 #include "core/sha256.hpp"
@@ -72,6 +73,10 @@ std::string command_identify(const CommonOptions& o, const std::string& measurem
   Calibration c = identify(m, t, p);
   c.input_sha256 = sha256_hex(text);
   write_file_atomic(out, calibration_to_json(c));
+  if (!c.summary.converged)
+    std::cerr << "warning: identify: the solver did not converge (" << c.summary.termination << " after "
+              << c.summary.iterations << " iterations); " << out
+              << " is written with solver.converged = false: raise --max-iterations or check the data\n";
   return out == "-" ? std::string() : format_calibration_summary(c);
 }
 
