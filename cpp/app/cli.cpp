@@ -72,7 +72,7 @@ void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
   if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
   c->add_option("--model", o->model, "structural model of the PUU limb: paper or joint-axes")
       ->check(CLI::IsMember({"paper", "joint-axes"}));
-  c->add_option("--threads", o->threads, "threads for batch work (0: all cores)")->check(CLI::NonNegativeNumber);
+  c->add_option("--threads", o->threads, "threads for batch work (0: all cores)")->check(CLI::Range(0, 4096));
 }
 
 // The tracker's noise model, sigma = a + b * distance (TrackerNoise): its two options.

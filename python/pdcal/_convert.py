@@ -42,10 +42,11 @@ def given(**kwargs: Any) -> dict[str, Any]:
     return {k: v for k, v in kwargs.items() if v is not None}
 
 
-def rows(a: Any, what: str = "array") -> np.ndarray:
+def rows(a: Any, what: str = "array", finite: bool = True) -> np.ndarray:
     """An N x k float array for the engine (one row may be given as a 1-D array); the engine
     checks the shape and names the argument. Anything that is not real numbers (strings,
-    objects, complex numbers), and NaN or infinite values, are a PdcalError naming the row."""
+    objects, complex numbers), and NaN or infinite values (unless finite is False: cells that may
+    be empty), are a PdcalError naming the row."""
     from ._core import PdcalError
 
     try:
@@ -55,7 +56,7 @@ def rows(a: Any, what: str = "array") -> np.ndarray:
     if arr.dtype.kind not in "biuf":
         raise PdcalError(f"{what}: expected an array of real numbers, got dtype {arr.dtype}")
     out = np.atleast_2d(arr.astype(float, copy=False))
-    if out.ndim == 2 and not np.isfinite(out).all():
+    if finite and out.ndim == 2 and not np.isfinite(out).all():
         bad = int(np.argwhere(~np.isfinite(out))[0][0])
         raise PdcalError(f"{what}: row {bad} is not finite (NaN or infinite)")
     return out

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence, Union
 
@@ -179,13 +180,16 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
     if isinstance(measurements, Measurements):
         m = measurements
         table = _core.MeasurementTable.from_arrays(list(m.set), np.asarray(m.config, dtype=np.int32),
-                                                   np.asarray(m.repeat, dtype=np.int32), rows(m.target), rows(m.q),
-                                                   rows(m.points), m.source)
+                                                   np.asarray(m.repeat, dtype=np.int32), rows(m.target, "target"), rows(m.q, "q"),
+                                                   rows(m.points, "points", finite=False), m.source)
         c = _core.identify(mech, table, o)
     elif hasattr(measurements, "measurements_csv"):
         c = _core.identify_text(mech, str(measurements.measurements_csv), "<simulation>", o)
     else:
         c = _core.identify_file(mech, os.fspath(measurements), o)
+    if not c.summary.converged:
+        warnings.warn(f"identify: the solver did not converge ({c.summary.termination} after {c.summary.iterations} "
+                      "iterations): raise max_iterations or check the data", RuntimeWarning, stacklevel=2)
     return wrap_calibration(c)
 
 

@@ -79,8 +79,10 @@ C_ENTRIES = [e for e in ENTRIES if e.get("c")]
 
 
 def _c_create() -> str | None:
-    p = ROOT / "build" / "cpp" / "pdcal_c_create"
-    return str(p) if p.exists() else os.environ.get("PDCAL_C_CREATE")
+    for p in (ROOT / "build" / "cpp" / "cpp" / "c" / "pdcal_c_create", ROOT / "build" / "cpp" / "pdcal_c_create"):
+        if p.exists():
+            return str(p)
+    return os.environ.get("PDCAL_C_CREATE")
 
 
 @pytest.mark.parametrize("entry", C_ENTRIES, ids=[e["id"] for e in C_ENTRIES])
@@ -89,7 +91,7 @@ def test_c_api(entry: dict[str, Any], tmp_path: Path, calibration: Path) -> None
     if not exe:
         pytest.skip("pdcal_c_create is not built (build/cpp: make test-cpp)")
     ec.materialise(entry, tmp_path, calibration, pdcal.Mechanism().to_json())
-    name = next(iter(entry["files"]))
+    name = "m.json" if entry["c"] == "mechanism" else "c.json"
     path = str(tmp_path / name)
     args = [path, "-"] if entry["c"] == "mechanism" else ["-", path]
     r = subprocess.run([exe, *args], capture_output=True, text=True, timeout=60)
