@@ -214,7 +214,11 @@ void Mechanism::validate(const std::string& source) const {
       bad("actuator_limits_mm.g" + std::to_string(i + 1), "the lower limit must be below the upper one");
   for (int k = 0; k < 5; ++k)
     if (!(n.grid[k].lo <= n.grid[k].hi)) bad(std::string("workspace.") + kAxisKeys[k], "min must not exceed max");
-  // The reflectors must span a triangle.
+  // The reflectors must be distinct and span a triangle.
+  for (int i = 0; i < 3; ++i)
+    if ((n.reflectors.col(i) - n.reflectors.col((i + 1) % 3)).norm() < 1e-6)
+      bad("tool.reflectors_mm", "reflectors " + std::to_string(i + 1) + " and " + std::to_string((i + 1) % 3 + 1) +
+                                    " coincide");
   Vec3 a = n.reflectors.col(1) - n.reflectors.col(0), b = n.reflectors.col(2) - n.reflectors.col(0);
   if (a.cross(b).norm() < 1e-6 * std::max(1.0, a.squaredNorm())) bad("tool.reflectors_mm", "the three reflectors are collinear");
   // Each sub-loop must be able to close for some actuator length within its stroke.
