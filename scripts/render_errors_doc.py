@@ -30,7 +30,7 @@ This file is made from `tests/data/errors_catalog.json` by `scripts/render_error
 Python API and (for the file entries marked C) the C API, and checks this file is up to date.
 In the messages, `{d}` is the directory of the files and `{prog}` the program's name.
 
-| # | id | bad input | command (example) | message contains | exit | Python API | C API |
+| # | id | bad input | command (example) | message contains | exit | Python API (PdcalError; its message when it differs) | C API |
 |---|---|---|---|---|---|---|---|
 """
 
@@ -45,6 +45,8 @@ def render() -> str:
     for i, e in enumerate(entries, 1):
         cmd = " ".join(e["args"])
         py = f"`{e['python']}`" if e.get("python") else "(CLI only)"
+        if e.get("python_message"):
+            py += f": `{e['python_message']}`"
         c = f"`pdcal_create` NULL ({e['c']})" if e.get("c") else ""
         rows.append(f"| {i} | `{e['id']}` | {_cell(e['what'])} | `{_cell(cmd)}` | `{_cell(e['message'])}` | "
                     f"{e['exit']} | {_cell(py)} | {c} |")

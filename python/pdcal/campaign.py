@@ -103,6 +103,11 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
     seed 1, point noise, 3 repeats, the default tracker pose, the paper model, ...).
     """
     mech = mechanism if mechanism is not None else Mechanism()
+    for name, n in (("n_identify", n_identify), ("n_verify", n_verify)):
+        if n < 0:
+            raise _core.PdcalError(f"{name}: must be >= 0, got {n}")
+    if tracker_pose is not None and np.shape(tracker_pose) != (4, 4):
+        raise _core.PdcalError(f"tracker_pose: expected a 4 x 4 rigid transform, got shape {np.shape(tracker_pose)}")
     o = simulation_options(seed=seed, noise=noise, repeats=repeats, tracker_pose=tracker_pose, model=model,
                            point_a_mm=point_a_mm, point_b_mm_per_m=point_b_mm_per_m, pose_sigma_mm=pose_sigma_mm,
                            pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
