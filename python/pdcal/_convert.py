@@ -56,7 +56,20 @@ def rows(a: Any, what: str = "array", finite: bool = True) -> np.ndarray:
     if arr.dtype.kind not in "biuf":
         raise PdcalError(f"{what}: expected an array of real numbers, got dtype {arr.dtype}")
     out = np.atleast_2d(arr.astype(float, copy=False))
-    if finite and out.ndim == 2 and not np.isfinite(out).all():
+    if out.ndim != 2:
+        raise PdcalError(f"{what}: expected an N x k array, got shape {arr.shape}")
+    if finite and not np.isfinite(out).all():
         bad = int(np.argwhere(~np.isfinite(out))[0][0])
         raise PdcalError(f"{what}: row {bad} is not finite (NaN or infinite)")
     return out
+
+
+def error_vector(e: Any) -> np.ndarray:
+    """The 44 geometric errors as the engine takes them; another shape is a PdcalError (the
+    engine checks the values)."""
+    from ._core import NUM_ERRORS, PdcalError
+
+    out = rows(e, "errors", finite=False)
+    if out.shape != (1, NUM_ERRORS):
+        raise PdcalError(f"errors: expected {NUM_ERRORS} values, got an array of shape {np.shape(e)}")
+    return out[0]

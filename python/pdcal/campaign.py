@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from . import _core, progress
-from ._convert import Choice, choice, options, rows
+from ._convert import Choice, choice, error_vector, options, rows
 from ._files import atomic_path, write_text
 from .identification import METHODS as _METHODS
 from .identification import STAT_KEYS, PoseErrors, identify_options
@@ -119,7 +119,7 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
         id_t = rnd[:n_identify]
     if ve_t is None:
         ve_t = rnd[len(rnd) - n_verify:] if n_verify else np.zeros((0, 5))
-    e = _core.random_errors(o.seed) if errors is None else np.asarray(errors, dtype=float)
+    e = _core.random_errors(o.seed) if errors is None else error_vector(errors)
     r = _core.simulate_campaign(mech, e, id_t, ve_t, o)
     return SimulationResult(measurements_csv=r.measurements_csv, truth=json.loads(r.truth_json),
                             errors=np.asarray(r.errors), targets=np.asarray(r.targets), q=np.asarray(r.q),
@@ -142,7 +142,7 @@ def compensator(calibration: Optional[PathLike] = None, *, errors: Optional[np.n
     if calibration is not None:
         return _core.Compensator.from_calibration(str(calibration), mechanism, o)
     mech = mechanism if mechanism is not None else Mechanism()
-    e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
+    e = np.zeros(_core.NUM_ERRORS) if errors is None else error_vector(errors)
     m = _core.StructuralModel.Paper if model is None else choice(_core.StructuralModel, model)
     return _core.Compensator(mech, e, m, o)
 

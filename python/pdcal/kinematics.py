@@ -7,7 +7,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import _core
-from ._convert import Choice, choice, given, options, rows
+from ._convert import Choice, choice, error_vector, given, options, rows
 from .mechanism import Mechanism
 
 
@@ -15,7 +15,7 @@ def _kin(mechanism: Optional[Mechanism], errors: Optional[np.ndarray], model: Op
          check_limits: Optional[bool] = None, threads: Optional[int] = None) -> Any:
     """The engine's Kinematics; arguments left None take the engine's defaults (KinematicsOptions)."""
     mech = mechanism if mechanism is not None else Mechanism()
-    e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
+    e = np.zeros(_core.NUM_ERRORS) if errors is None else error_vector(errors)
     o = options(_core.KinematicsOptions(), model=model, check_limits=check_limits, threads=threads)
     return _core.Kinematics(mech, e, o)
 

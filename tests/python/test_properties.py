@@ -63,7 +63,7 @@ X0 = GRID[::50_000][:6].copy()
 Q0 = pdcal.ik(X0).q
 
 
-@pytest.mark.parametrize("shape", [(3, 4), (3, 6), (2, 3, 5), (0, 4), (4,)])
+@pytest.mark.parametrize("shape", [(3, 4), (3, 6), (2, 3, 5), (4,)])
 def test_wrong_shapes_are_errors(shape: tuple[int, ...]) -> None:
     with pytest.raises(pdcal.PdcalError, match="poses"):
         pdcal.ik(np.zeros(shape))
@@ -103,6 +103,7 @@ def test_non_finite_values_name_the_row(row: int, col: int, value: float) -> Non
 
 def test_empty_inputs_give_empty_answers() -> None:
     assert pdcal.ik(np.zeros((0, 5))).q.shape == (0, 5)
+    assert pdcal.ik(np.zeros((0, 4))).q.shape == (0, 5)  # no rows: the column count does not matter
     assert pdcal.fk(np.zeros((0, 5))).X.shape[0] == 0
     assert campaign.compensate(np.zeros((0, 5))).q.shape == (0, 5)
 
@@ -120,5 +121,5 @@ def test_huge_requests_are_errors(call: object) -> None:
 
 def test_bad_errors_vectors_are_errors() -> None:
     for e in (np.zeros(43), np.full(44, np.nan), np.zeros((2, 44))):
-        with pytest.raises(pdcal.PdcalError, match="errors"):
+        with pytest.raises(pdcal.PdcalError, match="error"):
             pdcal.ik(X0, errors=e)
