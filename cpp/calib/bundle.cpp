@@ -348,6 +348,16 @@ BundleInput bundle_input(const Prepared& p, const GaussNewton& gn, const std::ve
   return in;
 }
 
+// The cost (1/2 the sum of squares, robust loss applied) summed in one order: the same
+// bits for every --threads.
+double serial_cost(ceres::Problem* problem) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.num_threads = 1;
+  double cost = 0;
+  problem->Evaluate(eo, &cost, nullptr, nullptr, nullptr);
+  return cost;
+}
+
 }  // namespace
 
 BundleOutput run_bundle(const BundleInput& in) {
@@ -359,9 +369,12 @@ BundleOutput run_bundle(const BundleInput& in) {
   hold_fixed(in, &bp);
   const ceres::Solver::Options so = solver_options(in.options);
   ceres::Solver::Summary summary;
+  const double initial_cost = serial_cost(bp.problem.get());
   ceres::Solve(so, bp.problem.get(), &summary);
   BundleOutput out;
   read_solution(in, bp, summary, &out);
+  out.summary.initial_cost = initial_cost;  // Ceres sums its threads' parts in any order
+  out.summary.final_cost = serial_cost(bp.problem.get());
   solution_covariance(in, &bp, so.num_threads, &out);
   out.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -32,9 +32,19 @@ def _sha(p: Path) -> str:
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
 
+def _run_key(k: str) -> bool:
+    return k in RUN_KEYS or k.endswith("time_s")
+
+
+def _csv_without_run_columns(p: Path) -> list[list[str]]:
+    rows = [ln.split(",") for ln in p.read_text().splitlines()]
+    keep = [i for i, name in enumerate(rows[0]) if not _run_key(name)]
+    return [[r[i] for i in keep] for r in rows]
+
+
 def _strip(doc: Any) -> Any:
     if isinstance(doc, dict):
-        return {k: _strip(v) for k, v in doc.items() if k not in RUN_KEYS}
+        return {k: _strip(v) for k, v in doc.items() if not _run_key(k)}
     if isinstance(doc, list):
         return [_strip(v) for v in doc]
     return doc
@@ -108,7 +118,7 @@ def test_two_writers_never_mix(tmp_path: Path) -> None:
     out = tmp_path / "same.csv"
     for _ in range(3):
         procs = [subprocess.Popen([CPP, "ik", "--poses", str(src), "--threads", "1", "-o", str(out)],
-                                  stderr=subprocess.PIPE) for src in (a, b)]
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for src in (a, b)]
         for p in procs:
             assert p.wait() == 0
         assert _sha(out) in ref
@@ -181,6 +191,8 @@ def test_deterministic_study(tmp_path: Path) -> None:
         for f in sorted(dirs[0].iterdir()):
             if f.suffix == ".json":
                 _same_json(d / f.name, f)
+            elif f.suffix == ".csv":
+                assert _csv_without_run_columns(d / f.name) == _csv_without_run_columns(f), f.name
             else:
                 assert (d / f.name).read_bytes() == f.read_bytes(), f.name
 
