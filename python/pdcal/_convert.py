@@ -42,7 +42,34 @@ def given(**kwargs: Any) -> dict[str, Any]:
     return {k: v for k, v in kwargs.items() if v is not None}
 
 
-def rows(a: Any) -> np.ndarray:
+def rows(a: Any, what: str = "array", finite: bool = True) -> np.ndarray:
     """An N x k float array for the engine (one row may be given as a 1-D array); the engine
-    checks the shape and names the argument."""
-    return np.atleast_2d(np.asarray(a, dtype=float))
+    checks the shape and names the argument. Anything that is not real numbers (strings,
+    objects, complex numbers), and NaN or infinite values (unless finite is False: cells that may
+    be empty), are a PdcalError naming the row."""
+    from ._core import PdcalError
+
+    try:
+        arr = np.asarray(a)
+    except ValueError as e:  # ragged nested lists
+        raise PdcalError(f"{what}: expected an N x k array of numbers: {e}") from None
+    if arr.dtype.kind not in "biuf":
+        raise PdcalError(f"{what}: expected an array of real numbers, got dtype {arr.dtype}")
+    out = np.atleast_2d(arr.astype(float, copy=False))
+    if out.ndim != 2:
+        raise PdcalError(f"{what}: expected an N x k array, got shape {arr.shape}")
+    if finite and not np.isfinite(out).all():
+        bad = int(np.argwhere(~np.isfinite(out))[0][0])
+        raise PdcalError(f"{what}: row {bad} is not finite (NaN or infinite)")
+    return out
+
+
+def error_vector(e: Any) -> np.ndarray:
+    """The 44 geometric errors as the engine takes them; another shape is a PdcalError (the
+    engine checks the values)."""
+    from ._core import NUM_ERRORS, PdcalError
+
+    out = rows(e, "errors", finite=False)
+    if out.shape != (1, NUM_ERRORS):
+        raise PdcalError(f"errors: expected {NUM_ERRORS} values, got an array of shape {np.shape(e)}")
+    return out[0]
