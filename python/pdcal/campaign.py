@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from . import _core, progress
-from ._convert import Choice, choice, options, rows
+from ._convert import Choice, choice, error_vector, options, rows
 from ._files import atomic_path, write_text
 from .identification import METHODS as _METHODS
 from .identification import STAT_KEYS, PoseErrors, identify_options
@@ -103,18 +103,23 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
     seed 1, point noise, 3 repeats, the default tracker pose, the paper model, ...).
     """
     mech = mechanism if mechanism is not None else Mechanism()
+    for name, n in (("n_identify", n_identify), ("n_verify", n_verify)):
+        if n < 0:
+            raise _core.PdcalError(f"{name}: must be >= 0, got {n}")
+    if tracker_pose is not None and np.shape(tracker_pose) != (4, 4):
+        raise _core.PdcalError(f"tracker_pose: expected a 4 x 4 rigid transform, got shape {np.shape(tracker_pose)}")
     o = simulation_options(seed=seed, noise=noise, repeats=repeats, tracker_pose=tracker_pose, model=model,
                            point_a_mm=point_a_mm, point_b_mm_per_m=point_b_mm_per_m, pose_sigma_mm=pose_sigma_mm,
                            pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
-    id_t = None if identify is None else rows(identify)
-    ve_t = None if verify is None else rows(verify)
+    id_t = None if identify is None else rows(identify, "identify")
+    ve_t = None if verify is None else rows(verify, "verify")
     n_rand = (n_identify if id_t is None else 0) + (n_verify if ve_t is None else 0)
     rnd = random_configurations(n_rand, o.seed, mech) if n_rand else np.zeros((0, 5))
     if id_t is None:
         id_t = rnd[:n_identify]
     if ve_t is None:
         ve_t = rnd[len(rnd) - n_verify:] if n_verify else np.zeros((0, 5))
-    e = _core.random_errors(o.seed) if errors is None else np.asarray(errors, dtype=float)
+    e = _core.random_errors(o.seed) if errors is None else error_vector(errors)
     r = _core.simulate_campaign(mech, e, id_t, ve_t, o)
     return SimulationResult(measurements_csv=r.measurements_csv, truth=json.loads(r.truth_json),
                             errors=np.asarray(r.errors), targets=np.asarray(r.targets), q=np.asarray(r.q),
@@ -137,7 +142,7 @@ def compensator(calibration: Optional[PathLike] = None, *, errors: Optional[np.n
     if calibration is not None:
         return _core.Compensator.from_calibration(str(calibration), mechanism, o)
     mech = mechanism if mechanism is not None else Mechanism()
-    e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
+    e = np.zeros(_core.NUM_ERRORS) if errors is None else error_vector(errors)
     m = _core.StructuralModel.Paper if model is None else choice(_core.StructuralModel, model)
     return _core.Compensator(mech, e, m, o)
 
@@ -148,7 +153,7 @@ def compensate(targets: np.ndarray, calibration: Optional[PathLike] = None, *, e
     """Tool targets (N x 5: x, y, z mm, alpha, beta rad, base frame) -> commands and gamma."""
     c = compensator(calibration, errors=errors, model=model, method=method, mechanism=mechanism,
                     check_limits=check_limits)
-    out = np.asarray(c.compensate(rows(targets)))
+    out = np.asarray(c.compensate(rows(targets, "targets")))
     return CompensationResult(q=out[:, :5].copy(), gamma=out[:, 5].copy())
 
 

@@ -7,7 +7,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import _core
-from ._convert import Choice, choice, given, options, rows
+from ._convert import Choice, choice, error_vector, given, options, rows
 from .mechanism import Mechanism
 
 
@@ -15,7 +15,7 @@ def _kin(mechanism: Optional[Mechanism], errors: Optional[np.ndarray], model: Op
          check_limits: Optional[bool] = None, threads: Optional[int] = None) -> Any:
     """The engine's Kinematics; arguments left None take the engine's defaults (KinematicsOptions)."""
     mech = mechanism if mechanism is not None else Mechanism()
-    e = np.zeros(_core.NUM_ERRORS) if errors is None else np.asarray(errors, dtype=float)
+    e = np.zeros(_core.NUM_ERRORS) if errors is None else error_vector(errors)
     o = options(_core.KinematicsOptions(), model=model, check_limits=check_limits, threads=threads)
     return _core.Kinematics(mech, e, o)
 
@@ -50,7 +50,7 @@ def ik(poses: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optiona
        model: Optional[Choice] = None, check_limits: Optional[bool] = None, threads: Optional[int] = None) -> IkResult:
     """Poses X' = [x y z alpha beta] (N x 5, mm and rad) -> gamma and q = [g1..g5]. Options
     left None take the engine's defaults (paper model, limits checked, all cores)."""
-    out = _kin(mechanism, errors, model, check_limits, threads).ik(rows(poses))
+    out = _kin(mechanism, errors, model, check_limits, threads).ik(rows(poses, "poses"))
     return IkResult(gamma=out[:, 0].copy(), q=out[:, 1:].copy())
 
 
@@ -59,13 +59,13 @@ def fk(q: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np
        threads: Optional[int] = None) -> FkResult:
     """Actuator commands (N x 5, mm) -> the pose of {O2} and the tool pose in the base frame."""
     k = _kin(mechanism, errors, model, check_limits, threads)
-    X = k.fk(rows(q), None if starts is None else rows(starts))
+    X = k.fk(rows(q, "q"), None if starts is None else rows(starts, "starts"))
     return FkResult(X=X, tool=k.tool_pose(X))
 
 
 def tool_pose(X: np.ndarray, mechanism: Optional[Mechanism] = None, errors: Optional[np.ndarray] = None) -> np.ndarray:
     """Poses of {O2} (N x 6) -> tool poses in the base frame (N x 6)."""
-    return np.asarray(_kin(mechanism, errors).tool_pose(rows(X)))
+    return np.asarray(_kin(mechanism, errors).tool_pose(rows(X, "X")))
 
 
 def workspace_grid(mechanism: Optional[Mechanism] = None) -> np.ndarray:
