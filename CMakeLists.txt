@@ -35,11 +35,30 @@ find_package(CLI11 REQUIRED)
 
 set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 
+# ---- sanitizers and fuzzing (docs/fuzzing.md) ---------------------------------
+# PDCAL_SANITIZE: everything built with ASan + UBSan (gcc or clang; `make test-asan`, build/asan).
+# PDCAL_FUZZ: the libFuzzer targets of tests/fuzz on the engine built with ASan + UBSan and
+# fuzzer coverage (clang only; `make fuzz`, build/fuzz).
+option(PDCAL_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PDCAL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang)" OFF)
+if(PDCAL_SANITIZE OR PDCAL_FUZZ)
+  set(PDCAL_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_options(${PDCAL_SANITIZER_FLAGS} -g1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(PDCAL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PDCAL_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # ---- the engine: two static, position-independent libraries -------------------
 # pdcal_runtime (pdcal::runtime): what a controller links. Mechanism, kinematics, the paper's
 # error model, the calibration file and the compensator; Eigen and a JSON reader, no Ceres.
 set(PDCAL_RUNTIME_SOURCES
   cpp/core/common.cpp
+  cpp/core/json.cpp
   cpp/model/mechanism.cpp
   cpp/model/kinematics.cpp
   cpp/model/errormodel.cpp
@@ -140,7 +159,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
-    tests/cpp/test_plan_command.cpp)
+    tests/cpp/test_plan_command.cpp tests/cpp/test_readers.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   target_link_libraries(pdcal_tests PRIVATE pdcal_internal GTest::gtest GTest::gtest_main)
   target_compile_definitions(pdcal_tests PRIVATE
@@ -152,6 +171,9 @@ if(PDCAL_BUILD_TESTS)
   add_test(NAME consumer_find_package COMMAND ${CMAKE_COMMAND} -DPDCAL_BUILD=${CMAKE_CURRENT_BINARY_DIR}
            -DPDCAL_SOURCE=${CMAKE_CURRENT_SOURCE_DIR} -DGENERATOR=${CMAKE_GENERATOR}
            -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer/run.cmake)
+endif()
+if(PDCAL_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(PDCAL_BUILD_BENCH)
   foreach(name bench_kinematics bench_jacobian bench_identification bench_compensation bench_planning bench_plan_grid)

@@ -4,8 +4,14 @@ VENV := .venv
 BIN := $(VENV)/bin
 CPP_BUILD := build/cpp
 OUT ?= out/demo
+# Sanitized build (ASan + UBSan) and fuzz build (libFuzzer, clang): docs/fuzzing.md.
+ASAN_BUILD := build/asan
+FUZZ_BUILD := build/fuzz
+FUZZ_SECONDS ?= 300
+FUZZ_TEST_SECONDS ?= 30
 
 .PHONY: demo test setup cpp test-cpp test-python typecheck bench clean
+.PHONY: asan test-asan fuzz-build fuzz test-fuzz
 
 setup:
 	@bash scripts/setup.sh
@@ -26,7 +32,32 @@ test-python: setup
 typecheck: setup
 	$(BIN)/python -m mypy
 
-test: test-cpp test-python typecheck
+# The engine, pdcal_tests, pdcal_cpp and the module _core with ASan + UBSan (gcc).
+asan: setup
+	@cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_SANITIZE=ON -DPDCAL_BUILD_TESTS=ON \
+	  -DPDCAL_BUILD_BENCH=OFF -DPDCAL_BUILD_PYTHON=ON -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF \
+	  -DPython_EXECUTABLE=$(CURDIR)/$(BIN)/python -Dpybind11_DIR="$$($(BIN)/python -m pybind11 --cmakedir)" >/dev/null
+	@cmake --build $(ASAN_BUILD)
+
+# The C++ suite (but the install test) and the fast Python tests against the sanitized build.
+test-asan: asan
+	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+	@bash scripts/asan_pytest.sh
+
+# The fuzz targets of tests/fuzz (clang, libFuzzer, ASan + UBSan).
+fuzz-build: setup
+	@cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE=-O1 -DCMAKE_CXX_COMPILER=clang++ -DPDCAL_FUZZ=ON \
+	  -DPDCAL_BUILD_TESTS=OFF -DPDCAL_BUILD_BENCH=OFF >/dev/null
+	@cmake --build $(FUZZ_BUILD) --target pdcal_fuzz
+
+# Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (30 s) each.
+fuzz: fuzz-build
+	@bash scripts/fuzz.sh $(FUZZ_SECONDS)
+
+test-fuzz: fuzz-build
+	@bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS)
+
+test: test-cpp test-python typecheck test-asan test-fuzz
 
 bench: cpp
 	@for b in $(CPP_BUILD)/bench_*; do echo "== $$b"; $$b; done

@@ -65,11 +65,6 @@ std::string command_simulate(const CommonOptions& o, const SimulateCommand& c) {
   return s.str();
 }
 
-const std::vector<std::string>& tool_target_columns() {
-  static const std::vector<std::string> c{"tool_x_mm", "tool_y_mm", "tool_z_mm", "alpha_deg", "beta_deg"};
-  return c;
-}
-
 void command_compensate(const CommonOptions& o, const CompensateCommand& c) {
   if (c.calibration.empty()) throw Error("compensate: a calibration file (--calibration) is required");
   if (c.targets.empty()) throw Error("compensate: a targets file (--targets) is required");

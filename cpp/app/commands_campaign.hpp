@@ -39,8 +39,6 @@ struct CompensateCommand {
 // The mechanism: CommonOptions::mechanism when given, else the calibration's own, else the
 // reference. The structural model is the calibration's.
 void command_compensate(const CommonOptions& o, const CompensateCommand& c);
-// Column names of the targets file.
-const std::vector<std::string>& tool_target_columns();
 
 // One case of the study: identify from the simulated measurements, compensate the nominal
 // tool targets of every configuration (both methods), command them on the true machine and

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "core/json.hpp"
 
 namespace pdcal {
 
@@ -209,12 +210,7 @@ struct Reader {
 }  // namespace
 
 Calibration calibration_from_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const std::exception& ex) {
-    throw Error(source + ": not valid JSON: " + ex.what());
-  }
+  json j = parse_json(text, source);
   Reader rd{source};
   if (!j.is_object()) throw Error(source + ": expected a JSON object (a pdcal calibration)");
   const json& fmtj = rd.at(j, "format", "");

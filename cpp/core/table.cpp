@@ -91,7 +91,7 @@ MatrixXdR table_columns(const Table& t, const std::vector<std::string>& names) {
       continue;
     }
     const bool deg = names[k].size() > 4 && names[k].compare(names[k].size() - 4, 4, "_deg") == 0;
-    out.col(k) = t.data.col(c) * (deg ? kDeg : 1.0);
+    if (t.data.rows() > 0) out.col(k) = t.data.col(c) * (deg ? kDeg : 1.0);  // a block of no rows is UB in Eigen
   }
   if (!missing.empty()) {
     std::string m;
@@ -111,7 +111,7 @@ void set_table_columns(Table* t, const std::vector<std::string>& names, const Ma
       c = static_cast<int>(t->data.cols()) - 1;
     }
     const bool deg = names[k].size() > 4 && names[k].compare(names[k].size() - 4, 4, "_deg") == 0;
-    t->data.col(c) = values.col(k) / (deg ? kDeg : 1.0);
+    if (values.rows() > 0) t->data.col(c) = values.col(k) / (deg ? kDeg : 1.0);  // a block of no rows is UB in Eigen
   }
 }
 
@@ -145,6 +145,10 @@ const std::vector<std::string>& pose6_columns() {
 }
 const std::vector<std::string>& tool6_columns() {
   static const std::vector<std::string> c{"tool_x_mm", "tool_y_mm", "tool_z_mm", "tool_alpha_deg", "tool_beta_deg", "tool_gamma_deg"};
+  return c;
+}
+const std::vector<std::string>& tool_target_columns() {
+  static const std::vector<std::string> c{"tool_x_mm", "tool_y_mm", "tool_z_mm", "alpha_deg", "beta_deg"};
   return c;
 }
 

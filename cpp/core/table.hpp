@@ -31,5 +31,6 @@ const std::vector<std::string>& pose5_columns();   // x_mm y_mm z_mm alpha_deg b
 const std::vector<std::string>& q_columns();       // g1_mm .. g5_mm
 const std::vector<std::string>& pose6_columns();   // pose5 + gamma_deg
 const std::vector<std::string>& tool6_columns();   // tool_x_mm .. tool_gamma_deg
+const std::vector<std::string>& tool_target_columns();  // tool_x_mm tool_y_mm tool_z_mm alpha_deg beta_deg (compensate)
 
 }  // namespace pdcal

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/json.hpp"
 #include "pdcal/kinematics.hpp"
 
 namespace pdcal {
@@ -101,15 +102,9 @@ struct Reader {
   }
 };
 
-json parse_json(const std::string& text, const std::string& source) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw Error(source + ": malformed JSON: " + e.what());
-  }
-}
-
 const char* kAxisKeys[5] = {"x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg"};
+// The largest workspace grid (its poses alone take 4 GB); its size is then an int.
+constexpr double kMaxGridConfigurations = 1e8;
 
 }  // namespace
 
@@ -161,14 +156,21 @@ Mechanism Mechanism::from_json(const std::string& text, const std::string& sourc
     n.q_hi[i] = v[1];
   }
   const json& ws = r.member(j, "", "workspace");
+  double grid_size = 1;
   r.only(ws, "workspace", {kAxisKeys[0], kAxisKeys[1], kAxisKeys[2], kAxisKeys[3], kAxisKeys[4]});
   for (int k = 0; k < 5; ++k) {
     std::string key = std::string("workspace.") + kAxisKeys[k];
     auto v = r.numbers(r.member(ws, "workspace", kAxisKeys[k]), key, 3);
     double s = k >= 3 ? kDeg : 1.0;
     if (v[2] < 1 || v[2] != std::floor(v[2])) throw Error(r.where(key) + ": the count must be a whole number >= 1");
+    if (v[2] > kMaxGridConfigurations)
+      throw Error(r.where(key) + ": the count must not exceed " + format_double(kMaxGridConfigurations));
     n.grid[k] = GridAxis{v[0] * s, v[1] * s, static_cast<int>(v[2])};
+    grid_size *= v[2];
   }
+  if (grid_size > kMaxGridConfigurations)
+    throw Error(r.where("workspace") + ": the grid has " + format_double(grid_size) + " configurations, more than " +
+                format_double(kMaxGridConfigurations));
   m.validate(source);
   return m;
 }
