@@ -143,6 +143,18 @@ def test_cli_bad_input(cli: str, tmp_path: Path, content: str, fragment: str) ->
     assert poses.read_text() == content
 
 
+def test_cli_errors_file_number_out_of_range(cli: str, tmp_path: Path) -> None:
+    """Issue 14: a number out of the range of a double in an errors file (found by fuzzing)."""
+    poses = _write(tmp_path / "poses.csv", "x_mm,y_mm,z_mm,alpha_deg,beta_deg\n0,550,500,0,0\n")
+    errors = _write(tmp_path / "E.json", '{"errors": {"g1_mm": 0.011e9999}}\n')
+    out = tmp_path / "out.csv"
+    r = run([cli, "ik", "--poses", str(poses), "--errors", str(errors), "-o", str(out)])
+    assert r.returncode == 2, r.stderr
+    assert f"{errors}: malformed JSON at line 1, column 22" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
 def test_cli_workspace(cli: str, tmp_path: Path) -> None:
     out = tmp_path / "grid.csv"
     r = run([cli, "workspace", "-o", str(out)])
