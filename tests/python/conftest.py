@@ -15,6 +15,8 @@ BIN = Path(sys.executable).parent
 
 
 def cli_path(name: str) -> str:
+    if name == "pdcal_cpp" and os.environ.get("PDCAL_CPP"):  # another build's, e.g. the sanitized one
+        return os.environ["PDCAL_CPP"]
     p = BIN / name
     if p.exists():
         return str(p)
