@@ -11,6 +11,27 @@
 
 namespace pdcal {
 
+namespace {
+std::string one_line(const std::string& m) {
+  std::string out;
+  for (char ch : m) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u >= 0x20 && u != 0x7f) {
+      out += ch;
+    } else if (ch == '\n' || ch == '\r' || ch == '\t') {
+      out += ch == '\n' ? "\\n" : ch == '\r' ? "\\r" : "\\t";
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", u);
+      out += buf;
+    }
+  }
+  return out;
+}
+}  // namespace
+
+Error::Error(const std::string& message) : std::runtime_error(one_line(message)) {}
+
 void write_file_atomic(const std::string& path, const std::string& text) {
   if (path == "-") {
     std::cout << text;

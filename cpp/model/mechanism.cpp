@@ -83,6 +83,7 @@ struct Reader {
     return *it;
   }
   void only(const json& obj, const std::string& parent, const std::set<std::string>& allowed) const {
+    if (!obj.is_object()) throw Error(where(parent) + ": expected an object");
     for (auto it = obj.begin(); it != obj.end(); ++it)
       if (!allowed.count(it.key()))
         throw Error(source + ": unknown key '" + (parent.empty() ? it.key() : parent + "." + it.key()) + "'");

@@ -102,3 +102,22 @@ TEST(Readers, TableWithoutRows) {
   const Table t = parse_table("x_mm,y_mm,z_mm,alpha_deg,beta_deg\n", "P.csv");
   EXPECT_EQ(table_columns(t, pose5_columns()).rows(), 0);
 }
+
+// A section that is not an object ("tool": "reference"): nlohmann's invalid_iterator.207 escaped
+// from the check of its keys.
+TEST(Readers, MechanismSectionNotAnObject) {
+  const std::string f = std::string(PDCAL_SOURCE_DIR) + "/tests/fuzz/corpus/mechanism/finding-tool-not-an-object.json";
+  const std::string err = error_of(readers().at("mechanism"), read_file(f), "M.json");
+  EXPECT_NE(err.find("M.json: key 'tool': expected an object"), std::string::npos) << err;
+}
+
+// A key holding a newline ("actm-\nu332uator_limits_mm", a JSON escape) made a message of two
+// lines; every pdcal::Error now writes control characters as escapes.
+TEST(Readers, ErrorMessagesAreOneLine) {
+  const std::string f = std::string(PDCAL_SOURCE_DIR) + "/tests/fuzz/corpus/mechanism/finding-key-with-a-newline.json";
+  const std::string err = error_of(readers().at("mechanism"), read_file(f), "M.json");
+  EXPECT_NE(err.find("M.json: unknown key 'actm-\\nu332uator_limits_mm'"), std::string::npos) << err;
+  const std::string csv = error_of(readers().at("poses"), "x_mm\n1\r2\x01\n", "P.csv");
+  EXPECT_NE(csv.find("P.csv:2: column x_mm: '1\\r2\\x01' is not a number"), std::string::npos) << csv;
+  EXPECT_EQ(std::string(Error("a\nb\tc").what()), "a\\nb\\tc");
+}

@@ -22,7 +22,8 @@ using MatrixXdR = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 // the file, row, key, pose index or limb it concerns. Python sees it as ValueError.
 class Error : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  // One line: control characters (a file's keys and fields may hold them) become escapes (\n, \x01).
+  explicit Error(const std::string& message);
 };
 
 // Writes `text` to `path` whole or not at all (temporary file, then rename).
