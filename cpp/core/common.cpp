@@ -29,7 +29,26 @@ bool write_all(int fd, const std::string& text) {
   return true;
 }
 
+// The message on one line: control characters as escapes.
+std::string one_line(const std::string& m) {
+  std::string out;
+  for (char ch : m) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u >= 0x20 && u != 0x7f) {
+      out += ch;
+    } else if (ch == '\n' || ch == '\r' || ch == '\t') {
+      out += ch == '\n' ? "\\n" : ch == '\r' ? "\\r" : "\\t";
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", u);
+      out += buf;
+    }
+  }
+  return out;
+}
 }  // namespace
+
+Error::Error(const std::string& message) : std::runtime_error(one_line(message)) {}
 
 // A temporary file of its own (mkstemp: two writers never share one) next to path, synced,
 // made rw-r--r-- (as the Python helper), then renamed over path: a reader sees the old file or the whole new one, never a part.
