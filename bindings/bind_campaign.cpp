@@ -45,7 +45,10 @@ void BindSimulationOptions(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("model", &O::model, "structural model of the simulated machine")
       .def_readwrite("noise", &O::noise, "none, pose (the paper's) or point (the tracker's)")
-      .def_readwrite("tracker", &O::tracker, "point noise: sigma = a + b * distance, each coordinate")
+      .def_readwrite("tracker", &O::tracker, "point noise model (isotropic or radial/transverse)")
+      .def_readwrite("missing_fraction", &O::missing_fraction, "identify set: probability a point is not observed")
+      .def_readwrite("outliers", &O::outliers, "identify set: number of gross outliers")
+      .def_readwrite("outlier_mm", &O::outlier_mm, "size of a gross outlier (mm)")
       .def_readwrite("pose_sigma_mm", &O::pose_sigma_mm, "pose noise: sigma of each position coordinate (mm)")
       .def_readwrite("pose_sigma_rad", &O::pose_sigma_rad, "pose noise: sigma of each Euler angle (rad)")
       .def_readwrite("repeats", &O::repeats, "measurements of each configuration")
@@ -79,7 +82,9 @@ void BindSimulationResult(py::module_& m) {
         return v;
       })
       .def_readonly("before", &R::before, "reached vs target tool poses (noise-free)")
-      .def_readonly("options", &R::options);
+      .def_readonly("options", &R::options)
+      .def_readonly("outliers", &R::outliers, "the displaced points (truth)")
+      .def_readonly("n_missing", &R::n_missing, "points left empty");
 }
 
 void BindSimulate(py::module_& m) {

@@ -22,11 +22,25 @@ void BindIdentifyOptions(py::module_& m) {
       m, "IdentifyMethod", "Identification method.",
       {{"PaperLinear", IdentifyMethod::PaperLinear}, {"Linear", IdentifyMethod::Linear}, {"Bundle", IdentifyMethod::Bundle}},
       &identify_method_from_string);
-  py::class_<TrackerNoise>(m, "TrackerNoise", "The tracker's point noise, one sigma per coordinate: a + b * distance.")
+  pdcal_py::bind_choice<NoiseModelKind>(m, "NoiseModelKind", "Shape of the tracker's point noise.",
+                                        {{"Isotropic", NoiseModelKind::Isotropic},
+                                         {"Anisotropic", NoiseModelKind::Anisotropic}},
+                                        &noise_model_from_string);
+  using N = TrackerNoise;
+  py::class_<N>(m, "TrackerNoise", "The tracker's point noise: isotropic a + b*d, or radial/transverse parts.")
       .def(py::init<>())
-      .def_readwrite("a_mm", &TrackerNoise::a_mm, "constant part (mm)")
-      .def_readwrite("b_mm_per_m", &TrackerNoise::b_mm_per_m, "part proportional to the distance (mm per m)")
-      .def("sigma", &TrackerNoise::sigma, py::arg("distance_mm"), "sigma (mm) at a distance (mm)");
+      .def_readwrite("kind", &N::kind, "isotropic or anisotropic (default)")
+      .def_readwrite("a_mm", &N::a_mm, "isotropic: constant part (mm)")
+      .def_readwrite("b_mm_per_m", &N::b_mm_per_m, "isotropic: part proportional to the distance (mm per m)")
+      .def_readwrite("transverse_a_mm", &N::transverse_a_mm, "anisotropic: across the line of sight, constant (mm)")
+      .def_readwrite("transverse_b_mm_per_m", &N::transverse_b_mm_per_m, "anisotropic: across, per m (mm/m)")
+      .def_readwrite("radial_a_mm", &N::radial_a_mm, "anisotropic: along the line of sight, constant (mm)")
+      .def_readwrite("radial_b_mm_per_m", &N::radial_b_mm_per_m, "anisotropic: along, per m (mm/m)")
+      .def("sigma", &N::sigma, py::arg("distance_mm"), "RMS sigma (mm) of a coordinate at a distance (mm)")
+      .def("covariance", &N::covariance, py::arg("x_tracker"), "3x3 covariance (mm^2) of a point (tracker frame)")
+      .def("whitening", &N::whitening, py::arg("x_tracker"), "Sigma^-1/2 of a point");
+  m.def("outlier_threshold", &outlier_threshold, py::arg("p") = 1e-6,
+        "sigmas of the chi (3 dof) quantile of 1 - p: the gross-outlier threshold");
   using O = IdentifyOptions;
   py::class_<O>(m, "IdentifyOptions", "Options of the identification (defaults: the engine's).")
       .def(py::init<>())
@@ -35,6 +49,8 @@ void BindIdentifyOptions(py::module_& m) {
       .def_readwrite("noise", &O::noise, "the tracker's noise model (weights)")
       .def_readwrite("robust_loss", &O::robust_loss, "bundle: none, huber or cauchy")
       .def_readwrite("robust_scale", &O::robust_scale, "bundle: scale of the robust loss, in sigmas")
+      .def_readwrite("reject_outliers", &O::reject_outliers, "bundle: reject gross outliers (default True)")
+      .def_readwrite("outlier_p", &O::outlier_p, "bundle: tail probability of the outlier threshold")
       .def_readwrite("triangle_tolerance_mm", &O::triangle_tolerance_mm, "reflector triangle check (mm)")
       .def_readwrite("drop_bad_triangles", &O::drop_bad_triangles, "leave out repeats failing the check")
       .def_readwrite("max_iterations", &O::max_iterations, "iterations of the iterated methods")
@@ -81,7 +97,25 @@ void BindPoseErrors(py::module_& m) {
       .def_readonly("time_s", &SolverSummary::time_s);
 }
 
+void BindObservations(py::module_& m) {
+  py::class_<Observations>(m, "Observations", "What of the identify set was observed, and what was left out.")
+      .def_readonly("rows", &Observations::rows)
+      .def_readonly("rows_incomplete", &Observations::rows_incomplete, "rows with a reflector not observed")
+      .def_readonly("points_expected", &Observations::points_expected)
+      .def_readonly("points_observed", &Observations::points_observed)
+      .def_readonly("configs_without_triangle", &Observations::configs_without_triangle)
+      .def_readonly("notes", &Observations::notes, "one line per thing left out and why");
+  py::class_<OutlierPoint>(m, "OutlierPoint", "A reflector point rejected as a gross outlier.")
+      .def_readonly("set", &OutlierPoint::set)
+      .def_readonly("config", &OutlierPoint::config)
+      .def_readonly("repeat", &OutlierPoint::repeat)
+      .def_readonly("reflector", &OutlierPoint::reflector, "1..3")
+      .def_readonly("line", &OutlierPoint::line)
+      .def_readonly("sigmas", &OutlierPoint::sigmas, "normalised residual at the robust solution");
+}
+
 void BindCalibration(py::module_& m) {
+  BindObservations(m);
   using C = Calibration;
   py::class_<C>(m, "Calibration", "The identified machine, also the calibration file (engine units).")
       .def_readonly("model", &C::model)
@@ -107,6 +141,10 @@ void BindCalibration(py::module_& m) {
       .def_readonly("after", &C::after, "measured vs the identified model's prediction")
       .def_readonly("predicted_sd", &C::predicted_sd, "the covariance propagated to each predicted tool pose")
       .def_readonly("summary", &C::summary)
+      .def_readonly("observations", &C::observations)
+      .def_readonly("outliers", &C::outliers, "points rejected as gross outliers")
+      .def_readonly("outlier_threshold_sigmas", &C::outlier_threshold_sigmas, "0: no rejection")
+      .def_readonly("noise_model_json", &C::noise_model_json)
       .def("stats",
            [](const C& c, const std::string& which, const std::string& set) {
              if (which != "before" && which != "after") throw Error("stats: which must be 'before' or 'after'");

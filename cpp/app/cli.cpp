@@ -72,11 +72,20 @@ void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
   c->add_option("--threads", o->threads, "threads for batch work (0: all cores)");
 }
 
-// The tracker's noise model, sigma = a + b * distance (TrackerNoise): its two options.
+// The tracker's noise model (TrackerNoise): its kind, the isotropic a + b * distance (flag_a,
+// flag_b) and the anisotropic radial and transverse parts.
 void add_tracker_noise(CLI::App* c, const std::string& flag_a, const std::string& flag_b, const std::string& what,
-                       double* a_mm, double* b_mm_per_m) {
-  c->add_option(flag_a, *a_mm, what + ": constant part (mm)");
-  c->add_option(flag_b, *b_mm_per_m, what + ": part per metre of distance");
+                       TrackerNoise* n, std::string* kind) {
+  c->add_option("--noise-model", *kind, what + ": anisotropic (radial/transverse, default) or isotropic")
+      ->check(CLI::IsMember({"isotropic", "anisotropic"}));
+  c->add_option(flag_a, n->a_mm, what + ", isotropic: constant part (mm)");
+  c->add_option(flag_b, n->b_mm_per_m, what + ", isotropic: part per metre of distance");
+  c->add_option("--noise-transverse-a-mm", n->transverse_a_mm, what + ", anisotropic: transverse constant part (mm)");
+  c->add_option("--noise-transverse-b-mm-per-m", n->transverse_b_mm_per_m,
+                what + ", anisotropic: transverse part per metre of distance (mm/m)");
+  c->add_option("--noise-radial-a-mm", n->radial_a_mm, what + ", anisotropic: radial (range) constant part (mm)");
+  c->add_option("--noise-radial-b-mm-per-m", n->radial_b_mm_per_m,
+                what + ", anisotropic: radial part per metre of distance (mm/m)");
 }
 
 void run_workspace(Cli& s) {
@@ -149,8 +158,12 @@ void add_simulate(Cli& s) {
   simc->add_option("--noise", c.noise, "none, pose (the paper's) or point (tracker)")
       ->check(CLI::IsMember({"none", "pose", "point"}));
   simc->add_option("--repeats", c.repeats, "measurements per configuration");
-  add_tracker_noise(simc, "--point-sigma-a-mm", "--point-sigma-b-mm-per-m", "point noise", &c.point_a_mm,
-                    &c.point_b_mm_per_m);
+  add_tracker_noise(simc, "--point-sigma-a-mm", "--point-sigma-b-mm-per-m", "point noise", &c.tracker,
+                    &c.noise_model);
+  simc->add_option("--missing-fraction", c.missing_fraction,
+                   "identify set: leave each reflector point empty (not observed) with this probability");
+  simc->add_option("--outliers", c.outliers, "identify set: gross outliers, points displaced by --outlier-mm");
+  simc->add_option("--outlier-mm", c.outlier_mm, "size of a gross outlier (mm, random direction)");
   simc->add_option("--pose-sigma-mm", c.pose_sigma_mm, "pose noise: sigma of each position coordinate (mm)");
   simc->add_option("--pose-sigma-deg", c.pose_sigma_deg, "pose noise: sigma of each Euler angle (deg)");
   add_common(simc, &s.o);
@@ -179,7 +192,8 @@ void add_identify(Cli& s) {
   idfc->add_option("--robust-scale", c.robust_scale, "robust loss scale, in sigmas");
   idfc->add_flag("--drop-bad-triangles", c.drop_bad_triangles, "leave out repeats failing the triangle check");
   idfc->add_option("--triangle-tolerance-mm", c.triangle_tolerance_mm, "reflector triangle side tolerance (mm)");
-  add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise_a_mm, &c.noise_b_mm_per_m);
+  add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise, &c.noise_model);
+  idfc->add_flag("--keep-outliers", c.keep_outliers, "bundle: do not reject gross outliers");
   idfc->add_option("--max-iterations", c.max_iterations, "iterations of the solver");
   add_common(idfc, &s.o, false);
 }

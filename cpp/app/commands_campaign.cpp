@@ -29,8 +29,11 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
   SimulationOptions so;
   so.model = structural_model_from_string(o.model);
   so.noise = noise_kind_from_string(c.noise);
-  so.tracker.a_mm = c.point_a_mm;
-  so.tracker.b_mm_per_m = c.point_b_mm_per_m;
+  so.tracker = c.tracker;
+  so.tracker.kind = noise_model_from_string(c.noise_model);
+  so.missing_fraction = c.missing_fraction;
+  so.outliers = c.outliers;
+  so.outlier_mm = c.outlier_mm;
   so.pose_sigma_mm = c.pose_sigma_mm;
   so.pose_sigma_rad = c.pose_sigma_deg * kDeg;
   so.repeats = c.repeats;

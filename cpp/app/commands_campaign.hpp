@@ -20,7 +20,11 @@ struct SimulateCommand {
   std::string tracker_pose;      // "x_mm,y_mm,z_mm,a_deg,b_deg,c_deg"; empty: default_tracker_pose()
   std::string noise = "point";   // none | pose | point
   int repeats = 3;
-  double point_a_mm = TrackerNoise{}.a_mm, point_b_mm_per_m = TrackerNoise{}.b_mm_per_m;
+  TrackerNoise tracker;          // point noise model (kind from noise_model)
+  std::string noise_model = to_string(TrackerNoise{}.kind);
+  double missing_fraction = 0;   // identify set: points left empty
+  int outliers = 0;              // identify set: gross outliers of outlier_mm
+  double outlier_mm = 1.0;
   double pose_sigma_mm = 0.020, pose_sigma_deg = 0.02;
   std::string output;            // measurement CSV
   std::string truth;             // truth JSON (optional)

@@ -23,8 +23,9 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.robust_scale = io.robust_scale;
   p.drop_bad_triangles = io.drop_bad_triangles;
   p.triangle_tolerance_mm = io.triangle_tolerance_mm;
-  p.noise.a_mm = io.noise_a_mm;
-  p.noise.b_mm_per_m = io.noise_b_mm_per_m;
+  p.noise = io.noise;
+  p.noise.kind = noise_model_from_string(io.noise_model);
+  p.reject_outliers = !io.keep_outliers;
   p.max_iterations = io.max_iterations;
   p.threads = o.threads;
   return p;
@@ -59,6 +60,10 @@ std::string format_calibration_summary(const Calibration& c) {
   s << "fixed:";
   for (const auto& n : c.fixed_names()) s << " " << n;
   s << "\n";
+  for (const auto& n : c.observations.notes) s << "observations: " << n << "\n";
+  for (const auto& p : c.outliers)
+    s << "outlier: identify config " << p.config << " repeat " << p.repeat << " reflector M" << p.reflector << " (line "
+      << p.line << "): " << f(p.sigmas, 1) << " sigmas\n";
   return s.str();
 }
 

@@ -16,8 +16,9 @@ struct IdentifyCommandOptions {
   double robust_scale = IdentifyOptions{}.robust_scale;  // sigmas
   bool drop_bad_triangles = IdentifyOptions{}.drop_bad_triangles;
   double triangle_tolerance_mm = IdentifyOptions{}.triangle_tolerance_mm;
-  double noise_a_mm = TrackerNoise{}.a_mm;  // tracker noise a + b * distance
-  double noise_b_mm_per_m = TrackerNoise{}.b_mm_per_m;
+  TrackerNoise noise;                 // the tracker noise model (kind from noise_model)
+  std::string noise_model = to_string(TrackerNoise{}.kind);  // isotropic | anisotropic
+  bool keep_outliers = false;         // bundle: no gross-outlier rejection
   int max_iterations = IdentifyOptions{}.max_iterations;
 };
 

@@ -82,8 +82,8 @@ struct ToolAt {
 class PointCost final : public ceres::CostFunction {
  public:
   PointCost(const Shared* sh, ConfigCache* cache, const Vec5& q, const Vec3& layout_point, const Vec3& measured,
-            double sigma)
-      : sh_(sh), cache_(cache), q_(q), M_(layout_point), m_(measured), inv_sigma_(1.0 / sigma) {
+            const Mat3& whitening)
+      : sh_(sh), cache_(cache), q_(q), M_(layout_point), m_(measured), W_(whitening) {
     set_num_residuals(3);
     for (const auto& b : kBlocks) mutable_parameter_block_sizes()->push_back(b.size);
     mutable_parameter_block_sizes()->push_back(7);
@@ -104,7 +104,7 @@ class PointCost final : public ceres::CostFunction {
     const Vec3 tbt(pose[4], pose[5], pose[6]);
     const Vec3 RM = t.R * M_;
     const Vec3 xb = t.P + RM;
-    const Vec3 r = (Rbt * xb + tbt - m_) * inv_sigma_;
+    const Vec3 r = W_ * (Rbt * xb + tbt - m_);
     for (int k = 0; k < 3; ++k) residuals[k] = r[k];
     if (jacobians) fill_jacobians(t, Rbt, RM, xb, pose, jacobians);
     return true;
@@ -143,7 +143,7 @@ class PointCost final : public ceres::CostFunction {
 
   void fill_jacobians(const ToolAt& t, const Mat3& Rbt, const Vec3& RM, const Vec3& xb, const double* pose,
                       double** jacobians) const {
-    const Eigen::Matrix<double, 3, kNumErrors> D = Rbt * (t.dP - skew<double>(RM) * t.dTheta) * inv_sigma_;
+    const Eigen::Matrix<double, 3, kNumErrors> D = W_ * Rbt * (t.dP - skew<double>(RM) * t.dTheta);
     for (int b = 0; b < 4; ++b) {
       if (!jacobians[b]) continue;
       Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> J(jacobians[b], 3, kBlocks[b].size);
@@ -151,8 +151,8 @@ class PointCost final : public ceres::CostFunction {
     }
     if (jacobians[4]) {
       Eigen::Map<Eigen::Matrix<double, 3, 7, Eigen::RowMajor>> J(jacobians[4]);
-      J.leftCols<4>() = quaternion_rotation_jacobian(pose, xb) * inv_sigma_;
-      J.block<3, 3>(0, 4) = Mat3::Identity() * inv_sigma_;
+      J.leftCols<4>() = W_ * quaternion_rotation_jacobian(pose, xb);
+      J.block<3, 3>(0, 4) = W_;
     }
   }
 
@@ -160,7 +160,7 @@ class PointCost final : public ceres::CostFunction {
   ConfigCache* cache_;
   Vec5 q_;
   Vec3 M_, m_;
-  double inv_sigma_;
+  Mat3 W_;  // the point's whitening L^-1 (TrackerNoise::whitening)
 };
 
 std::string termination_name(ceres::TerminationType t) {
@@ -230,12 +230,13 @@ void add_residuals(const BundleInput& in, BundleProblem* bp) {
     bp->caches.back()->X = c.X0;
     for (const Mat3& rep : c.repeats)
       for (int k = 0; k < 3; ++k) {
-        const double sigma = o.noise.sigma(rep.col(k).norm());
+        if (!rep.col(k).allFinite()) continue;  // not observed (or rejected as an outlier)
+        const Mat3 W = o.noise.whitening(rep.col(k));
         ceres::LossFunction* loss = nullptr;
         if (o.robust_loss == "huber") loss = new ceres::HuberLoss(o.robust_scale);
         if (o.robust_loss == "cauchy") loss = new ceres::CauchyLoss(o.robust_scale);
         bp->problem->AddResidualBlock(
-            new PointCost(&bp->sh, bp->caches.back().get(), c.q, in.layout.col(k), rep.col(k), sigma), loss,
+            new PointCost(&bp->sh, bp->caches.back().get(), c.q, in.layout.col(k), rep.col(k), W), loss,
             bp->pblocks);
         bp->n_res += 3;
       }
@@ -343,9 +344,56 @@ BundleInput bundle_input(const Prepared& p, const GaussNewton& gn, const std::ve
     bc.q = p.cm[p.id[j]].q;
     bc.X0 = gn.X[j];
     bc.repeats = p.repeats[p.id[j]];
+    bc.config = p.cm[p.id[j]].config;
+    bc.repeat_ids = p.repeat_ids[p.id[j]];
+    bc.lines = p.repeat_lines[p.id[j]];
+    in.configs.push_back(bc);
+  }
+  for (std::size_t j = 0; j < p.point_only.size(); ++j) {  // no complete triangle: points only
+    BundleConfig bc;
+    bc.q = p.point_only[j].q;
+    bc.X0 << p.point_only[j].target, 0.0;
+    bc.repeats = p.point_only_repeats[j];
+    bc.config = p.point_only[j].config;
+    bc.repeat_ids = p.point_only_ids[j];
+    bc.lines = p.point_only_lines[j];
     in.configs.push_back(bc);
   }
   return in;
+}
+
+// The rows of the point-level rank analysis, as observed: 9 per configuration (identify set
+// with a triangle, then the point-only ones at their nominal FK), a point's 3 rows only when
+// some repeat observed it.
+Eigen::MatrixXd observed_point_rows(const Prepared& p, const GaussNewton& gn, const Eigen::Isometry3d& Tbt) {
+  const Mat3& layout = p.mechanism->nominal().reflectors;
+  const IdentifyOptions& o = *p.options;
+  KinematicsOptions ko;
+  ko.model = o.model;
+  ko.check_limits = false;
+  const Kinematics nom(*p.mechanism, ErrorVector::Zero(), ko);
+  std::vector<Eigen::MatrixXd> blocks;
+  auto add = [&](const ExactSensitivity& s, const std::vector<Mat3>& reps) {
+    const Eigen::Matrix<double, 9, 6 + kNumErrors> J = point_jacobian(s, layout, Tbt);
+    for (int k = 0; k < 3; ++k) {
+      bool seen = false;
+      for (const Mat3& r : reps) seen = seen || r.col(k).allFinite();
+      if (seen) blocks.push_back(J.middleRows<3>(3 * k));
+    }
+  };
+  for (int j = 0; j < p.nid(); ++j) add(gn.s_nominal[j], p.repeats[p.id[j]]);
+  for (std::size_t j = 0; j < p.point_only.size(); ++j) {
+    const ConfigMeasurement& c = p.point_only[j];
+    Vec6 start;
+    start << c.target, 0.0;
+    Kinematics::FkResult fk;
+    const KinStatus st = nom.fk_solve(c.q, &start, &fk);
+    if (!st.ok()) throw Error(cfg_name(c.set, c.config) + ": nominal forward kinematics failed: " + st.message());
+    add(exact_sensitivity(p.mechanism->nominal(), ErrorVector::Zero(), fk.X, c.q, o.model), p.point_only_repeats[j]);
+  }
+  Eigen::MatrixXd H(3 * static_cast<Eigen::Index>(blocks.size()), 6 + kNumErrors);
+  for (std::size_t b = 0; b < blocks.size(); ++b) H.middleRows(3 * static_cast<Eigen::Index>(b), 3) = blocks[b];
+  return H;
 }
 
 }  // namespace
@@ -375,16 +423,16 @@ MethodResult identify_bundle(const Prepared& p) {
   MethodResult res = gn.r;
   // Identifiability of the problem as posed: [tracker pose (6), 44 errors], point level
   // (decided at the nominal machine, where the structural dependencies are exact).
-  const Eigen::Isometry3d Tbt = p.T.inverse();
-  const Mat3& layout = p.mechanism->nominal().reflectors;
-  Eigen::MatrixXd H(9 * nid, 6 + kNumErrors);
-  for (int j = 0; j < nid; ++j) H.block(9 * j, 0, 9, 6 + kNumErrors) = point_jacobian(gn.s_nominal[j], layout, Tbt);
+  // Decided on the rows as observed: refused (choose_free) when they no longer identify it.
+  const Eigen::MatrixXd H = observed_point_rows(p, gn, p.T.inverse());
   std::vector<int> border = {0, 1, 2, 3, 4, 5};
   for (int c : p.order) border.push_back(c + 6);
   const std::vector<int> sred = structural_redundant(*p.mechanism, o.model, Level::Point, border);
   const std::vector<int> base = {err::x0, err::y0, err::z0, err::a0, err::b0, err::c0};
-  res.free = choose_free(H, border, 6, sred, o, nid, base, &res.rank);
-  const BundleOutput out = run_bundle(bundle_input(p, gn, res.free));
+  res.free = choose_free(H, border, 6, sred, o, nid + static_cast<int>(p.point_only.size()), base, &res.rank);
+  BundleInput in = bundle_input(p, gn, res.free);
+  const BundleOutput out = o.reject_outliers ? run_bundle_rejecting(&in, &res.outliers) : run_bundle(in);
+  if (o.reject_outliers) res.outlier_threshold = outlier_threshold(o.outlier_p);
   res.e = out.e;
   res.cov = out.covariance;
   res.summary = out.summary;

@@ -19,7 +19,9 @@ Eigen::Matrix<double, 9, 6 + kNumErrors> point_jacobian(const ExactSensitivity& 
 struct BundleConfig {
   Vec5 q = Vec5::Zero();
   Vec6 X0 = Vec6::Zero();          // start of forward kinematics
-  std::vector<Mat3> repeats;       // raw reflector points (tracker frame) of the used repeats
+  std::vector<Mat3> repeats;       // raw reflector points (tracker frame) of the used repeats; NaN column: not observed
+  int config = 0;                  // the configuration's number (identify set)
+  std::vector<int> repeat_ids, lines;  // per repeat: its number and file line
 };
 
 // The bundle's problem: machine, start, free errors and the configurations.
@@ -46,6 +48,16 @@ struct BundleOutput {
 
 // Solves the bundle adjustment; throws Error when it fails or its covariance does not exist.
 BundleOutput run_bundle(const BundleInput& in);
+
+// Normalised residual |L^-1 (predicted - measured)| of every point of `in` at the solution
+// `out`, as in.configs[j].repeats[r] column k -> [j][r][k] (NaN where not observed).
+std::vector<std::vector<Vec3>> normalised_residuals(const BundleInput& in, const BundleOutput& out);
+
+// The bundle with gross-outlier rejection (outliers.cpp): solve; when a point's normalised
+// residual exceeds outlier_threshold(p), solve again with a Cauchy loss, reject the points
+// beyond the threshold there, solve without a robust loss, and once more if new ones appear.
+// Rejected points are removed from *in (NaN) and listed in *outliers.
+BundleOutput run_bundle_rejecting(BundleInput* in, std::vector<OutlierPoint>* outliers);
 
 }  // namespace detail
 }  // namespace pdcal

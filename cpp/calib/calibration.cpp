@@ -87,6 +87,23 @@ json matrix_json(const Eigen::MatrixXd& M) {
 }
 }  // namespace
 
+// Partial observations, gross outliers and the noise model (optional keys).
+static void observations_to_json(const Calibration& c, json* j) {
+  const Observations& o = c.observations;
+  (*j)["observations"] = {{"rows", o.rows},
+                          {"rows_incomplete", o.rows_incomplete},
+                          {"points_expected", o.points_expected},
+                          {"points_observed", o.points_observed},
+                          {"configs_without_triangle", o.configs_without_triangle},
+                          {"notes", o.notes}};
+  json out = json::array();
+  for (const OutlierPoint& p : c.outliers)
+    out.push_back({{"set", p.set}, {"config", p.config}, {"repeat", p.repeat}, {"reflector", p.reflector},
+                   {"line", p.line}, {"residual_sigmas", p.sigmas}});
+  (*j)["outliers"] = {{"threshold_sigmas", c.outlier_threshold_sigmas}, {"points", out}};
+  if (!c.noise_model_json.empty()) (*j)["noise_model"] = json::parse(c.noise_model_json);
+}
+
 std::string calibration_to_json(const Calibration& c) {
   json j;
   j["format"] = "pdcal-calibration";
@@ -135,6 +152,7 @@ std::string calibration_to_json(const Calibration& c) {
   prov["options"] = c.options_json.empty() ? json::object() : json::parse(c.options_json);
   j["provenance"] = prov;
   j["mechanism"] = c.mechanism_json.empty() ? json::object() : json::parse(c.mechanism_json);
+  observations_to_json(c, &j);
   return j.dump(1) + "\n";
 }
 
@@ -340,6 +358,36 @@ void read_mechanism(const Reader& rd, const json& mj, Calibration* c) {
   }
 }
 
+void read_observations(const Reader& rd, const json& j, Calibration* c) {
+  if (j.contains("observations")) {
+    const json& o = j["observations"];
+    Observations& ob = c->observations;
+    read_int(rd, o, "rows", "observations.rows", &ob.rows);
+    read_int(rd, o, "rows_incomplete", "observations.rows_incomplete", &ob.rows_incomplete);
+    read_int(rd, o, "points_expected", "observations.points_expected", &ob.points_expected);
+    read_int(rd, o, "points_observed", "observations.points_observed", &ob.points_observed);
+    read_int(rd, o, "configs_without_triangle", "observations.configs_without_triangle", &ob.configs_without_triangle);
+    if (o.contains("notes") && o["notes"].is_array())
+      for (const auto& n : o["notes"]) ob.notes.push_back(n.is_string() ? n.get<std::string>() : n.dump());
+  }
+  if (j.contains("outliers")) {
+    const json& o = j["outliers"];
+    if (o.contains("threshold_sigmas")) c->outlier_threshold_sigmas = rd.num(o["threshold_sigmas"], "outliers.threshold_sigmas");
+    if (o.contains("points") && o["points"].is_array())
+      for (const auto& p : o["points"]) {
+        OutlierPoint op;
+        if (p.contains("set") && p["set"].is_string()) op.set = p["set"].get<std::string>();
+        read_int(rd, p, "config", "outliers.points.config", &op.config);
+        read_int(rd, p, "repeat", "outliers.points.repeat", &op.repeat);
+        read_int(rd, p, "reflector", "outliers.points.reflector", &op.reflector);
+        read_int(rd, p, "line", "outliers.points.line", &op.line);
+        op.sigmas = rd.num(rd.at(p, "residual_sigmas", "outliers.points"), "outliers.points.residual_sigmas");
+        c->outliers.push_back(op);
+      }
+  }
+  if (j.contains("noise_model")) c->noise_model_json = j["noise_model"].dump();
+}
+
 }  // namespace
 
 Calibration calibration_from_json(const std::string& text, const std::string& source) {
@@ -360,6 +408,7 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   if (j.contains("solver")) read_solver(rd, j["solver"], &c);
   if (j.contains("provenance")) read_provenance(rd, j["provenance"], &c);
   if (j.contains("mechanism")) read_mechanism(rd, j["mechanism"], &c);
+  read_observations(rd, j, &c);
   return c;
 }
 

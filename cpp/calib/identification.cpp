@@ -40,13 +40,79 @@ IdentifyMethod identify_method_from_string(const std::string& s) {
   throw Error("identification method '" + s + "': expected paper-linear, linear or bundle");
 }
 
+std::string to_string(NoiseModelKind k) { return k == NoiseModelKind::Isotropic ? "isotropic" : "anisotropic"; }
+NoiseModelKind noise_model_from_string(const std::string& s) {
+  if (s == "isotropic") return NoiseModelKind::Isotropic;
+  if (s == "anisotropic") return NoiseModelKind::Anisotropic;
+  throw Error("noise model '" + s + "': expected isotropic or anisotropic");
+}
+
+double TrackerNoise::radial_sigma(double d) const {
+  return kind == NoiseModelKind::Isotropic ? a_mm + b_mm_per_m * d / 1000.0 : radial_a_mm + radial_b_mm_per_m * d / 1000.0;
+}
+double TrackerNoise::transverse_sigma(double d) const {
+  return kind == NoiseModelKind::Isotropic ? a_mm + b_mm_per_m * d / 1000.0
+                                           : transverse_a_mm + transverse_b_mm_per_m * d / 1000.0;
+}
+double TrackerNoise::sigma(double d) const {
+  const double sr = radial_sigma(d), st = transverse_sigma(d);
+  return kind == NoiseModelKind::Isotropic ? sr : std::sqrt((sr * sr + 2.0 * st * st) / 3.0);
+}
+
+namespace {
+// s_r u u^T + s_t (I - u u^T) with the powers of (s_r, s_t) given: 2 = Sigma, 1 = L, -1 = L^-1.
+Mat3 radial_transverse(const TrackerNoise& n, const Vec3& x, double power) {
+  const double d = x.norm();
+  const double sr = std::pow(n.radial_sigma(d), power), st = std::pow(n.transverse_sigma(d), power);
+  if (!(d > 0)) return st * Mat3::Identity();
+  const Vec3 u = x / d;
+  const Mat3 uu = u * u.transpose();
+  return sr * uu + st * (Mat3::Identity() - uu);
+}
+}  // namespace
+
+Mat3 TrackerNoise::covariance(const Vec3& x) const { return radial_transverse(*this, x, 2.0); }
+Mat3 TrackerNoise::sqrt_covariance(const Vec3& x) const { return radial_transverse(*this, x, 1.0); }
+Mat3 TrackerNoise::whitening(const Vec3& x) const { return radial_transverse(*this, x, -1.0); }
+
+double outlier_threshold(double p) {
+  if (!(p > 0 && p < 1)) throw Error("outlier probability must be in (0, 1), got " + format_double(p));
+  // Survival of the chi-square with 3 dof: erfc(sqrt(x/2)) + sqrt(2x/pi) exp(-x/2); bisection on x.
+  auto q = [](double x) { return std::erfc(std::sqrt(x / 2.0)) + std::sqrt(2.0 * x / M_PI) * std::exp(-x / 2.0); };
+  double lo = 0, hi = 1000;
+  for (int it = 0; it < 200; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (q(mid) > p ? lo : hi) = mid;
+  }
+  return std::sqrt(0.5 * (lo + hi));
+}
+
+static json noise_to_json(const TrackerNoise& n) {
+  json j;
+  j["kind"] = to_string(n.kind);
+  if (n.kind == NoiseModelKind::Isotropic) {
+    j["a_mm"] = n.a_mm;
+    j["b_mm_per_m"] = n.b_mm_per_m;
+  } else {
+    j["transverse_a_mm"] = n.transverse_a_mm;
+    j["transverse_b_mm_per_m"] = n.transverse_b_mm_per_m;
+    j["radial_a_mm"] = n.radial_a_mm;
+    j["radial_b_mm_per_m"] = n.radial_b_mm_per_m;
+  }
+  return j;
+}
+
+std::string tracker_noise_json(const TrackerNoise& n) { return noise_to_json(n).dump(); }
+
 namespace {
 
 json options_to_json(const IdentifyOptions& o) {
   json j;
   j["model"] = to_string(o.model);
   j["method"] = to_string(o.method);
-  j["tracker_noise"] = {{"a_mm", o.noise.a_mm}, {"b_mm_per_m", o.noise.b_mm_per_m}};
+  j["tracker_noise"] = noise_to_json(o.noise);
+  j["reject_outliers"] = o.reject_outliers;
+  j["outlier_p"] = o.outlier_p;
   j["robust_loss"] = o.robust_loss;
   j["robust_scale"] = o.robust_scale;
   j["triangle_tolerance_mm"] = o.triangle_tolerance_mm;
@@ -64,6 +130,14 @@ void validate_options(const IdentifyOptions& o) {
   if (!(o.noise.b_mm_per_m >= 0) || !std::isfinite(o.noise.b_mm_per_m))
     throw Error("option tracker noise b_mm_per_m: must be a non-negative number, got " +
                 format_double(o.noise.b_mm_per_m));
+  for (double v : {o.noise.transverse_a_mm, o.noise.radial_a_mm})
+    if (!(v > 0) || !std::isfinite(v))
+      throw Error("option tracker noise transverse_a_mm/radial_a_mm: must be a positive number of mm, got " +
+                  format_double(v));
+  for (double v : {o.noise.transverse_b_mm_per_m, o.noise.radial_b_mm_per_m})
+    if (!(v >= 0) || !std::isfinite(v))
+      throw Error("option tracker noise transverse_b/radial_b: must be a non-negative number, got " + format_double(v));
+  outlier_threshold(o.outlier_p);  // throws on a bad probability
   if (o.robust_loss != "none" && o.robust_loss != "huber" && o.robust_loss != "cauchy")
     throw Error("option robust_loss '" + o.robust_loss + "': expected none, huber or cauchy");
   if (!(o.robust_scale > 0) || !std::isfinite(o.robust_scale))
@@ -102,8 +176,28 @@ Calibration start_calibration(const Mechanism& m, const MeasurementTable& table,
   cal.input_sha256 = table_sha256(table);
   for (const auto& c : p.cm) cal.n_rejected += c.n_rejected;
   cal.registration_rms_mm = p.registration_rms_mm;
+  cal.observations = p.observations;
+  cal.noise_model_json = noise_to_json(o.noise).dump();
   detail::residuals_before(p, &cal);
   return cal;
+}
+
+// What the method left out of the observations, and why.
+void note_left_out(const detail::Prepared& p, const detail::MethodResult& r, Observations* ob) {
+  const bool bundle = p.options->method == IdentifyMethod::Bundle;
+  if (!bundle && ob->rows_incomplete > 0)
+    ob->notes.push_back(to_string(p.options->method) + ": left out " + std::to_string(ob->rows_incomplete) +
+                        " identify rows with a reflector not observed (no complete triangle)" +
+                        (ob->configs_without_triangle > 0
+                             ? ", and so " + std::to_string(ob->configs_without_triangle) + " whole configurations"
+                             : std::string()));
+  if (bundle && ob->rows_incomplete > 0)
+    ob->notes.push_back("bundle: used every observed point (" + std::to_string(ob->points_observed) + " of " +
+                        std::to_string(ob->points_expected) + ")");
+  if (!r.outliers.empty())
+    ob->notes.push_back("bundle: rejected " + std::to_string(r.outliers.size()) +
+                        " points as gross outliers (normalised residual above " + format_double(r.outlier_threshold) +
+                        " sigmas)");
 }
 
 detail::MethodResult run_method(const detail::Prepared& p) {
@@ -126,6 +220,9 @@ Calibration identify(const Mechanism& m, const MeasurementTable& table, const Id
   cal.summary = r.summary;
   cal.rank = r.rank;
   detail::store_result(r, &cal);
+  cal.outliers = r.outliers;
+  cal.outlier_threshold_sigmas = r.outlier_threshold;
+  note_left_out(p, r, &cal.observations);
   // After: prediction of the identified model against the measurement, both sets.
   std::vector<int> all(p.cm.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);

@@ -302,6 +302,22 @@ bool set_field(const Column& c, const std::string& field, MeasurementRow* row, s
   return true;
 }
 
+// A reflector is observed (three numbers) or not (three empty cells); a half-filled triple is
+// an error naming the row and the first empty column.
+void check_reflector_triples(const MeasurementRow& row, const std::string& source) {
+  const char* xyz = "xyz";
+  for (int m = 0; m < 3; ++m) {
+    const int n_empty = static_cast<int>(row.points.col(m).array().isNaN().count());
+    if (n_empty == 0 || n_empty == 3) continue;
+    int k = 0;
+    while (!std::isnan(row.points(k, m))) ++k;
+    const std::string col = "m" + std::to_string(m + 1) + xyz[k] + "_mm";
+    throw Error(where(source, row.line) + "column " + col + ": empty field, but reflector M" + std::to_string(m + 1) +
+                " has " + std::to_string(3 - n_empty) +
+                " of its three cells filled: leave all three empty (not observed) or give all three");
+  }
+}
+
 MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& source) {
   if (l.fields.size() != h.n_fields)
     throw Error(where(source, l.line) + "wrong number of fields: expected " + std::to_string(h.n_fields) +
@@ -310,10 +326,16 @@ MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& s
   MeasurementRow row;
   row.line = l.line;
   for (std::size_t k = 0; k < cols.size(); ++k) {
+    const std::string& field = l.fields[static_cast<std::size_t>(h.field_of[k])];
+    if (cols[k].kind == Kind::Point && field.empty()) {  // not observed: the whole triple must be empty
+      row.points(cols[k].index % 3, cols[k].index / 3) = std::nan("");
+      continue;
+    }
     std::string why;
-    if (!set_field(cols[k], l.fields[static_cast<std::size_t>(h.field_of[k])], &row, &why))
+    if (!set_field(cols[k], field, &row, &why))
       throw Error(where(source, l.line) + "column " + cols[k].name + ": " + why);
   }
+  check_reflector_triples(row, source);
   return row;
 }
 
@@ -366,7 +388,11 @@ std::string format_measurements(const MeasurementTable& table) {
           f.push_back(c.unit == "deg" ? format_angle(r.target(c.index)) : format_double(r.target(c.index)));
           break;
         case Kind::Command: f.push_back(format_double(r.q(c.index))); break;
-        case Kind::Point: f.push_back(format_double(r.points(c.index % 3, c.index / 3))); break;
+        case Kind::Point: {
+          const double v = r.points(c.index % 3, c.index / 3);
+          f.push_back(std::isnan(v) ? std::string() : format_double(v));  // empty: not observed
+          break;
+        }
       }
     }
     out += join(f, ",") + "\n";
@@ -468,6 +494,12 @@ std::vector<ConfigMeasurement> average_repeats(const MeasurementTable& table, co
     std::vector<const MeasurementRow*> used;
     for (const MeasurementRow* r : rows) {
       if (r != &first) check_same_configuration(first, *r, table.source);
+      if (!r->points.allFinite()) {  // a reflector not observed: no triangle (the bundle uses its points)
+        cm.lines.push_back(r->line);
+        cm.checks.push_back(TriangleCheck());
+        ++cm.n_incomplete;
+        continue;
+      }
       TriangleCheck chk = check_triangle(r->points, layout, triangle_tolerance_mm);
       cm.lines.push_back(r->line);
       cm.checks.push_back(chk);
@@ -482,6 +514,11 @@ std::vector<ConfigMeasurement> average_repeats(const MeasurementTable& table, co
                     " mm): sides |M2-M3|, |M3-M1|, |M1-M2| measured " + vec_str(chk.sides_measured) +
                     " mm, nominal " + vec_str(chk.sides_nominal) + " mm");
       ++cm.n_rejected;
+    }
+    if (used.empty() && cm.n_incomplete > 0) {  // no complete triangle: kept for the point-level methods
+      cm.mean_points.setConstant(std::nan(""));
+      out.push_back(std::move(cm));
+      continue;
     }
     if (used.empty())
       throw Error(where(table.source, 0) + first.set + " config " + std::to_string(first.config) +

@@ -20,14 +20,21 @@ void check_table_finite(const MeasurementTable& t) {
     const std::string where = t.source + ":" + (r.line > 0 ? std::to_string(r.line) : "row " + std::to_string(i));
     if (!r.target.allFinite()) throw Error(where + ": target pose is not finite (NaN or inf)");
     if (!r.q.allFinite()) throw Error(where + ": actuator commands are not finite (NaN or inf)");
-    if (!r.points.allFinite()) throw Error(where + ": reflector points are not finite (NaN or inf)");
+    for (int k = 0; k < 3; ++k) {  // a reflector is observed (finite) or not (all NaN)
+      const auto col = r.points.col(k).array();
+      if (!col.isFinite().all() && !col.isNaN().all())
+        throw Error(where + ": reflector M" + std::to_string(k + 1) +
+                    " is not finite (NaN or inf), or only partly given (a reflector not observed has all three "
+                    "coordinates NaN)");
+    }
     if (r.set != "identify" && r.set != "verify")
       throw Error(where + ": set '" + r.set + "' is not a set, expected identify or verify");
   }
 }
 
 // The raw repeats of each configuration, in repeat order, without those its checks rejected.
-void collect_repeats(const MeasurementTable& table, Prepared* p) {
+// keep_failed: also those (the bundle's outlier rejection judges their points one by one).
+void collect_repeats(const MeasurementTable& table, bool keep_failed, Prepared* p) {
   std::map<std::pair<std::string, int>, std::vector<const MeasurementRow*>> groups;
   for (const auto& r : table.rows) groups[{r.set, r.config}].push_back(&r);
   for (const ConfigMeasurement& c : p->cm) {
@@ -35,10 +42,69 @@ void collect_repeats(const MeasurementTable& table, Prepared* p) {
     std::stable_sort(rows.begin(), rows.end(),
                      [](const MeasurementRow* a, const MeasurementRow* b) { return a->repeat < b->repeat; });
     std::vector<Mat3> used;
+    std::vector<int> ids, lines;
     for (std::size_t k = 0; k < rows.size(); ++k)
-      if (k >= c.checks.size() || c.checks[k].ok) used.push_back(rows[k]->points);
+      if (keep_failed || k >= c.checks.size() || c.checks[k].ok) {
+        used.push_back(rows[k]->points);
+        ids.push_back(rows[k]->repeat);
+        lines.push_back(rows[k]->line);
+      }
     p->repeats.push_back(used);
+    p->repeat_ids.push_back(ids);
+    p->repeat_lines.push_back(lines);
   }
+}
+
+int observed_points(const std::vector<Mat3>& repeats) {
+  int n = 0;
+  for (const Mat3& r : repeats)
+    for (int k = 0; k < 3; ++k) n += r.col(k).allFinite() ? 1 : 0;
+  return n;
+}
+
+// Moves the configurations without a complete triangle out of p->cm (identify ones to
+// p->point_only) and counts what was observed.
+void split_partial(Prepared* p) {
+  Observations& ob = p->observations;
+  std::vector<ConfigMeasurement> keep;
+  std::vector<std::vector<Mat3>> keep_rep;
+  std::vector<std::vector<int>> keep_ids, keep_lines;
+  int n_verify_dropped = 0;
+  for (std::size_t i = 0; i < p->cm.size(); ++i) {
+    const ConfigMeasurement& c = p->cm[i];
+    const bool id = c.set == "identify";
+    if (id) {
+      ob.rows += static_cast<int>(c.lines.size());
+      ob.rows_incomplete += c.n_incomplete;
+      ob.points_expected += 3 * static_cast<int>(c.lines.size());
+      ob.points_observed += observed_points(p->repeats[i]);
+    }
+    if (c.n_repeats > 0) {
+      keep.push_back(c);
+      keep_rep.push_back(p->repeats[i]);
+      keep_ids.push_back(p->repeat_ids[i]);
+      keep_lines.push_back(p->repeat_lines[i]);
+    } else if (id) {
+      ++ob.configs_without_triangle;
+      p->point_only.push_back(c);
+      p->point_only_repeats.push_back(p->repeats[i]);
+      p->point_only_ids.push_back(p->repeat_ids[i]);
+      p->point_only_lines.push_back(p->repeat_lines[i]);
+    } else {
+      ++n_verify_dropped;
+    }
+  }
+  p->cm = std::move(keep);
+  p->repeats = std::move(keep_rep);
+  p->repeat_ids = std::move(keep_ids);
+  p->repeat_lines = std::move(keep_lines);
+  if (ob.rows_incomplete > 0)
+    ob.notes.push_back(std::to_string(ob.rows_incomplete) + " of " + std::to_string(ob.rows) +
+                       " identify rows have a reflector not observed (" + std::to_string(ob.points_observed) + " of " +
+                       std::to_string(ob.points_expected) + " points observed)");
+  if (n_verify_dropped > 0)
+    ob.notes.push_back(std::to_string(n_verify_dropped) +
+                       " verify configurations left out: no repeat with all three reflectors observed");
 }
 
 // Nominal FK of each configuration's commands, its nominal tool pose, and the two sets.
@@ -88,7 +154,7 @@ void register_tracker(const MeasurementTable& table, Prepared* p) {
 std::pair<double, double> pose_sigmas(const ConfigMeasurement& c, const Mat3& layout, const TrackerNoise& noise) {
   double dist = 0;
   for (int k = 0; k < 3; ++k) dist += c.mean_points.col(k).norm() / 3.0;
-  const double sp = noise.sigma(dist);
+  const double sp = noise.sigma(dist);  // the RMS sigma of a coordinate (the anisotropic model: its mean)
   const double nrep = std::max(1, c.n_repeats);
   return {sp / std::sqrt(3.0 * nrep), triangle_angle_sigma(layout, sp) / std::sqrt(nrep)};
 }
@@ -119,8 +185,12 @@ Prepared prepare(const Mechanism& m, const MeasurementTable& table, const Identi
   Prepared p;
   p.mechanism = &m;
   p.options = &o;
-  p.cm = average_repeats(table, n.reflectors, o.triangle_tolerance_mm, o.drop_bad_triangles);
-  collect_repeats(table, &p);
+  // The bundle rejecting outliers keeps a repeat failing the triangle check out of the mean
+  // pose only: its points enter the bundle, whose rejection finds the bad one.
+  const bool point_level = o.method == IdentifyMethod::Bundle && o.reject_outliers;
+  p.cm = average_repeats(table, n.reflectors, o.triangle_tolerance_mm, o.drop_bad_triangles || point_level);
+  collect_repeats(table, point_level, &p);
+  split_partial(&p);
   solve_nominal(table, &p);
   if (p.id.empty()) throw Error(table.source + ": no configurations of set identify");
   register_tracker(table, &p);

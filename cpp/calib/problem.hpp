@@ -33,6 +33,7 @@ struct Prepared {
   const IdentifyOptions* options = nullptr;
   std::vector<ConfigMeasurement> cm;        // identify first, then verify
   std::vector<std::vector<Mat3>> repeats;   // raw points of the used repeats
+  std::vector<std::vector<int>> repeat_ids, repeat_lines;  // their repeat numbers and file lines
   std::vector<Vec6> X_nom;                  // nominal FK
   std::vector<Pose> nominal_tool;           // nominal tool pose (base frame) = target
   std::vector<int> id, ver;                 // indices into cm of the two sets
@@ -43,6 +44,12 @@ struct Prepared {
   std::vector<Pose> meas;                         // measured tool pose, registered
   std::vector<std::pair<double, double>> sig;     // sigma of the position and angle rows
   std::vector<int> order;                         // column order of the rank analysis (paper_qr_order)
+  // Partial observations: identify configurations with no complete triangle (only the bundle
+  // uses them: its raw points), and what was observed.
+  std::vector<ConfigMeasurement> point_only;
+  std::vector<std::vector<Mat3>> point_only_repeats;
+  std::vector<std::vector<int>> point_only_ids, point_only_lines;
+  Observations observations;
   int nid() const { return static_cast<int>(id.size()); }
 };
 
@@ -56,6 +63,8 @@ struct MethodResult {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // tracker -> base of the result
   Eigen::MatrixXd joint_cov;  // bundle: [free errors, pose tangent] (Ceres' quaternion tangent); else empty
   Vec3 t_old = Vec3::Zero();  // bundle: the solved base-to-tracker translation (before the gauge fix)
+  std::vector<OutlierPoint> outliers;  // bundle: points rejected as gross outliers
+  double outlier_threshold = 0;        // their threshold (sigmas); 0: no rejection
 };
 
 // Checks the table, averages the repeats, solves the nominal machine at them, registers the

@@ -43,6 +43,7 @@ void residuals_after(const Prepared& p, const MethodResult& r, const MachineEval
     }
     for (const Mat3& rep : p.repeats[i])
       for (int c = 0; c < 3; ++c) {
+        if (!rep.col(c).allFinite()) continue;  // not observed
         ss += (Tbt * (mp.P + mp.R * layout.col(c)) - rep.col(c)).squaredNorm() / 3.0;
         ++np;
       }

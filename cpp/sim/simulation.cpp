@@ -98,6 +98,10 @@ void check_simulation_inputs(const ErrorVector& errors, const MatrixXdR& identif
       !std::isfinite(o.tracker.b_mm_per_m))
     throw Error("simulate: noise sigmas must be finite and >= 0");
   if (!o.tracker_pose_in_base.matrix().allFinite()) throw Error("simulate: the tracker pose is not finite");
+  if (!(o.missing_fraction >= 0 && o.missing_fraction < 1))
+    throw Error("simulate: missing fraction must be in [0, 1), got " + format_double(o.missing_fraction));
+  if (o.outliers < 0 || !(o.outlier_mm >= 0) || !std::isfinite(o.outlier_mm))
+    throw Error("simulate: outliers must be >= 0 and outlier_mm finite and >= 0");
 }
 
 KinematicsOptions truth_kinematics_options(const SimulationOptions& o) {
@@ -175,9 +179,10 @@ MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, in
   row.q = tp.q;
   for (int k = 0; k < 3; ++k) {
     Vec3 x = base_to_tracker_ * (Pm + Rm * nom_.reflectors.col(k));
-    if (o_.noise == NoiseKind::Point) {
-      const double sigma = o_.tracker.sigma(x.norm());
-      for (int c = 0; c < 3; ++c) x[c] += sigma * rng_.normal();
+    if (o_.noise == NoiseKind::Point) {  // x += L n, L L^T = Sigma(x) (isotropic: sigma * n, as before)
+      Vec3 n;
+      for (int c = 0; c < 3; ++c) n[c] = rng_.normal();
+      x += o_.tracker.sqrt_covariance(x) * n;
     }
     row.points.col(k) = x;
   }
@@ -197,6 +202,36 @@ PoseErrors errors_before(const std::vector<TruthPose>& poses) {
     config.push_back(poses[i].config);
   }
   return tool_pose_errors(reached, target, set, config);
+}
+
+// Missing points and gross outliers in the identify rows (SimulationOptions), from stream 3.
+void spoil_campaign(const SimulationOptions& o, SimulationResult* res) {
+  if (o.missing_fraction <= 0 && o.outliers <= 0) return;
+  Rng rng(o.seed, 3);
+  std::vector<std::size_t> id_rows;
+  for (std::size_t i = 0; i < res->table.rows.size(); ++i)
+    if (res->table.rows[i].set == "identify") id_rows.push_back(i);
+  const std::uint64_t n_points = 3 * id_rows.size();
+  if (o.outliers > 0) {
+    if (static_cast<std::uint64_t>(o.outliers) > n_points)
+      throw Error("simulate: --outliers " + std::to_string(o.outliers) + " exceeds the identify points");
+    for (std::uint64_t idx : distinct_indices(rng, o.outliers, n_points, IndexDraw::Exact)) {
+      MeasurementRow& row = res->table.rows[id_rows[idx / 3]];
+      Vec3 d(rng.normal(), rng.normal(), rng.normal());
+      row.points.col(static_cast<int>(idx % 3)) += o.outlier_mm * d.normalized();
+      OutlierPoint op;
+      op.config = row.config;
+      op.repeat = row.repeat;
+      op.reflector = static_cast<int>(idx % 3) + 1;
+      res->outliers.push_back(op);
+    }
+  }
+  for (std::size_t i : id_rows)
+    for (int k = 0; k < 3; ++k)
+      if (o.missing_fraction > 0 && rng.uniform() < o.missing_fraction) {
+        res->table.rows[i].points.col(k).setConstant(std::nan(""));
+        ++res->n_missing;
+      }
 }
 
 }  // namespace
@@ -220,6 +255,7 @@ SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors
     }
   }
   res.before = errors_before(res.poses);
+  spoil_campaign(o, &res);
   return res;
 }
 
@@ -231,6 +267,12 @@ std::string truth_to_json(const SimulationResult& r) {
   j["noisy"] = r.options.noise != NoiseKind::None;
   j["noise"] = to_string(r.options.noise);
   j["repeats"] = r.options.repeats;
+  j["noise_model"] = ordered_json::parse(tracker_noise_json(r.options.tracker));
+  j["n_missing_points"] = r.n_missing;
+  ordered_json out = ordered_json::array();
+  for (const OutlierPoint& p : r.outliers)
+    out.push_back({{"config", p.config}, {"repeat", p.repeat}, {"reflector", p.reflector}});
+  j["outliers"] = out;
   j["errors"] = nlohmann::ordered_json::parse(errors_to_json(r.errors))["errors"];
   ordered_json T = ordered_json::array();
   const Eigen::Matrix4d M = r.options.tracker_pose_in_base.matrix();

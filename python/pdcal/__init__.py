@@ -17,7 +17,7 @@ from .mechanism import (
     random_errors,
 )
 from .kinematics import FkResult, IkResult, WorkspaceResult, fk, ik, tool_pose, workspace_check, workspace_grid
-from .identification import Calibration, Measurements, identify, load_calibration, save_calibration
+from .identification import Calibration, Measurements, identify, load_calibration, save_calibration, tracker_noise
 from .model import analyze_identifiability, identifiability, validate_model
 from . import campaign  # simulate, compensate, study
 from . import planning  # plan, plot_plan
@@ -28,7 +28,7 @@ __all__ = [
     "campaign",
     "planning",
     "analyze_identifiability", "identifiability", "validate_model",
-    "Calibration", "Measurements", "identify", "load_calibration", "save_calibration",
+    "Calibration", "Measurements", "identify", "load_calibration", "save_calibration", "tracker_noise",
     "ERROR_NAMES",
     "FkResult",
     "IkResult",

@@ -21,7 +21,7 @@ from . import _core, progress
 from ._convert import Choice, choice, options, rows
 from ._files import atomic_path, write_text
 from .identification import METHODS as _METHODS
-from .identification import STAT_KEYS, PoseErrors, identify_options
+from .identification import STAT_KEYS, NoiseModel, PoseErrors, identify_options, set_noise_model
 from .paper import PAPER
 from .mechanism import Mechanism
 
@@ -79,11 +79,15 @@ def simulation_options(*, seed: Optional[int] = None, noise: Optional[Choice] = 
                        tracker_pose: Optional[np.ndarray] = None, model: Optional[Choice] = None,
                        point_a_mm: Optional[float] = None, point_b_mm_per_m: Optional[float] = None,
                        pose_sigma_mm: Optional[float] = None, pose_sigma_rad: Optional[float] = None,
-                       check_limits: Optional[bool] = None) -> _core.SimulationOptions:
+                       check_limits: Optional[bool] = None, noise_model: Optional[NoiseModel] = None,
+                       missing_fraction: Optional[float] = None, outliers: Optional[int] = None,
+                       outlier_mm: Optional[float] = None) -> _core.SimulationOptions:
     """The engine's SimulationOptions; arguments left None keep the engine's defaults."""
     o = options(_core.SimulationOptions(), seed=seed, noise=noise, repeats=repeats, model=model,
                 tracker_pose_in_base=None if tracker_pose is None else np.asarray(tracker_pose, dtype=float),
-                pose_sigma_mm=pose_sigma_mm, pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
+                pose_sigma_mm=pose_sigma_mm, pose_sigma_rad=pose_sigma_rad, check_limits=check_limits,
+                missing_fraction=missing_fraction, outliers=outliers, outlier_mm=outlier_mm)
+    set_noise_model(o.tracker, noise_model)
     options(o.tracker, a_mm=point_a_mm, b_mm_per_m=point_b_mm_per_m)
     return o
 
@@ -94,18 +98,23 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
              tracker_pose: Optional[np.ndarray] = None, model: Optional[Choice] = None,
              mechanism: Optional[Mechanism] = None, point_a_mm: Optional[float] = None,
              point_b_mm_per_m: Optional[float] = None, pose_sigma_mm: Optional[float] = None,
-             pose_sigma_rad: Optional[float] = None, check_limits: Optional[bool] = None) -> SimulationResult:
+             pose_sigma_rad: Optional[float] = None, check_limits: Optional[bool] = None,
+             noise_model: Optional[NoiseModel] = None, missing_fraction: Optional[float] = None,
+             outliers: Optional[int] = None, outlier_mm: Optional[float] = None) -> SimulationResult:
     """Simulates a campaign on a machine with errors (``random_errors(seed)`` when not given).
 
     identify / verify: N x 5 targets X' (mm, rad); when None, drawn at random from the grid
     (distinct, seeded), as ``pdcal simulate`` does. tracker_pose: 4x4 pose of the tracker
     frame in the base frame. Options left None keep the engine's defaults (SimulationOptions:
     seed 1, point noise, 3 repeats, the default tracker pose, the paper model, ...).
+    noise_model: "anisotropic" (default) or "isotropic" or a tracker_noise(); missing_fraction,
+    outliers, outlier_mm: an imperfect campaign (identify set: points not observed, gross outliers).
     """
     mech = mechanism if mechanism is not None else Mechanism()
     o = simulation_options(seed=seed, noise=noise, repeats=repeats, tracker_pose=tracker_pose, model=model,
                            point_a_mm=point_a_mm, point_b_mm_per_m=point_b_mm_per_m, pose_sigma_mm=pose_sigma_mm,
-                           pose_sigma_rad=pose_sigma_rad, check_limits=check_limits)
+                           pose_sigma_rad=pose_sigma_rad, check_limits=check_limits, noise_model=noise_model,
+                           missing_fraction=missing_fraction, outliers=outliers, outlier_mm=outlier_mm)
     id_t = None if identify is None else rows(identify)
     ve_t = None if verify is None else rows(verify)
     n_rand = (n_identify if id_t is None else 0) + (n_verify if ve_t is None else 0)

@@ -103,6 +103,17 @@ class Calibration:
     def fixed_names(self) -> list[str]:
         return [n for n, f in zip(ERROR_NAMES, self.identified) if not f]
 
+    @property
+    def outliers(self) -> list[dict[str, Any]]:
+        """Points rejected as gross outliers: config, repeat, reflector (1..3), line, sigmas."""
+        return [{"config": o.config, "repeat": o.repeat, "reflector": o.reflector, "line": o.line, "sigmas": o.sigmas}
+                for o in self.native.outliers]
+
+    @property
+    def observations(self) -> Any:
+        """What of the identify set was observed (_core.Observations: counts and notes)."""
+        return self.native.observations
+
     def stats(self, which: str = "after", set: str = "verify") -> dict[str, float]:
         """Mean and max errors of ``which`` ("before" or "after") over a set ("identify", "verify", "")."""
         return stats_dict(self.native.stats(which, set))
@@ -141,16 +152,44 @@ class Measurements:
     source: str = "<arrays>"
 
 
+NoiseModel = Union[str, Any]  # "anisotropic" | "isotropic" | a _core.TrackerNoise
+
+
+def tracker_noise(kind: Optional[Choice] = None, *, a_mm: Optional[float] = None, b_mm_per_m: Optional[float] = None,
+                  transverse_a_mm: Optional[float] = None, transverse_b_mm_per_m: Optional[float] = None,
+                  radial_a_mm: Optional[float] = None, radial_b_mm_per_m: Optional[float] = None) -> Any:
+    """The tracker's point noise model (_core.TrackerNoise): anisotropic (default: transverse
+    15 um + 6 um/m, radial 5 um + 0.5 um/m) or isotropic (a + b * distance on each coordinate)."""
+    return options(_core.TrackerNoise(), kind=kind, a_mm=a_mm, b_mm_per_m=b_mm_per_m, transverse_a_mm=transverse_a_mm,
+                   transverse_b_mm_per_m=transverse_b_mm_per_m, radial_a_mm=radial_a_mm,
+                   radial_b_mm_per_m=radial_b_mm_per_m)
+
+
+def set_noise_model(native: Any, model: Optional[NoiseModel]) -> None:
+    """Sets a noise model given by kind name or as a TrackerNoise on native (a TrackerNoise)."""
+    if model is None:
+        return
+    if not isinstance(model, _core.TrackerNoise):
+        options(native, kind=model)
+        return
+    for name in ("kind", "a_mm", "b_mm_per_m", "transverse_a_mm", "transverse_b_mm_per_m", "radial_a_mm",
+                 "radial_b_mm_per_m"):
+        setattr(native, name, getattr(model, name))
+
+
 def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = None, robust: Optional[str] = None,
                      robust_scale: Optional[float] = None, drop_bad_triangles: Optional[bool] = None,
                      triangle_tolerance_mm: Optional[float] = None, noise_a_mm: Optional[float] = None,
                      noise_b_mm_per_m: Optional[float] = None, max_iterations: Optional[int] = None,
-                     identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None) -> _core.IdentifyOptions:
+                     identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None, *,
+                     noise_model: Optional[NoiseModel] = None,
+                     keep_outliers: Optional[bool] = None) -> _core.IdentifyOptions:
     """The engine's IdentifyOptions (see identify()); arguments left None keep the engine's defaults."""
     o = options(_core.IdentifyOptions(), model=model, method=method, robust_loss=robust, robust_scale=robust_scale,
                 drop_bad_triangles=drop_bad_triangles, triangle_tolerance_mm=triangle_tolerance_mm,
                 max_iterations=max_iterations, identify_only=None if identify_only is None else list(identify_only),
-                threads=threads)
+                threads=threads, reject_outliers=None if keep_outliers is None else not keep_outliers)
+    set_noise_model(o.noise, noise_model)
     options(o.noise, a_mm=noise_a_mm, b_mm_per_m=noise_b_mm_per_m)
     return o
 
@@ -161,20 +200,24 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
              triangle_tolerance_mm: Optional[float] = None, noise_a_mm: Optional[float] = None,
              noise_b_mm_per_m: Optional[float] = None, max_iterations: Optional[int] = None,
              identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None,
-             options: Optional[_core.IdentifyOptions] = None) -> Calibration:
+             options: Optional[_core.IdentifyOptions] = None, *, noise_model: Optional[NoiseModel] = None,
+             keep_outliers: Optional[bool] = None) -> Calibration:
     """Identifies the geometric errors.
 
     measurements: a measurement CSV path, a :class:`Measurements`, or an object with a
     ``measurements_csv`` attribute (a simulation result). method: paper-linear (one step of the
     paper's Eq. 36), linear (weighted, iterated Gauss-Newton on the exact model) or bundle
     (Ceres on the reflector points with the tracker pose free; the default). robust: none,
-    huber or cauchy (bundle), scale in sigmas. Tracker noise: sigma = noise_a_mm +
-    noise_b_mm_per_m * distance. Arguments left None keep the engine's defaults (or those of
-    ``options``, an IdentifyOptions).
+    huber or cauchy (bundle), scale in sigmas. Tracker noise: noise_model "anisotropic" (the
+    default; radial and transverse parts) or "isotropic" (sigma = noise_a_mm + noise_b_mm_per_m
+    * distance), or a :func:`tracker_noise`. The bundle rejects gross outliers unless
+    keep_outliers. Reflector cells may be NaN (not observed). Arguments left None keep the
+    engine's defaults (or those of ``options``, an IdentifyOptions).
     """
     mech = mechanism if mechanism is not None else Mechanism()
     o = identify_options(model, method, robust, robust_scale, drop_bad_triangles, triangle_tolerance_mm,
-                         noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads) \
+                         noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads,
+                         noise_model=noise_model, keep_outliers=keep_outliers) \
         if options is None else options
     if isinstance(measurements, Measurements):
         m = measurements

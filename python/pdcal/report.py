@@ -212,6 +212,26 @@ def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> 
     return rows
 
 
+def observation_parts(cal: Calibration) -> list[str]:
+    """The report's section on missing points and gross outliers (empty for a complete, clean campaign)."""
+    ob = cal.observations
+    parts: list[str] = []
+    if ob.rows_incomplete or ob.notes:
+        parts += ["<h2>Missing points</h2>",
+                  _table(["identify rows", "rows with a reflector not observed", "points observed",
+                          "configurations without a complete triangle"],
+                         [[ob.rows, ob.rows_incomplete, f"{ob.points_observed} of {ob.points_expected}",
+                           ob.configs_without_triangle]])]
+        parts += [f"<p>{html.escape(n)}</p>" for n in ob.notes]
+    if cal.outliers:
+        thr = cal.native.outlier_threshold_sigmas
+        parts += [f"<h2>Gross outliers (rejected beyond {thr:.2f} sigmas)</h2>",
+                  _table(["config", "repeat", "reflector", "line", "residual (sigmas)"],
+                         [[o["config"], o["repeat"], f"M{o['reflector']}", o["line"], f"{o['sigmas']:.1f}"]
+                          for o in cal.outliers])]
+    return parts
+
+
 def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *,
                  inputs: Optional[ReportInputs] = None, truth: Optional[PathLike] = None,
                  measurements: Optional[PathLike] = None, plan: Optional[PathLike] = None,
@@ -291,6 +311,7 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
         "<p>The paper's figures (mean position mm / orientation deg):</p>",
         _table(["case", "before", "after"], paper_rows),
     ]
+    parts += observation_parts(cal)
     for t, h, rows in inp.extra_tables:
         parts += [f"<h2>{html.escape(t)}</h2>", _table(h, rows)]
     parts += [

@@ -214,9 +214,11 @@ const MeasurementTable& shared_table() {
   return t;
 }
 
+// The campaigns of this file (tracker-sim-A and simulate() above) have isotropic point noise.
 IdentifyOptions opts(IdentifyMethod method) {
   IdentifyOptions o;
   o.method = method;
+  o.noise.kind = NoiseModelKind::Isotropic;
   return o;
 }
 
@@ -576,12 +578,17 @@ TEST(Identification, CliIdentify) {
 TEST(Identification, BadTrianglesAreRejectedOrDropped) {
   MeasurementTable t = shared_table();
   t.rows[7].points(0, 2) += 2.0;  // M3 of one repeat 2 mm off: the triangle check fails
+  IdentifyOptions strict = opts(IdentifyMethod::Bundle);
+  strict.reject_outliers = false;  // without the bundle's outlier rejection the failed check is an error
   try {
-    identify(Mechanism(), t, opts(IdentifyMethod::Bundle));
+    identify(Mechanism(), t, strict);
     ADD_FAILURE() << "no error for a bad triangle";
   } catch (const Error& ex) {
     EXPECT_NE(std::string(ex.what()).find("triangle"), std::string::npos) << ex.what();
   }
+  const Calibration found = identify(Mechanism(), t, opts(IdentifyMethod::Bundle));  // default: the point is rejected
+  ASSERT_EQ(found.outliers.size(), 1u);
+  EXPECT_EQ(found.outliers[0].reflector, 3);
   IdentifyOptions o = opts(IdentifyMethod::Bundle);
   o.drop_bad_triangles = true;
   const Calibration c = identify(Mechanism(), t, o);

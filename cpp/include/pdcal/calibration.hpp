@@ -41,6 +41,23 @@ struct SolverSummary {
   double time_s = 0;
 };
 
+// What of the campaign was observed (identify set): rows, points, and what each method left out.
+struct Observations {
+  int rows = 0;                      // measurement rows of the identify set
+  int rows_incomplete = 0;           // rows with at least one reflector not observed
+  int points_expected = 0;           // 3 per row
+  int points_observed = 0;           // reflector points given
+  int configs_without_triangle = 0;  // configurations with no complete repeat
+  std::vector<std::string> notes;    // one line per thing left out and why
+};
+// A reflector point the identification rejected as a gross outlier.
+struct OutlierPoint {
+  std::string set = "identify";
+  int config = 0, repeat = 0, reflector = 1;  // reflector 1..3
+  int line = 0;                               // line in the measurement file (0: unknown)
+  double sigmas = 0;                          // normalised residual |L^-1 r| at the robust solution
+};
+
 // The result, also the calibration file (JSON, format "pdcal-calibration", version 1):
 // all 44 errors with identified/fixed flags and standard deviations, the structural model,
 // tracker_to_base as a 4x4 matrix (x_base = T x_tracker), residual statistics, the solver
@@ -71,6 +88,11 @@ struct Calibration {
   // before/after): sqrt(trace) of the position (mm), Euler-angle (deg) and alpha-beta (deg)
   // covariances. For Gaussian errors E|dp| ~ 0.92 of this (isotropic case).
   PoseErrors predicted_sd;
+  // Partial observations, gross outliers and the noise model (optional keys of the file).
+  Observations observations;
+  std::vector<OutlierPoint> outliers;
+  double outlier_threshold_sigmas = 0;  // 0: no rejection (--keep-outliers or not the bundle)
+  std::string noise_model_json;         // the tracker noise model used, as a JSON object
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };

@@ -22,14 +22,35 @@ std::string to_string(IdentifyMethod m);
 // The method named "paper-linear", "linear" or "bundle"; throws Error otherwise.
 IdentifyMethod identify_method_from_string(const std::string& s);
 
-// The default tracker noise: 15 um + 0.5 um per metre of distance, each coordinate.
+// The default isotropic tracker noise: 15 um + 0.5 um per metre of distance, each coordinate.
 constexpr double kTrackerNoiseA_mm = 0.015, kTrackerNoiseB_mm_per_m = 0.0005;
+// The default anisotropic noise, a typical tracker's specification: across the line of sight
+// (angles) 15 um + 6 um/m, along it (interferometer / ADM range) 5 um + 0.5 um/m.
+constexpr double kTrackerTransverseA_mm = 0.015, kTrackerTransverseB_mm_per_m = 0.006;
+constexpr double kTrackerRadialA_mm = 0.005, kTrackerRadialB_mm_per_m = 0.0005;
 
-// The laser tracker's point noise, one sigma on each coordinate: a + b * distance.
+// The shape of the tracker's point noise: the same sigma on each coordinate, or an ellipsoid
+// with a radial (range) and a transverse (angle) sigma.
+enum class NoiseModelKind { Isotropic, Anisotropic };
+std::string to_string(NoiseModelKind k);                           // "isotropic" | "anisotropic"
+NoiseModelKind noise_model_from_string(const std::string& s);      // throws Error on other names
+
+// The laser tracker's point noise model, at a point x in the tracker frame (d = |x|, u = x/d):
+// isotropic: sigma = a + b*d on each coordinate; anisotropic: Sigma(x) = s_r^2 u u^T +
+// s_t^2 (I - u u^T) with s_r = radial_a + radial_b*d and s_t = transverse_a + transverse_b*d.
 struct TrackerNoise {
-  double a_mm = kTrackerNoiseA_mm;
-  double b_mm_per_m = kTrackerNoiseB_mm_per_m;
-  double sigma(double distance_mm) const { return a_mm + b_mm_per_m * distance_mm / 1000.0; }
+  NoiseModelKind kind = NoiseModelKind::Anisotropic;
+  double a_mm = kTrackerNoiseA_mm;            // isotropic: constant part (mm)
+  double b_mm_per_m = kTrackerNoiseB_mm_per_m;  // isotropic: part per metre of distance (mm/m)
+  double transverse_a_mm = kTrackerTransverseA_mm, transverse_b_mm_per_m = kTrackerTransverseB_mm_per_m;
+  double radial_a_mm = kTrackerRadialA_mm, radial_b_mm_per_m = kTrackerRadialB_mm_per_m;
+  // The RMS sigma of one coordinate at a distance: a + b*d, or sqrt((s_r^2 + 2 s_t^2) / 3).
+  double sigma(double distance_mm) const;
+  double radial_sigma(double distance_mm) const;      // s_r (isotropic: a + b*d)
+  double transverse_sigma(double distance_mm) const;  // s_t (isotropic: a + b*d)
+  Mat3 covariance(const Vec3& x_tracker) const;       // Sigma(x), mm^2
+  Mat3 sqrt_covariance(const Vec3& x_tracker) const;  // the symmetric L with L L = Sigma(x)
+  Mat3 whitening(const Vec3& x_tracker) const;        // L^-1: whitened residual = L^-1 (predicted - measured)
 };
 
 // Options of identify().
@@ -39,6 +60,10 @@ struct IdentifyOptions {
   TrackerNoise noise;
   std::string robust_loss = "none";  // "none" | "huber" | "cauchy"
   double robust_scale = 3.0;         // in units of sigma
+  // Gross outliers (bundle): points whose normalised residual exceeds the chi (3 dof) quantile
+  // of 1 - outlier_p after a Cauchy-robust solve are rejected and the bundle solved again.
+  bool reject_outliers = true;
+  double outlier_p = 1e-6;
   double triangle_tolerance_mm = 0.5;
   bool drop_bad_triangles = false;
   int max_iterations = 50;
@@ -48,6 +73,12 @@ struct IdentifyOptions {
   std::vector<std::string> identify_only;
   int threads = 0;
 };
+
+// The noise model as a JSON object: {"kind", and its a/b or transverse/radial a/b}.
+std::string tracker_noise_json(const TrackerNoise& n);
+
+// The outlier threshold in sigmas: sqrt of the chi-square (3 dof) quantile of 1 - p (5.54 for 1e-6).
+double outlier_threshold(double p);
 
 // Identifies from a measurement table (rows of set "identify" only are used to identify;
 // rows of set "verify" only to report the verification errors).

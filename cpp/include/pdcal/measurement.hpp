@@ -23,7 +23,7 @@ struct MeasurementRow {
   int repeat = 0;   // index of the repeat (>= 0)
   Vec5 target = Vec5::Zero();  // target X' of {O2} in {O1}: x, y, z mm, alpha, beta rad
   Vec5 q = Vec5::Zero();       // actuator commands g1..g5, mm
-  Mat3 points = Mat3::Zero();  // columns M1, M2, M3: reflector centres in the tracker frame, mm
+  Mat3 points = Mat3::Zero();  // columns M1, M2, M3: reflector centres in the tracker frame, mm; NaN column: not observed
   int line = 0;                // 1-based line number in the source text (0: not from a file)
 };
 
@@ -46,6 +46,8 @@ const std::vector<std::string>& measurement_columns();
 // number of fields, a non-number, NaN or inf, a set other than identify/verify, a negative or
 // non-integer config/repeat, a duplicated (set, config, repeat), repeats of one (set, config)
 // whose target or commands differ, and a file with no data rows.
+// A reflector's three cells may all be empty (not observed: a NaN column of points); one or
+// two empty is an error naming the line and the column.
 MeasurementTable parse_measurements(const std::string& text, const std::string& source);
 // read_file + parse_measurements, with the path as the source.
 MeasurementTable read_measurements(const std::string& path);
@@ -99,6 +101,7 @@ struct ConfigMeasurement {
   Vec5 q = Vec5::Zero();       // mm
   int n_repeats = 0;           // repeats used in the mean
   int n_rejected = 0;          // repeats left out for a failed triangle check
+  int n_incomplete = 0;        // repeats with a reflector not observed (no triangle; not in the mean)
   Mat3 mean_points = Mat3::Zero();  // mean of the used repeats, columns M1..M3, tracker frame
   Eigen::Isometry3d tool_pose_tracker = Eigen::Isometry3d::Identity();  // {O3} in the tracker frame, from mean_points
   double spread_mm = 0;  // max distance of a used repeat's point from the mean point
@@ -110,7 +113,9 @@ struct ConfigMeasurement {
 // Each repeat's triangle is checked against `layout` with `triangle_tolerance_mm`.
 // A failed check: with drop_bad_triangles the repeat is left out (n_rejected), and a
 // configuration left with none is an Error naming it and its lines; without, the
-// failed check is an Error naming file, line and deviation.
+// failed check is an Error naming file, line and deviation. Repeats with a reflector not
+// observed are left out of the mean (n_incomplete); a configuration with no complete repeat
+// is kept with n_repeats = 0 and NaN mean_points (only point-level methods can use it).
 std::vector<ConfigMeasurement> average_repeats(const MeasurementTable& table, const Mat3& layout,
                                                double triangle_tolerance_mm, bool drop_bad_triangles);
 

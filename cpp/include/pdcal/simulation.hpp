@@ -44,13 +44,17 @@ Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string&
 struct SimulationOptions {
   StructuralModel model = StructuralModel::Paper;
   NoiseKind noise = NoiseKind::Point;
-  TrackerNoise tracker;              // point-level noise: sigma = a + b * distance, each coordinate
+  TrackerNoise tracker;              // point-level noise model (isotropic or radial/transverse)
   double pose_sigma_mm = 0.020;      // pose-level noise (the paper's)
   double pose_sigma_rad = 0.02 * kDeg;
   int repeats = 3;
   std::uint64_t seed = 1;            // noise stream; reported in the truth file
   Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
   bool check_limits = true;          // commands must be within the strokes
+  // An imperfect campaign (identify set only; drawn from their own stream, so the noise stays):
+  double missing_fraction = 0;       // each reflector point left empty (not observed) with this probability
+  int outliers = 0;                  // points displaced by outlier_mm in a random direction
+  double outlier_mm = 1.0;
 };
 
 // One simulated configuration (engine units; poses in the base frame {O1'}).
@@ -71,6 +75,8 @@ struct SimulationResult {
   std::vector<TruthPose> poses;    // identify then verify, by config
   PoseErrors before;               // reached vs target tool poses (noise-free), both sets
   SimulationOptions options;
+  std::vector<OutlierPoint> outliers;  // the displaced points (truth)
+  int n_missing = 0;                   // points left empty
 };
 
 // Simulates the campaign. identify / verify: N x 5 targets X' (mm, rad). Throws Error naming
