@@ -212,3 +212,34 @@ TEST(NoiseModel, SimulatedDrawsHaveTheRadialAndTransverseSpread) {
   EXPECT_NEAR(std::sqrt(ssr / n), so.tracker.radial_sigma(dist), 0.1 * so.tracker.radial_sigma(dist));
   EXPECT_NEAR(std::sqrt(sst / n), so.tracker.transverse_sigma(dist), 0.1 * so.tracker.transverse_sigma(dist));
 }
+
+// The README's Monte Carlo (run with --gtest_also_run_disabled_tests): 20 seeds of campaigns
+// with anisotropic point noise, 30 random identify and 20 verify configurations, the bundle
+// weighted by the anisotropic model against the isotropic one (15 um + 0.5 um/m).
+TEST(NoiseModel, DISABLED_MonteCarloAnisotropicAgainstIsotropicWeighting) {
+  const int runs = 20;
+  double sum[2][2] = {{0, 0}, {0, 0}}, sq[2] = {0, 0};
+  int wins = 0;
+  for (int s = 1; s <= runs; ++s) {
+    const SimulationResult sim = campaign(static_cast<std::uint64_t>(s), 30, SimulationOptions());
+    double dp[2];
+    for (int w = 0; w < 2; ++w) {
+      IdentifyOptions io;
+      if (w == 1) io.noise.kind = NoiseModelKind::Isotropic;
+      const StudyCaseResult r = run_study_case(Mechanism(), sim, io);
+      const ErrorStats st = error_stats(r.after_model, "verify");
+      dp[w] = st.mean_position_mm;
+      sum[w][0] += st.mean_position_mm;
+      sum[w][1] += st.mean_orientation_deg;
+      sq[w] += st.mean_position_mm * st.mean_position_mm;
+    }
+    wins += dp[0] < dp[1] ? 1 : 0;
+    std::printf("seed %d: anisotropic %.5f isotropic %.5f mm\n", s, dp[0], dp[1]);
+  }
+  for (int w = 0; w < 2; ++w) {
+    const double m = sum[w][0] / runs;
+    std::printf("| %s | %.2f | %.2f | %.2f | %d of %d |\n", w == 0 ? "anisotropic" : "isotropic", 1000 * m,
+                1000 * std::sqrt(std::max(0.0, sq[w] / runs - m * m)), 1000 * sum[w][1] / runs,
+                w == 0 ? wins : runs - wins, runs);
+  }
+}
