@@ -62,6 +62,8 @@ set(PDCAL_SOURCES
   cpp/calib/paper_linear.cpp
   cpp/calib/linear.cpp
   cpp/calib/bundle.cpp
+  cpp/calib/drift.cpp
+  cpp/calib/import_points.cpp
   cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/sim/simulation.cpp
@@ -69,6 +71,7 @@ set(PDCAL_SOURCES
   cpp/app/commands.cpp
   cpp/app/commands_model.cpp
   cpp/app/commands_campaign.cpp
+  cpp/app/commands_import.cpp
   cpp/app/commands_identify.cpp
   cpp/app/commands_plan.cpp)
 
@@ -152,7 +155,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
-    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp)
+    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
+    tests/cpp/test_tracker_import.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")

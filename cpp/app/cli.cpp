@@ -9,6 +9,7 @@
 
 #include "app/commands_campaign.hpp"
 #include "app/commands_identify.hpp"
+#include "app/commands_import.hpp"
 #include "app/commands_model.hpp"
 #include "app/commands_plan.hpp"
 
@@ -54,6 +55,7 @@ struct Cli {
   unsigned vseed = ValidationOptions{}.seed;
   std::string vout;
   PlanArgs pla;
+  ImportPointsCommand imp;
   std::string plots;
   std::vector<std::pair<CLI::App*, std::function<void()>>> commands;
 
@@ -153,6 +155,12 @@ void add_simulate(Cli& s) {
                     &c.point_b_mm_per_m);
   simc->add_option("--pose-sigma-mm", c.pose_sigma_mm, "pose noise: sigma of each position coordinate (mm)");
   simc->add_option("--pose-sigma-deg", c.pose_sigma_deg, "pose noise: sigma of each Euler angle (deg)");
+  simc->add_option("--drift-check-every", c.drift_check_every,
+                   "measure the home pose (set drift) every K configurations, first and last (0: a plan's)");
+  simc->add_option("--drift-mm-per-h", c.drift_mm_per_h, "tracker drift, translation rate: x,y,z (mm/h)");
+  simc->add_option("--drift-urad-per-h", c.drift_urad_per_h, "tracker drift, rotation rate about its origin: x,y,z (urad/h)");
+  simc->add_option("--seconds-per-config", c.seconds_per_config, "campaign clock: moving to the next configuration (s)");
+  simc->add_option("--seconds-per-repeat", c.seconds_per_repeat, "campaign clock: between repeats (s)");
   add_common(simc, &s.o);
 
   auto* compc = s.add("compensate", "actuator commands for tool targets with a calibration",
@@ -181,7 +189,22 @@ void add_identify(Cli& s) {
   idfc->add_option("--triangle-tolerance-mm", c.triangle_tolerance_mm, "reflector triangle side tolerance (mm)");
   add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise_a_mm, &c.noise_b_mm_per_m);
   idfc->add_option("--max-iterations", c.max_iterations, "iterations of the solver");
+  idfc->add_flag("--drift-rotation", c.drift_rotation, "estimate the rotation of the tracker's drift too");
+  idfc->add_option("--drift-warning-mm", c.drift_warning_mm, "warn when the tracker drifts more than this (mm)");
   add_common(idfc, &s.o, false);
+}
+
+void add_import(Cli& s) {
+  ImportPointsCommand& c = s.imp;
+  auto* ic = s.add("import-points", "a tracker's point list and its plan -> a measurement CSV",
+                   [&s] { std::cout << command_import_points(s.imp); });
+  ic->add_option("points", c.points, "point list CSV: name, x, y, z [, time [s]] [, sigma]")->required();
+  ic->add_option("--plan", c.plan, "the plan CSV the points were measured on")->required();
+  ic->add_option("-o,--output", c.output, "measurement CSV to write")->required();
+  ic->add_option("--pattern", c.options.pattern, "point names: {config} (plan row), {repeat}, {reflector} (1..3)");
+  ic->add_option("--units", c.options.units, "units of x, y, z: mm, m or in (default: the header's, else mm)")
+      ->check(CLI::IsMember({"mm", "m", "in"}));
+  ic->add_flag("--allow-missing", c.options.allow_missing, "leave missing points empty instead of an error");
 }
 
 void run_plan(Cli& s) {
@@ -223,6 +246,8 @@ void add_plan(Cli& s) {
                   "directory for the PNG plots (index per cycle, chosen configurations); pdcal draws them, pdcal_cpp "
                   "does not");
   plc->add_option("-o,--output", a.output, "plan CSV to write")->required();
+  plc->add_option("--drift-check-every", a.drift_check_every,
+                  "insert the home pose (drift_check 1) every K configurations of the run, first and last");
   add_common(plc, &s.o, false);
 }
 
@@ -236,6 +261,7 @@ void define(Cli& s, const std::string& prog) {
   add_plan(s);
   add_simulate(s);
   add_identify(s);
+  add_import(s);
   for (const auto& [name, help] : s.host.extra_commands)
     s.add(name, help, [] {})->group("Python subcommands (pdcal only)")->allow_extras()->prefix_command();
 }

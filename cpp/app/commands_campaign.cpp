@@ -10,10 +10,37 @@
 namespace pdcal {
 
 namespace {
-MatrixXdR read_targets(const std::string& path) {
+// The targets of a CSV; a plan's drift_check rows are left out, and their spacing (the K of
+// `plan --drift-check-every`) goes to *every when given.
+MatrixXdR read_targets(const std::string& path, int* every = nullptr) {
   Table t = read_table(path);
   if (t.data.rows() == 0) throw Error(path + ": no data rows");
-  return table_columns(t, pose5_columns());
+  const int dc = t.column("drift_check");
+  if (dc < 0) return table_columns(t, pose5_columns());
+  const MatrixXdR all = table_columns(t, pose5_columns());
+  std::vector<Eigen::Index> keep, checks;
+  for (Eigen::Index i = 0; i < all.rows(); ++i) (t.data(i, dc) != 0 ? checks : keep).push_back(i);
+  if (every && checks.size() >= 2) *every = static_cast<int>(checks[1] - checks[0] - 1);
+  MatrixXdR out(static_cast<Eigen::Index>(keep.size()), 5);
+  for (std::size_t k = 0; k < keep.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = all.row(keep[k]);
+  return out;
+}
+// "x,y,z" -> the vector times scale; empty -> zero.
+Vec3 parse_vec3(const std::string& text, const std::string& flag, double scale) {
+  if (text.empty()) return Vec3::Zero();
+  const std::vector<CsvLine> l = csv_lines(text);
+  if (l.size() != 1 || l[0].fields.size() != 3) throw Error(flag + ": expected x,y,z, got '" + text + "'");
+  Vec3 v;
+  for (int k = 0; k < 3; ++k) {
+    try {
+      std::size_t used = 0;
+      v[k] = std::stod(l[0].fields[static_cast<std::size_t>(k)], &used) * scale;
+      if (used != l[0].fields[static_cast<std::size_t>(k)].size()) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw Error(flag + ": '" + l[0].fields[static_cast<std::size_t>(k)] + "' is not a number");
+    }
+  }
+  return v;
 }
 double mean(const Eigen::VectorXd& v) { return v.size() ? v.mean() : 0.0; }
 double maxv(const Eigen::VectorXd& v) { return v.size() ? v.maxCoeff() : 0.0; }
@@ -36,11 +63,19 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
   so.repeats = c.repeats;
   so.seed = c.seed;
   if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
+  so.drift_translation_mm_per_h = parse_vec3(c.drift_mm_per_h, "--drift-mm-per-h", 1.0);
+  so.drift_rotation_rad_per_h = parse_vec3(c.drift_urad_per_h, "--drift-urad-per-h", 1e-6);
+  so.seconds_per_config = c.seconds_per_config;
+  so.seconds_per_repeat = c.seconds_per_repeat;
+  if (!(c.seconds_per_config >= 0) || !(c.seconds_per_repeat >= 0))
+    throw Error("--seconds-per-config, --seconds-per-repeat: must be >= 0 seconds");
   const ErrorVector e = o.errors.empty() ? random_errors(static_cast<unsigned>(c.seed)) : read_errors(o.errors);
   // random sets: drawn together so that they are distinct
   const int n_rand = (c.identify.empty() ? c.n_identify : 0) + (c.verify.empty() ? c.n_verify : 0);
   MatrixXdR rnd = random_grid_configurations(m, n_rand, c.seed);
-  MatrixXdR id = c.identify.empty() ? MatrixXdR(rnd.topRows(c.n_identify)) : read_targets(c.identify);
+  so.drift_check_every = c.drift_check_every;
+  MatrixXdR id = c.identify.empty() ? MatrixXdR(rnd.topRows(c.n_identify))
+                                    : read_targets(c.identify, c.drift_check_every ? nullptr : &so.drift_check_every);
   MatrixXdR ve = c.verify.empty() ? MatrixXdR(rnd.bottomRows(c.n_verify)) : read_targets(c.verify);
   return simulate_campaign(m, e, id, ve, so);
 }

@@ -24,6 +24,9 @@ struct SimulateCommand {
   double pose_sigma_mm = 0.020, pose_sigma_deg = 0.02;
   std::string output;            // measurement CSV
   std::string truth;             // truth JSON (optional)
+  int drift_check_every = 0;     // 0: the plan's (its drift_check rows), else none
+  std::string drift_mm_per_h, drift_urad_per_h;  // "x,y,z"; empty: none
+  double seconds_per_config = 0, seconds_per_repeat = 0;  // the campaign clock; 0, 0: no time stamps
 };
 // Builds the simulation the command describes (reads the files; no output).
 SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c);

@@ -27,6 +27,8 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.noise.b_mm_per_m = io.noise_b_mm_per_m;
   p.max_iterations = io.max_iterations;
   p.threads = o.threads;
+  p.drift.rotation = io.drift_rotation;
+  p.drift.warning_mm = io.drift_warning_mm;
   return p;
 }
 
@@ -56,6 +58,13 @@ std::string format_calibration_summary(const Calibration& c) {
   s << "solver: " << c.summary.method << ", " << c.summary.iterations << " iterations, cost "
     << f(c.summary.initial_cost, 3) << " -> " << f(c.summary.final_cost, 3) << ", " << c.summary.termination
     << ", " << f(c.summary.time_s * 1000, 1) << " ms\n";
+  if (c.drift.estimated) {
+    const Vec3& u = c.drift.translation_mm_per_h;
+    s << "tracker drift (" << c.drift.time_s.size() << " reference repeats, time from " << c.drift.time_basis
+      << "): " << f(u.norm() * 1000, 2) << " um/h (" << f(u.x() * 1000, 2) << ", " << f(u.y() * 1000, 2) << ", "
+      << f(u.z() * 1000, 2) << "), " << f(c.drift.max_displacement_mm * 1000, 2)
+      << " um over the campaign; removed before identifying\n";
+  }
   s << "fixed:";
   for (const auto& n : c.fixed_names()) s << " " << n;
   s << "\n";
@@ -72,6 +81,9 @@ std::string command_identify(const CommonOptions& o, const std::string& measurem
   Calibration c = identify(m, t, p);
   c.input_sha256 = sha256_hex(text);
   write_file_atomic(out, calibration_to_json(c));
+  if (c.drift.warning)
+    std::fprintf(stderr, "warning: the tracker drifted %.4f mm over the campaign (threshold %.4f mm)\n",
+                 c.drift.max_displacement_mm, c.drift.warning_mm);
   return out == "-" ? std::string() : format_calibration_summary(c);
 }
 

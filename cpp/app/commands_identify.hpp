@@ -19,6 +19,8 @@ struct IdentifyCommandOptions {
   double noise_a_mm = TrackerNoise{}.a_mm;  // tracker noise a + b * distance
   double noise_b_mm_per_m = TrackerNoise{}.b_mm_per_m;
   int max_iterations = IdentifyOptions{}.max_iterations;
+  bool drift_rotation = DriftOptions{}.rotation;         // estimate the drift's rotation too
+  double drift_warning_mm = DriftOptions{}.warning_mm;  // warn above this drift over the campaign
 };
 
 // The IdentifyOptions the command uses (model and threads from the common options).

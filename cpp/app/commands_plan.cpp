@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pdcal/errormodel.hpp"
+#include "pdcal/simulation.hpp"
 #include "core/parallel.hpp"
 #include "core/random.hpp"
 #include "core/table.hpp"
@@ -341,6 +342,39 @@ std::string plan_to_csv(const PlanRun& r) {
   return format_table(t);
 }
 
+std::string plan_with_drift_checks(const std::string& plan_csv, const Mechanism& m, int every) {
+  const Table t = parse_table(plan_csv, "plan");
+  const int n = static_cast<int>(t.data.rows());
+  const std::vector<int> at = drift_check_positions(n, every);
+  const Eigen::Index nc = static_cast<Eigen::Index>(t.columns.size());
+  // The home row: its pose and nominal IK, in the plan's units (degrees in the file).
+  KinematicsOptions ko;
+  ko.check_limits = true;
+  const IkSolution home_ik = Kinematics(m, ErrorVector::Zero(), ko).ik(m.home(), "home pose");
+  Table home;
+  home.columns = t.columns;
+  home.data = MatrixXdR::Zero(1, nc);
+  set_table_columns(&home, pose5_columns(), m.home().transpose());
+  std::vector<std::string> qc{"gamma_deg"};
+  for (auto& c : q_columns()) qc.push_back(c);
+  Eigen::RowVectorXd g(6);
+  g << home_ik.gamma, home_ik.q.transpose();
+  set_table_columns(&home, qc, g);
+  home.data(0, home.column("candidate")) = -1;
+  Table out;
+  out.columns = t.columns;
+  out.columns.push_back("drift_check");
+  out.data = MatrixXdR::Zero(n + static_cast<Eigen::Index>(at.size()), nc + 1);
+  Eigen::Index row = 0;
+  for (int i = 0, k = 0; i <= n; ++i) {
+    for (; k < static_cast<int>(at.size()) && at[static_cast<std::size_t>(k)] == i; ++k, ++row)
+      out.data.row(row) << home.data.row(0), 1.0;
+    if (i < n) out.data.row(row++) << t.data.row(i), 0.0;
+  }
+  for (Eigen::Index i = 0; i < out.data.rows(); ++i) out.data(i, out.column("step")) = static_cast<double>(i + 1);
+  return format_table(out);
+}
+
 std::string plan_to_json(const PlanRun& r) {
   nlohmann::ordered_json j;
   j["index"] = r.index;
@@ -476,7 +510,8 @@ PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
         throw Error(a.candidates + ": row " + std::to_string(i + 1) + " holds a non-finite value");
   }
   PlanRun r = plan_measurements(m, a.candidates.empty() ? nullptr : &cand, s, progress, stage);
-  const std::string csv = plan_to_csv(r);
+  const std::string csv = a.drift_check_every > 0 ? plan_with_drift_checks(plan_to_csv(r), m, a.drift_check_every)
+                                                  : plan_to_csv(r);
   const std::string json = plan_to_json(r);
   write_file_atomic(a.output, csv);
   const std::string sp = plan_summary_path(a);

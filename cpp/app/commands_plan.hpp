@@ -89,6 +89,9 @@ double path_length(const MatrixXdR& q, const Vec5& start, const std::vector<int>
 // PLAN.csv: step, selection_order (1-based), candidate (0-based row of the candidate set),
 // x_mm, y_mm, z_mm, alpha_deg, beta_deg, gamma_deg, g1_mm..g5_mm; rows in run order.
 std::string plan_to_csv(const PlanRun& r);
+// The plan CSV with a column drift_check (0, or 1 on the inserted rows of the home pose at the
+// drift_check_positions of its run order; selection_order 0, candidate -1; step renumbered).
+std::string plan_with_drift_checks(const std::string& plan_csv, const Mechanism& m, int every);
 // The summary JSON: index, value, rank, method, scaling and column scales, identifiable and
 // redundant errors, n_candidates, per-cycle history, timings, the selection and run order.
 std::string plan_to_json(const PlanRun& r);
@@ -106,6 +109,7 @@ struct PlanArgs {
   std::string jacobian = "auto";   // auto | paper | exact
   std::string output;              // PLAN.csv (required)
   std::string summary;             // JSON; empty: output with its extension replaced by .json
+  int drift_check_every = 0;       // the home pose (drift_check 1) every K configurations, first and last
 };
 // Parses the names into a setup (throws Error naming a bad value).
 PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);

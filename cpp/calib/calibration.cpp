@@ -85,6 +85,20 @@ json matrix_json(const Eigen::MatrixXd& M) {
   }
   return a;
 }
+// The drift section (issue 11b): rates in rad/h and mm/h, the reference per time.
+json drift_json(const DriftEstimate& d) {
+  auto v3 = [](const Vec3& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
+  json j;
+  j["time_basis"] = d.time_basis;
+  j["rotation_rad_per_h"] = v3(d.rotation_rad_per_h);
+  j["translation_mm_per_h"] = v3(d.translation_mm_per_h);
+  j["centre_mm"] = v3(d.centre_mm);
+  j["max_displacement_mm"] = d.max_displacement_mm;
+  j["reference"] = {{"time_s", d.time_s}, {"displacement_mm", d.displacement_mm}, {"residual_mm", d.residual_mm}};
+  j["warning_mm"] = d.warning_mm;
+  j["warning"] = d.warning;
+  return j;
+}
 }  // namespace
 
 std::string calibration_to_json(const Calibration& c) {
@@ -135,6 +149,7 @@ std::string calibration_to_json(const Calibration& c) {
   prov["options"] = c.options_json.empty() ? json::object() : json::parse(c.options_json);
   j["provenance"] = prov;
   j["mechanism"] = c.mechanism_json.empty() ? json::object() : json::parse(c.mechanism_json);
+  if (c.drift.estimated) j["drift"] = drift_json(c.drift);
   return j.dump(1) + "\n";
 }
 
@@ -340,6 +355,36 @@ void read_mechanism(const Reader& rd, const json& mj, Calibration* c) {
   }
 }
 
+// The optional drift section.
+void read_drift(const Reader& rd, const json& dj, Calibration* c) {
+  DriftEstimate& d = c->drift;
+  auto v3 = [&](const std::string& name) {
+    const Eigen::VectorXd v = rd.vec(rd.at(dj, name, "drift"), "drift." + name);
+    if (v.size() != 3) rd.fail("drift." + name, "expected 3 numbers");
+    return Vec3(v);
+  };
+  auto list = [&](const json& r, const std::string& name) {
+    const Eigen::VectorXd v = rd.vec(rd.at(r, name, "drift.reference"), "drift.reference." + name);
+    return std::vector<double>(v.data(), v.data() + v.size());
+  };
+  d.estimated = true;
+  const json& tb = rd.at(dj, "time_basis", "drift");
+  if (!tb.is_string()) rd.fail("drift.time_basis", "expected a string");
+  d.time_basis = tb.get<std::string>();
+  d.rotation_rad_per_h = v3("rotation_rad_per_h");
+  d.translation_mm_per_h = v3("translation_mm_per_h");
+  d.centre_mm = v3("centre_mm");
+  d.max_displacement_mm = rd.num(rd.at(dj, "max_displacement_mm", "drift"), "drift.max_displacement_mm");
+  const json& r = rd.at(dj, "reference", "drift");
+  d.time_s = list(r, "time_s");
+  d.displacement_mm = list(r, "displacement_mm");
+  d.residual_mm = list(r, "residual_mm");
+  d.warning_mm = rd.num(rd.at(dj, "warning_mm", "drift"), "drift.warning_mm");
+  const json& w = rd.at(dj, "warning", "drift");
+  if (!w.is_boolean()) rd.fail("drift.warning", "expected true or false");
+  d.warning = w.get<bool>();
+}
+
 }  // namespace
 
 Calibration calibration_from_json(const std::string& text, const std::string& source) {
@@ -360,6 +405,7 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   if (j.contains("solver")) read_solver(rd, j["solver"], &c);
   if (j.contains("provenance")) read_provenance(rd, j["provenance"], &c);
   if (j.contains("mechanism")) read_mechanism(rd, j["mechanism"], &c);
+  if (j.contains("drift")) read_drift(rd, j["drift"], &c);
   return c;
 }
 

@@ -55,6 +55,8 @@ json options_to_json(const IdentifyOptions& o) {
   j["step_tolerance"] = o.step_tolerance;
   j["identify_only"] = o.identify_only;
   j["threads"] = o.threads;
+  if (o.drift.rotation || o.drift.warning_mm != DriftOptions{}.warning_mm)
+    j["drift"] = {{"rotation", o.drift.rotation}, {"warning_mm", o.drift.warning_mm}};
   return j;
 }
 
@@ -120,8 +122,10 @@ detail::MethodResult run_method(const detail::Prepared& p) {
 Calibration identify(const Mechanism& m, const MeasurementTable& table, const IdentifyOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   validate_options(o);
-  const detail::Prepared p = detail::prepare(m, table, o);
+  const DriftEstimate drift = estimate_drift(table, o.drift);
+  const detail::Prepared p = detail::prepare(m, drift.estimated ? remove_drift(table, drift) : table, o);
   Calibration cal = start_calibration(m, table, o, p);
+  cal.drift = drift;
   const detail::MethodResult r = run_method(p);
   cal.summary = r.summary;
   cal.rank = r.rank;

@@ -175,6 +175,7 @@ std::string format_angle(double r) {
 int set_order(const std::string& set) {
   if (set == "identify") return 0;
   if (set == "verify") return 1;
+  if (set == "drift") return 2;
   return -1;
 }
 
@@ -216,6 +217,7 @@ struct Header {
   int line = 0;
   std::size_t n_fields = 0;
   std::vector<int> field_of;  // per columns() entry
+  int time_field = -1;        // the optional column time_s
 };
 
 // A header name that is no column: a known quantity with a wrong (or no) unit gives its error
@@ -259,6 +261,10 @@ Header parse_header(const CsvLine& l, const std::string& source) {
         h.field_of[k] = static_cast<int>(f);
       continue;
     }
+    if (name == "time_s" && h.time_field < 0) {
+      h.time_field = static_cast<int>(f);
+      continue;
+    }
     if (!wrong_unit_error(name, &wrong_unit, &errors)) unknown.push_back(name);
   }
   if (!unknown.empty())
@@ -279,7 +285,7 @@ bool set_field(const Column& c, const std::string& field, MeasurementRow* row, s
   switch (c.kind) {
     case Kind::Set:
       if (set_order(field) < 0) {
-        *why = "'" + field + "' is not a set, expected identify or verify";
+        *why = "'" + field + "' is not a set, expected identify or verify (or drift: the reference repeats)";
         return false;
       }
       row->set = field;
@@ -313,6 +319,12 @@ MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& s
     std::string why;
     if (!set_field(cols[k], l.fields[static_cast<std::size_t>(h.field_of[k])], &row, &why))
       throw Error(where(source, l.line) + "column " + cols[k].name + ": " + why);
+  }
+  if (h.time_field >= 0) {
+    std::string why;
+    if (!parse_number(l.fields[static_cast<std::size_t>(h.time_field)], row.time_s, why) ||
+        (row.time_s < 0 && (why = "negative, expected seconds since the campaign's start", true)))
+      throw Error(where(source, l.line) + "column time_s: " + why);
   }
   return row;
 }
@@ -353,7 +365,9 @@ MeasurementTable read_measurements(const std::string& path) { return parse_measu
 
 std::string format_measurements(const MeasurementTable& table) {
   const auto& cols = columns();
-  std::string out = join(measurement_columns(), ",") + "\n";
+  const bool timed = std::any_of(table.rows.begin(), table.rows.end(),
+                                 [](const MeasurementRow& r) { return r.time_s != MeasurementRow::kNoTime; });
+  std::string out = join(measurement_columns(), ",") + (timed ? ",time_s\n" : "\n");
   for (const auto& r : table.rows) {
     std::vector<std::string> f;
     f.reserve(cols.size());
@@ -366,9 +380,14 @@ std::string format_measurements(const MeasurementTable& table) {
           f.push_back(c.unit == "deg" ? format_angle(r.target(c.index)) : format_double(r.target(c.index)));
           break;
         case Kind::Command: f.push_back(format_double(r.q(c.index))); break;
-        case Kind::Point: f.push_back(format_double(r.points(c.index % 3, c.index / 3))); break;
+        case Kind::Point: {
+          const double v = r.points(c.index % 3, c.index / 3);
+          f.push_back(std::isfinite(v) ? format_double(v) : std::string());  // a missing point: empty
+          break;
+        }
       }
     }
+    if (timed) f.push_back(r.time_s == MeasurementRow::kNoTime ? std::string() : format_double(r.time_s));
     out += join(f, ",") + "\n";
   }
   return out;
@@ -448,6 +467,7 @@ std::vector<ConfigMeasurement> average_repeats(const MeasurementTable& table, co
   std::map<std::pair<int, int>, std::vector<const MeasurementRow*>> groups;
   for (const auto& r : table.rows) {
     int so = set_order(r.set);
+    if (so == 2) continue;  // the drift set is the tracker's reference, not a configuration (calib/drift.cpp)
     if (so < 0)
       throw Error(where(table.source, r.line) + "column set: '" + r.set + "' is not a set, expected identify or verify");
     groups[{so, r.config}].push_back(&r);

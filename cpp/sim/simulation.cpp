@@ -2,6 +2,7 @@
 
 #include "core/random.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -121,8 +122,8 @@ class CampaignSimulator {
   // Target i of `set`: commands, reached pose and tool poses (*R: the reached tool
   // orientation); throws Error naming it.
   TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) const;
-  // Repeat r of the tracker's measurement of a reached pose (draws the noise).
-  MeasurementRow measure(const TruthPose& tp, const Mat3& R, int r);
+  // Repeat r of the tracker's measurement of a reached pose at time t_s (draws the noise).
+  MeasurementRow measure(const TruthPose& tp, const Mat3& R, int r, double t_s);
 
  private:
   const Nominal& nom_;
@@ -157,7 +158,7 @@ TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& t
   return tp;
 }
 
-MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, int r) {
+MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, int r, double t_s) {
   Vec3 Pm = tp.tool.head<3>();
   Mat3 Rm = R;
   if (o_.noise == NoiseKind::Pose) {
@@ -173,8 +174,10 @@ MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, in
   row.repeat = r;
   row.target = tp.target;
   row.q = tp.q;
+  if (o_.seconds_per_config > 0 || o_.seconds_per_repeat > 0) row.time_s = t_s;
   for (int k = 0; k < 3; ++k) {
     Vec3 x = base_to_tracker_ * (Pm + Rm * nom_.reflectors.col(k));
+    x += (t_s / 3600.0) * (o_.drift_rotation_rad_per_h.cross(x) + o_.drift_translation_mm_per_h);
     if (o_.noise == NoiseKind::Point) {
       const double sigma = o_.tracker.sigma(x.norm());
       for (int c = 0; c < 3; ++c) x[c] += sigma * rng_.normal();
@@ -211,16 +214,41 @@ SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors
   res.table.source = "simulation";
   const MatrixXdR* sets[2] = {&identify, &verify};
   const char* names[2] = {"identify", "verify"};
+  const int n_run = static_cast<int>(identify.rows() + verify.rows());
+  const std::vector<int> checks = drift_check_positions(n_run, o.drift_check_every);
+  double clock_s = 0;
+  int run = 0, n_checks = 0;
+  // Measures a configuration's repeats at the clock and advances it.
+  auto measure = [&](const TruthPose& tp, const Mat3& R) {
+    for (int r = 0; r < o.repeats; ++r) res.table.rows.push_back(sim.measure(tp, R, r, clock_s + r * o.seconds_per_repeat));
+    clock_s += (o.repeats - 1) * o.seconds_per_repeat + o.seconds_per_config;
+  };
+  auto drift_check = [&] {
+    if (std::find(checks.begin(), checks.end(), run) == checks.end()) return;
+    Mat3 R;
+    measure(sim.pose("drift", n_checks++, m.home(), &R), R);
+  };
   for (int s = 0; s < 2; ++s) {
-    for (Eigen::Index i = 0; i < sets[s]->rows(); ++i) {
+    for (Eigen::Index i = 0; i < sets[s]->rows(); ++i, ++run) {
+      drift_check();
       Mat3 R;
       const TruthPose tp = sim.pose(names[s], i, sets[s]->row(i).transpose(), &R);
-      for (int r = 0; r < o.repeats; ++r) res.table.rows.push_back(sim.measure(tp, R, r));
+      measure(tp, R);
       res.poses.push_back(tp);
     }
   }
+  drift_check();
   res.before = errors_before(res.poses);
   return res;
+}
+
+std::vector<int> drift_check_positions(int n, int every) {
+  if (every < 0) throw Error("drift checks: every must be >= 0 configurations, got " + std::to_string(every));
+  std::vector<int> p;
+  if (every == 0) return p;
+  for (int k = 0; k < n; k += every) p.push_back(k);
+  p.push_back(n);
+  return p;
 }
 
 std::string truth_to_json(const SimulationResult& r) {
@@ -231,6 +259,17 @@ std::string truth_to_json(const SimulationResult& r) {
   j["noisy"] = r.options.noise != NoiseKind::None;
   j["noise"] = to_string(r.options.noise);
   j["repeats"] = r.options.repeats;
+  if (r.options.drift_check_every > 0 || !r.options.drift_translation_mm_per_h.isZero() ||
+      !r.options.drift_rotation_rad_per_h.isZero()) {
+    const Vec3& u = r.options.drift_translation_mm_per_h;
+    const Vec3& w = r.options.drift_rotation_rad_per_h;
+    j["drift"] = {{"translation_mm_per_h", {u.x(), u.y(), u.z()}},
+                  {"rotation_rad_per_h", {w.x(), w.y(), w.z()}},
+                  {"about", "tracker origin"},
+                  {"check_every", r.options.drift_check_every},
+                  {"seconds_per_config", r.options.seconds_per_config},
+                  {"seconds_per_repeat", r.options.seconds_per_repeat}};
+  }
   j["errors"] = nlohmann::ordered_json::parse(errors_to_json(r.errors))["errors"];
   ordered_json T = ordered_json::array();
   const Eigen::Matrix4d M = r.options.tracker_pose_in_base.matrix();

@@ -31,6 +31,24 @@ ErrorStats error_stats(const PoseErrors& e, const std::string& set);
 // Poses are [x y z alpha beta gamma] (mm, rad). The one place this formula lives.
 void tool_pose_error(const Vec6& reached, const Vec6& target, double* dp_mm, double* dom_deg, double* dab_deg);
 
+// The tracker's drift over a campaign (calib/drift.cpp; docs/tracker-import.md): a small rigid
+// motion linear in time, estimated from the repeats of the reference (home-pose) configuration.
+// A point fixed to the machine is seen at x(t) = x(0) + t (w x (x(0) - centre) + u) in the
+// tracker frame, t in hours.
+struct DriftEstimate {
+  bool estimated = false;                    // the table had a drift set (else the rest is empty)
+  std::string time_basis;                    // "time_s" (time stamps) or "order" (row index as seconds)
+  Vec3 rotation_rad_per_h = Vec3::Zero();    // w
+  Vec3 translation_mm_per_h = Vec3::Zero();  // u: rate at the reference's centre
+  Vec3 centre_mm = Vec3::Zero();             // the reference reflectors' centroid, tracker frame
+  double max_displacement_mm = 0;            // of the reference over the campaign's time span
+  std::vector<double> time_s;                // per reference repeat, in time order
+  std::vector<double> displacement_mm;       // |centroid(t) - centroid(0)| measured
+  std::vector<double> residual_mm;           // |centroid(t) - model(t)| after the fit
+  double warning_mm = 0;                     // threshold of max_displacement_mm
+  bool warning = false;                      // max_displacement_mm > warning_mm
+};
+
 // What the solver of an identification did.
 struct SolverSummary {
   std::string method;
@@ -71,6 +89,8 @@ struct Calibration {
   // before/after): sqrt(trace) of the position (mm), Euler-angle (deg) and alpha-beta (deg)
   // covariances. For Gaussian errors E|dp| ~ 0.92 of this (isotropic case).
   PoseErrors predicted_sd;
+  // Issue 11b: the tracker's drift, estimated and removed before identifying (optional in the file).
+  DriftEstimate drift;
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pdcal/calibration.hpp"
+#include "pdcal/drift.hpp"
 #include "pdcal/errormodel.hpp"
 #include "pdcal/measurement.hpp"
 
@@ -47,10 +48,12 @@ struct IdentifyOptions {
   // given here (the rest fixed at zero).
   std::vector<std::string> identify_only;
   int threads = 0;
+  DriftOptions drift;  // the tracker's drift, estimated from a drift set and removed (issue 11b)
 };
 
 // Identifies from a measurement table (rows of set "identify" only are used to identify;
-// rows of set "verify" only to report the verification errors).
+// rows of set "verify" only to report the verification errors; rows of set "drift" give the
+// tracker's drift, removed from the others first: Calibration::drift).
 Calibration identify(const Mechanism& m, const MeasurementTable& table, const IdentifyOptions& o);
 
 }  // namespace pdcal

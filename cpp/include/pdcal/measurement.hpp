@@ -18,13 +18,15 @@ namespace pdcal {
 
 // One row of the file: one configuration measured once.
 struct MeasurementRow {
-  std::string set;  // "identify" or "verify"
+  std::string set;  // "identify", "verify" or "drift" (the repeated reference, home-pose, configuration)
   int config = 0;   // index of the configuration within its set (>= 0)
   int repeat = 0;   // index of the repeat (>= 0)
   Vec5 target = Vec5::Zero();  // target X' of {O2} in {O1}: x, y, z mm, alpha, beta rad
   Vec5 q = Vec5::Zero();       // actuator commands g1..g5, mm
   Mat3 points = Mat3::Zero();  // columns M1, M2, M3: reflector centres in the tracker frame, mm
   int line = 0;                // 1-based line number in the source text (0: not from a file)
+  double time_s = kNoTime;     // optional column time_s: seconds since the campaign's start
+  static constexpr double kNoTime = -1;  // time_s of a row without a time stamp
 };
 
 // The rows of a measurement file.
@@ -35,7 +37,7 @@ struct MeasurementTable {
 
 // The columns of the file, in the order format_measurements writes them:
 // set, config, repeat, x_mm, y_mm, z_mm, alpha_deg, beta_deg, g1_mm..g5_mm,
-// m1x_mm, m1y_mm, m1z_mm, m2x_mm, ..., m3z_mm.
+// m1x_mm, m1y_mm, m1z_mm, m2x_mm, ..., m3z_mm; then time_s when a row has a time stamp.
 const std::vector<std::string>& measurement_columns();
 
 // Parses the CSV text: blank lines are skipped, fields split at every comma (no quoting, no
@@ -44,7 +46,7 @@ const std::vector<std::string>& measurement_columns();
 // ..." on: a missing column (all missing ones named), an unknown or duplicated column, a
 // column with a wrong unit (x_m, alpha_rad, ...: the message says the unit expected), a wrong
 // number of fields, a non-number, NaN or inf, a set other than identify/verify, a negative or
-// non-integer config/repeat, a duplicated (set, config, repeat), repeats of one (set, config)
+// non-integer config/repeat, a negative time_s (the optional column), a duplicated (set, config, repeat), repeats of one (set, config)
 // whose target or commands differ, and a file with no data rows.
 MeasurementTable parse_measurements(const std::string& text, const std::string& source);
 // read_file + parse_measurements, with the path as the source.

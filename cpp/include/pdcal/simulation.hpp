@@ -51,7 +51,19 @@ struct SimulationOptions {
   std::uint64_t seed = 1;            // noise stream; reported in the truth file
   Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
   bool check_limits = true;          // commands must be within the strokes
+  // Issue 11b: the campaign clock (time stamps when either is > 0), the tracker's drift (a rigid
+  // motion linear in time: a point x seen at x + t (w x x + u), t in hours, x in the tracker
+  // frame) and the reference configuration (home pose, set "drift") every K configurations.
+  double seconds_per_config = 0;  // from one configuration's last repeat to the next's first
+  double seconds_per_repeat = 0;  // between repeats
+  Vec3 drift_translation_mm_per_h = Vec3::Zero();  // u
+  Vec3 drift_rotation_rad_per_h = Vec3::Zero();    // w, about the tracker's origin
+  int drift_check_every = 0;      // K; 0: no reference repeats
 };
+
+// Where the reference configuration is measured in a run of n configurations, every K: before
+// configurations 0, K, 2K, ... and after the last (n), each once. Empty when every is 0.
+std::vector<int> drift_check_positions(int n, int every);
 
 // One simulated configuration (engine units; poses in the base frame {O1'}).
 struct TruthPose {
@@ -66,7 +78,7 @@ struct TruthPose {
 
 // A simulated campaign: the measurements, the truth and the errors before calibration.
 struct SimulationResult {
-  MeasurementTable table;          // rows: identify configs then verify, repeat-minor
+  MeasurementTable table;          // rows: identify configs then verify, repeat-minor (run order, drift checks between)
   ErrorVector errors = ErrorVector::Zero();
   std::vector<TruthPose> poses;    // identify then verify, by config
   PoseErrors before;               // reached vs target tool poses (noise-free), both sets

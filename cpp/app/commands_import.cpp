@@ -1,0 +1,14 @@
+#include "app/commands_import.hpp"
+
+#include "pdcal/common.hpp"
+
+namespace pdcal {
+
+std::string command_import_points(const ImportPointsCommand& c) {
+  if (c.output.empty()) throw Error("import-points: an output file (-o) is required");
+  const MeasurementTable t = read_import_points(c.points, c.plan, c.options);
+  write_file_atomic(c.output, format_measurements(t));
+  return "imported " + std::to_string(t.rows.size()) + " measurements from " + c.points + " into " + c.output + "\n";
+}
+
+}  // namespace pdcal

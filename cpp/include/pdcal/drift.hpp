@@ -1,0 +1,27 @@
+// The tracker's drift over a campaign: estimated from the repeats of the reference (home-pose)
+// configuration (set "drift" of a measurement table) and removed from every row.
+#pragma once
+#include "pdcal/calibration.hpp"
+#include "pdcal/measurement.hpp"
+
+namespace pdcal {
+
+// How the drift is estimated.
+struct DriftOptions {
+  bool rotation = false;     // also estimate the rotation rate (the 3 reflectors determine it poorly)
+  double warning_mm = 0.010;  // warn when the reference moves more than this over the campaign
+};
+
+// The apparent motion of tracker point x (mm) at time t_s (seconds) under drift d (mm).
+Vec3 drift_displacement(const DriftEstimate& d, const Vec3& x, double t_s);
+
+// Estimates the drift from the table's drift rows (time_s, or the row order when a row has no
+// time stamp). Without drift rows: estimated = false. Throws Error naming the source when
+// fewer than two reference repeats at distinct times are given.
+DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o);
+
+// The table without its drift rows, each point moved back by drift_displacement (a copy of
+// the table when d is not estimated).
+MeasurementTable remove_drift(const MeasurementTable& table, const DriftEstimate& d);
+
+}  // namespace pdcal
