@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "pdcal/identification.hpp"
+#include "pdcal/import_points.hpp"
 #include "pdcal/measurement.hpp"
 #include "convert.hpp"
 #include "registry.hpp"
@@ -89,6 +90,21 @@ void BindMeasurementTable(py::module_& m) {
   m.def("read_measurements", &read_measurements, py::arg("path"),
         "Reads a measurement CSV (errors name file, line and column).");
   m.def("parse_measurements", &parse_measurements, py::arg("text"), py::arg("source") = "<text>");
+  m.def("import_points", [](const std::string& points, const std::string& plan, const std::string& pattern,
+                            const std::string& units, bool allow_missing) {
+    ImportPointsOptions o;
+    o.pattern = pattern;
+    o.units = units;
+    o.allow_missing = allow_missing;
+    return read_import_points(points, plan, o);
+  }, py::arg("points"), py::arg("plan"), py::arg("pattern") = ImportPointsOptions{}.pattern, py::arg("units") = "",
+        py::arg("allow_missing") = false,
+        "A tracker's point list (name, x, y, z [, time [s]] [, sigma]) measured on a plan -> a measurement table.");
+  m.def("time_s", [](const MeasurementTable& t) {
+    std::vector<double> v;
+    for (const auto& r : t.rows) v.push_back(r.time_s);
+    return v;
+  }, py::arg("table"), "the rows' time stamps (s; -1: none)");
 }
 
 void BindReflectors(py::module_& m) {

@@ -8,6 +8,7 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
+from ._files import write_text
 from .identification import Measurements
 from .mechanism import Mechanism
 
@@ -24,6 +25,20 @@ Registration = _core.Registration
 def read_measurements(path: PathLike) -> Measurements:
     """Reads a measurement CSV (any column order; errors name the file, line and column)."""
     t = _core.read_measurements(os.fspath(path))
+    return Measurements(set=list(t.set), config=np.asarray(t.config), repeat=np.asarray(t.repeat),
+                        target=np.asarray(t.target), q=np.asarray(t.q), points=np.asarray(t.points), source=t.source)
+
+
+def import_points(points: PathLike, plan: PathLike, output: Optional[PathLike] = None, *,
+                  pattern: str = "C{config}_R{repeat}_P{reflector}", units: str = "",
+                  allow_missing: bool = False) -> Measurements:
+    """A tracker's point list (name, x, y, z [, time [s]] [, sigma]) measured on `plan` (a plan
+    CSV; its drift_check rows are set drift): the measurements, written to `output` when given.
+    Point names follow `pattern` ({config}: the plan's row, {repeat}, {reflector} 1..3); units
+    mm, m or in ('' = the header's, else mm). Errors name the file and line."""
+    t = _core.import_points(os.fspath(points), os.fspath(plan), pattern, units, allow_missing)
+    if output is not None:
+        write_text(output, t.to_csv())
     return Measurements(set=list(t.set), config=np.asarray(t.config), repeat=np.asarray(t.repeat),
                         target=np.asarray(t.target), q=np.asarray(t.q), points=np.asarray(t.points), source=t.source)
 

@@ -112,6 +112,37 @@ def plot_point_residuals(cal: Calibration, path: PathLike) -> str:
     return str(path)
 
 
+def drift_section(cal: Calibration) -> Optional[dict[str, Any]]:
+    """The calibration's drift section (rates, reference per time), or None without drift checks."""
+    d: Optional[dict[str, Any]] = json.loads(cal.to_json()).get("drift")
+    return d
+
+
+def plot_drift(cal: Calibration, path: PathLike) -> Optional[str]:
+    """The reference (home pose) against time: measured displacement and the fitted drift."""
+    d = drift_section(cal)
+    if d is None:
+        return None
+    plt = _pyplot()
+    ref = d["reference"]
+    t_h = np.asarray(ref["time_s"], dtype=float) / 3600.0
+    rate = float(np.linalg.norm(d["translation_mm_per_h"])) * 1000.0
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t_h, np.asarray(ref["displacement_mm"]) * 1000.0, "o", label="reference, measured")
+    ax.plot(t_h, np.asarray(ref["residual_mm"]) * 1000.0, "x", label="after the drift correction")
+    ax.plot(t_h, rate * t_h, "-", label=f"fitted drift {rate:.1f} um/h")
+    ax.axhline(d["warning_mm"] * 1000.0, color="#c44e52", ls="--", lw=1, label="warning threshold")
+    ax.set_xlabel("time since the campaign's start (h)")
+    ax.set_ylabel("displacement (um)")
+    ax.set_title("Tracker drift" + (" (warning)" if d["warning"] else ""))
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
 def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.ndarray] = None) -> str:
     """The identified errors with 2-sigma bars (file units), the fixed ones marked, the truth if known."""
     plt = _pyplot()
@@ -255,6 +286,9 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
                  "Identified errors with their 2-sigma uncertainty" + (" against the truth" if inp.truth_errors is not None else "")))
     if len(cal.point_residuals_mm):
         figs.append((plot_point_residuals(cal, out / "residuals.png"), "Residuals per configuration and reflector"))
+    drift_png = plot_drift(cal, out / "drift.png")
+    if drift_png is not None:
+        figs.append((drift_png, "Tracker drift against time (reference repeats at the home pose)"))
     if cal.correlation.size:
         figs.append((plot_correlation(cal, out / "correlation.png"), "Correlation matrix of the identified errors"))
     if inp.singular_values is not None:

@@ -590,3 +590,22 @@ TEST(Identification, BadTrianglesAreRejectedOrDropped) {
   EXPECT_NEAR(error_stats(c.after, "verify").mean_position_mm, error_stats(ref.after, "verify").mean_position_mm, 0.002);
   EXPECT_EQ(c.point_residuals_mm.rows(), 90);
 }
+
+// data/tracker-sim-B (issue 11b): a campaign of the project's simulator with a 20 um/h tracker
+// drift over 2.2 h and reference repeats every 5 configurations; bounds in its README.
+TEST(Identification, TrackerSimBDriftCorrectedPredictsTheTruth) {
+  const std::string dir = PDCAL_SOURCE_DIR "/data/tracker-sim-B";
+  Eigen::Isometry3d T_true;
+  const std::vector<TruePose> truth = read_truth(dir + "/truth.json", &T_true);
+  const MeasurementTable t = read_measurements(dir + "/measurements.csv");
+  const Calibration cal = identify(Mechanism(), t, opts(IdentifyMethod::Bundle));
+  ASSERT_TRUE(cal.drift.estimated);
+  EXPECT_TRUE(cal.drift.warning);
+  EXPECT_LT((cal.drift.translation_mm_per_h - Vec3(0.012, -0.016, 0)).norm(), 0.008);  // within 8 um/h
+  const Compare v = compare_with_truth(cal, t, truth, T_true, "verify");
+  std::printf("[ tracker-sim-B ] drift %.2f um/h; verify vs truth: mean %.5f mm (max %.5f), alpha/beta %.5f deg\n",
+              cal.drift.translation_mm_per_h.norm() * 1000, v.mean_position, v.max_position, v.mean_alpha_beta_deg);
+  EXPECT_LT(v.mean_position, 0.010);
+  EXPECT_LT(v.max_position, 0.025);
+  EXPECT_LT(v.mean_alpha_beta_deg, 0.006);
+}

@@ -14,7 +14,8 @@ from pdcal import _core
 from pdcal.cli import main as pdcal_main
 from conftest import cli_path, run
 
-ENGINE = ["ik", "fk", "workspace", "identifiability", "validate-model", "plan", "simulate", "identify", "compensate"]
+ENGINE = ["ik", "fk", "workspace", "identifiability", "validate-model", "plan", "simulate", "identify", "compensate",
+          "import-points"]
 PYTHON = ["study", "report", "demo"]
 
 
