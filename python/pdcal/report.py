@@ -143,6 +143,11 @@ def plot_drift(cal: Calibration, path: PathLike) -> Optional[str]:
     return str(path)
 
 
+def _drift_figures(cal: Calibration, out: Path) -> list[tuple[str, str]]:
+    png = plot_drift(cal, out / "drift.png")
+    return [] if png is None else [(png, "Tracker drift against time (reference repeats at the home pose)")]
+
+
 def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.ndarray] = None) -> str:
     """The identified errors with 2-sigma bars (file units), the fixed ones marked, the truth if known."""
     plt = _pyplot()
@@ -286,9 +291,7 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
                  "Identified errors with their 2-sigma uncertainty" + (" against the truth" if inp.truth_errors is not None else "")))
     if len(cal.point_residuals_mm):
         figs.append((plot_point_residuals(cal, out / "residuals.png"), "Residuals per configuration and reflector"))
-    drift_png = plot_drift(cal, out / "drift.png")
-    if drift_png is not None:
-        figs.append((drift_png, "Tracker drift against time (reference repeats at the home pose)"))
+    figs += _drift_figures(cal, out)
     if cal.correlation.size:
         figs.append((plot_correlation(cal, out / "correlation.png"), "Correlation matrix of the identified errors"))
     if inp.singular_values is not None:
