@@ -12,7 +12,7 @@ from pdcal import measurement, report
 from pdcal.cli import main as pdcal_main
 from conftest import run
 
-SIM = ["--n-identify", "12", "--n-verify", "0", "--seed", "4", "--seconds-per-config", "110",
+SIM = ["--n-identify", "12", "--n-verify", "0", "--seed", "4", "--seconds-per-config", "300",
        "--seconds-per-repeat", "10", "--drift-check-every", "4", "--drift-mm-per-h", "0.012,-0.016,0"]
 
 
