@@ -55,7 +55,19 @@ struct SimulationOptions {
   double missing_fraction = 0;       // each reflector point left empty (not observed) with this probability
   int outliers = 0;                  // points displaced by outlier_mm in a random direction
   double outlier_mm = 1.0;
+  // Issue 11b: the campaign clock (time stamps when either is > 0), the tracker's drift (a rigid
+  // motion linear in time: a point x seen at x + t (w x x + u), t in hours, x in the tracker
+  // frame) and the reference configuration (home pose, set "drift") every K configurations.
+  double seconds_per_config = 0;  // from one configuration's last repeat to the next's first
+  double seconds_per_repeat = 0;  // between repeats
+  Vec3 drift_translation_mm_per_h = Vec3::Zero();  // u
+  Vec3 drift_rotation_rad_per_h = Vec3::Zero();    // w, about the tracker's origin
+  int drift_check_every = 0;      // K; 0: no reference repeats
 };
+
+// Where the reference configuration is measured in a run of n configurations, every K: before
+// configurations 0, K, 2K, ... and after the last (n), each once. Empty when every is 0.
+std::vector<int> drift_check_positions(int n, int every);
 
 // One simulated configuration (engine units; poses in the base frame {O1'}).
 struct TruthPose {
@@ -70,7 +82,7 @@ struct TruthPose {
 
 // A simulated campaign: the measurements, the truth and the errors before calibration.
 struct SimulationResult {
-  MeasurementTable table;          // rows: identify configs then verify, repeat-minor
+  MeasurementTable table;          // rows: identify configs then verify, repeat-minor (run order, drift checks between)
   ErrorVector errors = ErrorVector::Zero();
   std::vector<TruthPose> poses;    // identify then verify, by config
   PoseErrors before;               // reached vs target tool poses (noise-free), both sets
