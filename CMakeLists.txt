@@ -62,6 +62,7 @@ set(PDCAL_SOURCES
   cpp/calib/paper_linear.cpp
   cpp/calib/linear.cpp
   cpp/calib/bundle.cpp
+  cpp/calib/prior.cpp
   cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/sim/simulation.cpp

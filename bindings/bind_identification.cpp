@@ -22,6 +22,16 @@ void BindIdentifyOptions(py::module_& m) {
       m, "IdentifyMethod", "Identification method.",
       {{"PaperLinear", IdentifyMethod::PaperLinear}, {"Linear", IdentifyMethod::Linear}, {"Bundle", IdentifyMethod::Bundle}},
       &identify_method_from_string);
+  pdcal_py::bind_choice<ParameterSet>(m, "ParameterSet", "Parameter set of the identification.",
+                                     {{"Physical", ParameterSet::Physical}, {"Paper", ParameterSet::Paper}},
+                                     &parameter_set_from_string);
+  py::class_<ErrorPrior>(m, "ErrorPrior", "A Gaussian prior on the errors (manufacturing tolerances), engine units.")
+      .def(py::init<>())
+      .def_readwrite("sigma", &ErrorPrior::sigma, "per error: its tolerance (0 = no prior)")
+      .def_readwrite("mean", &ErrorPrior::mean, "per error: the prior mean")
+      .def_readwrite("source", &ErrorPrior::source, "the tolerances file")
+      .def("empty", &ErrorPrior::empty, "no tolerance given");
+  m.def("read_tolerances", &read_tolerances, py::arg("path"), "Reads a tolerances file (pdcal-tolerances).");
   py::class_<TrackerNoise>(m, "TrackerNoise", "The tracker's point noise, one sigma per coordinate: a + b * distance.")
       .def(py::init<>())
       .def_readwrite("a_mm", &TrackerNoise::a_mm, "constant part (mm)")
@@ -32,6 +42,8 @@ void BindIdentifyOptions(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("model", &O::model, "structural model of the PUU limb")
       .def_readwrite("method", &O::method, "paper-linear, linear or bundle")
+      .def_readwrite("fit", &O::fit, "parameter set: physical or paper")
+      .def_readwrite("prior", &O::prior, "bundle: the prior (maximum a posteriori)")
       .def_readwrite("noise", &O::noise, "the tracker's noise model (weights)")
       .def_readwrite("robust_loss", &O::robust_loss, "bundle: none, huber or cauchy")
       .def_readwrite("robust_scale", &O::robust_scale, "bundle: scale of the robust loss, in sigmas")
@@ -81,7 +93,20 @@ void BindPoseErrors(py::module_& m) {
       .def_readonly("time_s", &SolverSummary::time_s);
 }
 
+void BindAccuracy(py::module_& m) {
+  py::class_<ErrorCombination>(m, "ErrorCombination", "A determined combination of errors (units of the tolerances).")
+      .def_readonly("sigma", &ErrorCombination::sigma, "its standard deviation, in tolerances")
+      .def_readonly("terms", &ErrorCombination::terms, "largest terms: (bare name, coefficient)")
+      .def_readonly("text", &ErrorCombination::text, "e.g. 0.71 g1 - 0.70 b1x");
+  py::class_<ToleranceFlag>(m, "ToleranceFlag", "An error beyond its tolerance with 95 % confidence (engine units).")
+      .def_readonly("index", &ToleranceFlag::index)
+      .def_readonly("value", &ToleranceFlag::value)
+      .def_readonly("stddev", &ToleranceFlag::stddev)
+      .def_readonly("tolerance", &ToleranceFlag::tolerance);
+}
+
 void BindCalibration(py::module_& m) {
+  BindAccuracy(m);
   using C = Calibration;
   py::class_<C>(m, "Calibration", "The identified machine, also the calibration file (engine units).")
       .def_readonly("model", &C::model)
@@ -107,6 +132,12 @@ void BindCalibration(py::module_& m) {
       .def_readonly("after", &C::after, "measured vs the identified model's prediction")
       .def_readonly("predicted_sd", &C::predicted_sd, "the covariance propagated to each predicted tool pose")
       .def_readonly("summary", &C::summary)
+      .def_readonly("predicted_mean", &C::predicted_mean, "per configuration: E|dp|, E|dOmega| of the prediction")
+      .def_readonly("prior_source", &C::prior_source, "tolerances file of a MAP bundle ('': none)")
+      .def_readonly("prior_sigma", &C::prior_sigma, "44 tolerances of the prior (0: none)")
+      .def_readonly("scaled_rank", &C::scaled_rank, "rank with columns scaled by the tolerances (with a prior)")
+      .def_readonly("combinations", &C::combinations, "eigenvectors of the covariance, best determined first")
+      .def_readonly("tolerance_check", &C::tolerance_check, "errors beyond tolerance with 95 % confidence")
       .def("stats",
            [](const C& c, const std::string& which, const std::string& set) {
              if (which != "before" && which != "after") throw Error("stats: which must be 'before' or 'after'");

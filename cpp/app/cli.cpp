@@ -181,6 +181,11 @@ void add_identify(Cli& s) {
   idfc->add_option("--triangle-tolerance-mm", c.triangle_tolerance_mm, "reflector triangle side tolerance (mm)");
   add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise_a_mm, &c.noise_b_mm_per_m);
   idfc->add_option("--max-iterations", c.max_iterations, "iterations of the solver");
+  idfc->add_option("--fit", c.fit,
+                   "parameter set: physical (default; under --model paper x0 z0 tx tz c0 held) or paper (the "
+                   "paper's 35; paper-linear always)")
+      ->check(CLI::IsMember({"physical", "paper"}));
+  idfc->add_option("--prior", c.prior, "tolerances JSON (pdcal-tolerances): maximum a posteriori bundle");
   add_common(idfc, &s.o, false);
 }
 

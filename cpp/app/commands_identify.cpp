@@ -26,6 +26,8 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.noise.a_mm = io.noise_a_mm;
   p.noise.b_mm_per_m = io.noise_b_mm_per_m;
   p.max_iterations = io.max_iterations;
+  p.fit = parameter_set_from_string(io.fit);
+  if (!io.prior.empty()) p.prior = read_tolerances(io.prior);
   p.threads = o.threads;
   return p;
 }

@@ -19,6 +19,8 @@ struct IdentifyCommandOptions {
   double noise_a_mm = TrackerNoise{}.a_mm;  // tracker noise a + b * distance
   double noise_b_mm_per_m = TrackerNoise{}.b_mm_per_m;
   int max_iterations = IdentifyOptions{}.max_iterations;
+  std::string fit = to_string(IdentifyOptions{}.fit);  // physical | paper
+  std::string prior;                                   // tolerances file ("": none)
 };
 
 // The IdentifyOptions the command uses (model and threads from the common options).

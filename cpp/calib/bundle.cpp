@@ -27,6 +27,7 @@
 
 #include "calib/gauge.hpp"
 #include "calib/methods.hpp"
+#include "calib/prior.hpp"
 
 namespace pdcal {
 namespace detail {
@@ -357,6 +358,9 @@ BundleOutput run_bundle(const BundleInput& in) {
   add_parameter_blocks(in, &bp);
   add_residuals(in, &bp);
   hold_fixed(in, &bp);
+  std::array<PriorBlock, 4> pb;
+  for (int b = 0; b < 4; ++b) pb[b] = {kBlocks[b].start, kBlocks[b].size, bp.block(b)};
+  add_prior_blocks(in.options.prior, in.free, pb.data(), 4, bp.problem.get());
   const ceres::Solver::Options so = solver_options(in.options);
   ceres::Solver::Summary summary;
   ceres::Solve(so, bp.problem.get(), &summary);
@@ -384,6 +388,10 @@ MethodResult identify_bundle(const Prepared& p) {
   const std::vector<int> sred = structural_redundant(*p.mechanism, o.model, Level::Point, border);
   const std::vector<int> base = {err::x0, err::y0, err::z0, err::a0, err::b0, err::c0};
   res.free = choose_free(H, border, 6, sred, o, nid, base, &res.rank);
+  if (!o.prior.empty()) {
+    res.free = prior_free(o.prior, o, res.free);
+    res.scaled_rank = scaled_rank(H, tolerance_sizes(o.prior));
+  }
   const BundleOutput out = run_bundle(bundle_input(p, gn, res.free));
   res.e = out.e;
   res.cov = out.covariance;

@@ -85,6 +85,32 @@ json matrix_json(const Eigen::MatrixXd& M) {
   }
   return a;
 }
+// The keys of the prior, the combinations, the predicted accuracy and the tolerance check.
+void write_accuracy_keys(const Calibration& c, json* j) {
+  if (!c.prior_source.empty()) {
+    json tol, mean;
+    for (int i = 0; i < kNumErrors; ++i)
+      if (c.prior_sigma[i] > 0) {
+        tol[error_key(i)] = c.prior_sigma[i] * file_scale(i);
+        mean[error_key(i)] = c.prior_mean[i] * file_scale(i);
+      }
+    (*j)["prior"] = {{"source", c.prior_source}, {"tolerances", tol}, {"mean", mean}, {"scaled_rank", c.scaled_rank}};
+  }
+  json comb = json::array();
+  for (const auto& e : c.combinations) {
+    json terms = json::array();
+    for (const auto& [name, coef] : e.terms) terms.push_back({name, coef});
+    comb.push_back({{"sigma_tolerances", e.sigma}, {"text", e.text}, {"terms", terms}});
+  }
+  (*j)["combinations"] = comb;
+  if (c.predicted_mean.position_mm.size() > 0) (*j)["predicted_accuracy"] = pose_errors_json(c.predicted_mean);
+  json tc = json::array();
+  for (const auto& f : c.tolerance_check)
+    tc.push_back({{"error", error_key(f.index)}, {"value", f.value * file_scale(f.index)},
+                  {"stddev", f.stddev * file_scale(f.index)}, {"tolerance", f.tolerance * file_scale(f.index)}});
+  (*j)["tolerance_check"] = tc;
+}
+
 }  // namespace
 
 std::string calibration_to_json(const Calibration& c) {
@@ -134,6 +160,7 @@ std::string calibration_to_json(const Calibration& c) {
   prov["pdcal_version"] = PDCAL_VERSION;
   prov["options"] = c.options_json.empty() ? json::object() : json::parse(c.options_json);
   j["provenance"] = prov;
+  write_accuracy_keys(c, &j);
   j["mechanism"] = c.mechanism_json.empty() ? json::object() : json::parse(c.mechanism_json);
   return j.dump(1) + "\n";
 }
@@ -340,6 +367,56 @@ void read_mechanism(const Reader& rd, const json& mj, Calibration* c) {
   }
 }
 
+// The optional keys prior, combinations, predicted_accuracy and tolerance_check.
+void read_accuracy_keys(const Reader& rd, const json& j, Calibration* c) {
+  if (j.contains("prior")) {
+    const json& p = j["prior"];
+    if (!p.is_object() || !p.contains("source") || !p["source"].is_string()) rd.fail("prior.source", "expected a string");
+    c->prior_source = p["source"].get<std::string>();
+    for (const char* sec : {"tolerances", "mean"}) {
+      const json& o = rd.at(p, sec, "prior");
+      if (!o.is_object()) rd.fail(std::string("prior.") + sec, "expected an object keyed by error");
+      for (int i = 0; i < kNumErrors; ++i) {
+        if (!o.contains(error_key(i))) continue;
+        const double v = rd.num(o[error_key(i)], std::string("prior.") + sec + "." + error_key(i)) / file_scale(i);
+        (std::string(sec) == "mean" ? c->prior_mean : c->prior_sigma)[i] = v;
+      }
+    }
+    read_int(rd, p, "scaled_rank", "prior.scaled_rank", &c->scaled_rank);
+  }
+  if (j.contains("combinations")) {
+    if (!j["combinations"].is_array()) rd.fail("combinations", "expected an array");
+    for (const json& e : j["combinations"]) {
+      ErrorCombination ec;
+      ec.sigma = rd.num(rd.at(e, "sigma_tolerances", "combinations"), "combinations.sigma_tolerances");
+      const json& t = rd.at(e, "text", "combinations");
+      if (!t.is_string()) rd.fail("combinations.text", "expected a string");
+      ec.text = t.get<std::string>();
+      for (const json& term : rd.at(e, "terms", "combinations")) {
+        if (!term.is_array() || term.size() != 2 || !term[0].is_string())
+          rd.fail("combinations.terms", "expected [name, coefficient] pairs");
+        ec.terms.push_back({term[0].get<std::string>(), rd.num(term[1], "combinations.terms")});
+      }
+      c->combinations.push_back(ec);
+    }
+  }
+  if (j.contains("predicted_accuracy")) c->predicted_mean = rd.pose_errors(j["predicted_accuracy"], "predicted_accuracy");
+  if (j.contains("tolerance_check")) {
+    if (!j["tolerance_check"].is_array()) rd.fail("tolerance_check", "expected an array");
+    for (const json& f : j["tolerance_check"]) {
+      const json& k = rd.at(f, "error", "tolerance_check");
+      int idx = -1;
+      for (int i = 0; i < kNumErrors; ++i)
+        if (k.is_string() && error_key(i) == k.get<std::string>()) idx = i;
+      if (idx < 0) rd.fail("tolerance_check.error", "not one of the 44 error keys");
+      const double s = file_scale(idx);
+      c->tolerance_check.push_back({idx, rd.num(rd.at(f, "value", "tolerance_check"), "tolerance_check.value") / s,
+                                    rd.num(rd.at(f, "stddev", "tolerance_check"), "tolerance_check.stddev") / s,
+                                    rd.num(rd.at(f, "tolerance", "tolerance_check"), "tolerance_check.tolerance") / s});
+    }
+  }
+}
+
 }  // namespace
 
 Calibration calibration_from_json(const std::string& text, const std::string& source) {
@@ -360,6 +437,7 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   if (j.contains("solver")) read_solver(rd, j["solver"], &c);
   if (j.contains("provenance")) read_provenance(rd, j["provenance"], &c);
   if (j.contains("mechanism")) read_mechanism(rd, j["mechanism"], &c);
+  read_accuracy_keys(rd, j, &c);
   return c;
 }
 

@@ -1,6 +1,7 @@
 // Least squares and the covariance of a calibration (calib/covariance.hpp).
 #include "calib/covariance.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
@@ -42,29 +43,60 @@ void store_result(const MethodResult& r, Calibration* cal) {
       cal->correlation(a, b) = d > 0 ? cov(a, b) / d : 0.0;
     }
   cal->tracker_to_base = r.T;
+  cal->scaled_rank = r.scaled_rank;
   if (!cal->errors.allFinite() || !cal->covariance.allFinite() || !r.T.matrix().allFinite())
     throw Error("identification produced non-finite values (ill-posed data)");
 }
 
+double expected_norm(const Eigen::Matrix3d& C) {
+  // E|x| = 1/(2 sqrt(pi)) int_0^inf (1 - prod_i (1 + 2 l_i t)^-1/2) t^-3/2 dt, with t = exp(s)/l_max
+  // by the trapezoid rule in s (the integrand decays like exp(-|s|/2) at both ends).
+  const Eigen::Vector3d l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().cwiseMax(0.0);
+  const double lmax = l.maxCoeff();
+  if (!(lmax > 0)) return 0.0;
+  const double h = 0.05;
+  double sum = 0;
+  for (double s = -60; s <= 40; s += h) {
+    const double t = std::exp(s) / lmax;
+    double prod = 1;
+    for (int i = 0; i < 3; ++i) prod /= std::sqrt(1 + 2 * l[i] * t);
+    sum += (1 - prod) / std::sqrt(t);  // t^-3/2 dt = t^-1/2 ds
+  }
+  return sum * h / (2 * std::sqrt(M_PI));
+}
+
 namespace {
+
+// One configuration's prediction from its position and rotation covariances (mm^2, rad^2):
+// sqrt(trace) into predicted_sd, the expected norm into predicted_mean.
+void store_prediction(const Eigen::Matrix3d& Cp, const Eigen::Matrix3d& Cr, Eigen::Index k, Calibration* cal) {
+  Eigen::Matrix3d Cab = Eigen::Matrix3d::Zero();
+  Cab.topLeftCorner<2, 2>() = Cr.topLeftCorner<2, 2>();
+  PoseErrors& sd = cal->predicted_sd;
+  sd.position_mm[k] = std::sqrt(std::max(0.0, Cp.trace()));
+  sd.orientation_deg[k] = std::sqrt(std::max(0.0, Cr.trace())) / kDeg;
+  sd.alpha_beta_deg[k] = std::sqrt(std::max(0.0, Cab.trace())) / kDeg;
+  PoseErrors& mean = cal->predicted_mean;
+  mean.position_mm[k] = expected_norm(Cp);
+  mean.orientation_deg[k] = expected_norm(Cr) / kDeg;
+  mean.alpha_beta_deg[k] = expected_norm(Cab) / kDeg;
+}
 
 // Pose-level methods: the base frame is fixed by the registration; the prediction's
 // covariance in it, Euler-angle rows.
-void predict_sd_pose_level(const MethodResult& r, const ExactSensitivity& s, Eigen::Index k, PoseErrors* sd) {
+void predict_sd_pose_level(const MethodResult& r, const ExactSensitivity& s, Eigen::Index k, Calibration* cal) {
   const Eigen::Index nfree = static_cast<Eigen::Index>(r.free.size());
   Eigen::MatrixXd Jp(6, nfree);
   for (Eigen::Index c = 0; c < nfree; ++c) Jp.col(c) = s.dtool.col(r.free[static_cast<std::size_t>(c)]);
   const Eigen::MatrixXd C = Jp * r.cov * Jp.transpose();
-  sd->position_mm[k] = std::sqrt(std::max(0.0, C.topLeftCorner<3, 3>().trace()));
-  sd->orientation_deg[k] = std::sqrt(std::max(0.0, C.bottomRightCorner<3, 3>().trace())) / kDeg;
-  sd->alpha_beta_deg[k] = std::sqrt(std::max(0.0, C(3, 3) + C(4, 4))) / kDeg;
+  store_prediction(C.topLeftCorner<3, 3>(), C.bottomRightCorner<3, 3>(), k, cal);
 }
 
 // Bundle: the tool pose predicted in the tracker frame (the physical frame), with the joint
 // covariance of the errors and the tracker pose. Ceres' quaternion tangent delta is half the
 // rotation vector (Plus = [cos|d|, sin|d| d/|d|] * q), hence the factors 2.
 void predict_sd_bundle(const Mechanism& m, const MethodResult& r, const ExactSensitivity& s, const Vec6& X,
-                       Eigen::Index k, PoseErrors* sd) {
+                       Eigen::Index k, Calibration* cal) {
   const Eigen::Index nfree = static_cast<Eigen::Index>(r.free.size());
   const Eigen::Isometry3d& T = r.T;
   const Mat3 Rbt = T.inverse().linear();
@@ -80,21 +112,20 @@ void predict_sd_bundle(const Mechanism& m, const MethodResult& r, const ExactSen
   Gr.block<3, 3>(0, nfree) = 2.0 * Mat3::Identity();
   const Eigen::Matrix3d Cp = Gp * r.joint_cov * Gp.transpose();
   const Eigen::Matrix3d Cr = T.linear() * (Gr * r.joint_cov * Gr.transpose()) * T.linear().transpose();
-  sd->position_mm[k] = std::sqrt(std::max(0.0, Cp.trace()));
-  sd->orientation_deg[k] = std::sqrt(std::max(0.0, Cr.trace())) / kDeg;
-  sd->alpha_beta_deg[k] = std::sqrt(std::max(0.0, Cr(0, 0) + Cr(1, 1))) / kDeg;
+  store_prediction(Cp, Cr, k, cal);
 }
 
 }  // namespace
 
 void predict_sd(const Prepared& p, const MethodResult& r, const MachineEval& fin, Calibration* cal) {
   cal->predicted_sd = make_pose_errors(p);
+  cal->predicted_mean = make_pose_errors(p);
   for (std::size_t i = 0; i < p.cm.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     if (r.joint_cov.size() == 0)
-      predict_sd_pose_level(r, fin.s[i], k, &cal->predicted_sd);
+      predict_sd_pose_level(r, fin.s[i], k, cal);
     else
-      predict_sd_bundle(*p.mechanism, r, fin.s[i], fin.X[i], k, &cal->predicted_sd);
+      predict_sd_bundle(*p.mechanism, r, fin.s[i], fin.X[i], k, cal);
   }
 }
 

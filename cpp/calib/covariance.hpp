@@ -7,6 +7,9 @@
 namespace pdcal {
 namespace detail {
 
+// E|x| of a zero-mean Gaussian 3-vector with covariance C (exact integral, fixed quadrature).
+double expected_norm(const Eigen::Matrix3d& C);
+
 // Column-scaled least squares min |J x - r|; also (J^T J)^-1 through the same factorisation.
 Eigen::VectorXd least_squares(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, Eigen::MatrixXd* inv_normal);
 

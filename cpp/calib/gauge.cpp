@@ -90,10 +90,19 @@ std::string names_of(const std::vector<int>& idx, int offset = 0) {
   return s;
 }
 
+// `order` without the errors the physical parameter set holds (paper model; not paper-linear,
+// the paper's method).
+std::vector<int> physical_columns(std::vector<int> order, int offset, const IdentifyOptions& o) {
+  if (o.fit != ParameterSet::Physical || o.model != StructuralModel::Paper || o.method == IdentifyMethod::PaperLinear)
+    return order;
+  for (int e : paper_model_only_errors()) order.erase(std::remove(order.begin(), order.end(), e + offset), order.end());
+  return order;
+}
+
 // The columns to analyse: `order`, or the non-error columns and identify_only's errors.
 std::vector<int> candidate_columns(const std::vector<int>& order, int offset, const IdentifyOptions& o,
                                    const std::vector<int>& excluded) {
-  if (o.identify_only.empty()) return order;
+  if (o.identify_only.empty()) return physical_columns(order, offset, o);
   std::vector<int> cols;
   for (int c : order)
     if (c < offset) cols.push_back(c);

@@ -18,6 +18,7 @@
 
 #include "calib/covariance.hpp"
 #include "calib/methods.hpp"
+#include "calib/prior.hpp"
 #include "calib/residuals.hpp"
 #include "core/sha256.hpp"
 
@@ -46,6 +47,8 @@ json options_to_json(const IdentifyOptions& o) {
   json j;
   j["model"] = to_string(o.model);
   j["method"] = to_string(o.method);
+  j["fit"] = to_string(o.fit);
+  if (!o.prior.empty()) j["prior"] = o.prior.source;
   j["tracker_noise"] = {{"a_mm", o.noise.a_mm}, {"b_mm_per_m", o.noise.b_mm_per_m}};
   j["robust_loss"] = o.robust_loss;
   j["robust_scale"] = o.robust_scale;
@@ -71,6 +74,8 @@ void validate_options(const IdentifyOptions& o) {
   if (o.max_iterations < 1) throw Error("option max_iterations: must be at least 1");
   if (!(o.step_tolerance > 0)) throw Error("option step_tolerance: must be positive");
   if (o.threads < 0) throw Error("option threads: must not be negative");
+  if (!o.prior.empty() && o.method != IdentifyMethod::Bundle)
+    throw Error("option prior (" + o.prior.source + "): only the bundle method takes a prior");
 }
 
 // Provenance of a table: SHA-256 of its canonical binary form (per row: set, config, repeat,
@@ -106,6 +111,19 @@ Calibration start_calibration(const Mechanism& m, const MeasurementTable& table,
   return cal;
 }
 
+// The prior's provenance, the combinations and the tolerance check (calib/prior.hpp).
+void report_accuracy(const IdentifyOptions& o, Calibration* cal) {
+  if (!o.prior.empty()) {
+    cal->prior_source = o.prior.source.empty() ? "(given)" : o.prior.source;
+    cal->prior_sigma = o.prior.sigma;
+    cal->prior_mean = o.prior.mean;
+  }
+  const ErrorVector sizes = detail::tolerance_sizes(o.prior);
+  cal->combinations = detail::error_combinations(*cal, sizes);
+  // Without a prior an error of a redundant group is one representative of it: no check.
+  if (!o.prior.empty()) cal->tolerance_check = detail::tolerance_check(*cal, sizes);
+}
+
 detail::MethodResult run_method(const detail::Prepared& p) {
   switch (p.options->method) {
     case IdentifyMethod::PaperLinear: return detail::identify_paper_linear(p);
@@ -131,6 +149,7 @@ Calibration identify(const Mechanism& m, const MeasurementTable& table, const Id
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   const detail::MachineEval fin = detail::evaluate_machine(r.e, p, all, p.X_nom, true, "identified");
   detail::predict_sd(p, r, fin, &cal);
+  report_accuracy(o, &cal);
   detail::residuals_after(p, r, fin, &cal);
   cal.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return cal;

@@ -53,6 +53,7 @@ struct MethodResult {
   Eigen::MatrixXd cov;    // over `free`
   SolverSummary summary;
   int rank = 0;
+  int scaled_rank = 0;  // bundle with a prior: SVD rank with the columns scaled by the tolerances
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // tracker -> base of the result
   Eigen::MatrixXd joint_cov;  // bundle: [free errors, pose tangent] (Ceres' quaternion tangent); else empty
   Vec3 t_old = Vec3::Zero();  // bundle: the solved base-to-tracker translation (before the gauge fix)

@@ -22,6 +22,9 @@ from ._convert import Choice, choice, options, rows
 from ._files import atomic_path, write_text
 from .identification import METHODS as _METHODS
 from .identification import STAT_KEYS, PoseErrors, identify_options
+
+#: The statistics of the covariance's prediction the study reports beside the Monte Carlo means.
+PREDICTED_KEYS: tuple[str, ...] = ("mean_position_mm", "mean_alpha_beta_deg")
 from .paper import PAPER
 from .mechanism import Mechanism
 
@@ -166,13 +169,18 @@ def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int =
           plan: Optional[PathLike] = None, methods: Sequence[str] = METHODS, noises: Sequence[str] = NOISES,
           repeats: Optional[int] = None, model: Choice = "paper", mechanism: Optional[Mechanism] = None,
           out: Optional[PathLike] = None, plots: bool = True, threads: int = 0,
-          show_progress: bool = True) -> StudyResult:
+          show_progress: bool = True, fit: Optional[Choice] = None,
+          truth_model: Optional[Choice] = None) -> StudyResult:
     """The paper's Section 5.1 end to end, Monte Carlo over `runs` seeds (seed, seed+1, ...).
 
     Each run draws errors in the paper's ranges, 30 identification configurations (or the
     plan's) and 20 verification ones from the grid, simulates each noise kind, identifies
     with each method and compensates (model-based and the paper's Q_a = Q_n - dQ'_n), then
-    commands the compensated targets on the true machine and measures the errors.
+    commands the compensated targets on the true machine and measures the errors. Beside each
+    after-calibration mean: the covariance's (Cramér-Rao) prediction of it, the mean over the
+    set of E|dp| and E|d(alpha, beta)| of the Gaussian predicted pose error. fit: the parameter
+    set (physical or paper); truth_model: the structural model the machine is simulated with
+    (default: ``model``, the one identified with).
     """
     repeats = _core.SimulationOptions().repeats if repeats is None else repeats
     if runs < 1:
@@ -200,29 +208,21 @@ def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int =
                 rnd = random_configurations(n_verify, s, mech)
                 id_t, ve_t = plan_targets, rnd
             for noise in noises:
-                sim = simulate(id_t, ve_t, errors=errors, seed=s, noise=noise, repeats=repeats, model=model,
-                               mechanism=mech)
+                sim = simulate(id_t, ve_t, errors=errors, seed=s, noise=noise, repeats=repeats,
+                               model=model if truth_model is None else truth_model, mechanism=mech)
                 for method in methods:
                     bar.set_postfix_str(f"run {run} {noise} {method}")
-                    d = _core.study_case(mech, sim.core, identify_options(model, method, threads=threads))
+                    d = _core.study_case(mech, sim.core, identify_options(model, method, threads=threads, fit=fit))
+                    predicted = PoseErrors.from_native(d.calibration.predicted_mean)
                     before = PoseErrors.from_native(d.before)
                     after = {"model": PoseErrors.from_native(d.after_model),
                              "paper": PoseErrors.from_native(d.after_paper)}
                     if run == 0:
                         cases[(noise, method)] = {"before": before, "after_model": after["model"],
                                                   "after_paper": after["paper"]}
-                    for comp, a in after.items():
-                        for set_name in ("identify", "verify"):
-                            row: dict[str, Any] = {"run": run, "seed": s, "noise": noise, "method": method,
-                                                   "compensation": comp, "set": set_name,
-                                                   "identify_time_s": d.identify_time_s,
-                                                   "converged": d.calibration.summary.converged}
-                            b = before.stats(set_name)
-                            af = a.stats(set_name)
-                            for k in STAT_KEYS:
-                                row[f"before_{k}"] = b[k]
-                                row[f"after_{k}"] = af[k]
-                            rows.append(row)
+                    rows += _case_rows({"run": run, "seed": s, "noise": noise, "method": method},
+                                       {"identify_time_s": d.identify_time_s,
+                                        "converged": d.calibration.summary.converged}, before, after, predicted)
                     bar.update(1)
     finally:
         bar.close()
@@ -236,6 +236,24 @@ def study(runs: int = 2, *, seed: int = 1, n_identify: int = 30, n_verify: int =
     return res
 
 
+def _case_rows(head: dict[str, Any], extra: dict[str, Any], before: PoseErrors, after: dict[str, PoseErrors],
+               predicted: PoseErrors) -> list[dict[str, Any]]:
+    """The study's rows of one case: per compensation and set, the means before and after and
+    the covariance's prediction."""
+    rows = []
+    for comp, a in after.items():
+        for set_name in ("identify", "verify"):
+            row: dict[str, Any] = {**head, "compensation": comp, "set": set_name, **extra}
+            b, af, pr = before.stats(set_name), a.stats(set_name), predicted.stats(set_name)
+            for k in STAT_KEYS:
+                row[f"before_{k}"] = b[k]
+                row[f"after_{k}"] = af[k]
+            for k in PREDICTED_KEYS:
+                row[f"predicted_{k}"] = pr[k]
+            rows.append(row)
+    return rows
+
+
 def _summarise(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
     for r in rows:
@@ -247,6 +265,8 @@ def _summarise(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
             for w in ("before", "after"):
                 v = np.array([r[f"{w}_{k}"] for r in rs])
                 s[f"{w}_{k}"] = float(v.mean()) if k.startswith("mean") else float(v.max())
+        for k in PREDICTED_KEYS:
+            s[f"predicted_{k}"] = float(np.mean([r[f"predicted_{k}"] for r in rs]))
         s["mean_identify_time_s"] = float(np.mean([r["identify_time_s"] for r in rs]))
         s["all_converged"] = all(r["converged"] for r in rs)
         out.append(s)
@@ -325,15 +345,22 @@ def plot_case(cases: dict[tuple[str, str], dict[str, PoseErrors]], noise: str, p
     plt.close(fig)
 
 
+def _ratio(s: dict[str, Any]) -> str:
+    """Monte Carlo mean position error over the Cramér-Rao prediction, or '-'."""
+    p = s["predicted_mean_position_mm"]
+    return f"{s['after_mean_position_mm'] / p:.2f}" if p > 0 else "-"
+
+
 def format_summary(summary: list[dict[str, Any]]) -> str:
     """A text table of the study's summary (means over runs)."""
     lines = [f"{'noise':6} {'method':13} {'comp':6} {'set':9} {'before mm':>10} {'before deg':>10} "
-             f"{'after mm':>10} {'after deg':>10} {'after a,b deg':>13}"]
+             f"{'after mm':>10} {'after deg':>10} {'after a,b deg':>13} {'CR mm':>9} {'CR a,b deg':>10} {'MC/CR':>6}"]
     for s in summary:
         lines.append(f"{s['noise']:6} {s['method']:13} {s['compensation']:6} {s['set']:9} "
                      f"{s['before_mean_position_mm']:10.4f} {s['before_mean_orientation_deg']:10.4f} "
                      f"{s['after_mean_position_mm']:10.3g} {s['after_mean_orientation_deg']:10.3g} "
-                     f"{s['after_mean_alpha_beta_deg']:13.3g}")
+                     f"{s['after_mean_alpha_beta_deg']:13.3g} {s['predicted_mean_position_mm']:9.3g} "
+                     f"{s['predicted_mean_alpha_beta_deg']:10.3g} {_ratio(s):>6}")
     p = PAPER_FIGURES
     lines.append(f"paper: noise-free {p['noise_free_before']['position_mm']} mm / "
                  f"{p['noise_free_before']['orientation_deg']} deg before -> {p['noise_free_after']['position_mm']} mm / "

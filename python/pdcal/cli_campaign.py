@@ -12,7 +12,8 @@ def _study(a: argparse.Namespace) -> int:
     mech = Mechanism.from_file(a.mechanism) if a.mechanism else None
     res = campaign.study(a.runs, seed=a.seed, n_identify=a.n_identify, n_verify=a.n_verify, plan=a.plan or None,
                          methods=a.methods, noises=a.noises, repeats=a.repeats, model=a.model, mechanism=mech,
-                         out=a.out or None, plots=not a.no_plots, threads=a.threads)
+                         out=a.out or None, plots=not a.no_plots, threads=a.threads, fit=a.fit,
+                         truth_model=a.truth_model or None)
     sys.stdout.write(campaign.format_summary(res.summary))
     for f in res.files:
         sys.stdout.write(f"wrote {f}\n")
@@ -54,5 +55,9 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--repeats", type=int, default=3, help="measurements per configuration")
     p.add_argument("--out", default="", help="directory for the summary (CSV, JSON) and the plots")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
+    p.add_argument("--fit", choices=("physical", "paper"), default=None,
+                   help="parameter set of linear and bundle (default: physical; paper = the paper's 35)")
+    p.add_argument("--truth-model", choices=("paper", "joint-axes"), default="",
+                   help="structural model of the simulated machine (default: --model)")
     add_common(p)
     p.set_defaults(handler=_study)

@@ -19,7 +19,7 @@ def _report(a: argparse.Namespace) -> int:
     from .report import build_report
 
     p = build_report(a.calibration, a.out, truth=a.truth or None, measurements=a.measurements or None,
-                     plan=a.plan or None, title=a.title)
+                     plan=a.plan or None, title=a.title, map_calibration=a.map or None)
     sys.stdout.write(f"report: {p}\n")
     return 0
 
@@ -47,4 +47,6 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--truth", default="", help="a truth JSON (simulations: identified errors against the truth)")
     p.add_argument("--plan", default="", help="the PLAN.csv of pdcal plan, its JSON next to it (adds the planning plots)")
     p.add_argument("--title", default="pdcal calibration report")
+    p.add_argument("--map", default="",
+                   help="the same data identified with --prior (a MAP calibration JSON), shown beside the plain one")
     p.set_defaults(handler=_report)

@@ -90,6 +90,7 @@ class Calibration:
     before: PoseErrors  # measured vs target (after registration)
     after: PoseErrors  # measured vs the identified model's prediction
     predicted_sd: PoseErrors  # the covariance propagated to each predicted tool pose (sqrt of traces)
+    predicted_mean: PoseErrors  # the expected |dp|, |dOmega| of that Gaussian prediction
     summary: _core.SolverSummary
     input_sha256: str
     options: dict[str, Any]
@@ -124,7 +125,8 @@ def wrap_calibration(c: _core.Calibration) -> Calibration:
         tracker_to_base=np.asarray(c.tracker_to_base), point_residuals_mm=np.asarray(c.point_residuals_mm),
         rms_point_residual_mm=float(c.rms_point_residual_mm), registration_rms_mm=float(c.registration_rms_mm),
         rank=int(c.rank), before=PoseErrors.from_native(c.before), after=PoseErrors.from_native(c.after),
-        predicted_sd=PoseErrors.from_native(c.predicted_sd), summary=c.summary,
+        predicted_sd=PoseErrors.from_native(c.predicted_sd), predicted_mean=PoseErrors.from_native(c.predicted_mean),
+        summary=c.summary,
         input_sha256=c.input_sha256, options=json.loads(c.options_json) if c.options_json else {}, native=c)
 
 
@@ -145,13 +147,17 @@ def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = 
                      robust_scale: Optional[float] = None, drop_bad_triangles: Optional[bool] = None,
                      triangle_tolerance_mm: Optional[float] = None, noise_a_mm: Optional[float] = None,
                      noise_b_mm_per_m: Optional[float] = None, max_iterations: Optional[int] = None,
-                     identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None) -> _core.IdentifyOptions:
-    """The engine's IdentifyOptions (see identify()); arguments left None keep the engine's defaults."""
-    o = options(_core.IdentifyOptions(), model=model, method=method, robust_loss=robust, robust_scale=robust_scale,
+                     identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None,
+                     fit: Optional[Choice] = None, prior: Optional[PathLike] = None) -> _core.IdentifyOptions:
+    """The engine's IdentifyOptions (see identify()); arguments left None keep the engine's defaults.
+    ``fit``: "physical" or "paper"; ``prior``: a tolerances file (maximum a posteriori bundle)."""
+    o = options(_core.IdentifyOptions(), model=model, method=method, fit=fit, robust_loss=robust, robust_scale=robust_scale,
                 drop_bad_triangles=drop_bad_triangles, triangle_tolerance_mm=triangle_tolerance_mm,
                 max_iterations=max_iterations, identify_only=None if identify_only is None else list(identify_only),
                 threads=threads)
     options(o.noise, a_mm=noise_a_mm, b_mm_per_m=noise_b_mm_per_m)
+    if prior is not None:
+        o.prior = _core.read_tolerances(os.fspath(prior))
     return o
 
 
@@ -161,7 +167,8 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
              triangle_tolerance_mm: Optional[float] = None, noise_a_mm: Optional[float] = None,
              noise_b_mm_per_m: Optional[float] = None, max_iterations: Optional[int] = None,
              identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None,
-             options: Optional[_core.IdentifyOptions] = None) -> Calibration:
+             options: Optional[_core.IdentifyOptions] = None, fit: Optional[Choice] = None,
+             prior: Optional[PathLike] = None) -> Calibration:
     """Identifies the geometric errors.
 
     measurements: a measurement CSV path, a :class:`Measurements`, or an object with a
@@ -170,11 +177,12 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
     (Ceres on the reflector points with the tracker pose free; the default). robust: none,
     huber or cauchy (bundle), scale in sigmas. Tracker noise: sigma = noise_a_mm +
     noise_b_mm_per_m * distance. Arguments left None keep the engine's defaults (or those of
-    ``options``, an IdentifyOptions).
+    ``options``, an IdentifyOptions). fit: physical (default) or paper (the paper's 35 errors
+    under the paper model); prior: a tolerances file (bundle: maximum a posteriori).
     """
     mech = mechanism if mechanism is not None else Mechanism()
     o = identify_options(model, method, robust, robust_scale, drop_bad_triangles, triangle_tolerance_mm,
-                         noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads) \
+                         noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads, fit, prior) \
         if options is None else options
     if isinstance(measurements, Measurements):
         m = measurements

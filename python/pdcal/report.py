@@ -49,6 +49,41 @@ class ReportInputs:
     plan: Optional[Plan] = None  # the measurement plan (pdcal plan)
     notes: list[str] = field(default_factory=list)
     extra_tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
+    map_calibration: Optional[Calibration] = None  # the same data identified with a prior (--prior), shown beside
+
+
+def _combination_rows(cal: Calibration, k: int) -> list[list[str]]:
+    """The k best and k worst determined combinations (eigenvectors of the covariance)."""
+    comb = list(cal.native.combinations)
+    pick = comb if len(comb) <= 2 * k else comb[:k] + comb[-k:]
+    return [[f"{c.sigma:.3g}", html.escape(c.text)] for c in pick]
+
+
+def accuracy_sections(cal: Calibration, map_cal: Optional[Calibration] = None) -> list[str]:
+    """HTML: the prediction beside the residual, the plain and MAP bundles side by side, the
+    determined combinations and what to fix mechanically (errors beyond tolerance, 95 %)."""
+    shown = [("plain", cal)] + ([("MAP (prior " + map_cal.native.prior_source + ")", map_cal)] if map_cal else [])
+    rows = []
+    for name, c in shown:
+        pred = c.predicted_mean.stats("verify")
+        rows.append([html.escape(name), len(c.identified_indices), c.rank, c.native.scaled_rank or "",
+                     f"{c.stats('after', 'verify')['mean_position_mm']:.5f}", f"{pred['mean_position_mm']:.5f}",
+                     f"{pred['mean_alpha_beta_deg']:.5f}"])
+    parts = ["<h2>Accuracy and what the data determine</h2>",
+             _table(["bundle", "identified", "rank", "rank scaled by tolerances", "verify model residual mm",
+                     "predicted E|dp| mm", "predicted E|d(a,b)| deg"], rows),
+             "<p>Combinations of errors the data determine (eigenvectors of the covariance in units of the "
+             "tolerances, best and worst determined; sigma in tolerances):</p>"]
+    scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
+    for name, c in shown:
+        parts += [f"<p>{html.escape(name)}:</p>", _table(["sigma", "combination"], _combination_rows(c, 5))]
+        flags = [[ERROR_NAMES[f.index], f"{f.value * scale[f.index]:+.4f}", f"{f.stddev * scale[f.index]:.4f}",
+                  f"{f.tolerance * scale[f.index]:.4f}"] for f in c.native.tolerance_check]
+        parts.append(f"<p>{html.escape(name)}: fix mechanically (95 % interval beyond the tolerance): "
+                     + ("none" if not flags else "") + "</p>")
+        if flags:
+            parts.append(_table(["error", "value", "sigma", "tolerance"], flags))
+    return parts
 
 
 # ---- plots ----------------------------------------------------------------------------------
@@ -215,7 +250,7 @@ def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> 
 def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *,
                  inputs: Optional[ReportInputs] = None, truth: Optional[PathLike] = None,
                  measurements: Optional[PathLike] = None, plan: Optional[PathLike] = None,
-                 title: str = "pdcal calibration report") -> Path:
+                 title: str = "pdcal calibration report", map_calibration: Optional[PathLike] = None) -> Path:
     """Writes out_dir/report.html (self-contained) and the PNGs; returns the HTML path."""
     cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
     inp = inputs if inputs is not None else ReportInputs(calibration=cal, title=title)
@@ -237,6 +272,8 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
         inp.identifiable_names = list(res.identifiable)
     if plan is not None and inp.plan is None:
         inp.plan = load_plan(plan)
+    if map_calibration is not None and inp.map_calibration is None:
+        inp.map_calibration = load_calibration(map_calibration)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -303,6 +340,7 @@ def build_report(calibration: Union[PathLike, Calibration], out_dir: PathLike, *
     ]
     if inp.identifiable_names is not None:
         parts.append("<p>Identifiable set at these configurations: " + html.escape(", ".join(inp.identifiable_names)) + "</p>")
+    parts += accuracy_sections(cal, inp.map_calibration)
     parts += ["<h2>Figures</h2>"] + [_img(p, c) for p, c in figs]
     parts += ["<h2>The 44 geometric errors</h2>", _table(err_header, err_rows)]
     for n in inp.notes:

@@ -14,6 +14,7 @@
 
 #include "app/commands_identify.hpp"
 #include "calib/bundle.hpp"
+#include "calib/covariance.hpp"
 #include "core/sha256.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/identification.hpp"
@@ -220,6 +221,14 @@ IdentifyOptions opts(IdentifyMethod method) {
   return o;
 }
 
+// The paper's parameter set: for campaigns simulated from the paper-model machine, whose
+// x0, z0, tx, tz, c0 act through Eq. (16) and only that set recovers exactly.
+IdentifyOptions paper_fit(IdentifyMethod method) {
+  IdentifyOptions o = opts(method);
+  o.fit = ParameterSet::Paper;
+  return o;
+}
+
 }  // namespace
 
 TEST(Identification, Sha256KnownVectors) {
@@ -292,7 +301,7 @@ TEST(Identification, NoiseFreeRecoversTheMachine) {
   const ErrorVector e = random_errors(21);
   const Sim s = simulate(5, 30, 20, 0.0, 1, e);
   for (auto method : {IdentifyMethod::Linear, IdentifyMethod::Bundle}) {
-    const Calibration cal = identify(Mechanism(), s.table, opts(method));
+    const Calibration cal = identify(Mechanism(), s.table, paper_fit(method));
     const Compare v = compare_with_truth(cal, s.table, s.truth, s.tracker_to_base, "verify");
     SCOPED_TRACE(to_string(method));
     std::printf("[ %s noise-free ] verify vs truth: mean %.3g mm (max %.3g), alpha/beta mean %.3g deg (max %.3g), "
@@ -352,7 +361,9 @@ TEST(Identification, TrackerSimAPredictsTheTruth) {
   const std::vector<TruePose> truth = read_truth(kDataDir + "/truth.json", &T_true);
   const MeasurementTable& t = shared_table();
   for (auto method : {IdentifyMethod::PaperLinear, IdentifyMethod::Linear, IdentifyMethod::Bundle}) {
-    const Calibration cal = identify(Mechanism(), t, opts(method));
+    // data/tracker-sim-A is a paper-model machine: the paper's parameter set (the default
+    // physical one reaches 0.0064 deg here, see docs/models.md).
+    const Calibration cal = identify(Mechanism(), t, paper_fit(method));
     SCOPED_TRACE(to_string(method));
     const Compare v = compare_with_truth(cal, t, truth, T_true, "verify");
     const ErrorStats before = error_stats(cal.before, "verify");
@@ -445,7 +456,7 @@ TEST(Identification, RobustLossResistsAnOutlier) {
   Sim s = simulate(13, 30, 10, 0.015, 3, e);
   // one reflector point of one repeat off by 0.3 mm (within the triangle tolerance)
   s.table.rows[10].points(2, 1) += 0.3;
-  IdentifyOptions o = opts(IdentifyMethod::Bundle);
+  IdentifyOptions o = paper_fit(IdentifyMethod::Bundle);  // a paper-model machine: no model bias
   const Calibration plain = identify(Mechanism(), s.table, o);
   o.robust_loss = "cauchy";
   o.robust_scale = 3;
@@ -589,4 +600,121 @@ TEST(Identification, BadTrianglesAreRejectedOrDropped) {
   const Calibration ref = identify(Mechanism(), shared_table(), opts(IdentifyMethod::Bundle));
   EXPECT_NEAR(error_stats(c.after, "verify").mean_position_mm, error_stats(ref.after, "verify").mean_position_mm, 0.002);
   EXPECT_EQ(c.point_residuals_mm.rows(), 90);
+}
+
+// ---- parameter set, prior from tolerances, combinations, predicted accuracy (issue 13) ----
+
+namespace {
+
+// A prior matching random_errors: uniform in +-0.2 mm / +-0.02 deg, i.e. sigma = range / sqrt(3).
+ErrorPrior matching_prior() {
+  ErrorPrior p;
+  for (int i = 0; i < kNumErrors; ++i) p.sigma[i] = (error_table()[i].angle ? 0.02 * kDeg : 0.2) / std::sqrt(3.0);
+  p.source = "matching";
+  return p;
+}
+
+// RMS over the non-base errors of (identified - true), in units of the prior's sigma.
+double rms_error_error(const Calibration& cal, const ErrorVector& truth, const ErrorPrior& p) {
+  double s = 0;
+  for (int i = 0; i < err::x0; ++i) s += std::pow((cal.errors[i] - truth[i]) / p.sigma[i], 2);
+  return std::sqrt(s / err::x0);
+}
+
+}  // namespace
+
+TEST(Identification, DefaultFitHoldsWhatOnlyEq16Separates) {
+  for (auto method : {IdentifyMethod::Linear, IdentifyMethod::Bundle}) {
+    SCOPED_TRACE(to_string(method));
+    IdentifyOptions o = opts(method);
+    const Calibration phys = identify(Mechanism(), shared_table(), o);
+    o.fit = ParameterSet::Paper;
+    const Calibration paper = identify(Mechanism(), shared_table(), o);
+    for (int i : paper_model_only_errors()) EXPECT_FALSE(phys.identified[i]) << error_key(i);
+    EXPECT_TRUE(paper.identified[err::tx]);
+    EXPECT_TRUE(paper.identified[err::tz]);
+    EXPECT_EQ(paper.identified_indices.size(), phys.identified_indices.size() + (method == IdentifyMethod::Bundle ? 2 : 5));
+  }
+  // paper-linear is the paper's method: its 35 whatever the fit.
+  IdentifyOptions o = opts(IdentifyMethod::PaperLinear);
+  EXPECT_EQ(identify(Mechanism(), shared_table(), o).identified_indices.size(), 35u);
+  EXPECT_EQ(parameter_set_from_string("paper"), ParameterSet::Paper);
+  EXPECT_THROW(parameter_set_from_string("all"), Error);
+}
+
+TEST(Identification, MatchingPriorShrinksTheErrorsNotThePoses) {
+  const ErrorVector e = random_errors(31);
+  const Sim s = simulate(17, 30, 20, 0.015, 3, e);
+  IdentifyOptions o = opts(IdentifyMethod::Bundle);
+  const Calibration plain = identify(Mechanism(), s.table, o);
+  o.prior = matching_prior();
+  const Calibration map = identify(Mechanism(), s.table, o);
+  const double r_plain = rms_error_error(plain, e, o.prior), r_map = rms_error_error(map, e, o.prior);
+  const Compare vp = compare_with_truth(plain, s.table, s.truth, s.tracker_to_base, "verify");
+  const Compare vm = compare_with_truth(map, s.table, s.truth, s.tracker_to_base, "verify");
+  std::printf("[ prior ] rms(identified - true) / tolerance: plain %.3f, MAP %.3f; verify vs truth %.5f / %.5f mm; "
+              "identified %zu / %zu; scaled rank %d (plain %d)\n",
+              r_plain, r_map, vp.mean_position, vm.mean_position, plain.identified_indices.size(),
+              map.identified_indices.size(), map.scaled_rank, map.rank);
+  EXPECT_LT(r_map * 3, r_plain);
+  EXPECT_LT(vm.mean_position, 1.05 * vp.mean_position);
+  EXPECT_EQ(map.prior_source, "matching");
+  EXPECT_GT(map.identified_indices.size(), plain.identified_indices.size());
+  // Every posterior sigma is at most the prior's.
+  for (int i : map.identified_indices)
+    if (i < err::x0) EXPECT_LE(map.stddev[i], o.prior.sigma[i] * (1 + 1e-9)) << error_key(i);
+  o.method = IdentifyMethod::Linear;
+  EXPECT_THROW(identify(Mechanism(), s.table, o), Error);
+}
+
+TEST(Identification, CombinationsToleranceCheckAndPredictedAccuracy) {
+  const Calibration cal = identify(Mechanism(), shared_table(), opts(IdentifyMethod::Bundle));
+  ASSERT_EQ(cal.combinations.size(), cal.identified_indices.size());
+  for (std::size_t a = 1; a < cal.combinations.size(); ++a)
+    EXPECT_LE(cal.combinations[a - 1].sigma, cal.combinations[a].sigma);
+  EXPECT_FALSE(cal.combinations.front().text.empty());
+  for (const auto& f : cal.tolerance_check) EXPECT_GT(std::fabs(f.value) - 1.96 * f.stddev, f.tolerance);
+  // E|dp| of a Gaussian prediction lies below sqrt(trace): 0.92 of it when isotropic.
+  const ErrorStats sd = error_stats(cal.predicted_sd, "verify"), mean = error_stats(cal.predicted_mean, "verify");
+  EXPECT_LT(mean.mean_position_mm, sd.mean_position_mm);
+  EXPECT_GT(mean.mean_position_mm, 0.55 * sd.mean_position_mm);
+  const Calibration back = calibration_from_json(calibration_to_json(cal), "rt");
+  EXPECT_EQ(back.combinations.size(), cal.combinations.size());
+  EXPECT_EQ(back.combinations.front().text, cal.combinations.front().text);
+  EXPECT_EQ(back.tolerance_check.size(), cal.tolerance_check.size());
+  EXPECT_NEAR(error_stats(back.predicted_mean, "verify").mean_position_mm, mean.mean_position_mm, 1e-12);
+}
+
+TEST(Identification, ExpectedNormOfAGaussian) {
+  EXPECT_NEAR(detail::expected_norm(Eigen::Matrix3d::Identity()), 2 * std::sqrt(2 / M_PI), 1e-6);
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  C(0, 0) = 4;  // one dimension: E|x| = sigma sqrt(2/pi)
+  EXPECT_NEAR(detail::expected_norm(C), 2 * std::sqrt(2 / M_PI), 1e-6);
+  C(1, 1) = 4;  // two: sigma sqrt(pi/2)
+  EXPECT_NEAR(detail::expected_norm(C), 2 * std::sqrt(M_PI / 2), 1e-6);
+}
+
+TEST(Identification, TolerancesFile) {
+  const ErrorPrior p = tolerances_from_json(
+      R"({"format": "pdcal-tolerances", "version": 1, "tolerances": {"g1_mm": 0.1, "phi1_deg": 0.01},
+          "mean": {"g1_mm": 0.05}})", "tol.json");
+  EXPECT_DOUBLE_EQ(p.sigma[err::g1], 0.1);
+  EXPECT_NEAR(p.sigma[err::phi1], 0.01 * kDeg, 1e-15);
+  EXPECT_DOUBLE_EQ(p.mean[err::g1], 0.05);
+  EXPECT_EQ(p.sigma[err::c1x], 0);
+  const auto throws_naming = [](const std::string& text, const std::string& what) {
+    try {
+      tolerances_from_json(text, "tol.json");
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const Error& ex) {
+      EXPECT_NE(std::string(ex.what()).find("tol.json"), std::string::npos) << ex.what();
+      EXPECT_NE(std::string(ex.what()).find(what), std::string::npos) << ex.what();
+    }
+  };
+  throws_naming(R"({"format": "pdcal-tolerances", "version": 1, "tolerances": {"g1_deg": 0.1}})", "tolerances.g1_deg");
+  throws_naming(R"({"format": "pdcal-tolerances", "version": 1, "tolerances": {"g1_mm": -1}})", "tolerances.g1_mm");
+  throws_naming(R"({"format": "pdcal-tolerances", "version": 1, "tolerances": {"g1_mm": 0.1}, "mean": {"zz_mm": 1}})",
+                "mean.zz_mm");
+  throws_naming(R"({"format": "x", "version": 1})", "format");
+  throws_naming(R"({"format": "pdcal-tolerances", "version": 1})", "tolerances");
 }

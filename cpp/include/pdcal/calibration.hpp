@@ -41,6 +41,19 @@ struct SolverSummary {
   double time_s = 0;
 };
 
+// A linear combination of errors that the data determine (an eigenvector of the covariance in
+// units of the tolerances): sigma in tolerances, its largest terms by bare name.
+struct ErrorCombination {
+  double sigma = 0;
+  std::vector<std::pair<std::string, double>> terms;
+  std::string text;  // e.g. "0.71 g1 - 0.70 b1x"
+};
+// An identified error whose 95 % interval lies entirely beyond its tolerance (engine units).
+struct ToleranceFlag {
+  int index = 0;
+  double value = 0, stddev = 0, tolerance = 0;
+};
+
 // The result, also the calibration file (JSON, format "pdcal-calibration", version 1):
 // all 44 errors with identified/fixed flags and standard deviations, the structural model,
 // tracker_to_base as a 4x4 matrix (x_base = T x_tracker), residual statistics, the solver
@@ -71,6 +84,15 @@ struct Calibration {
   // before/after): sqrt(trace) of the position (mm), Euler-angle (deg) and alpha-beta (deg)
   // covariances. For Gaussian errors E|dp| ~ 0.92 of this (isotropic case).
   PoseErrors predicted_sd;
+  // Prior, combinations, predicted accuracy and tolerance check (file keys prior, combinations,
+  // predicted_accuracy, tolerance_check; optional on reading).
+  std::string prior_source;                      // tolerances file of a MAP bundle ("": none)
+  ErrorVector prior_sigma = ErrorVector::Zero();  // engine units; 0 = no prior on it
+  ErrorVector prior_mean = ErrorVector::Zero();
+  int scaled_rank = 0;                            // rank with columns scaled by the tolerances
+  std::vector<ErrorCombination> combinations;     // best determined first
+  std::vector<ToleranceFlag> tolerance_check;     // what to fix mechanically
+  PoseErrors predicted_mean;  // per configuration: E|dp|, E|dOmega|, E|dab| of the Gaussian prediction
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };

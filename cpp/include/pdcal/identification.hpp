@@ -32,10 +32,41 @@ struct TrackerNoise {
   double sigma(double distance_mm) const { return a_mm + b_mm_per_m * distance_mm / 1000.0; }
 };
 
+// Which errors the structural model's identifiable set may fit (see docs/models.md).
+enum class ParameterSet {
+  Physical,  // what the physics identifies: under the paper model x0, z0, tx, tz, c0 are held
+             // (only its nominal-h gamma of Eq. 16 separates them); the joint-axes model as is
+  Paper,     // the paper model's whole rank-35 set (reproduces the paper)
+};
+// "physical" or "paper".
+std::string to_string(ParameterSet f);
+// The parameter set named "physical" or "paper"; throws Error otherwise.
+ParameterSet parameter_set_from_string(const std::string& s);
+// The errors ParameterSet::Physical holds under the paper model: x0, z0, tx, tz, c0.
+std::vector<int> paper_model_only_errors();
+
+// A Gaussian prior on errors (manufacturing tolerances): one sigma and mean per error, in
+// engine units; sigma 0 = no prior on that error.
+struct ErrorPrior {
+  ErrorVector sigma = ErrorVector::Zero();
+  ErrorVector mean = ErrorVector::Zero();
+  std::string source;  // the tolerances file, for provenance
+  bool empty() const { return !(sigma.array() > 0).any(); }
+};
+// Reads a tolerances file (JSON, format "pdcal-tolerances", version 1: "tolerances" {"g1_mm":
+// 0.2, ..., "phi1_deg": 0.02}, optional "mean" {...}); names not given carry no prior; throws
+// Error naming the file and key.
+ErrorPrior read_tolerances(const std::string& path);
+// Parses a tolerances file's text; `source` names it in errors.
+ErrorPrior tolerances_from_json(const std::string& text, const std::string& source);
+
 // Options of identify().
 struct IdentifyOptions {
   StructuralModel model = StructuralModel::Paper;
   IdentifyMethod method = IdentifyMethod::Bundle;
+  // The parameter set of linear and bundle (paper-linear, the paper's method, always fits the paper's).
+  ParameterSet fit = ParameterSet::Physical;
+  ErrorPrior prior;  // bundle: maximum a posteriori with this prior (empty: plain least squares)
   TrackerNoise noise;
   std::string robust_loss = "none";  // "none" | "huber" | "cauchy"
   double robust_scale = 3.0;         // in units of sigma
