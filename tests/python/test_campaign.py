@@ -144,7 +144,8 @@ def test_compensate_cli_round_trip(cli: str, tmp_path: Path) -> None:
 
 
 def test_study_small_is_deterministic(tmp_path: Path) -> None:
-    kw = dict(n_identify=10, n_verify=5, repeats=2, seed=3)
+    # the paper-model machine, recovered exactly by the paper's parameter set
+    kw = dict(n_identify=10, n_verify=5, repeats=2, seed=3, fit="paper")
     a = campaign.study(2, out=tmp_path / "a", **kw)  # type: ignore[arg-type]
     b = campaign.study(2, plots=False, **kw)  # type: ignore[arg-type]
     assert len(a.rows) == 2 * 3 * 3 * 2 * 2
