@@ -84,6 +84,7 @@ set(PDCAL_SOURCES
   cpp/calib/outliers.cpp
   cpp/calib/drift.cpp
   cpp/calib/import_points.cpp
+  cpp/calib/prior.cpp
   cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/sim/simulation.cpp

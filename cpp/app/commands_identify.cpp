@@ -28,6 +28,8 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.noise.kind = noise_model_from_string(io.noise_model);
   p.reject_outliers = !io.keep_outliers;
   p.max_iterations = io.max_iterations;
+  p.fit = parameter_set_from_string(io.fit);
+  if (!io.prior.empty()) p.prior = read_tolerances(io.prior);
   p.threads = o.threads;
   p.drift.rotation = io.drift_rotation;
   p.drift.warning_mm = io.drift_warning_mm;

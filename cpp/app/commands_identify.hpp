@@ -22,6 +22,8 @@ struct IdentifyCommandOptions {
   int max_iterations = IdentifyOptions{}.max_iterations;
   bool drift_rotation = DriftOptions{}.rotation;         // estimate the drift's rotation too
   double drift_warning_mm = DriftOptions{}.warning_mm;  // warn above this drift over the campaign
+  std::string fit = to_string(IdentifyOptions{}.fit);  // physical | paper
+  std::string prior;                                   // tolerances file ("": none)
 };
 
 // The IdentifyOptions the command uses (model and threads from the common options).

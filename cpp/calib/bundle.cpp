@@ -27,6 +27,7 @@
 
 #include "calib/gauge.hpp"
 #include "calib/methods.hpp"
+#include "calib/prior.hpp"
 
 namespace pdcal {
 namespace detail {
@@ -415,6 +416,9 @@ BundleOutput run_bundle(const BundleInput& in) {
   add_parameter_blocks(in, &bp);
   add_residuals(in, &bp);
   hold_fixed(in, &bp);
+  std::array<PriorBlock, 4> pb;
+  for (int b = 0; b < 4; ++b) pb[b] = {kBlocks[b].start, kBlocks[b].size, bp.block(b)};
+  add_prior_blocks(in.options.prior, in.free, pb.data(), 4, bp.problem.get());
   const ceres::Solver::Options so = solver_options(in.options);
   ceres::Solver::Summary summary;
   const double initial_cost = serial_cost(bp.problem.get());
@@ -443,6 +447,10 @@ MethodResult identify_bundle(const Prepared& p) {
   const std::vector<int> sred = structural_redundant(*p.mechanism, o.model, Level::Point, border);
   const std::vector<int> base = {err::x0, err::y0, err::z0, err::a0, err::b0, err::c0};
   res.free = choose_free(H, border, 6, sred, o, nid + static_cast<int>(p.point_only.size()), base, &res.rank);
+  if (!o.prior.empty()) {
+    res.free = prior_free(o.prior, o, res.free);
+    res.scaled_rank = scaled_rank(H, tolerance_sizes(o.prior));
+  }
   BundleInput in = bundle_input(p, gn, res.free);
   const BundleOutput out = o.reject_outliers ? run_bundle_rejecting(&in, &res.outliers) : run_bundle(in);
   if (o.reject_outliers) res.outlier_threshold = outlier_threshold(o.outlier_p);

@@ -75,6 +75,18 @@ struct OutlierPoint {
   int line = 0;                               // line in the measurement file (0: unknown)
   double sigmas = 0;                          // normalised residual |L^-1 r| at the robust solution
 };
+// A linear combination of errors that the data determine (an eigenvector of the covariance in
+// units of the tolerances): sigma in tolerances, its largest terms by bare name.
+struct ErrorCombination {
+  double sigma = 0;
+  std::vector<std::pair<std::string, double>> terms;
+  std::string text;  // e.g. "0.71 g1 - 0.70 b1x"
+};
+// An identified error whose 95 % interval lies entirely beyond its tolerance (engine units).
+struct ToleranceFlag {
+  int index = 0;
+  double value = 0, stddev = 0, tolerance = 0;
+};
 
 // The result, also the calibration file (JSON, format "pdcal-calibration", version 1):
 // all 44 errors with identified/fixed flags and standard deviations, the structural model,
@@ -113,6 +125,15 @@ struct Calibration {
   std::string noise_model_json;         // the tracker noise model used, as a JSON object
   // Issue 11b: the tracker's drift, estimated and removed before identifying (optional in the file).
   DriftEstimate drift;
+  // Prior, combinations, predicted accuracy and tolerance check (file keys prior, combinations,
+  // predicted_accuracy, tolerance_check; optional on reading).
+  std::string prior_source;                      // tolerances file of a MAP bundle ("": none)
+  ErrorVector prior_sigma = ErrorVector::Zero();  // engine units; 0 = no prior on it
+  ErrorVector prior_mean = ErrorVector::Zero();
+  int scaled_rank = 0;                            // rank with columns scaled by the tolerances
+  std::vector<ErrorCombination> combinations;     // best determined first
+  std::vector<ToleranceFlag> tolerance_check;     // what to fix mechanically
+  PoseErrors predicted_mean;  // per configuration: E|dp|, E|dOmega|, E|dab| of the Gaussian prediction
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };
