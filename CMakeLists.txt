@@ -56,6 +56,8 @@ set(PDCAL_SOURCES
   cpp/calib/identification.cpp
   cpp/calib/bundle.cpp
   cpp/plan/planning.cpp
+  cpp/plan/design.cpp
+  cpp/plan/relaxation.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
   cpp/app/commands.cpp
@@ -143,7 +145,7 @@ if(PDCAL_BUILD_TESTS)
   add_executable(pdcal_tests
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
-    tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
+    tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp tests/cpp/test_design.cpp
     tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.

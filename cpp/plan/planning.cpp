@@ -29,6 +29,8 @@
 #include <numeric>
 
 #include "core/parallel.hpp"
+#include "pdcal/design.hpp"
+#include "plan/search.hpp"
 
 namespace pdcal {
 
@@ -101,6 +103,7 @@ std::string to_string(ObservabilityIndex index) {
     case ObservabilityIndex::O3: return "O3";
     case ObservabilityIndex::O4: return "O4";
     case ObservabilityIndex::O5: return "O5";
+    case ObservabilityIndex::I: return "I";
   }
   return "?";
 }
@@ -116,9 +119,9 @@ std::string to_string(PlanMethod method) {
 
 ObservabilityIndex observability_index_from_string(const std::string& name) {
   for (auto i : {ObservabilityIndex::OT, ObservabilityIndex::O1, ObservabilityIndex::O2,
-                 ObservabilityIndex::O3, ObservabilityIndex::O4, ObservabilityIndex::O5})
+                 ObservabilityIndex::O3, ObservabilityIndex::O4, ObservabilityIndex::O5, ObservabilityIndex::I})
     if (to_string(i) == name) return i;
-  throw Error("unknown observability index '" + name + "' (expected OT, O1, O2, O3, O4 or O5)");
+  throw Error("unknown observability index '" + name + "' (expected OT, O1, O2, O3, O4, O5 or I)");
 }
 
 PlanMethod plan_method_from_string(const std::string& name) {
@@ -143,7 +146,7 @@ PlanScaling plan_scaling_from_string(const std::string& name) {
               "' (expected none, rms (1/RMS per configuration) or expected (0.2 mm, 0.02 deg))");
 }
 
-bool minimised(ObservabilityIndex index) { return index == ObservabilityIndex::OT; }
+bool minimised(ObservabilityIndex index) { return index == ObservabilityIndex::OT || index == ObservabilityIndex::I; }
 
 // The index formulas, on the nonzero singular values only.
 double observability(const Eigen::VectorXd& singular_values, ObservabilityIndex index, double tol) {
@@ -167,6 +170,7 @@ double observability(const Eigen::VectorXd& singular_values, ObservabilityIndex 
     case ObservabilityIndex::O3: return smin;
     case ObservabilityIndex::O4: return smin * smin / smax;
     case ObservabilityIndex::O5: return 1.0 / inv_sum;
+    case ObservabilityIndex::I: return kNaN;
   }
   return kNaN;
 }
@@ -350,6 +354,7 @@ double optimistic_index(ObservabilityIndex index, const EigenBounds& b) {
     case ObservabilityIndex::O3: return std::sqrt(b.lmin_ub);
     case ObservabilityIndex::O4: return b.lmin_ub / std::sqrt(b.lmax_lb);
     case ObservabilityIndex::O5: return b.inv_sqrt_lb > 0 ? 1.0 / b.inv_sqrt_lb : kInf;
+    case ObservabilityIndex::I: return kNaN;
   }
   return kNaN;
 }
@@ -366,12 +371,7 @@ EigenBounds bounds_from_diagonal(const Eigen::Ref<const Eigen::VectorXd>& diag) 
   return b;
 }
 
-struct AddOutcome {
-  int candidate = -1;
-  SetScore score;
-  long long exact = 0;
-  long long pruned = 0;
-};
+using detail::AddOutcome;
 
 // Can a candidate with rank bound `rank_ub` and optimistic index `bound` beat (or tie) `best`?
 bool can_beat(int rank_ub, double bound, const SetScore& best, bool have_best, ObservabilityIndex index) {
@@ -828,11 +828,9 @@ AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& e
 // The searches
 // ---------------------------------------------------------------------------------------
 
-// Best addition to `set` among candidates not excluded (strictly better than *incumbent).
-using AddFn = std::function<AddOutcome(const std::vector<int>& set, const std::vector<char>& excluded,
-                                       const SetScore* incumbent)>;
+}  // namespace
 
-void validate(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
+void detail::validate_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
   if (blocks.cols() < 1) throw Error("planning: blocks have no columns (k = 0)");
   if (blocks.rows() % 6 != 0)
     throw Error("planning: blocks have " + std::to_string(blocks.rows()) +
@@ -876,20 +874,27 @@ void validate(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt)
   }
 }
 
+namespace {
+
+using detail::AddFn;
+using detail::SearchCriterion;
+
 // One run of a search: the set, the candidates excluded from additions, the cycles and the counts.
 class Search {
  public:
-  Search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt, const AddFn& add)
-      : blocks_(blocks), opt_(opt), add_(add), excluded_(static_cast<std::size_t>(blocks.rows() / 6), 0) {
+  Search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt, const SearchCriterion& crit,
+         const AddFn& add)
+      : opt_(opt), crit_(crit), add_(add), excluded_(static_cast<std::size_t>(blocks.rows() / 6), 0) {
     res_.exact_evaluations = 0;
     res_.pruned = 0;
   }
   PlanResult run();
 
  private:
-  SetScore score_of(const std::vector<int>& s) const { return set_score_svd(blocks_, s, opt_.index, opt_.rank_tol); }
+  SetScore score_of(const std::vector<int>& s) const { return crit_.score(s); }
+  bool better(const SetScore& a, const SetScore& b) const { return crit_.better(a, b); }
   void report(const SetScore& s, const char* action) const {
-    if (opt_.progress) opt_.progress(PlanProgress{cycle_, static_cast<int>(set_.size()), s.value, action});
+    if (opt_.progress) opt_.progress(PlanProgress{cycle_, static_cast<int>(set_.size()), crit_.shown(s), action});
   }
   AddOutcome add(const std::vector<int>& set, const SetScore* incumbent) {
     const AddOutcome a = add_(set, excluded_, incumbent);
@@ -902,13 +907,14 @@ class Search {
   void exchange();
   bool best_exchange(int* best_p, int* best_c, SetScore* best_s);
 
-  const Eigen::Ref<const MatrixXdR>& blocks_;
   const PlanOptions& opt_;
+  const SearchCriterion& crit_;
   const AddFn& add_;
   PlanResult res_;
   std::vector<int> set_;
   std::vector<char> excluded_;
   int cycle_ = 0;
+  bool stopped_ = false;  // the criterion's stop predicate held
 };
 
 // Forward selection up to n, with SFFS conditional deletions when `floating`.
@@ -923,22 +929,23 @@ void Search::forward(bool floating) {
     excluded_[a.candidate] = 1;
     const SetScore current = score_of(set_);
     const std::size_t size = set_.size();
-    if (!have_best[size] || better(current, best[size], opt_.index)) {
+    if (!have_best[size] || better(current, best[size])) {
       best[size] = current;
       have_best[size] = 1;
     }
-    PlanCycle pc{cycle_, static_cast<int>(size), current.value, kNaN, false};
+    PlanCycle pc{cycle_, static_cast<int>(size), crit_.shown(current), kNaN, false};
     report(current, "add");
-    if (floating) float_deletions(a.candidate, pc, best);
+    stopped_ = crit_.stop && crit_.stop(set_);
+    if (floating && !stopped_) float_deletions(a.candidate, pc, best);
     pc.set_size = static_cast<int>(set_.size());
     res_.cycles.push_back(pc);
+    if (stopped_) break;
   }
 }
 
 // SFFS: X-, the member (not the one just added) whose removal leaves the best set, is
 // removed while that set beats the best set of its size found so far.
 void Search::float_deletions(int added, PlanCycle& pc, std::vector<SetScore>& best) {
-  const ObservabilityIndex index = opt_.index;
   bool first_try = true;
   while (cycle_ <= opt_.max_cycles && set_.size() > 2) {
     const std::size_t m = set_.size();
@@ -952,19 +959,21 @@ void Search::float_deletions(int added, PlanCycle& pc, std::vector<SetScore>& be
     int bp = -1;
     for (std::size_t p = 0; p < m; ++p) {
       if (set_[p] == added) continue;
-      if (bp < 0 || better(rest[p], rest[bp], index) || (!better(rest[bp], rest[p], index) && set_[p] < set_[bp]))
+      if (bp < 0 || better(rest[p], rest[bp]) || (!better(rest[bp], rest[p]) && set_[p] < set_[bp]))
         bp = static_cast<int>(p);
     }
     if (bp < 0) break;
-    if (first_try) pc.index_best_delete = rest[bp].value;
+    if (first_try) pc.index_best_delete = crit_.shown(rest[bp]);
     first_try = false;
     // Sizes below the current one have all been reached, so best[m - 1] is set.
-    if (!better(rest[bp], best[m - 1], index)) break;
+    if (!better(rest[bp], best[m - 1])) break;
     excluded_[set_[bp]] = 0;
     set_.erase(set_.begin() + bp);
     best[m - 1] = rest[bp];
     pc.deleted = true;
     report(rest[bp], "delete");
+    stopped_ = crit_.stop && crit_.stop(set_);
+    if (stopped_) break;
   }
 }
 
@@ -978,7 +987,7 @@ bool Search::best_exchange(int* best_p, int* best_c, SetScore* best_s) {
     if (a.candidate < 0) continue;
     rest.push_back(a.candidate);
     const SetScore s = score_of(rest);
-    if (better(s, *best_s, opt_.index)) {
+    if (better(s, *best_s)) {
       *best_s = s;
       *best_p = static_cast<int>(p);
       *best_c = a.candidate;
@@ -1006,7 +1015,7 @@ void Search::exchange() {
     set_.push_back(best_c);
     excluded_[best_c] = 1;
     current = best_s;
-    res_.cycles.push_back(PlanCycle{cycle_, static_cast<int>(set_.size()), current.value, kNaN, false});
+    res_.cycles.push_back(PlanCycle{cycle_, static_cast<int>(set_.size()), crit_.shown(current), kNaN, false});
     report(current, "exchange");
   }
 }
@@ -1018,51 +1027,74 @@ PlanResult Search::run() {
     forward(opt_.method == PlanMethod::SFFS);
   const SetScore final_score = score_of(set_);
   res_.selected = set_;
-  res_.index_value = final_score.value;
+  res_.index_value = crit_.shown(final_score);
   res_.rank = final_score.rank;
   return res_;
 }
 
-PlanResult run_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt, const AddFn& add) {
-  validate(blocks, opt);
-  return Search(blocks, opt, add).run();
+// The observability index as a search criterion (full SVD of the stacked set).
+SearchCriterion index_criterion(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
+  SearchCriterion c;
+  c.score = [&blocks, &opt](const std::vector<int>& s) { return set_score_svd(blocks, s, opt.index, opt.rank_tol); };
+  c.better = [&opt](const SetScore& a, const SetScore& b) { return pdcal::better(a, b, opt.index); };
+  c.shown = [](const SetScore& s) { return s.value; };
+  return c;
 }
 
 }  // namespace
 
+PlanResult detail::run_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt,
+                              const SearchCriterion& criterion, const AddFn& add) {
+  validate_search(blocks, opt);
+  return Search(blocks, opt, criterion, add).run();
+}
+
+detail::AddOutcome detail::index_addition(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
+                                          const std::vector<char>& excluded, const SetScore* incumbent,
+                                          ObservabilityIndex index, const PlanOptions& opt) {
+  const IncrementalScorer sc(blocks, set, opt.rank_tol);
+  return best_addition(sc, excluded, index, incumbent, opt.threads);
+}
+
+detail::AddOutcome detail::index_addition_naive(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
+                                                const std::vector<char>& excluded, const SetScore* incumbent,
+                                                ObservabilityIndex index, const PlanOptions& opt) {
+  const BlocksView v = view_of(blocks);
+  const int N = v.n_candidates;
+  std::vector<SetScore> scores(N);
+  parallel_for(static_cast<std::size_t>(N), opt.threads, [&](std::size_t c) {
+    if (excluded[c]) return;
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(stack(v, set, static_cast<int>(c)));
+    scores[c] = score_from_singular_values(svd.singularValues(), index, opt.rank_tol);
+  });
+  AddOutcome out;
+  for (int c = 0; c < N; ++c) {
+    if (excluded[c]) continue;
+    ++out.exact;
+    const bool take = out.candidate < 0 ? (!incumbent || better(scores[c], *incumbent, index))
+                                        : better(scores[c], out.score, index);
+    if (take) {
+      out.candidate = c;
+      out.score = scores[c];
+    }
+  }
+  return out;
+}
+
 PlanResult plan_configurations(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
-  const double tol = opt.rank_tol;
+  if (opt.index == ObservabilityIndex::I) return plan_i_optimal(blocks, opt);
   AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded, const SetScore* incumbent) {
-    const IncrementalScorer sc(blocks, set, tol);
-    return best_addition(sc, excluded, opt.index, incumbent, opt.threads);
+    return detail::index_addition(blocks, set, excluded, incumbent, opt.index, opt);
   };
-  return run_search(blocks, opt, add);
+  return detail::run_search(blocks, opt, index_criterion(blocks, opt), add);
 }
 
 PlanResult plan_configurations_naive(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
-  const BlocksView v = view_of(blocks);
+  if (opt.index == ObservabilityIndex::I) return plan_i_optimal_naive(blocks, opt);
   AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded, const SetScore* incumbent) {
-    const int N = v.n_candidates;
-    std::vector<SetScore> scores(N);
-    parallel_for(static_cast<std::size_t>(N), opt.threads, [&](std::size_t c) {
-      if (excluded[c]) return;
-      Eigen::JacobiSVD<Eigen::MatrixXd> svd(stack(v, set, static_cast<int>(c)));
-      scores[c] = score_from_singular_values(svd.singularValues(), opt.index, opt.rank_tol);
-    });
-    AddOutcome out;
-    for (int c = 0; c < N; ++c) {
-      if (excluded[c]) continue;
-      ++out.exact;
-      const bool take = out.candidate < 0 ? (!incumbent || better(scores[c], *incumbent, opt.index))
-                                          : better(scores[c], out.score, opt.index);
-      if (take) {
-        out.candidate = c;
-        out.score = scores[c];
-      }
-    }
-    return out;
+    return detail::index_addition_naive(blocks, set, excluded, incumbent, opt.index, opt);
   };
-  return run_search(blocks, opt, add);
+  return detail::run_search(blocks, opt, index_criterion(blocks, opt), add);
 }
 
 }  // namespace pdcal

@@ -24,8 +24,9 @@
 namespace pdcal {
 
 // OT = smax/smin (paper Eq. 37, minimised); O1 = (prod s_i)^(1/s); O2 = smin/smax;
-// O3 = smin; O4 = smin^2/smax; O5 = 1/sum(1/s_i) (O1..O5 maximised).
-enum class ObservabilityIndex { OT, O1, O2, O3, O4, O5 };
+// O3 = smin; O4 = smin^2/smax; O5 = 1/sum(1/s_i) (O1..O5 maximised); I = trace(W M^-1),
+// the weighted A-optimality of design.hpp (minimised; needs PlanOptions::weight).
+enum class ObservabilityIndex { OT, O1, O2, O3, O4, O5, I };
 // SFFS (the paper's Fig. 13), plain greedy forward selection, or exchange refinement.
 enum class PlanMethod { SFFS, Greedy, Exchange };
 // Column scaling of the candidates' Jacobian before the search: none (mm and rad, as the
@@ -33,20 +34,20 @@ enum class PlanMethod { SFFS, Greedy, Exchange };
 // expected (each column times its parameter's expected size). Not identifiability's "unit".
 enum class PlanScaling { None, Rms, Expected };
 
-std::string to_string(ObservabilityIndex index);  // "OT", "O1".."O5"
+std::string to_string(ObservabilityIndex index);  // "OT", "O1".."O5", "I"
 std::string to_string(PlanMethod method);         // "SFFS", "Greedy", "Exchange"
-// "OT", "O1".."O5" / "SFFS", "Greedy", "Exchange" (exact spelling); throws Error naming
+// "OT", "O1".."O5", "I" / "SFFS", "Greedy", "Exchange" (exact spelling); throws Error naming
 // an unknown name.
 ObservabilityIndex observability_index_from_string(const std::string& name);
 PlanMethod plan_method_from_string(const std::string& name);
 std::string to_string(PlanScaling scaling);
 // "none", "rms" or "expected"; throws Error naming an unknown name.
 PlanScaling plan_scaling_from_string(const std::string& name);
-// True for OT (smaller is better), false for O1..O5.
+// True for OT and I (smaller is better), false for O1..O5.
 bool minimised(ObservabilityIndex index);
 
 // The index of the nonzero singular values (sigma > tol * sigma_max; any order).
-// NaN when there is none.
+// NaN when there is none, and for I (not a function of the singular values).
 double observability(const Eigen::VectorXd& singular_values, ObservabilityIndex index,
                      double tol = 1e-10);
 
@@ -115,6 +116,7 @@ struct PlanOptions {
   int max_cycles = 1000;   // SFFS: cycles with floating deletions; Exchange: exchange steps
   std::function<void(const PlanProgress&)> progress;  // called on the calling thread only
   std::vector<int> initial;  // Exchange: start set (size n); empty = greedy result
+  Eigen::MatrixXd weight;    // index I: the k x k weight W of trace(W M^-1) (design.hpp)
 };
 
 // One cycle of the search's history (Fig. 14).
