@@ -64,7 +64,8 @@ set(PDCAL_SOURCES
   cpp/app/commands_model.cpp
   cpp/app/commands_campaign.cpp
   cpp/app/commands_identify.cpp
-  cpp/app/commands_plan.cpp)
+  cpp/app/commands_plan.cpp
+  cpp/app/plan_design.cpp)
 
 function(pdcal_engine_library name)
   add_library(${name} STATIC ${ARGN})

@@ -212,13 +212,26 @@ void add_plan(Cli& s) {
   auto* plc = s.add("plan", "choose the measurement configurations (SFFS on an observability index)",
                     [&s] { run_plan(s); });
   plc->add_option("-n", a.n, "configurations to choose");
-  plc->add_option("--index", a.index, "observability index: OT (minimised), O1..O5 (maximised)");
+  plc->add_option("--index", a.index,
+                  "observability index: OT (minimised), O1..O5 (maximised), I (the predicted mean squared tool-pose "
+                  "error after calibration, minimised)");
   plc->add_option("--method", a.method, "search: sffs, greedy or exchange; random: the seeded baseline");
   plc->add_option("--seed", a.seed, "seed of --method random");
   plc->add_option("--candidates", a.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
   plc->add_option("--scaling", a.scaling, "column scaling: none (mm, rad), rms (each column divided by its RMS over the candidates) or expected (0.2 mm, 0.02 deg)");
   plc->add_option("--jacobian", a.jacobian, "auto (paper for --model paper, exact otherwise), paper or exact");
   plc->add_option("--summary", a.summary, "summary JSON (default: the output with .json)");
+  plc->add_option("--lever-mm", a.design.lever_mm, "I index: orientation errors weighted into mm by this lever");
+  plc->add_option("--repeats", a.design.repeats, "I index and prediction: measurements per configuration");
+  add_tracker_noise(plc, "--noise-a-mm", "--noise-b-mm-per-m", "I index and prediction: tracker noise",
+                    &a.design.noise.a_mm, &a.design.noise.b_mm_per_m);
+  plc->add_option("--tracker-pose", a.tracker_pose,
+                  "I index and prediction: tracker frame in the base frame x_mm,y_mm,z_mm,a_deg,b_deg,c_deg (default: "
+                  "the simulation's)");
+  plc->add_option("--target-error", a.target_error_mm,
+                  "I index: choose the smallest n whose predicted mean position error after calibration is at most "
+                  "this (mm); -n is then not used");
+  plc->add_flag("!--no-certificate", a.certificate, "skip the continuous relaxation (O1 and I: the efficiency)");
   plc->add_option("--plots", s.plots,
                   "directory for the PNG plots (index per cycle, chosen configurations); pdcal draws them, pdcal_cpp "
                   "does not");

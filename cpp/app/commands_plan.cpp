@@ -204,21 +204,22 @@ MatrixXdR candidate_blocks(const Mechanism& m, const MatrixXdR& cand, const Plan
 
 // The seeded baseline: n distinct candidates (Rng::unmixed(seed), index = bits() % N,
 // repeats drawn again), scored by a full SVD.
-PlanResult random_baseline(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates, double rank_tol) {
+PlanResult random_baseline(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates, const PlanOptions& po) {
   Rng rng = Rng::unmixed(s.seed);
   PlanResult res;
   for (std::uint64_t c : distinct_indices(rng, s.n, static_cast<std::uint64_t>(n_candidates), IndexDraw::Modulo))
     res.selected.push_back(static_cast<int>(c));
-  const SetScore sc = set_score_svd(blocks, res.selected, s.index, rank_tol);
-  res.index_value = sc.value;
+  const SetScore sc = set_score_svd(blocks, res.selected, s.index, po.rank_tol);
+  res.index_value = s.index == ObservabilityIndex::I ? i_index(blocks, po.weight, res.selected) : sc.value;
   res.rank = sc.rank;
   res.exact_evaluations = 0;
   res.pruned = 0;
   return res;
 }
 
-// Step 5: the search (or the baseline).
-PlanResult search(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates,
+// Step 5: the search (or the baseline); with a target error, the I search up to
+// target_max_n that stops at the first set whose predicted position error reaches it.
+PlanResult search(const MatrixXdR& blocks, const PlanSetup& s, const DesignWeights& w, int n_candidates,
                   const std::function<void(const PlanProgress&)>& progress) {
   PlanOptions po;
   po.n = s.n;
@@ -227,8 +228,19 @@ PlanResult search(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates,
   po.threads = s.threads;
   po.max_cycles = s.max_cycles;
   po.progress = progress;
-  if (s.random) return random_baseline(blocks, s, n_candidates, po.rank_tol);
-  return plan_configurations(blocks, po);
+  if (s.index == ObservabilityIndex::I) po.weight = w.total;
+  if (s.random) return random_baseline(blocks, s, n_candidates, po);
+  if (!(s.target_error_mm > 0)) return plan_configurations(blocks, po);
+  po.n = std::min(n_candidates, s.target_max_n);
+  auto reached = [&](const std::vector<int>& set) {
+    return predicted_error(blocks, w, set).position_mm <= s.target_error_mm;
+  };
+  PlanResult r = plan_i_optimal_until(blocks, po, reached);
+  if (!reached(r.selected))
+    throw Error("target-error: " + std::to_string(s.target_error_mm) + " mm is not reached with " +
+                std::to_string(r.selected.size()) + " configurations (predicted " +
+                std::to_string(predicted_error(blocks, w, r.selected).position_mm) + " mm)");
+  return r;
 }
 
 // The chosen set's index on the unscaled Jacobian.
@@ -266,6 +278,74 @@ void order_plan(const Mechanism& m, const Kinematics& kin, const MatrixXdR& cand
   }
 }
 
+// The design model of the setup (its structural model and threads), recorded in the run.
+DesignModel design_model(const PlanSetup& s, PlanRun* r) {
+  DesignModel d = s.design;
+  d.model = s.model;
+  d.threads = s.threads;
+  if (d.repeats < 1) throw Error("repeats: must be >= 1, got " + std::to_string(d.repeats));
+  if (!(d.lever_mm >= 0) || !std::isfinite(d.lever_mm)) throw Error("lever-mm: must be finite and >= 0");
+  if (!(d.noise.a_mm > 0) || !(d.noise.b_mm_per_m >= 0))
+    throw Error("tracker noise: the constant part must be > 0 and the part per metre >= 0");
+  if (s.target_error_mm > 0 && s.index != ObservabilityIndex::I)
+    throw Error("target-error: the predicted error is the I index's: use --index I");
+  if (s.index == ObservabilityIndex::I && s.scaling != PlanScaling::None)
+    throw Error("scaling: the I index is in physical units (the tracker's noise); scaling applies to OT and O1..O5");
+  r->lever_mm = d.lever_mm;
+  r->repeats = d.repeats;
+  r->noise = d.noise;
+  r->target_error_mm = s.target_error_mm;
+  return d;
+}
+
+// Step 1, for the I index and the prediction: the unknowns beside the tracker pose.
+std::vector<int> design_unknowns(const Mechanism& m, const PlanSetup& s, const DesignModel& d, PlanRun* r) {
+  const int n_id = static_cast<int>(std::min<std::uint64_t>(s.identifiability_n, grid_size(m.nominal().grid)));
+  const std::vector<int> errors = design_errors(m, random_grid_poses(m, n_id, s.identifiability_seed), d);
+  r->design_columns = design_column_names(errors);
+  return errors;
+}
+
+// The predicted error of a set chosen on another index: the design blocks of its poses.
+PredictedError selection_prediction(const Mechanism& m, const MatrixXdR& cand, const MatrixXdR& cand_ik,
+                                    const std::vector<int>& unknowns, const DesignModel& d, const DesignWeights& w,
+                                    const std::vector<int>& selected) {
+  const int n = static_cast<int>(selected.size());
+  MatrixXdR poses(n, 5), ik(n, 6);
+  for (int i = 0; i < n; ++i) {
+    poses.row(i) = cand.row(selected[i]);
+    ik.row(i) = cand_ik.row(selected[i]);
+  }
+  std::vector<int> all(n);
+  std::iota(all.begin(), all.end(), 0);
+  return predicted_error(design_blocks(m, poses, ik, unknowns, d), w, all);
+}
+
+// The relaxation of the search's own criterion (O1: D; I: I) and the chosen set's efficiency;
+// with a target error, the relaxation on the position weight bounds n from below.
+void certify(const MatrixXdR& blocks, const PlanSetup& s, const DesignWeights& w, PlanRun* r) {
+  const bool by_i = s.index == ObservabilityIndex::I;
+  if (!s.certificate || !(by_i || s.index == ObservabilityIndex::O1)) return;
+  RelaxationOptions ro;
+  ro.criterion = by_i ? DesignCriterion::I : DesignCriterion::D;
+  if (by_i) ro.weight = w.total;
+  ro.tolerance = s.certificate_tolerance;
+  ro.start = r->result.selected;
+  ro.threads = s.threads;
+  PlanCertificate& c = r->certificate;
+  c.relaxation = relax_design(blocks, ro);
+  c.done = true;
+  c.criterion = to_string(ro.criterion);
+  c.efficiency = design_efficiency(blocks, r->result.selected, c.relaxation, ro.weight);
+  const double n = static_cast<double>(r->result.selected.size());
+  c.bound_per_n = by_i ? c.relaxation.bound : std::exp(c.relaxation.bound / (2.0 * c.relaxation.p));
+  c.best_index = by_i ? c.bound_per_n / n : std::sqrt(n) * c.bound_per_n;
+  if (!(s.target_error_mm > 0)) return;
+  ro.weight = w.position;
+  const Relaxation pos = relax_design(blocks, ro);
+  r->target_n_min = static_cast<int>(std::ceil(pos.bound / (s.target_error_mm * s.target_error_mm) - 1e-9));
+}
+
 Kinematics nominal_kinematics(const Mechanism& m, const PlanSetup& s) {
   KinematicsOptions ko;
   ko.model = s.model;
@@ -288,10 +368,13 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
   const MatrixXdR& cand = candidates ? *candidates : grid;
   check_candidates(cand, s);
   r.n_candidates = static_cast<int>(cand.rows());
+  const DesignModel d = design_model(s, &r);
 
   say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations");
   auto t0 = Clock::now();
   identifiable_columns(m, s, &r);
+  const std::vector<int> unknowns = design_unknowns(m, s, d, &r);
+  const DesignWeights w = design_weights(m, unknowns, d);
   r.time_identifiability_s = seconds_since(t0);
 
   say("ik", std::to_string(r.n_candidates) + " candidates");
@@ -300,16 +383,27 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
   const MatrixXdR cand_ik = candidate_ik(kin, cand, s);
   r.time_ik_s = seconds_since(t0);
 
-  say("jacobians", std::to_string(r.n_candidates) + " x 6 x " + std::to_string(r.columns.size()));
+  const bool by_i = s.index == ObservabilityIndex::I;
+  say("jacobians", std::to_string(r.n_candidates) + " x 6 x " +
+                       std::to_string(by_i ? r.design_columns.size() : r.columns.size()));
   t0 = Clock::now();
-  MatrixXdR blocks = candidate_blocks(m, cand, s, jm, &r);
+  if (by_i) r.column_scales.assign(r.columns.size(), 1.0);
+  MatrixXdR blocks = by_i ? design_blocks(m, cand, cand_ik, unknowns, d) : candidate_blocks(m, cand, s, jm, &r);
   r.time_jacobians_s = seconds_since(t0);
 
-  say("search", r.method + " for " + std::to_string(s.n) + " configurations on " + r.index);
+  say("search", r.method + " for " + (s.target_error_mm > 0 ? "a target error" : std::to_string(s.n)) +
+                    " configurations on " + r.index);
   t0 = Clock::now();
-  r.result = search(blocks, s, r.n_candidates, progress);
+  r.result = search(blocks, s, w, r.n_candidates, progress);
   r.time_search_s = seconds_since(t0);
-  r.index_value_unscaled = unscaled_index(m, cand, s, jm, r);
+  r.index_value_unscaled = by_i ? r.result.index_value : unscaled_index(m, cand, s, jm, r);
+  r.predicted = by_i ? predicted_error(blocks, w, r.result.selected)
+                     : selection_prediction(m, cand, cand_ik, unknowns, d, w, r.result.selected);
+
+  say("certificate", "the continuous relaxation over all candidates");
+  t0 = Clock::now();
+  certify(blocks, s, w, &r);
+  r.time_certificate_s = seconds_since(t0);
   blocks.resize(0, 0);
 
   say("order", "nearest-neighbour tour in actuator space");
@@ -340,6 +434,68 @@ std::string plan_to_csv(const PlanRun& r) {
   set_table_columns(&t, qc, r.ik);
   return format_table(t);
 }
+
+namespace {
+
+// The predicted error, the certificate and the target of the summary JSON.
+void design_json(const PlanRun& r, nlohmann::ordered_json& j) {
+  nlohmann::ordered_json pe;
+  pe["position_mm"] = finite_or_null(r.predicted.position_mm);
+  pe["orientation_deg"] = finite_or_null(r.predicted.orientation_deg);
+  pe["lever_mm"] = r.lever_mm;
+  pe["repeats"] = r.repeats;
+  pe["tracker_noise"] = {{"a_mm", r.noise.a_mm}, {"b_mm_per_m", r.noise.b_mm_per_m}};
+  pe["unknowns"] = r.design_columns;
+  j["predicted_error"] = pe;
+  const PlanCertificate& c = r.certificate;
+  if (c.done) {
+    const Relaxation& x = c.relaxation;
+    nlohmann::ordered_json cj;
+    cj["criterion"] = c.criterion;
+    cj["efficiency"] = finite_or_null(c.efficiency.upper);
+    cj["efficiency_lower"] = finite_or_null(c.efficiency.lower);
+    cj["best_index"] = finite_or_null(c.best_index);
+    cj["bound_per_n"] = finite_or_null(c.bound_per_n);
+    cj["relaxation"] = {{"value", finite_or_null(x.value)}, {"bound", finite_or_null(x.bound)},
+                        {"gap", finite_or_null(x.gap)},     {"tolerance", x.tolerance},
+                        {"converged", x.converged},         {"rounds", x.rounds},
+                        {"iterations", x.iterations},       {"active", x.support.size()}};
+    j["certificate"] = cj;
+  } else {
+    j["certificate"] = nullptr;
+  }
+  if (r.target_error_mm > 0)
+    j["target_error"] = {{"target_mm", r.target_error_mm}, {"n", r.result.selected.size()}, {"n_min", r.target_n_min}};
+  else
+    j["target_error"] = nullptr;
+}
+
+// The predicted error, the certificate and the target for the terminal.
+void design_text(const PlanRun& r, std::ostringstream& o) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "  predicted mean error after calibration: %.4f mm / %.4f deg (workspace RMS; bundle, tracker pose free, "
+                "%d repeats, tracker noise %g mm + %g mm/m, lever %g mm)\n",
+                r.predicted.position_mm, r.predicted.orientation_deg, r.repeats, r.noise.a_mm, r.noise.b_mm_per_m,
+                r.lever_mm);
+  o << buf;
+  const PlanCertificate& c = r.certificate;
+  if (c.done) {
+    std::snprintf(buf, sizeof buf,
+                  "  %s-efficiency %.3f of the best possible design of %zu (certified >= %.3f; relaxation gap %.2g, "
+                  "%d rounds)\n",
+                  c.criterion.c_str(), c.efficiency.upper, r.result.selected.size(), c.efficiency.lower,
+                  c.relaxation.gap, c.relaxation.rounds);
+    o << buf;
+  }
+  if (r.target_error_mm > 0) {
+    std::snprintf(buf, sizeof buf, "  target error %g mm: n = %zu (predicted %.4f mm); no design of fewer than %d reaches it\n",
+                  r.target_error_mm, r.result.selected.size(), r.predicted.position_mm, r.target_n_min);
+    o << buf;
+  }
+}
+
+}  // namespace
 
 std::string plan_to_json(const PlanRun& r) {
   nlohmann::ordered_json j;
@@ -378,12 +534,14 @@ std::string plan_to_json(const PlanRun& r) {
   j["travel_selection_order_mm"] = r.travel_selection_order_mm;
   j["exact_evaluations"] = r.result.exact_evaluations;
   j["pruned"] = r.result.pruned;
+  design_json(r, j);
   nlohmann::ordered_json tm;
   tm["identifiability_s"] = r.time_identifiability_s;
   tm["ik_s"] = r.time_ik_s;
   tm["jacobians_s"] = r.time_jacobians_s;
   tm["search_s"] = r.time_search_s;
   tm["order_s"] = r.time_order_s;
+  tm["certificate_s"] = r.time_certificate_s;
   tm["total_s"] = r.time_total_s;
   j["timings"] = tm;
   return j.dump(2) + "\n";
@@ -392,9 +550,13 @@ std::string plan_to_json(const PlanRun& r) {
 std::string format_plan_summary(const PlanRun& r) {
   std::ostringstream o;
   char buf[512];
-  std::snprintf(buf, sizeof buf, "plan: %d of %d candidates (%s), %s on %s, %zu identifiable errors, scaling %s\n",
+  const std::string unknowns =
+      r.index == "I" ? std::to_string(r.design_columns.size()) + " unknowns (the tracker pose and " +
+                           std::to_string(r.design_columns.size() - 6) + " errors)"
+                     : std::to_string(r.columns.size()) + " identifiable errors";
+  std::snprintf(buf, sizeof buf, "plan: %d of %d candidates (%s), %s on %s, %s, scaling %s\n",
                 static_cast<int>(r.result.selected.size()), r.n_candidates, r.candidates_source.c_str(),
-                r.method.c_str(), r.index.c_str(), r.columns.size(), r.scaling.c_str());
+                r.method.c_str(), r.index.c_str(), unknowns.c_str(), r.scaling.c_str());
   o << buf;
   std::snprintf(buf, sizeof buf, "  %s = %.6g (rank %d)", r.index.c_str(), r.result.index_value, r.result.rank);
   o << buf;
@@ -406,6 +568,7 @@ std::string format_plan_summary(const PlanRun& r) {
   if (r.index == "OT" && r.scaling == "none")
     o << "  note: OT on unscaled columns (mm and rad) chose sets that identify worse than random ones in the\n"
          "        Monte Carlo of docs/planning.md; --index O1 chose sets that identify better\n";
+  design_text(r, o);
   std::snprintf(buf, sizeof buf, "  cycles: %zu, exact evaluations: %lld, pruned: %lld\n", r.result.cycles.size(),
                 r.result.exact_evaluations, r.result.pruned);
   o << buf;
@@ -413,8 +576,10 @@ std::string format_plan_summary(const PlanRun& r) {
                 r.travel_run_order_mm, r.travel_selection_order_mm);
   o << buf;
   std::snprintf(buf, sizeof buf,
-                "  time: identifiability %.2f s, ik %.2f s, jacobians %.2f s, search %.2f s, total %.2f s\n",
-                r.time_identifiability_s, r.time_ik_s, r.time_jacobians_s, r.time_search_s, r.time_total_s);
+                "  time: identifiability %.2f s, ik %.2f s, jacobians %.2f s, search %.2f s, certificate %.2f s, "
+                "total %.2f s\n",
+                r.time_identifiability_s, r.time_ik_s, r.time_jacobians_s, r.time_search_s, r.time_certificate_s,
+                r.time_total_s);
   o << buf;
   return o.str();
 }
@@ -428,8 +593,14 @@ PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a) {
   try {
     s.index = observability_index_from_string(upper(a.index));
   } catch (const Error&) {
-    throw Error("index: unknown observability index '" + a.index + "' (expected OT, O1, O2, O3, O4 or O5)");
+    throw Error("index: unknown observability index '" + a.index + "' (expected OT, O1, O2, O3, O4, O5 or I)");
   }
+  s.design = a.design;
+  if (!a.tracker_pose.empty()) s.design.tracker_pose_in_base = parse_tracker_pose(a.tracker_pose);
+  s.target_error_mm = a.target_error_mm;
+  if (a.target_error_mm < 0 || !std::isfinite(a.target_error_mm))
+    throw Error("target-error: must be a positive number of mm");
+  s.certificate = a.certificate;
   const std::string me = lower(a.method);
   if (me == "sffs")
     s.method = PlanMethod::SFFS;

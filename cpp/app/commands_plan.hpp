@@ -19,11 +19,14 @@
 //     command change, mm) from the home pose's commands, improved by 2-opt with the start
 //     fixed (an open path: the machine is not sent back home).
 #pragma once
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "app/commands.hpp"
+#include "app/plan_design.hpp"
+#include "pdcal/design.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/planning.hpp"
 
@@ -46,11 +49,30 @@ struct PlanSetup {
   bool random = false;
   unsigned seed = 1;
   std::string candidates_source = "workspace grid";  // for the report
+  // The I index and every plan's predicted error (plan_design.hpp); its model and threads
+  // are those of the setup.
+  DesignModel design;
+  bool certificate = true;  // O1 and I: solve the relaxation, report the efficiency
+  double certificate_tolerance = RelaxationOptions().tolerance;
+  // > 0 (index I): the smallest n (up to target_max_n) whose predicted mean position error
+  // after calibration is at most this (mm); n is then not used.
+  double target_error_mm = 0;
+  int target_max_n = 300;
 };
 
 // Stage messages ("identifiability", "ik", "jacobians", "search", "order") and the search's
 // progress; both are called on the calling thread only.
 using PlanStageFn = std::function<void(const std::string& stage, const std::string& detail)>;
+
+// The continuous relaxation's verdict on the chosen set (design.hpp).
+struct PlanCertificate {
+  bool done = false;
+  std::string criterion;            // "D" (index O1) or "I"
+  DesignEfficiency efficiency;      // of the chosen set against the best design of n
+  double best_index = 0;            // bound on the index of any n-set: O1 at most, I at least
+  double bound_per_n = 0;           // O1: sqrt(n) times this bounds O1; I: this / n bounds I
+  Relaxation relaxation;
+};
 
 struct PlanRun {
   // The setup, as names.
@@ -69,8 +91,16 @@ struct PlanRun {
   double index_value_unscaled = 0;         // the chosen set's index on the unscaled J (mm, rad)
   double travel_run_order_mm = 0;          // actuator-space path length from home, run order
   double travel_selection_order_mm = 0;    // the same in the order of selection
+  std::vector<std::string> design_columns;  // the unknowns of the I index and the prediction
+  PredictedError predicted{std::nan(""), std::nan("")};  // of the chosen set
+  double lever_mm = 0;
+  int repeats = 0;
+  TrackerNoise noise;
+  PlanCertificate certificate;
+  double target_error_mm = 0;  // > 0: n was chosen for it
+  int target_n_min = 0;        // the relaxation's lower bound on n for the target
   double time_identifiability_s = 0, time_ik_s = 0, time_jacobians_s = 0, time_search_s = 0,
-         time_order_s = 0, time_total_s = 0;
+         time_order_s = 0, time_certificate_s = 0, time_total_s = 0;
 };
 
 // Plans on `candidates` (N x 5, mm and rad; nullptr: the mechanism's workspace grid).
@@ -98,7 +128,7 @@ std::string format_plan_summary(const PlanRun& r);
 // ---- the command -------------------------------------------------------------------------
 struct PlanArgs {
   int n = 30;
-  std::string index = "OT";        // OT | O1..O5 (case-insensitive)
+  std::string index = "OT";        // OT | O1..O5 | I (case-insensitive)
   std::string method = "sffs";     // sffs | greedy | exchange | random (case-insensitive)
   unsigned seed = 1;               // method random
   std::string candidates;          // CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg; empty: the grid
@@ -106,6 +136,10 @@ struct PlanArgs {
   std::string jacobian = "auto";   // auto | paper | exact
   std::string output;              // PLAN.csv (required)
   std::string summary;             // JSON; empty: output with its extension replaced by .json
+  DesignModel design;              // noise, repeats, lever of the I index and the prediction
+  std::string tracker_pose;        // x,y,z,a,b,c (mm, deg); empty: default_tracker_pose()
+  double target_error_mm = 0;      // > 0: choose n for this predicted mean position error
+  bool certificate = true;         // O1 and I: the relaxation's efficiency
 };
 // Parses the names into a setup (throws Error naming a bad value).
 PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);

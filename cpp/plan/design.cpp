@@ -34,6 +34,10 @@ constexpr int kRefreshUpdates = 64;
 constexpr double kShortlistSlack = 1e-9;
 // Candidates per GEMM chunk.
 constexpr int kChunk = 128;
+// A set is taken as of full rank without an SVD when M(S)'s Cholesky pivots^2 all exceed this
+// fraction of its largest diagonal entry (singular values above 1e-6 of the largest, far
+// above the rank tolerance).
+constexpr double kClearRank = 1e-12;
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Blocks = Eigen::Ref<const MatrixXdR>;
@@ -79,7 +83,16 @@ struct ICriterion {
   const Blocks& blocks;
   const PlanOptions& opt;
   int p;
+  // Full rank and I when the Cholesky factor of M(S) is well away from singular (every
+  // pivot^2 above kClearRank of the largest diagonal entry); else the SVD's rank and O1.
   SetScore score(const std::vector<int>& set) const {
+    if (static_cast<int>(set.size()) * 6 >= p) {
+      const Eigen::MatrixXd M = information(blocks, set);
+      const Eigen::LLT<Eigen::MatrixXd> llt(M);
+      if (llt.info() == Eigen::Success &&
+          llt.matrixLLT().diagonal().array().square().minCoeff() > kClearRank * M.diagonal().maxCoeff())
+        return SetScore{p, llt.solve(opt.weight).trace()};
+    }
     SetScore s = set_score_svd(blocks, set, ObservabilityIndex::O1, opt.rank_tol);
     if (s.rank == p) s.value = i_index(blocks, opt.weight, set);
     return s;
@@ -298,7 +311,7 @@ PlanResult run_i_search(const Blocks& blocks, const PlanOptions& opt, bool naive
   IState state(blocks, opt.weight, opt.threads);
   detail::AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded,
                           const SetScore* incumbent) {
-    const int rank = set.empty() ? 0 : set_score_svd(blocks, set, ObservabilityIndex::O1, opt.rank_tol).rank;
+    const int rank = set.empty() ? 0 : crit.score(set).rank;
     if (rank < crit.p) return deficient_addition(crit, set, excluded, incumbent, naive);
     if (!naive) return full_rank_addition(crit, state, set, excluded, incumbent);
     std::vector<int> open;

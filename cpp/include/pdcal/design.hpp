@@ -5,8 +5,8 @@
 // Jacobian). The information of a set S (a candidate may appear more than once) is
 // M(S) = sum_{c in S} J_c^T J_c; the I index of S is I(S) = trace(W M(S)^-1) for a p x p
 // positive semi-definite weight W. With W the workspace mean of J_tool^T diag(1,1,1,L^2,L^2,L^2)
-// J_tool (zero on nuisance columns, e.g. the tracker pose), I(S) is the predicted mean squared
-// tool-pose error after calibration, nuisance parameters marginalised (docs/planning.md).
+// J_tool, J_tool the first-order tool-pose error for an error of the unknowns, I(S) is the
+// predicted mean squared tool-pose error after calibration (docs/planning.md).
 //
 // The relaxation: a design measure w on the candidates (w >= 0, sum w = 1) with information
 // M(w) = sum w_c J_c^T J_c. D: maximise log det M(w); I: minimise phi(w) = trace(W M(w)^-1).

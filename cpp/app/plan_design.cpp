@@ -1,0 +1,140 @@
+#include "app/plan_design.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "core/parallel.hpp"
+#include "core/random.hpp"
+#include "pdcal/design.hpp"
+#include "pdcal/identifiability.hpp"
+
+namespace pdcal {
+
+namespace {
+
+// The 9 x (6 + 44) point Jacobian of one configuration at the nominal machine, its rows
+// divided by each reflector's sigma (distance from the tracker at the origin of its frame).
+Eigen::Matrix<double, 9, 6 + kNumErrors> whitened_points(const Mechanism& m, const Vec5& pose, const Vec6& ik_row,
+                                                         const DesignModel& d) {
+  Vec6 X;
+  X << pose, ik_row(0);
+  const Vec5 q = ik_row.tail<5>();
+  const ExactSensitivity s = exact_sensitivity(m.nominal(), ErrorVector::Zero(), X, q, d.model);
+  const Eigen::Isometry3d bt = d.tracker_pose_in_base.inverse();
+  Eigen::Matrix<double, 9, 6 + kNumErrors> J = point_jacobian(s, m.nominal().reflectors, bt);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 xt = bt * (s.P + s.R * m.nominal().reflectors.col(k));
+    J.middleRows<3>(3 * k) /= d.noise.sigma(xt.norm());
+  }
+  return J;
+}
+
+// Columns [tracker pose, errors] of the 50-column point Jacobian.
+std::vector<int> point_columns(const std::vector<int>& errors) {
+  std::vector<int> cols{0, 1, 2, 3, 4, 5};
+  for (int e : errors) cols.push_back(6 + e);
+  return cols;
+}
+
+}  // namespace
+
+std::vector<int> design_errors(const Mechanism& m, const MatrixXdR& poses, const DesignModel& d) {
+  KinematicsOptions ko;
+  ko.model = d.model;
+  const MatrixXdR ik = Kinematics(m, ErrorVector::Zero(), ko).ik_batch(poses);
+  std::vector<int> order{0, 1, 2, 3, 4, 5};
+  std::vector<std::string> names{"tracker_rx", "tracker_ry", "tracker_rz", "tracker_tx", "tracker_ty", "tracker_tz"};
+  const std::vector<std::string> all = error_names();
+  for (int e : column_order_from_names(paper_reordered_names(), all)) {
+    order.push_back(6 + e);
+    names.push_back(all[e]);
+  }
+  Eigen::MatrixXd H(9 * poses.rows(), static_cast<Eigen::Index>(order.size()));
+  for (Eigen::Index i = 0; i < poses.rows(); ++i) {
+    const auto J = whitened_points(m, poses.row(i).transpose(), ik.row(i).transpose(), d);
+    for (std::size_t c = 0; c < order.size(); ++c) H.block(9 * i, static_cast<Eigen::Index>(c), 9, 1) = J.col(order[c]);
+  }
+  IdentifiabilityOptions io;
+  io.scaling = ColumnScaling::Unit;
+  const IdentifiabilityResult r = analyze_identifiability(H, names, io);
+  std::vector<int> errors;
+  for (int j : r.identifiable_indices)
+    if (order[j] >= 6) errors.push_back(order[j] - 6);
+  for (int j : r.redundant_indices)
+    if (order[j] < 6) throw Error("plan: the tracker pose is not determined by the identifiability configurations");
+  std::sort(errors.begin(), errors.end());
+  return errors;
+}
+
+std::vector<std::string> design_column_names(const std::vector<int>& errors) {
+  std::vector<std::string> n{"tracker_rx", "tracker_ry", "tracker_rz", "tracker_tx_mm", "tracker_ty_mm", "tracker_tz_mm"};
+  for (int e : errors) n.push_back(error_key(e));
+  return n;
+}
+
+MatrixXdR design_blocks(const Mechanism& m, const MatrixXdR& poses, const MatrixXdR& ik, const std::vector<int>& errors,
+                        const DesignModel& d) {
+  const std::vector<int> cols = point_columns(errors);
+  const int p = static_cast<int>(cols.size());
+  const double root_repeats = std::sqrt(static_cast<double>(d.repeats));
+  MatrixXdR blocks(6 * poses.rows(), p);
+  parallel_for(static_cast<std::size_t>(poses.rows()), d.threads, [&](std::size_t i) {
+    const auto Jall = whitened_points(m, poses.row(i).transpose(), ik.row(i).transpose(), d);
+    Eigen::Matrix<double, 9, Eigen::Dynamic> J9(9, p);
+    for (int c = 0; c < p; ++c) J9.col(c) = Jall.col(cols[c]) * root_repeats;
+    // J9 has rank 6 (a rigid body): J6 = U6^T J9 with U6 the leading eigenvectors of J9 J9^T,
+    // so that J6^T J6 = J9^T J9.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> es(J9 * J9.transpose());
+    blocks.middleRows(6 * static_cast<Eigen::Index>(i), 6) = es.eigenvectors().rightCols<6>().transpose() * J9;
+  });
+  return blocks;
+}
+
+DesignWeights design_weights(const Mechanism& m, const std::vector<int>& errors, const DesignModel& d) {
+  const int n_ws = static_cast<int>(std::min<std::uint64_t>(d.workspace_n, grid_size(m.nominal().grid)));
+  const MatrixXdR poses = random_grid_poses(m, n_ws, d.workspace_seed);
+  KinematicsOptions ko;
+  ko.model = d.model;
+  const MatrixXdR ik = Kinematics(m, ErrorVector::Zero(), ko).ik_batch(poses);
+  const int k = static_cast<int>(errors.size()), p = 6 + k;
+  const Mat3 Rt = d.tracker_pose_in_base.linear();  // R_bt^T
+  std::vector<Eigen::Matrix<double, 6, Eigen::Dynamic>> jt(n_ws);
+  parallel_for(static_cast<std::size_t>(n_ws), d.threads, [&](std::size_t i) {
+    Vec6 X;
+    X << poses.row(i).transpose(), ik(i, 0);
+    const Vec5 q = ik.row(i).tail<5>().transpose();
+    const ExactSensitivity s = exact_sensitivity(m.nominal(), ErrorVector::Zero(), X, q, d.model);
+    Eigen::Matrix<double, 6, Eigen::Dynamic>& J = jt[i];
+    J.setZero(6, p);
+    J.block<3, 3>(0, 0) = -skew<double>(s.P) * Rt;
+    J.block<3, 3>(0, 3) = Rt;
+    J.block<3, 3>(3, 0) = Rt;
+    for (int c = 0; c < k; ++c) {
+      J.block<3, 1>(0, 6 + c) = s.dtool.block<3, 1>(0, errors[c]);
+      J.block<3, 1>(3, 6 + c) = s.dTheta.col(errors[c]);
+    }
+  });
+  DesignWeights w;
+  w.position = Eigen::MatrixXd::Zero(p, p);
+  w.orientation = Eigen::MatrixXd::Zero(p, p);
+  for (const auto& J : jt) {  // in order: the sums do not depend on the threads
+    w.position += J.topRows<3>().transpose() * J.topRows<3>();
+    w.orientation += J.bottomRows<3>().transpose() * J.bottomRows<3>();
+  }
+  w.position /= n_ws;
+  w.orientation /= n_ws;
+  w.total = w.position + d.lever_mm * d.lever_mm * w.orientation;
+  return w;
+}
+
+PredictedError predicted_error(const Eigen::Ref<const MatrixXdR>& blocks, const DesignWeights& w,
+                               const std::vector<int>& set) {
+  PredictedError e;
+  e.position_mm = std::sqrt(i_index(blocks, w.position, set));
+  e.orientation_deg = std::sqrt(i_index(blocks, w.orientation, set)) / kDeg;
+  return e;
+}
+
+}  // namespace pdcal
