@@ -1,7 +1,8 @@
 // Benchmark of measurement planning on the real mechanism: the identification Jacobians of
 // every workspace-grid configuration (304,920) on the identifiable errors, SFFS for n
-// configurations on OT over all of them, and fast vs naive (a full SVD per candidate) on a
-// subset of real candidates (same selection, speed ratio).
+// configurations on OT over all of them, and fast vs naive (a full SVD per candidate; for I a
+// Cholesky of M(S + c) per candidate) on a subset of real candidates (same selection, speed
+// ratio). Index I: the blocks and weight of `pdcal plan --index I` (app/plan_design.hpp).
 //
 // usage: bench_plan_grid [n=30] [subset=2000] [threads=0] [index=OT] [method=SFFS] [subset_n=n]
 #include <chrono>
@@ -14,6 +15,7 @@
 #include "pdcal/identifiability.hpp"
 #include "core/parallel.hpp"
 #include "pdcal/planning.hpp"
+#include "app/plan_design.hpp"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -43,11 +45,21 @@ int main(int argc, char** argv) {
   std::sort(cols.begin(), cols.end());
   std::printf("identifiable errors: %zu (%.3f s)\n", cols.size(), seconds_since(t0));
 
-  // All grid Jacobians.
+  // All grid Jacobians (index I: the whitened point-level blocks of the design model).
   const MatrixXdR grid = workspace_grid(m);
+  const bool by_i = index == ObservabilityIndex::I;
+  DesignModel dm;
+  dm.threads = threads;
+  const std::vector<int> unknowns = by_i ? design_errors(m, random_grid_poses(m, 60, 1), dm) : std::vector<int>{};
+  auto jacobians = [&](const MatrixXdR& poses) {
+    if (!by_i) return identification_jacobians(m, poses, StructuralModel::Paper, JacobianMethod::Paper, cols, threads);
+    KinematicsOptions ko;
+    ko.threads = threads;
+    return design_blocks(m, poses, Kinematics(m, ErrorVector::Zero(), ko).ik_batch(poses), unknowns, dm);
+  };
   t0 = Clock::now();
   double c0 = cpu_seconds();
-  const MatrixXdR blocks = identification_jacobians(m, grid, StructuralModel::Paper, JacobianMethod::Paper, cols, threads);
+  const MatrixXdR blocks = jacobians(grid);
   std::printf("jacobians: %lld candidates x 6 x %lld (%.0f MB): %.2f s wall, %.2f s cpu\n",
               static_cast<long long>(grid.rows()), static_cast<long long>(blocks.cols()),
               blocks.size() * 8.0 / 1e6, seconds_since(t0), cpu_seconds() - c0);
@@ -58,6 +70,7 @@ int main(int argc, char** argv) {
   o.index = index;
   o.method = method;
   o.threads = threads;
+  if (by_i) o.weight = design_weights(m, unknowns, dm).total;
   t0 = Clock::now();
   c0 = cpu_seconds();
   const PlanResult full = plan_configurations(blocks, o);
@@ -72,7 +85,7 @@ int main(int argc, char** argv) {
   // Fast vs naive on a subset of real candidates.
   if (subset > 0) {
     const MatrixXdR poses = random_grid_poses(m, subset, 2);
-    const MatrixXdR sb = identification_jacobians(m, poses, StructuralModel::Paper, JacobianMethod::Paper, cols, threads);
+    const MatrixXdR sb = jacobians(poses);
     PlanOptions so = o;
     so.n = subset_n;
     t0 = Clock::now();

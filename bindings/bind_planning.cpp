@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include "app/commands_plan.hpp"
+#include "pdcal/design.hpp"
 #include "pdcal/planning.hpp"
 #include "convert.hpp"
 #include "registry.hpp"
@@ -25,14 +26,19 @@ PlanStageFn stage_fn(const py::object& cb) { return pdcal_py::gil_callback<const
 
 void BindPlanChoices(py::module_& m) {
   pdcal_py::bind_choice<ObservabilityIndex>(
-      m, "ObservabilityIndex", "OT = smax/smin (minimised); O1..O5 (maximised).",
+      m, "ObservabilityIndex", "OT = smax/smin (minimised); O1..O5 (maximised); I = trace(W M^-1) (minimised).",
       {{"OT", ObservabilityIndex::OT}, {"O1", ObservabilityIndex::O1}, {"O2", ObservabilityIndex::O2},
-       {"O3", ObservabilityIndex::O3}, {"O4", ObservabilityIndex::O4}, {"O5", ObservabilityIndex::O5}},
+       {"O3", ObservabilityIndex::O3}, {"O4", ObservabilityIndex::O4}, {"O5", ObservabilityIndex::O5},
+       {"I", ObservabilityIndex::I}},
       &observability_index_from_string);
   pdcal_py::bind_choice<PlanMethod>(
       m, "PlanMethod", "The search: SFFS, greedy forward selection or exchange.",
       {{"SFFS", PlanMethod::SFFS}, {"Greedy", PlanMethod::Greedy}, {"Exchange", PlanMethod::Exchange}},
       &plan_method_from_string);
+  pdcal_py::bind_choice<PlanScaling>(
+      m, "PlanScaling", "Column scaling of the candidates' Jacobian: none, rms or expected.",
+      {{"none", PlanScaling::None}, {"rms", PlanScaling::Rms}, {"expected", PlanScaling::Expected}},
+      &plan_scaling_from_string);
   py::class_<SetScore>(m, "SetScore", "A set's rank and index.")
       .def_readonly("rank", &SetScore::rank, "number of nonzero singular values")
       .def_readonly("value", &SetScore::value, "the index on those values");
@@ -48,7 +54,16 @@ void BindPlanOptions(py::module_& m) {
       .def_readwrite("threads", &O::threads, "<= 0: all hardware threads")
       .def_readwrite("rank_tol", &O::rank_tol, "sigma > rank_tol * sigma_max counts as nonzero")
       .def_readwrite("max_cycles", &O::max_cycles, "SFFS: cycles; Exchange: exchange steps")
-      .def_readwrite("initial", &O::initial, "Exchange: start set (size n); empty: the greedy result");
+      .def_readwrite("initial", &O::initial, "Exchange: start set (size n); empty: the greedy result")
+      .def_readwrite("weight", &O::weight, "index I: the k x k weight W of trace(W M^-1)");
+  using D = DesignModel;
+  py::class_<D>(m, "DesignModel", "How the campaign is measured, for the I index and the predicted error.")
+      .def(py::init<>())
+      .def_readwrite("noise", &D::noise, "the tracker's noise model")
+      .def_readwrite("repeats", &D::repeats, "measurements per configuration")
+      .def_readwrite("lever_mm", &D::lever_mm, "orientation weighted into mm by this lever")
+      .def_readwrite("workspace_n", &D::workspace_n, "grid configurations the error is averaged over")
+      .def_readwrite("workspace_seed", &D::workspace_seed, "their seed");
   using S = PlanSetup;
   py::class_<S>(m, "PlanSetup", "Options of a plan on the mechanism (defaults: the engine's).")
       .def(py::init<>())
@@ -57,14 +72,19 @@ void BindPlanOptions(py::module_& m) {
       .def_readwrite("method", &S::method, "the search")
       .def_readwrite("model", &S::model, "structural model")
       .def_readwrite("jacobian", &S::jacobian, "auto (paper for the paper model, exact otherwise), paper or exact")
-      .def_readwrite("scaling", &S::scaling, "column scaling: none, unit or expected")
+      .def_readwrite("scaling", &S::scaling, "column scaling: none, rms or expected")
       .def_readwrite("threads", &S::threads, "0 = all cores")
       .def_readwrite("identifiability_n", &S::identifiability_n, "configurations of the identifiability analysis")
       .def_readwrite("identifiability_seed", &S::identifiability_seed, "their seed")
       .def_readwrite("max_cycles", &S::max_cycles, "of the search")
       .def_readwrite("random", &S::random, "the baseline: n candidates drawn with `seed` instead of a search")
       .def_readwrite("seed", &S::seed, "of the random baseline")
-      .def_readwrite("candidates_source", &S::candidates_source, "for the report");
+      .def_readwrite("candidates_source", &S::candidates_source, "for the report")
+      .def_readwrite("design", &S::design, "the I index's measurement model and the prediction's")
+      .def_readwrite("certificate", &S::certificate, "O1 and I: solve the relaxation, report the efficiency")
+      .def_readwrite("certificate_tolerance", &S::certificate_tolerance, "the relaxation's gap tolerance")
+      .def_readwrite("target_error_mm", &S::target_error_mm, "> 0 (index I): choose n for this predicted error")
+      .def_readwrite("target_max_n", &S::target_max_n, "the largest n tried for the target");
 }
 
 void BindPlanResults(py::module_& m) {
@@ -104,8 +124,13 @@ void BindPlanResults(py::module_& m) {
       .def_property_readonly("timings", [](const PlanRun& r) {
         return std::map<std::string, double>{{"identifiability_s", r.time_identifiability_s}, {"ik_s", r.time_ik_s},
                                              {"jacobians_s", r.time_jacobians_s}, {"search_s", r.time_search_s},
-                                             {"order_s", r.time_order_s}, {"total_s", r.time_total_s}};
+                                             {"order_s", r.time_order_s}, {"certificate_s", r.time_certificate_s},
+                                             {"total_s", r.time_total_s}};
       }, "seconds per stage")
+      .def_property_readonly("predicted_position_mm", [](const PlanRun& r) { return r.predicted.position_mm; },
+                             "predicted mean position error after calibration (workspace RMS)")
+      .def_property_readonly("predicted_orientation_deg", [](const PlanRun& r) { return r.predicted.orientation_deg; },
+                             "predicted mean orientation error after calibration (workspace RMS)")
       .def_property_readonly("csv", &plan_to_csv, "PLAN.csv")
       .def_property_readonly("json", &plan_to_json, "the summary JSON")
       .def_property_readonly("text", &format_plan_summary, "for the terminal");
@@ -118,6 +143,8 @@ void BindPlanSearch(py::module_& m) {
   m.def("set_observability", &set_score_svd, py::arg("blocks"), py::arg("set"),
         py::arg("index") = ObservabilityIndex::OT, py::arg("tol") = tol, py::call_guard<py::gil_scoped_release>(),
         "Rank and index of the stacked blocks of `set` by a full SVD.");
+  m.def("i_index", &i_index, py::arg("blocks"), py::arg("weight"), py::arg("set"),
+        py::call_guard<py::gil_scoped_release>(), "trace(W M(S)^-1) of the set (NaN when M(S) is singular).");
   m.def("plan_configurations",
         [](const RowsRef& blocks, PlanOptions o, const py::object& progress, bool naive) {
           o.progress = progress_fn(progress);

@@ -35,8 +35,8 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--noise", default="point", choices=["none", "pose", "point"], help="measurement noise model")
     p.add_argument("--candidates", type=int, default=0,
                    help="plan over this many random grid configurations (0: the whole 304,920 grid)")
-    p.add_argument("--index", default="O1", choices=["OT", "O1", "O2", "O3", "O4", "O5"],
-                   help="observability index of the planning (default O1; OT is the paper's)")
+    p.add_argument("--index", default="I", choices=["OT", "O1", "O2", "O3", "O4", "O5", "I"],
+                   help="index of the planning (default I, the predicted mean error after calibration; OT is the paper's)")
     p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
     p.set_defaults(handler=_demo)
 

@@ -1,7 +1,8 @@
 """`pdcal demo`: the whole campaign on the embedded reference mechanism, simulated.
 
-Plan 30 configurations (SFFS over the 304,920-configuration grid; index O1 by default, which
-identifies better than the paper's O_T in mm and rad, see docs/planning.md), simulate
+Plan 30 configurations (SFFS over the 304,920-configuration grid; index I by default, the
+predicted mean tool-pose error after calibration, which identifies at least as well as O1 and
+far better than the paper's O_T in mm and rad, see docs/planning.md), simulate
 their measurement on a machine with random errors (seeded) seen by a laser tracker, identify
 (the paper's one-step linear method, iterated linear, and the bundle adjustment), compensate
 the targets, command them on the simulated machine and measure again; print the errors
@@ -39,7 +40,7 @@ def _mean(p: PoseErrors, set_name: str) -> tuple[float, float, float]:
 
 
 def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify: int = 20,
-             noise: str = "point", candidates: Optional[int] = None, index: str = "O1", threads: int = 0,
+             noise: str = "point", candidates: Optional[int] = None, index: str = "I", threads: int = 0,
              mechanism: Optional[Mechanism] = None) -> dict[str, Any]:
     """Runs the demo; returns the table rows and the paths written. `candidates` limits the
     planning to that many seeded grid configurations (None: the whole grid)."""

@@ -32,7 +32,8 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
-from .campaign import _write_text, compensate
+from ._files import write_text as _write_text
+from .campaign import compensate
 from .kinematics import ik, tool_pose
 from .mechanism import Mechanism
 

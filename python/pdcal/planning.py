@@ -29,14 +29,14 @@ PathLike = Union[str, "os.PathLike[str]"]
 #: Names of the choices, in the engine's order (method "random": the seeded baseline, not a search).
 INDICES = tuple(str(v) for v in _core.ObservabilityIndex.__members__.values())
 METHODS = tuple(str(v).lower() for v in _core.PlanMethod.__members__.values()) + ("random",)
-SCALINGS = tuple(str(v) for v in _core.ColumnScaling.__members__.values())
+SCALINGS = tuple(str(v) for v in _core.PlanScaling.__members__.values())
 
 
 @dataclass
 class Plan:
     """A plan: the chosen configurations in run order, and how they were chosen."""
 
-    index: str  # OT, O1..O5
+    index: str  # OT, O1..O5, I
     value: float  # the index of the chosen set (on the scaled Jacobian the search used)
     value_unscaled: float  # the same on the unscaled Jacobian (mm, rad)
     rank: int
@@ -64,6 +64,10 @@ class Plan:
     csv: str
     json: str
     text: str
+    # predicted mean error after calibration: position_mm, orientation_deg, lever_mm, repeats, ...
+    predicted: dict[str, Any] = field(default_factory=dict)
+    certificate: Optional[dict[str, Any]] = None  # O1, I: the relaxation's efficiency and bound
+    target_error: Optional[dict[str, Any]] = None  # target_mm, n, n_min
     files: list[str] = field(default_factory=list)
 
     @staticmethod
@@ -79,7 +83,8 @@ class Plan:
                     gamma=ik[:, 0].copy(), q=ik[:, 1:].copy(), history=[_cycle(c) for c in r.result.cycles],
                     exact_evaluations=r.result.exact_evaluations, pruned=r.result.pruned,
                     travel_run_order_mm=r.travel_run_order_mm, travel_selection_order_mm=r.travel_selection_order_mm,
-                    timings=dict(r.timings), csv=r.csv, json=r.json, text=r.text if text is None else text)
+                    timings=dict(r.timings), csv=r.csv, json=r.json, text=r.text if text is None else text,
+                    **_design_fields(json.loads(r.json)))
 
     @property
     def n(self) -> int:
@@ -98,6 +103,12 @@ class Plan:
         for p, text in ((csv_path, self.csv), (json_path, self.json)):
             write_text(p, text)
         return [str(csv_path), str(json_path)]
+
+
+def _design_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """The predicted error, certificate and target of a plan summary JSON."""
+    return {"predicted": dict(d.get("predicted_error") or {}), "certificate": d.get("certificate"),
+            "target_error": d.get("target_error")}
 
 
 def _cycle(c: _core.PlanCycle) -> dict[str, Any]:
@@ -133,25 +144,33 @@ def _read_candidates(path: PathLike) -> np.ndarray:
 
 def plan_setup(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Optional[Choice] = None,
                model: Optional[Choice] = None, scaling: Optional[Choice] = None, jacobian: Optional[str] = None,
-               threads: Optional[int] = None, seed: Optional[int] = None) -> _core.PlanSetup:
+               threads: Optional[int] = None, seed: Optional[int] = None, lever_mm: Optional[float] = None,
+               repeats: Optional[int] = None, target_error_mm: Optional[float] = None,
+               certificate: Optional[bool] = None) -> _core.PlanSetup:
     """The engine's PlanSetup; arguments left None keep the engine's defaults (30
-    configurations, OT, SFFS, the paper model, no scaling, the auto Jacobian, all cores).
-    method "random": the seeded baseline."""
+    configurations, OT, SFFS, the paper model, no scaling, the auto Jacobian, all cores, the
+    I index's 100 mm lever and 3 repeats, the certificate). method "random": the seeded baseline."""
     random = method is not None and not isinstance(method, _core.PlanMethod) and str(method).lower() == "random"
-    return options(_core.PlanSetup(), n=n, index=index, method=None if random else method, model=model,
-                   scaling=scaling, jacobian=jacobian, threads=threads, seed=seed, random=random or None)
+    s = options(_core.PlanSetup(), n=n, index=index, method=None if random else method, model=model,
+                scaling=scaling, jacobian=jacobian, threads=threads, seed=seed, random=random or None,
+                target_error_mm=target_error_mm, certificate=certificate)
+    s.design = options(s.design, lever_mm=lever_mm, repeats=repeats)
+    return s
 
 
 def plan(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Optional[Choice] = None,
          candidates: Optional[Union[np.ndarray, PathLike]] = None, model: Optional[Choice] = None,
          scaling: Optional[Choice] = None, jacobian: Optional[str] = None, mechanism: Optional[Mechanism] = None,
-         threads: Optional[int] = None, seed: Optional[int] = None, show_progress: bool = True) -> Plan:
+         threads: Optional[int] = None, seed: Optional[int] = None, show_progress: bool = True,
+         lever_mm: Optional[float] = None, repeats: Optional[int] = None, target_error_mm: Optional[float] = None,
+         certificate: Optional[bool] = None) -> Plan:
     """Chooses n configurations of `candidates` (N x 5, mm and rad, or a CSV with
     x_mm..beta_deg; None: the mechanism's workspace grid). method: sffs, greedy, exchange, or
     random (n candidates drawn with `seed`: the baseline). See :func:`plan_setup`."""
     mech = mechanism if mechanism is not None else Mechanism()
     s = plan_setup(n, index=index, method=method, model=model, scaling=scaling, jacobian=jacobian, threads=threads,
-                   seed=seed)
+                   seed=seed, lever_mm=lever_mm, repeats=repeats, target_error_mm=target_error_mm,
+                   certificate=certificate)
     cand: Optional[np.ndarray] = None
     if candidates is not None:
         if isinstance(candidates, (str, os.PathLike)):
@@ -265,6 +284,17 @@ def _pyplot() -> Any:
     return plt
 
 
+def _history_bound(p: Plan) -> Optional[np.ndarray]:
+    """Per cycle, the relaxation's bound on the index of any set of that cycle's size: I at
+    least bound_per_n / m, O1 at most sqrt(m) bound_per_n; None without a certificate."""
+    c = p.certificate
+    if not c or c.get("bound_per_n") is None:
+        return None
+    m = np.array([h["set_size"] for h in p.history], dtype=float)
+    b = float(c["bound_per_n"])
+    return b / m if p.index == "I" else np.sqrt(m) * b
+
+
 def plot_history(p: Plan, path: PathLike) -> str:
     """The index per cycle (the paper's Fig. 14): O(Q_k) after each cycle's addition and
     O(Q_k \\ X-) of the best deletion tried; deletions marked."""
@@ -281,11 +311,16 @@ def plot_history(p: Plan, path: PathLike) -> str:
         ax.plot(cyc[ok], dele[ok], "s--", ms=3, label=f"{p.index}(Q_k \\ X-), best deletion")
     if deleted.any():
         ax.plot(cyc[deleted], dele[deleted], "rx", ms=8, label="deletion made")
+    bound = _history_bound(p)
+    if bound is not None:
+        ax.plot(cyc, bound, ":", color="k", lw=1.2,
+                label="best possible design of that size (relaxation: " + ("lower" if p.index == "I" else "upper")
+                + " bound)")
     vals = np.concatenate([add[np.isfinite(add)], dele[np.isfinite(dele)]])
     if vals.size and np.all(vals > 0) and vals.max() / vals.min() > 20:
         ax.set_yscale("log")
     ax.set_xlabel("cycle")
-    ax.set_ylabel(f"{p.index} ({'minimised' if p.index == 'OT' else 'maximised'})")
+    ax.set_ylabel(f"{p.index} ({'minimised' if p.index in ('OT', 'I') else 'maximised'})")
     ax.set_title(f"{p.method} on {p.index}: {p.n} of {p.n_candidates} configurations, final {p.value:.4g}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -388,4 +423,4 @@ def load_plan(csv_path: PathLike, json_path: Optional[PathLike] = None) -> Plan:
                 pruned=int(d.get("pruned", 0)), travel_run_order_mm=float(d.get("travel_run_order_mm", 0)),
                 travel_selection_order_mm=float(d.get("travel_selection_order_mm", 0)),
                 timings={k: float(v) for k, v in dict(d.get("timings", {})).items()}, csv=csv_path.read_text(),
-                json=json_path.read_text(), text="")
+                json=json_path.read_text(), text="", **_design_fields(d))

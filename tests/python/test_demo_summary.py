@@ -26,8 +26,8 @@ import pytest
 SAVED = Path(__file__).resolve().parent / "data" / "demo_summary.json"
 # The demo's options for each case (`pdcal demo` defaults; `small` plans over fewer candidates).
 CASES: dict[str, dict[str, Any]] = {
-    "small": {"seed": 7, "n": 30, "n_verify": 20, "noise": "point", "candidates": 2000, "index": "O1"},
-    "full": {"seed": 7, "n": 30, "n_verify": 20, "noise": "point", "candidates": None, "index": "O1"},
+    "small": {"seed": 7, "n": 30, "n_verify": 20, "noise": "point", "candidates": 2000, "index": "I"},
+    "full": {"seed": 7, "n": 30, "n_verify": 20, "noise": "point", "candidates": None, "index": "I"},
 }
 RTOL = 1e-9
 ATOL = 1e-12  # for numbers that are zero up to rounding

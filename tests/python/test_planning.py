@@ -210,3 +210,76 @@ def test_study_comparison_averages_the_runs_per_arm(tmp_path: Path) -> None:
     assert "| point | linear | 0.0200 ± 0.0141 mm / 0.0400 ± 0.0283 deg | 0.0200 ± 0.0000 mm" in md
     with pytest.raises(pdcal.PdcalError):
         planning.study_comparison({"x": [tmp_path / "nonexistent"]})
+
+
+def test_i_index_equals_brute_force_trace() -> None:
+    rng = np.random.default_rng(3)
+    blocks = np.ascontiguousarray(rng.normal(size=(6 * 50, 12)) * np.exp(rng.uniform(np.log(0.05), 0, 12)))
+    F = np.zeros((12, 6))
+    F[:9] = rng.normal(size=(9, 6))
+    W = F @ F.T
+    for s in ([0, 1, 2], [4, 8, 15, 16, 23, 42], list(range(0, 50, 5))):
+        H = np.vstack([blocks[6 * c:6 * c + 6] for c in s])
+        want = float(np.trace(W @ np.linalg.inv(H.T @ H)))
+        assert _core.i_index(blocks, W, s) == pytest.approx(want, rel=1e-9)
+    o = _core.PlanOptions()
+    o.n, o.index, o.method, o.weight = 8, _core.ObservabilityIndex.I, _core.PlanMethod.Greedy, W
+    fast = _core.plan_configurations(blocks, o)
+    assert fast.selected == _core.plan_configurations(blocks, o, naive=True).selected
+    assert fast.index_value == pytest.approx(_core.i_index(blocks, W, fast.selected), rel=1e-12)
+
+
+def test_both_clis_print_the_predicted_error_and_write_it_with_the_certificate(tmp_path: Path) -> None:
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 400, 6))
+    line = "predicted mean error after calibration: "
+    got = {}
+    for name in ("pdcal", "pdcal_cpp"):
+        out = tmp_path / f"plan_{name}.csv"
+        r = run([cli_path(name), "plan", "-n", "12", "--index", "I", "--candidates", str(cand), "-o", str(out)])
+        assert r.returncode == 0, r.stderr
+        text = [s for s in r.stdout.splitlines() if line in s]
+        assert len(text) == 1, r.stdout
+        mm, deg = text[0].split(line)[1].split(" (")[0].split(" / ")
+        assert mm.endswith(" mm") and deg.endswith(" deg")
+        js = json.loads(out.with_suffix(".json").read_text())
+        pe = js["predicted_error"]
+        assert pe["position_mm"] == pytest.approx(float(mm[:-3]), abs=6e-5)
+        assert pe["orientation_deg"] == pytest.approx(float(deg[:-4]), abs=6e-5)
+        assert pe["lever_mm"] == 100 and pe["repeats"] == 3 and pe["unknowns"][:1] == ["tracker_rx"]
+        assert js["index"] == "I" and js["value"] > 0
+        c = js["certificate"]
+        assert c["criterion"] == "I" and 0 < c["efficiency_lower"] <= c["efficiency"] <= 1 + 1e-9
+        assert c["best_index"] <= js["value"] * (1 + 1e-9)
+        assert "I-efficiency" in r.stdout
+        got[name] = out.read_text()
+    assert got["pdcal"] == got["pdcal_cpp"]
+    # the lever weights orientation into the index, not into the position prediction
+    out = tmp_path / "lever.csv"
+    r = run([cli_path("pdcal_cpp"), "plan", "-n", "12", "--index", "I", "--lever-mm", "0", "--no-certificate",
+             "--candidates", str(cand), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    js = json.loads(out.with_suffix(".json").read_text())
+    assert js["certificate"] is None
+    assert js["value"] == pytest.approx(js["predicted_error"]["position_mm"] ** 2, rel=1e-9)
+
+
+def test_target_error_picks_the_smallest_n_that_reaches_it(tmp_path: Path) -> None:
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 300, 8))
+    out = tmp_path / "t.csv"
+    r = run([cli_path("pdcal_cpp"), "plan", "--index", "I", "--method", "greedy", "--target-error", "0.006",
+             "--candidates", str(cand), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    js = json.loads(out.with_suffix(".json").read_text())
+    n = js["target_error"]["n"]
+    assert js["n"] == n and js["predicted_error"]["position_mm"] <= 0.006
+    assert 1 <= js["target_error"]["n_min"] <= n
+    # the greedy set of n - 1 does not reach it
+    r = run([cli_path("pdcal_cpp"), "plan", "--index", "I", "--method", "greedy", "-n", str(n - 1),
+             "--no-certificate", "--candidates", str(cand), "-o", str(tmp_path / "m.csv")])
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "m.json").read_text())["predicted_error"]["position_mm"] > 0.006
+    r = run([cli_path("pdcal_cpp"), "plan", "--index", "O1", "--target-error", "0.006", "--candidates", str(cand),
+             "-o", str(tmp_path / "bad.csv")])
+    assert r.returncode == 2 and "target-error" in r.stderr
