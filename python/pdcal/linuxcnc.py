@@ -32,6 +32,7 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
+from ._convert import choice
 from ._files import write_text as _write_text
 from .campaign import compensate
 from .kinematics import ik, tool_pose
@@ -251,7 +252,8 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
 
     lim = world_limits(mech)
     jlim = np.column_stack([np.asarray(mech.q_lo, dtype=float), np.asarray(mech.q_hi, dtype=float)])
-    home_tool = np.asarray(_core.nominal_tool_targets(mech, "paper", np.asarray([mech.home()])))[0, :5]
+    home_tool = np.asarray(_core.nominal_tool_targets(mech, choice(_core.StructuralModel, "paper"),
+                                                      np.asarray([mech.home()])))[0, :5]
     home_world = home_tool.copy()
     home_world[3:] = np.degrees(home_world[3:])
     home_world = np.round(home_world, 9) + 0.0

@@ -149,7 +149,7 @@ def true_tool_positions(q: np.ndarray, sim: Any, cal: Any) -> np.ndarray:
     """The tool positions the simulated true machine reaches with commands q (N x 5), in the
     calibration's base frame (as the engine's check_compensation sees them)."""
     f = pdcal.fk(q, errors=sim.errors, check_limits=False)
-    T = np.asarray(sim.core.tracker_pose_in_base)  # x_true_base = T x_tracker
+    T = np.asarray(sim.core.options.tracker_pose_in_base)  # x_true_base = T x_tracker
     M = np.asarray(cal.tracker_to_base) @ np.linalg.inv(T)
     P = np.column_stack([f.tool[:, :3], np.ones(len(q))])
     return (P @ M.T)[:, :3]
