@@ -87,6 +87,8 @@ set(PDCAL_SOURCES
   cpp/calib/prior.cpp
   cpp/calib/identification.cpp
   cpp/plan/planning.cpp
+  cpp/plan/design.cpp
+  cpp/plan/relaxation.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
   cpp/app/commands.cpp
@@ -94,7 +96,8 @@ set(PDCAL_SOURCES
   cpp/app/commands_campaign.cpp
   cpp/app/commands_import.cpp
   cpp/app/commands_identify.cpp
-  cpp/app/commands_plan.cpp)
+  cpp/app/commands_plan.cpp
+  cpp/app/plan_design.cpp)
 
 function(pdcal_engine_library name)
   add_library(${name} STATIC ${ARGN})
@@ -175,7 +178,7 @@ if(PDCAL_BUILD_TESTS)
   add_executable(pdcal_tests
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
-    tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
+    tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp tests/cpp/test_design.cpp
     tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
