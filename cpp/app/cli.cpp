@@ -269,7 +269,7 @@ void add_plan(Cli& s) {
   plc->add_option("--lever-mm", a.design.lever_mm, "I index: orientation errors weighted into mm by this lever");
   plc->add_option("--repeats", a.design.repeats, "I index and prediction: measurements per configuration");
   add_tracker_noise(plc, "--noise-a-mm", "--noise-b-mm-per-m", "I index and prediction: tracker noise",
-                    &a.design.noise.a_mm, &a.design.noise.b_mm_per_m);
+                    &a.design.noise, &a.noise_model);
   plc->add_option("--tracker-pose", a.tracker_pose,
                   "I index and prediction: tracker frame in the base frame x_mm,y_mm,z_mm,a_deg,b_deg,c_deg (default: "
                   "the simulation's)");

@@ -286,8 +286,7 @@ DesignModel design_model(const PlanSetup& s, PlanRun* r) {
   d.threads = s.threads;
   if (d.repeats < 1) throw Error("repeats: must be >= 1, got " + std::to_string(d.repeats));
   if (!(d.lever_mm >= 0) || !std::isfinite(d.lever_mm)) throw Error("lever-mm: must be finite and >= 0");
-  if (!(d.noise.a_mm > 0) || !(d.noise.b_mm_per_m >= 0))
-    throw Error("tracker noise: the constant part must be > 0 and the part per metre >= 0");
+  validate_tracker_noise(d.noise, "tracker noise");
   if (s.target_error_mm > 0 && s.index != ObservabilityIndex::I)
     throw Error("target-error: the predicted error is the I index's: use --index I");
   if (s.index == ObservabilityIndex::I && s.scaling != PlanScaling::None)
@@ -478,7 +477,7 @@ void design_json(const PlanRun& r, nlohmann::ordered_json& j) {
   pe["orientation_deg"] = finite_or_null(r.predicted.orientation_deg);
   pe["lever_mm"] = r.lever_mm;
   pe["repeats"] = r.repeats;
-  pe["tracker_noise"] = {{"a_mm", r.noise.a_mm}, {"b_mm_per_m", r.noise.b_mm_per_m}};
+  pe["tracker_noise"] = nlohmann::ordered_json::parse(tracker_noise_json(r.noise));
   pe["unknowns"] = r.design_columns;
   j["predicted_error"] = pe;
   const PlanCertificate& c = r.certificate;
@@ -509,8 +508,8 @@ void design_text(const PlanRun& r, std::ostringstream& o) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "  predicted mean error after calibration: %.4f mm / %.4f deg (workspace RMS; bundle, tracker pose free, "
-                "%d repeats, tracker noise %g mm + %g mm/m, lever %g mm)\n",
-                r.predicted.position_mm, r.predicted.orientation_deg, r.repeats, r.noise.a_mm, r.noise.b_mm_per_m,
+                "%d repeats, tracker noise %s, lever %g mm)\n",
+                r.predicted.position_mm, r.predicted.orientation_deg, r.repeats, describe_tracker_noise(r.noise).c_str(),
                 r.lever_mm);
   o << buf;
   const PlanCertificate& c = r.certificate;
@@ -630,6 +629,7 @@ PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a) {
     throw Error("index: unknown observability index '" + a.index + "' (expected OT, O1, O2, O3, O4, O5 or I)");
   }
   s.design = a.design;
+  s.design.noise.kind = noise_model_from_string(a.noise_model);
   if (!a.tracker_pose.empty()) s.design.tracker_pose_in_base = parse_tracker_pose(a.tracker_pose);
   s.target_error_mm = a.target_error_mm;
   if (a.target_error_mm < 0 || !std::isfinite(a.target_error_mm))

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calib/bundle.hpp"
 #include "core/parallel.hpp"
 #include "core/random.hpp"
 #include "pdcal/design.hpp"
@@ -15,7 +16,7 @@ namespace pdcal {
 namespace {
 
 // The 9 x (6 + 44) point Jacobian of one configuration at the nominal machine, its rows
-// divided by each reflector's sigma (distance from the tracker at the origin of its frame).
+// whitened by each reflector's noise (TrackerNoise::whitening at its place in the tracker frame).
 Eigen::Matrix<double, 9, 6 + kNumErrors> whitened_points(const Mechanism& m, const Vec5& pose, const Vec6& ik_row,
                                                          const DesignModel& d) {
   Vec6 X;
@@ -23,10 +24,10 @@ Eigen::Matrix<double, 9, 6 + kNumErrors> whitened_points(const Mechanism& m, con
   const Vec5 q = ik_row.tail<5>();
   const ExactSensitivity s = exact_sensitivity(m.nominal(), ErrorVector::Zero(), X, q, d.model);
   const Eigen::Isometry3d bt = d.tracker_pose_in_base.inverse();
-  Eigen::Matrix<double, 9, 6 + kNumErrors> J = point_jacobian(s, m.nominal().reflectors, bt);
+  Eigen::Matrix<double, 9, 6 + kNumErrors> J = detail::point_jacobian(s, m.nominal().reflectors, bt);
   for (int k = 0; k < 3; ++k) {
     const Vec3 xt = bt * (s.P + s.R * m.nominal().reflectors.col(k));
-    J.middleRows<3>(3 * k) /= d.noise.sigma(xt.norm());
+    J.middleRows<3>(3 * k) = d.noise.whitening(xt) * J.middleRows<3>(3 * k);
   }
   return J;
 }

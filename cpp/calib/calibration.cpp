@@ -514,12 +514,7 @@ void read_accuracy_keys(const Reader& rd, const json& j, Calibration* c) {
 }  // namespace
 
 Calibration calibration_from_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const std::exception& ex) {
-    throw Error(source + ": not valid JSON: " + ex.what());
-  }
+  json j = parse_json(text, source);
   Reader rd{source};
   if (!j.is_object()) throw Error(source + ": expected a JSON object (a pdcal calibration)");
   Calibration c;

@@ -2,6 +2,8 @@
 // reference configuration and removed from the measurements (pdcal/drift.hpp).
 #include "pdcal/drift.hpp"
 
+#include "pdcal/identification.hpp"
+
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
@@ -32,39 +34,59 @@ Mat3 skew(const Vec3& a) {
   return s;
 }
 
-// Least squares of the centred reference points against the centred times: the rates (u, w).
+// Weighted least squares of the reference points (each whitened by the tracker's noise at its
+// place; points not observed left out) on time: per reflector an intercept, and the rates (u, w).
 void fit_rates(const std::vector<Mat3>& pts, const std::vector<double>& t_h, const DriftOptions& o,
-               DriftEstimate* d) {
+               const TrackerNoise& noise, DriftEstimate* d) {
   const std::size_t n = pts.size();
   Mat3 mean = Mat3::Zero();
+  Eigen::Vector3d seen = Eigen::Vector3d::Zero();
   double tm = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    mean += pts[i];
+    for (int k = 0; k < 3; ++k)
+      if (pts[i].col(k).allFinite()) {
+        mean.col(k) += pts[i].col(k);
+        seen[k] += 1;
+      }
     tm += t_h[i];
   }
-  mean /= static_cast<double>(n);
+  for (int k = 0; k < 3; ++k)
+    if (seen[k] < 2) throw Error("set drift: reflector M" + std::to_string(k + 1) + " is observed in fewer than two reference repeats");
+  for (int k = 0; k < 3; ++k) mean.col(k) /= seen[k];
   tm /= static_cast<double>(n);
   d->centre_mm = mean.rowwise().mean();
   const int nu = o.rotation ? 6 : 3;
-  Eigen::MatrixXd A(9 * n, nu);
-  Eigen::VectorXd b(9 * n);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(9 * static_cast<Eigen::Index>(n), nu + 9);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(9 * static_cast<Eigen::Index>(n));
   for (std::size_t i = 0; i < n; ++i)
     for (int k = 0; k < 3; ++k) {
+      if (!pts[i].col(k).allFinite()) continue;  // zero rows: not observed
       const Eigen::Index r = static_cast<Eigen::Index>(9 * i + 3 * k);
       const double dt = t_h[i] - tm;
-      A.block(r, 0, 3, 3) = dt * Mat3::Identity();
-      if (o.rotation) A.block(r, 3, 3, 3) = -dt * skew(mean.col(k) - d->centre_mm);
-      b.segment<3>(r) = pts[i].col(k) - mean.col(k);
+      const Mat3 W = noise.whitening(pts[i].col(k));
+      A.block(r, 0, 3, 3) = dt * W;
+      if (o.rotation) A.block(r, 3, 3, 3) = -dt * W * skew(mean.col(k) - d->centre_mm);
+      A.block(r, nu + 3 * k, 3, 3) = W;
+      b.segment<3>(r) = W * (pts[i].col(k) - mean.col(k));
     }
   const Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
   d->translation_mm_per_h = x.head<3>();
-  if (o.rotation) d->rotation_rad_per_h = x.tail<3>();
-  // centroid(t) = centroid(0) + t u (the rotation moves the centroid by w x 0)
-  const Vec3 c0 = d->centre_mm - tm * d->translation_mm_per_h;
+  if (o.rotation) d->rotation_rad_per_h = x.segment<3>(3);
+  // centroid(t) = centroid(0) + t u (the rotation moves the centroid by w x 0); the centroid of
+  // a repeat from the points it observed, each against its own intercept.
+  Mat3 c_k;
+  for (int k = 0; k < 3; ++k) c_k.col(k) = mean.col(k) + x.segment<3>(nu + 3 * k) - tm * d->translation_mm_per_h;
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 c = pts[i].rowwise().mean();
-    d->displacement_mm.push_back((c - c0).norm());
-    d->residual_mm.push_back((c - c0 - t_h[i] * d->translation_mm_per_h).norm());
+    Vec3 disp = Vec3::Zero();
+    int m = 0;
+    for (int k = 0; k < 3; ++k)
+      if (pts[i].col(k).allFinite()) {
+        disp += pts[i].col(k) - c_k.col(k);
+        ++m;
+      }
+    disp /= m > 0 ? m : 1;
+    d->displacement_mm.push_back(disp.norm());
+    d->residual_mm.push_back((disp - t_h[i] * d->translation_mm_per_h).norm());
   }
 }
 
@@ -75,7 +97,7 @@ Vec3 drift_displacement(const DriftEstimate& d, const Vec3& x, double t_s) {
   return (t_s / kSecondsPerHour) * (d.rotation_rad_per_h.cross(x - d.centre_mm) + d.translation_mm_per_h);
 }
 
-DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o) {
+DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o, const TrackerNoise& noise) {
   DriftEstimate d;
   d.warning_mm = o.warning_mm;
   if (!has_drift_rows(table)) return d;
@@ -100,7 +122,11 @@ DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& 
     t_h.push_back(t / kSecondsPerHour);
     pts.push_back(*p);
   }
-  fit_rates(pts, t_h, o, &d);
+  try {
+    fit_rates(pts, t_h, o, noise, &d);
+  } catch (const Error& e) {
+    throw Error(table.source + ": " + e.what());
+  }
   d.max_displacement_mm = d.translation_mm_per_h.norm() * t_end / kSecondsPerHour;
   d.warning = d.max_displacement_mm > o.warning_mm;
   return d;

@@ -105,6 +105,30 @@ static json noise_to_json(const TrackerNoise& n) {
 
 std::string tracker_noise_json(const TrackerNoise& n) { return noise_to_json(n).dump(); }
 
+std::string describe_tracker_noise(const TrackerNoise& n) {
+  if (n.kind == NoiseModelKind::Isotropic)
+    return "isotropic " + format_double(n.a_mm) + " mm + " + format_double(n.b_mm_per_m) + " mm/m";
+  return "transverse " + format_double(n.transverse_a_mm) + " mm + " + format_double(n.transverse_b_mm_per_m) +
+         " mm/m, radial " + format_double(n.radial_a_mm) + " mm + " + format_double(n.radial_b_mm_per_m) + " mm/m";
+}
+
+void validate_tracker_noise(const TrackerNoise& n, const std::string& what) {
+  const auto positive = [&](double v, const char* name) {
+    if (!(v > 0) || !std::isfinite(v))
+      throw Error(what + " " + name + ": must be a positive number of mm, got " + format_double(v));
+  };
+  const auto non_negative = [&](double v, const char* name) {
+    if (!(v >= 0) || !std::isfinite(v))
+      throw Error(what + " " + name + ": must be a non-negative number of mm per m, got " + format_double(v));
+  };
+  positive(n.a_mm, "a_mm");
+  non_negative(n.b_mm_per_m, "b_mm_per_m");
+  positive(n.transverse_a_mm, "transverse_a_mm");
+  positive(n.radial_a_mm, "radial_a_mm");
+  non_negative(n.transverse_b_mm_per_m, "transverse_b_mm_per_m");
+  non_negative(n.radial_b_mm_per_m, "radial_b_mm_per_m");
+}
+
 namespace {
 
 json options_to_json(const IdentifyOptions& o) {
@@ -130,18 +154,7 @@ json options_to_json(const IdentifyOptions& o) {
 }
 
 void validate_options(const IdentifyOptions& o) {
-  if (!(o.noise.a_mm > 0) || !std::isfinite(o.noise.a_mm))
-    throw Error("option tracker noise a_mm: must be a positive number of mm, got " + format_double(o.noise.a_mm));
-  if (!(o.noise.b_mm_per_m >= 0) || !std::isfinite(o.noise.b_mm_per_m))
-    throw Error("option tracker noise b_mm_per_m: must be a non-negative number, got " +
-                format_double(o.noise.b_mm_per_m));
-  for (double v : {o.noise.transverse_a_mm, o.noise.radial_a_mm})
-    if (!(v > 0) || !std::isfinite(v))
-      throw Error("option tracker noise transverse_a_mm/radial_a_mm: must be a positive number of mm, got " +
-                  format_double(v));
-  for (double v : {o.noise.transverse_b_mm_per_m, o.noise.radial_b_mm_per_m})
-    if (!(v >= 0) || !std::isfinite(v))
-      throw Error("option tracker noise transverse_b/radial_b: must be a non-negative number, got " + format_double(v));
+  validate_tracker_noise(o.noise, "option tracker noise");
   outlier_threshold(o.outlier_p);  // throws on a bad probability
   if (o.robust_loss != "none" && o.robust_loss != "huber" && o.robust_loss != "cauchy")
     throw Error("option robust_loss '" + o.robust_loss + "': expected none, huber or cauchy");
@@ -234,7 +247,7 @@ detail::MethodResult run_method(const detail::Prepared& p) {
 Calibration identify(const Mechanism& m, const MeasurementTable& table, const IdentifyOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   validate_options(o);
-  const DriftEstimate drift = estimate_drift(table, o.drift);
+  const DriftEstimate drift = estimate_drift(table, o.drift, o.noise);
   const detail::Prepared p = detail::prepare(m, drift.estimated ? remove_drift(table, drift) : table, o);
   Calibration cal = start_calibration(m, table, o, p);
   cal.drift = drift;

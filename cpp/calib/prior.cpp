@@ -13,6 +13,8 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "core/json.hpp"
+
 namespace pdcal {
 
 using json = nlohmann::ordered_json;
@@ -47,12 +49,7 @@ ErrorVector section(const json& j, const std::string& key, const std::string& so
 }  // namespace
 
 ErrorPrior tolerances_from_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const std::exception& e) {
-    throw Error(source + ": not valid JSON: " + e.what());
-  }
+  json j = parse_json(text, source);
   if (!j.is_object() || j.value("format", "") != "pdcal-tolerances")
     throw Error(source + ": key 'format': expected \"pdcal-tolerances\"");
   if (!j.contains("version") || j["version"] != 1) throw Error(source + ": key 'version': expected 1");

@@ -57,7 +57,7 @@ message(STATUS "runtime: ${n_seen} sources and engine headers, no Ceres include"
 # 3. A calibration file, made by the installed CLI (the paper's 35 identifiable errors).
 set(cal ${PDCAL_BUILD}/consumer/calibration.json)
 execute_process(COMMAND ${prefix}/bin/pdcal_cpp identify ${PDCAL_SOURCE}/data/tracker-sim-A/measurements.csv
-                --method linear -o ${cal} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+                --method linear --fit paper -o ${cal} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
 if(rc)
   message(FATAL_ERROR "pdcal_cpp identify failed: ${rc} ${err}")
 endif()

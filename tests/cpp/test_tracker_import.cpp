@@ -195,9 +195,11 @@ TEST(DriftChecks, SimulatedDriftIsEstimatedAndCorrected) {
   EXPECT_LT(t_end, 2.3 * 3600.0);
   const Calibration cal = identify(Mechanism::reference(), with.table, IdentifyOptions{});
   ASSERT_TRUE(cal.drift.estimated);
-  EXPECT_LT((cal.drift.translation_mm_per_h - drift).norm(), 0.005);  // within 5 um/h
+  // The rate's standard error is about 6 um/h here: the default anisotropic tracker noise is about
+  // 30 um across the line of sight at 2.5 m, with 7 reference configurations of 3 repeats.
+  EXPECT_LT((cal.drift.translation_mm_per_h - drift).norm(), 0.012);
   EXPECT_TRUE(cal.drift.warning);
-  EXPECT_NEAR(cal.drift.max_displacement_mm, 0.020 * t_end / 3600, 0.012);
+  EXPECT_NEAR(cal.drift.max_displacement_mm, 0.020 * t_end / 3600, 0.025);
   // The calibration file keeps the section.
   const Calibration back = calibration_from_json(calibration_to_json(cal), "cal.json");
   EXPECT_EQ(back.drift.time_s, cal.drift.time_s);

@@ -6,6 +6,8 @@
 
 namespace pdcal {
 
+struct TrackerNoise;  // pdcal/identification.hpp
+
 // How the drift is estimated.
 struct DriftOptions {
   bool rotation = false;     // also estimate the rotation rate (the 3 reflectors determine it poorly)
@@ -16,9 +18,10 @@ struct DriftOptions {
 Vec3 drift_displacement(const DriftEstimate& d, const Vec3& x, double t_s);
 
 // Estimates the drift from the table's drift rows (time_s, or the row order when a row has no
-// time stamp). Without drift rows: estimated = false. Throws Error naming the source when
-// fewer than two reference repeats at distinct times are given.
-DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o);
+// time stamp), each point weighted by the tracker's noise model; points not observed are left
+// out. Without drift rows: estimated = false. Throws Error naming the source when fewer than
+// two reference repeats at distinct times are given, or a reflector is seen in fewer than two.
+DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o, const TrackerNoise& noise);
 
 // The table without its drift rows, each point moved back by drift_displacement (a copy of
 // the table when d is not estimated).

@@ -109,6 +109,10 @@ struct IdentifyOptions {
 
 // The noise model as a JSON object: {"kind", and its a/b or transverse/radial a/b}.
 std::string tracker_noise_json(const TrackerNoise& n);
+// One line for the terminal: "transverse 0.015 mm + 0.006 mm/m, radial ..." or "isotropic ...".
+std::string describe_tracker_noise(const TrackerNoise& n);
+// Throws Error ("<what> <field>: ...") unless every part is finite, the constants > 0, the slopes >= 0.
+void validate_tracker_noise(const TrackerNoise& n, const std::string& what);
 
 // The outlier threshold in sigmas: sqrt of the chi-square (3 dof) quantile of 1 - p (5.54 for 1e-6).
 double outlier_threshold(double p);
