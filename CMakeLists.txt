@@ -85,6 +85,8 @@ set(PDCAL_SOURCES
   cpp/calib/drift.cpp
   cpp/calib/import_points.cpp
   cpp/calib/prior.cpp
+  cpp/calib/tolerances.cpp
+  cpp/calib/noise.cpp
   cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/plan/design.cpp

@@ -56,7 +56,12 @@ void BindSimulationOptions(py::module_& m) {
       .def_property("tracker_pose_in_base", [](const O& o) { return Eigen::Matrix4d(o.tracker_pose_in_base.matrix()); },
                     [](O& o, const Eigen::Matrix4d& T) { o.tracker_pose_in_base = pdcal_py::to_pose(T, "tracker_pose"); },
                     "4 x 4: x_base = T x_tracker")
-      .def_readwrite("check_limits", &O::check_limits, "commands must be within the strokes");
+      .def_readwrite("check_limits", &O::check_limits, "commands must be within the strokes")
+      .def_readwrite("seconds_per_config", &O::seconds_per_config, "campaign clock: from one configuration to the next (s)")
+      .def_readwrite("seconds_per_repeat", &O::seconds_per_repeat, "campaign clock: between repeats (s)")
+      .def_readwrite("drift_translation_mm_per_h", &O::drift_translation_mm_per_h, "tracker drift u (mm/h)")
+      .def_readwrite("drift_rotation_rad_per_h", &O::drift_rotation_rad_per_h, "tracker drift w about its origin (rad/h)")
+      .def_readwrite("drift_check_every", &O::drift_check_every, "the home pose (set drift) every K configurations; 0: none");
 }
 
 void BindSimulationResult(py::module_& m) {

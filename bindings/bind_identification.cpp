@@ -51,6 +51,22 @@ void BindIdentifyOptions(py::module_& m) {
       .def("whitening", &N::whitening, py::arg("x_tracker"), "Sigma^-1/2 of a point");
   m.def("outlier_threshold", &outlier_threshold, py::arg("p") = 1e-6,
         "sigmas of the chi (3 dof) quantile of 1 - p: the gross-outlier threshold");
+  py::class_<DriftOptions>(m, "DriftOptions", "How the tracker's drift is estimated from the drift set.")
+      .def(py::init<>())
+      .def_readwrite("rotation", &DriftOptions::rotation, "also estimate the rotation rate")
+      .def_readwrite("warning_mm", &DriftOptions::warning_mm, "warn above this drift over the campaign (mm)");
+  py::class_<DriftEstimate>(m, "DriftEstimate", "The tracker's drift, estimated from the reference repeats and removed.")
+      .def_readonly("estimated", &DriftEstimate::estimated, "false: the campaign has no drift set")
+      .def_readonly("time_basis", &DriftEstimate::time_basis, "time_s or order")
+      .def_readonly("translation_mm_per_h", &DriftEstimate::translation_mm_per_h)
+      .def_readonly("rotation_rad_per_h", &DriftEstimate::rotation_rad_per_h)
+      .def_readonly("centre_mm", &DriftEstimate::centre_mm)
+      .def_readonly("max_displacement_mm", &DriftEstimate::max_displacement_mm, "over the campaign")
+      .def_readonly("time_s", &DriftEstimate::time_s, "the reference repeats' times")
+      .def_readonly("displacement_mm", &DriftEstimate::displacement_mm)
+      .def_readonly("residual_mm", &DriftEstimate::residual_mm, "after the correction")
+      .def_readonly("warning_mm", &DriftEstimate::warning_mm)
+      .def_readonly("warning", &DriftEstimate::warning);
   using O = IdentifyOptions;
   py::class_<O>(m, "IdentifyOptions", "Options of the identification (defaults: the engine's).")
       .def(py::init<>())
@@ -68,7 +84,8 @@ void BindIdentifyOptions(py::module_& m) {
       .def_readwrite("max_iterations", &O::max_iterations, "iterations of the iterated methods")
       .def_readwrite("step_tolerance", &O::step_tolerance, "Gauss-Newton: stop below this scaled step")
       .def_readwrite("identify_only", &O::identify_only, "names of the errors to identify (empty: by QR)")
-      .def_readwrite("threads", &O::threads, "0 = all cores");
+      .def_readwrite("threads", &O::threads, "0 = all cores")
+      .def_readwrite("drift", &O::drift, "the tracker's drift estimate (from a drift set)");
 }
 
 // ErrorStats fields, by name: the attributes and as_dict() read this one list.
@@ -170,6 +187,7 @@ void BindCalibration(py::module_& m) {
       .def_readonly("outliers", &C::outliers, "points rejected as gross outliers")
       .def_readonly("outlier_threshold_sigmas", &C::outlier_threshold_sigmas, "0: no rejection")
       .def_readonly("noise_model_json", &C::noise_model_json)
+      .def_readonly("drift", &C::drift, "the tracker's drift, estimated and removed (estimated false: none)")
       .def_readonly("predicted_mean", &C::predicted_mean, "per configuration: E|dp|, E|dOmega| of the prediction")
       .def_readonly("prior_source", &C::prior_source, "tolerances file of a MAP bundle ('': none)")
       .def_readonly("prior_sigma", &C::prior_sigma, "44 tolerances of the prior (0: none)")

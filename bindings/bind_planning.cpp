@@ -153,6 +153,8 @@ void BindPlanSearch(py::module_& m) {
         },
         py::arg("blocks"), py::arg("options") = PlanOptions(), py::arg("progress") = py::none(),
         py::arg("naive") = false, "The search over a row-major (6N x k) block matrix (C-ordered float64: no copy).");
+  m.def("plan_with_drift_checks", &plan_with_drift_checks, py::arg("plan_csv"), py::arg("mechanism"), py::arg("every"),
+        "The plan CSV with the home pose (drift_check 1) inserted every K configurations, first and last.");
   m.def("plan",
         [](const Mechanism& mech, const std::optional<MatrixXdR>& candidates, const PlanSetup& s,
            const py::object& progress, const py::object& stage) {

@@ -41,41 +41,6 @@ IdentifyMethod identify_method_from_string(const std::string& s) {
   throw Error("identification method '" + s + "': expected paper-linear, linear or bundle");
 }
 
-std::string to_string(NoiseModelKind k) { return k == NoiseModelKind::Isotropic ? "isotropic" : "anisotropic"; }
-NoiseModelKind noise_model_from_string(const std::string& s) {
-  if (s == "isotropic") return NoiseModelKind::Isotropic;
-  if (s == "anisotropic") return NoiseModelKind::Anisotropic;
-  throw Error("noise model '" + s + "': expected isotropic or anisotropic");
-}
-
-double TrackerNoise::radial_sigma(double d) const {
-  return kind == NoiseModelKind::Isotropic ? a_mm + b_mm_per_m * d / 1000.0 : radial_a_mm + radial_b_mm_per_m * d / 1000.0;
-}
-double TrackerNoise::transverse_sigma(double d) const {
-  return kind == NoiseModelKind::Isotropic ? a_mm + b_mm_per_m * d / 1000.0
-                                           : transverse_a_mm + transverse_b_mm_per_m * d / 1000.0;
-}
-double TrackerNoise::sigma(double d) const {
-  const double sr = radial_sigma(d), st = transverse_sigma(d);
-  return kind == NoiseModelKind::Isotropic ? sr : std::sqrt((sr * sr + 2.0 * st * st) / 3.0);
-}
-
-namespace {
-// s_r u u^T + s_t (I - u u^T) with the powers of (s_r, s_t) given: 2 = Sigma, 1 = L, -1 = L^-1.
-Mat3 radial_transverse(const TrackerNoise& n, const Vec3& x, double power) {
-  const double d = x.norm();
-  const double sr = std::pow(n.radial_sigma(d), power), st = std::pow(n.transverse_sigma(d), power);
-  if (!(d > 0)) return st * Mat3::Identity();
-  const Vec3 u = x / d;
-  const Mat3 uu = u * u.transpose();
-  return sr * uu + st * (Mat3::Identity() - uu);
-}
-}  // namespace
-
-Mat3 TrackerNoise::covariance(const Vec3& x) const { return radial_transverse(*this, x, 2.0); }
-Mat3 TrackerNoise::sqrt_covariance(const Vec3& x) const { return radial_transverse(*this, x, 1.0); }
-Mat3 TrackerNoise::whitening(const Vec3& x) const { return radial_transverse(*this, x, -1.0); }
-
 double outlier_threshold(double p) {
   if (!(p > 0 && p < 1)) throw Error("outlier probability must be in (0, 1), got " + format_double(p));
   // Survival of the chi-square with 3 dof: erfc(sqrt(x/2)) + sqrt(2x/pi) exp(-x/2); bisection on x.
@@ -88,54 +53,13 @@ double outlier_threshold(double p) {
   return std::sqrt(0.5 * (lo + hi));
 }
 
-static json noise_to_json(const TrackerNoise& n) {
-  json j;
-  j["kind"] = to_string(n.kind);
-  if (n.kind == NoiseModelKind::Isotropic) {
-    j["a_mm"] = n.a_mm;
-    j["b_mm_per_m"] = n.b_mm_per_m;
-  } else {
-    j["transverse_a_mm"] = n.transverse_a_mm;
-    j["transverse_b_mm_per_m"] = n.transverse_b_mm_per_m;
-    j["radial_a_mm"] = n.radial_a_mm;
-    j["radial_b_mm_per_m"] = n.radial_b_mm_per_m;
-  }
-  return j;
-}
-
-std::string tracker_noise_json(const TrackerNoise& n) { return noise_to_json(n).dump(); }
-
-std::string describe_tracker_noise(const TrackerNoise& n) {
-  if (n.kind == NoiseModelKind::Isotropic)
-    return "isotropic " + format_double(n.a_mm) + " mm + " + format_double(n.b_mm_per_m) + " mm/m";
-  return "transverse " + format_double(n.transverse_a_mm) + " mm + " + format_double(n.transverse_b_mm_per_m) +
-         " mm/m, radial " + format_double(n.radial_a_mm) + " mm + " + format_double(n.radial_b_mm_per_m) + " mm/m";
-}
-
-void validate_tracker_noise(const TrackerNoise& n, const std::string& what) {
-  const auto positive = [&](double v, const char* name) {
-    if (!(v > 0) || !std::isfinite(v))
-      throw Error(what + " " + name + ": must be a positive number of mm, got " + format_double(v));
-  };
-  const auto non_negative = [&](double v, const char* name) {
-    if (!(v >= 0) || !std::isfinite(v))
-      throw Error(what + " " + name + ": must be a non-negative number of mm per m, got " + format_double(v));
-  };
-  positive(n.a_mm, "a_mm");
-  non_negative(n.b_mm_per_m, "b_mm_per_m");
-  positive(n.transverse_a_mm, "transverse_a_mm");
-  positive(n.radial_a_mm, "radial_a_mm");
-  non_negative(n.transverse_b_mm_per_m, "transverse_b_mm_per_m");
-  non_negative(n.radial_b_mm_per_m, "radial_b_mm_per_m");
-}
-
 namespace {
 
 json options_to_json(const IdentifyOptions& o) {
   json j;
   j["model"] = to_string(o.model);
   j["method"] = to_string(o.method);
-  j["tracker_noise"] = noise_to_json(o.noise);
+  j["tracker_noise"] = json::parse(tracker_noise_json(o.noise));
   j["reject_outliers"] = o.reject_outliers;
   j["outlier_p"] = o.outlier_p;
   j["fit"] = to_string(o.fit);
@@ -197,7 +121,7 @@ Calibration start_calibration(const Mechanism& m, const MeasurementTable& table,
   for (const auto& c : p.cm) cal.n_rejected += c.n_rejected;
   cal.registration_rms_mm = p.registration_rms_mm;
   cal.observations = p.observations;
-  cal.noise_model_json = noise_to_json(o.noise).dump();
+  cal.noise_model_json = tracker_noise_json(o.noise);
   detail::residuals_before(p, &cal);
   return cal;
 }

@@ -1,5 +1,5 @@
-// Manufacturing tolerances as a prior, and the parameter set (pdcal/identification.hpp,
-// calib/prior.hpp): the tolerances file, the prior's residual blocks of the bundle (one per
+// Manufacturing tolerances as a prior (pdcal/identification.hpp, calib/prior.hpp; the
+// tolerances file and the parameter set's names: tolerances.cpp): the prior's residual blocks of the bundle (one per
 // free error with a tolerance: (e - mean) / sigma), the physical parameter set, and what the
 // calibration reports beside it: the well-determined combinations (eigenvectors of the
 // covariance in units of the tolerances) and the errors beyond tolerance with 95 % confidence.
@@ -11,60 +11,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <nlohmann/json.hpp>
-
-#include "core/json.hpp"
 
 namespace pdcal {
-
-using json = nlohmann::ordered_json;
-
-std::string to_string(ParameterSet f) { return f == ParameterSet::Paper ? "paper" : "physical"; }
-ParameterSet parameter_set_from_string(const std::string& s) {
-  if (s == "physical") return ParameterSet::Physical;
-  if (s == "paper") return ParameterSet::Paper;
-  throw Error("parameter set (--fit) '" + s + "': expected physical or paper");
-}
-std::vector<int> paper_model_only_errors() { return {err::tx, err::tz, err::x0, err::z0, err::c0}; }
-
-namespace {
-
-// One section of the tolerances file as an error vector (the errors file's rules for keys).
-ErrorVector section(const json& j, const std::string& key, const std::string& source) {
-  if (!j.contains(key)) return ErrorVector::Zero();
-  if (!j[key].is_object()) throw Error(source + ": key '" + key + "': expected an object");
-  json wrapped;
-  wrapped["errors"] = j[key];
-  try {
-    return errors_from_json(wrapped.dump(), source);
-  } catch (const Error& e) {
-    std::string msg = e.what();
-    const std::string from = "'errors.";
-    const auto at = msg.find(from);
-    if (at != std::string::npos) msg.replace(at, from.size(), "'" + key + ".");
-    throw Error(msg);
-  }
-}
-
-}  // namespace
-
-ErrorPrior tolerances_from_json(const std::string& text, const std::string& source) {
-  json j = parse_json(text, source);
-  if (!j.is_object() || j.value("format", "") != "pdcal-tolerances")
-    throw Error(source + ": key 'format': expected \"pdcal-tolerances\"");
-  if (!j.contains("version") || j["version"] != 1) throw Error(source + ": key 'version': expected 1");
-  if (!j.contains("tolerances")) throw Error(source + ": missing key 'tolerances'");
-  ErrorPrior p;
-  p.source = source;
-  p.sigma = section(j, "tolerances", source);
-  p.mean = section(j, "mean", source);
-  for (int i = 0; i < kNumErrors; ++i)
-    if (p.sigma[i] < 0) throw Error(source + ": key 'tolerances." + error_key(i) + "': must not be negative");
-  if (p.empty()) throw Error(source + ": key 'tolerances': no positive tolerance given");
-  return p;
-}
-
-ErrorPrior read_tolerances(const std::string& path) { return tolerances_from_json(read_file(path), path); }
 
 namespace detail {
 

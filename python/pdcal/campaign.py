@@ -78,18 +78,35 @@ def random_configurations(n: int, seed: int, mechanism: Optional[Mechanism] = No
     return np.asarray(_core.random_grid_configurations(mechanism if mechanism is not None else Mechanism(), n, seed))
 
 
+def _vec3(v: Sequence[float], name: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise _core.PdcalError(f"{name}: expected 3 finite numbers, got {v!r}")
+    return a
+
+
 def simulation_options(*, seed: Optional[int] = None, noise: Optional[Choice] = None, repeats: Optional[int] = None,
                        tracker_pose: Optional[np.ndarray] = None, model: Optional[Choice] = None,
                        point_a_mm: Optional[float] = None, point_b_mm_per_m: Optional[float] = None,
                        pose_sigma_mm: Optional[float] = None, pose_sigma_rad: Optional[float] = None,
                        check_limits: Optional[bool] = None, noise_model: Optional[NoiseModel] = None,
                        missing_fraction: Optional[float] = None, outliers: Optional[int] = None,
-                       outlier_mm: Optional[float] = None) -> _core.SimulationOptions:
-    """The engine's SimulationOptions; arguments left None keep the engine's defaults."""
+                       outlier_mm: Optional[float] = None, seconds_per_config: Optional[float] = None,
+                       seconds_per_repeat: Optional[float] = None, drift_mm_per_h: Optional[Sequence[float]] = None,
+                       drift_rad_per_h: Optional[Sequence[float]] = None,
+                       drift_check_every: Optional[int] = None) -> _core.SimulationOptions:
+    """The engine's SimulationOptions; arguments left None keep the engine's defaults.
+    seconds_per_config / seconds_per_repeat: the campaign clock (rows get time_s);
+    drift_mm_per_h / drift_rad_per_h: the tracker's drift (3 each); drift_check_every: the home
+    pose (set drift) every K configurations."""
     o = options(_core.SimulationOptions(), seed=seed, noise=noise, repeats=repeats, model=model,
                 tracker_pose_in_base=None if tracker_pose is None else np.asarray(tracker_pose, dtype=float),
                 pose_sigma_mm=pose_sigma_mm, pose_sigma_rad=pose_sigma_rad, check_limits=check_limits,
-                missing_fraction=missing_fraction, outliers=outliers, outlier_mm=outlier_mm)
+                missing_fraction=missing_fraction, outliers=outliers, outlier_mm=outlier_mm,
+                seconds_per_config=seconds_per_config, seconds_per_repeat=seconds_per_repeat,
+                drift_translation_mm_per_h=None if drift_mm_per_h is None else _vec3(drift_mm_per_h, "drift_mm_per_h"),
+                drift_rotation_rad_per_h=None if drift_rad_per_h is None else _vec3(drift_rad_per_h, "drift_rad_per_h"),
+                drift_check_every=drift_check_every)
     set_noise_model(o.tracker, noise_model)
     options(o.tracker, a_mm=point_a_mm, b_mm_per_m=point_b_mm_per_m)
     return o
@@ -103,7 +120,10 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
              point_b_mm_per_m: Optional[float] = None, pose_sigma_mm: Optional[float] = None,
              pose_sigma_rad: Optional[float] = None, check_limits: Optional[bool] = None,
              noise_model: Optional[NoiseModel] = None, missing_fraction: Optional[float] = None,
-             outliers: Optional[int] = None, outlier_mm: Optional[float] = None) -> SimulationResult:
+             outliers: Optional[int] = None, outlier_mm: Optional[float] = None,
+             seconds_per_config: Optional[float] = None, seconds_per_repeat: Optional[float] = None,
+             drift_mm_per_h: Optional[Sequence[float]] = None, drift_rad_per_h: Optional[Sequence[float]] = None,
+             drift_check_every: Optional[int] = None) -> SimulationResult:
     """Simulates a campaign on a machine with errors (``random_errors(seed)`` when not given).
 
     identify / verify: N x 5 targets X' (mm, rad); when None, drawn at random from the grid
@@ -122,7 +142,10 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
     o = simulation_options(seed=seed, noise=noise, repeats=repeats, tracker_pose=tracker_pose, model=model,
                            point_a_mm=point_a_mm, point_b_mm_per_m=point_b_mm_per_m, pose_sigma_mm=pose_sigma_mm,
                            pose_sigma_rad=pose_sigma_rad, check_limits=check_limits, noise_model=noise_model,
-                           missing_fraction=missing_fraction, outliers=outliers, outlier_mm=outlier_mm)
+                           missing_fraction=missing_fraction, outliers=outliers, outlier_mm=outlier_mm,
+                           seconds_per_config=seconds_per_config, seconds_per_repeat=seconds_per_repeat,
+                           drift_mm_per_h=drift_mm_per_h, drift_rad_per_h=drift_rad_per_h,
+                           drift_check_every=drift_check_every)
     id_t = None if identify is None else rows(identify, "identify")
     ve_t = None if verify is None else rows(verify, "verify")
     n_rand = (n_identify if id_t is None else 0) + (n_verify if ve_t is None else 0)

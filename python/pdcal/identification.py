@@ -187,7 +187,8 @@ def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = 
                      identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None, *,
                      noise_model: Optional[NoiseModel] = None,
                      keep_outliers: Optional[bool] = None, fit: Optional[Choice] = None,
-                     prior: Optional[PathLike] = None) -> _core.IdentifyOptions:
+                     prior: Optional[PathLike] = None, drift_rotation: Optional[bool] = None,
+                     drift_warning_mm: Optional[float] = None) -> _core.IdentifyOptions:
     """The engine's IdentifyOptions (see identify()); arguments left None keep the engine's defaults.
     ``fit``: "physical" or "paper"; ``prior``: a tolerances file (maximum a posteriori bundle)."""
     o = options(_core.IdentifyOptions(), model=model, method=method, fit=fit, robust_loss=robust, robust_scale=robust_scale,
@@ -198,6 +199,7 @@ def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = 
     options(o.noise, a_mm=noise_a_mm, b_mm_per_m=noise_b_mm_per_m)
     if prior is not None:
         o.prior = _core.read_tolerances(os.fspath(prior))
+    o.drift = options(o.drift, rotation=drift_rotation, warning_mm=drift_warning_mm)
     return o
 
 
@@ -209,7 +211,8 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
              identify_only: Optional[Sequence[str]] = None, threads: Optional[int] = None,
              options: Optional[_core.IdentifyOptions] = None, *, noise_model: Optional[NoiseModel] = None,
              keep_outliers: Optional[bool] = None, fit: Optional[Choice] = None,
-             prior: Optional[PathLike] = None) -> Calibration:
+             prior: Optional[PathLike] = None, drift_rotation: Optional[bool] = None,
+             drift_warning_mm: Optional[float] = None) -> Calibration:
     """Identifies the geometric errors.
 
     measurements: a measurement CSV path, a :class:`Measurements`, or an object with a
@@ -222,12 +225,15 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
     keep_outliers. Reflector cells may be NaN (not observed). Arguments left None keep the
     engine's defaults (or those of ``options``, an IdentifyOptions). fit: physical (default) or
     paper (the paper's 35 errors under the paper model); prior: a tolerances file (bundle:
-    maximum a posteriori).
+    maximum a posteriori). A drift set (the home pose repeated, set "drift") gives the tracker's
+    drift, removed before identifying (drift_rotation: its rotation too; a warning above
+    drift_warning_mm; ``calibration.native.drift``).
     """
     mech = mechanism if mechanism is not None else Mechanism()
     o = identify_options(model, method, robust, robust_scale, drop_bad_triangles, triangle_tolerance_mm,
                          noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads,
-                         noise_model=noise_model, keep_outliers=keep_outliers, fit=fit, prior=prior) \
+                         noise_model=noise_model, keep_outliers=keep_outliers, fit=fit, prior=prior,
+                         drift_rotation=drift_rotation, drift_warning_mm=drift_warning_mm) \
         if options is None else options
     if isinstance(measurements, Measurements):
         m = measurements

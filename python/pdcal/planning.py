@@ -164,10 +164,14 @@ def plan(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Opt
          scaling: Optional[Choice] = None, jacobian: Optional[str] = None, mechanism: Optional[Mechanism] = None,
          threads: Optional[int] = None, seed: Optional[int] = None, show_progress: bool = True,
          lever_mm: Optional[float] = None, repeats: Optional[int] = None, target_error_mm: Optional[float] = None,
-         certificate: Optional[bool] = None) -> Plan:
+         certificate: Optional[bool] = None, drift_check_every: int = 0) -> Plan:
     """Chooses n configurations of `candidates` (N x 5, mm and rad, or a CSV with
     x_mm..beta_deg; None: the mechanism's workspace grid). method: sffs, greedy, exchange, or
-    random (n candidates drawn with `seed`: the baseline). See :func:`plan_setup`."""
+    random (n candidates drawn with `seed`: the baseline). drift_check_every K > 0: the plan's
+    CSV gets the home pose (drift_check 1) every K configurations, first and last, as
+    ``pdcal plan --drift-check-every``. See :func:`plan_setup`."""
+    if drift_check_every < 0:
+        raise _core.PdcalError(f"drift_check_every: must be >= 0, got {drift_check_every}")
     mech = mechanism if mechanism is not None else Mechanism()
     s = plan_setup(n, index=index, method=method, model=model, scaling=scaling, jacobian=jacobian, threads=threads,
                    seed=seed, lever_mm=lever_mm, repeats=repeats, target_error_mm=target_error_mm,
@@ -185,7 +189,10 @@ def plan(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Opt
         r = _core.plan(mech, cand, s, on_progress, on_stage)
     finally:
         bar.close()
-    return Plan.from_run(r)
+    p = Plan.from_run(r)
+    if drift_check_every > 0:
+        p.csv = _core.plan_with_drift_checks(p.csv, mech, drift_check_every)
+    return p
 
 
 def stacked_jacobian(poses: np.ndarray, columns: Optional[list[str]] = None, *, model: Choice = "paper",

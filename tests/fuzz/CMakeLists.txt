@@ -1,14 +1,15 @@
 # libFuzzer targets, one per reader of outside data (docs/fuzzing.md). Built only with
 # PDCAL_FUZZ=ON and clang; the engine is then compiled with ASan, UBSan and fuzzer coverage
 # (top CMakeLists.txt), and each target links it with -fsanitize=fuzzer.
-set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli)
-# The source of the pdcal_cpp command line, whose `main` the cli target renames.
-set(PDCAL_FUZZ_CLI_SOURCE ${PROJECT_SOURCE_DIR}/cpp/app/main.cpp)
+set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli points tolerances)
+# The one command-line definition (run_cli), compiled into the cli target with stub commands.
+set(PDCAL_FUZZ_CLI_SOURCE ${PROJECT_SOURCE_DIR}/cpp/app/cli.cpp)
 
 # The readers: the runtime engine (mechanism, errors and calibration files) and the CSV
 # tables and measurements, compiled here with the instrumentation; the rest of the engine (the
 # Ceres solvers, planning, the commands) is left out, the sanitized build covers it.
-set(PDCAL_FUZZ_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp)
+set(PDCAL_FUZZ_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
+    cpp/calib/import_points.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp)
 list(TRANSFORM PDCAL_FUZZ_READER_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
 add_library(pdcal_fuzz_readers STATIC ${PDCAL_FUZZ_READER_SOURCES})
 target_include_directories(pdcal_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/cpp/include ${PROJECT_SOURCE_DIR}/cpp)
@@ -25,5 +26,4 @@ foreach(t ${PDCAL_FUZZ_TARGETS})
 endforeach()
 # The CLI target also checks --tracker-pose and --noise with the parsers of the simulation.
 target_sources(fuzz_cli PRIVATE ${PDCAL_FUZZ_CLI_SOURCE} ${PROJECT_SOURCE_DIR}/cpp/sim/simulation.cpp)
-set_source_files_properties(${PDCAL_FUZZ_CLI_SOURCE} PROPERTIES COMPILE_DEFINITIONS main=pdcal_cpp_main)
 target_link_libraries(fuzz_cli PRIVATE CLI11::CLI11)

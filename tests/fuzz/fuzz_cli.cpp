@@ -1,29 +1,21 @@
 // Command-line arguments of pdcal_cpp. The input is the argument list, one argument per line.
-// The CLI11 definition of cpp/app/main.cpp (compiled into this target with `main` renamed
-// pdcal_cpp_main) parses it; the commands it calls are the stubs below, which check the parsed
-// values with the engine's own option parsers and run nothing: no file is read or written.
-// Once the CLI lives in run_cli(args, prog) (cpp/app/cli.cpp), cli() calls that instead.
+// The one CLI definition, run_cli of cpp/app/cli.cpp (compiled into this target), parses it;
+// the commands it calls are the stubs below, which check the parsed values with the engine's
+// own option parsers and run nothing: no file is read or written.
 #include <iostream>
 #include <vector>
 
+#include "app/cli.hpp"
 #include "app/commands.hpp"
 #include "app/commands_campaign.hpp"
 #include "app/commands_identify.hpp"
+#include "app/commands_import.hpp"
 #include "app/commands_model.hpp"
 #include "app/commands_plan.hpp"
 #include "fuzz_util.hpp"
 
-int pdcal_cpp_main(int argc, char** argv);
-
 namespace {
-int cli(const std::vector<std::string>& args) {
-  std::vector<std::string> storage{"pdcal_cpp"};
-  storage.insert(storage.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : storage) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  return pdcal_cpp_main(static_cast<int>(storage.size()), argv.data());
-}
+int cli(const std::vector<std::string>& args) { return pdcal::run_cli(args, "pdcal_cpp"); }
 void check_common(const pdcal::CommonOptions& o) { pdcal::structural_model_from_string(o.model); }
 }  // namespace
 
@@ -49,20 +41,25 @@ std::string command_identifiability(const CommonOptions& o, const Identifiabilit
   check_common(o);
   return "";
 }
-std::string command_identify(const CommonOptions& o, const std::string&, const IdentifyCommandOptions&,
+std::string command_identify(const CommonOptions& o, const std::string&, const IdentifyCommandOptions& io,
                              const std::string&) {
   check_common(o);
+  noise_model_from_string(io.noise_model);
+  parameter_set_from_string(io.fit);
   return "";
 }
+std::string command_import_points(const ImportPointsCommand&) { return ""; }
 std::string command_validate_model(const CommonOptions& o, unsigned, const std::string&) {
   check_common(o);
   return "";
 }
-std::string command_plan(const CommonOptions& o, const PlanArgs&, const std::function<void(const PlanProgress&)>&,
+std::string command_plan(const CommonOptions& o, const PlanArgs& a, const std::function<void(const PlanProgress&)>&,
                          const PlanStageFn&) {
   check_common(o);
+  noise_model_from_string(a.noise_model);
   return "";
 }
+std::string plan_summary_path(const PlanArgs& a) { return a.summary; }
 }  // namespace pdcal
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
@@ -93,6 +90,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (...) {
     pdcal_fuzz::broken("an exception escaped the CLI (not a std::exception)");
   }
-  if (rc != 0 && rc != 2) pdcal_fuzz::broken("exit status " + std::to_string(rc) + ", expected 0 or 2");
+  if (rc != pdcal::kExitOk && rc != pdcal::kExitBadInput)
+    pdcal_fuzz::broken("exit status " + std::to_string(rc) + ", expected 0 or 2");
   return 0;
 }

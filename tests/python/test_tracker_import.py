@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import pdcal
 from pdcal import measurement, report
@@ -81,3 +82,24 @@ def test_python_api_import_and_report(tmp_path: Path) -> None:
     cal = pdcal.identify(str(meas), method="linear")
     png = report.plot_drift(cal, tmp_path / "drift.png")
     assert png is not None and Path(png).stat().st_size > 1000
+
+
+def test_python_api_drift_simulate_identify_plan() -> None:
+    """The drift options through the Python API: simulate with a clock, a drift and drift
+    checks; identify estimates and removes it; plan inserts the drift checks."""
+    sim = pdcal.simulate(n_identify=12, n_verify=0, seed=4, seconds_per_config=300, seconds_per_repeat=10,
+                         drift_check_every=4, drift_mm_per_h=[0.012, -0.016, 0])
+    cal = pdcal.identify(sim, method="linear", drift_warning_mm=0.001)
+    d = cal.native.drift
+    assert d.estimated and d.time_basis == "time_s" and d.warning
+    assert np.linalg.norm(np.asarray(d.translation_mm_per_h) - [0.012, -0.016, 0]) < 0.015
+    quiet = pdcal.identify(sim, method="linear", drift_warning_mm=1.0)
+    assert not quiet.native.drift.warning
+    with pytest.raises(pdcal.PdcalError, match="drift_mm_per_h"):
+        pdcal.simulate(n_identify=3, n_verify=0, drift_mm_per_h=[0.0, 1.0])
+    grid = np.asarray(pdcal._core.workspace_grid(pdcal.Mechanism()))[::997][:60]
+    p = pdcal.plan(6, index="O1", candidates=grid, show_progress=False, certificate=False, drift_check_every=3)
+    lines = p.csv.strip().splitlines()
+    head = lines[0].split(",")
+    flags = [line.split(",")[head.index("drift_check")] for line in lines[1:]]
+    assert len(lines) - 1 == 6 + 3 and flags.count("1") == 3 and flags[0] == "1" and flags[-1] == "1"
