@@ -160,7 +160,14 @@ std::map<Key, Point> read_points(const std::string& text, const std::string& src
     if (!std::regex_match(name, mt, re))
       throw Error(at + "point '" + name + "' does not match the naming pattern " + o.pattern);
     int v[3];
-    for (int k = 0; k < 3; ++k) v[order[static_cast<std::size_t>(k)]] = std::stoi(mt[k + 1]);
+    static const char* const kField[3] = {"configuration", "repeat", "reflector"};
+    for (int k = 0; k < 3; ++k) {
+      const int f = order[static_cast<std::size_t>(k)];
+      const std::string digits = mt[k + 1];
+      if (digits.size() > 7)  // more than any plan or campaign has (and than an int holds, for long ones)
+        throw Error(at + "point '" + name + "' names " + kField[f] + " " + digits + ": too large");
+      v[f] = std::stoi(digits);
+    }
     if (v[0] >= static_cast<int>(n_plan))
       throw Error(at + "point '" + name + "' names configuration " + std::to_string(v[0]) + ", the plan has rows 0.." +
                   std::to_string(n_plan - 1));

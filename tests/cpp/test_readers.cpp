@@ -9,6 +9,8 @@
 
 #include "core/table.hpp"
 #include "pdcal/calibration.hpp"
+#include "pdcal/identification.hpp"
+#include "pdcal/import_points.hpp"
 #include "pdcal/measurement.hpp"
 #include "pdcal/mechanism.hpp"
 
@@ -37,6 +39,17 @@ const std::map<std::string, Reader>& readers() {
       {"mechanism", [](const std::string& t, const std::string& s) { Mechanism::from_json(t, s); }},
       {"errors", [](const std::string& t, const std::string& s) { EXPECT_TRUE(errors_from_json(t, s).allFinite()); }},
       {"calibration", [](const std::string& t, const std::string& s) { calibration_from_json(t, s); }},
+      {"tolerances", [](const std::string& t, const std::string& s) { tolerances_from_json(t, s); }},
+      {"points",
+       [](const std::string& t, const std::string& s) {
+         const std::string plan =
+             "x_mm,y_mm,z_mm,alpha_deg,beta_deg,g1_mm,g2_mm,g3_mm,g4_mm,g5_mm,drift_check\n"
+             "0,0,700,0,0,200,460,460,237,237,1\n10,-20,690,5,-5,201,455,462,236,238,0\n"
+             "-30,25,710,-8,6,199,465,457,238,236,0\n";
+         ImportPointsOptions o;
+         o.allow_missing = true;
+         import_points(t, s, plan, "plan.csv", o);
+       }},
   };
   return r;
 }
@@ -73,6 +86,12 @@ TEST(Readers, ErrorsFileWithANumberOutOfRange) {
   EXPECT_NE(err.find("0.011e9999"), std::string::npos) << err;
   const std::string m = error_of(readers().at("mechanism"), "[1e400]", "M.json");
   EXPECT_NE(m.find("M.json: malformed JSON at line 1, column 2"), std::string::npos) << m;
+}
+
+// A tolerances file whose format is not a string (nlohmann's value() would throw type_error).
+TEST(Readers, TolerancesFormatNotAString) {
+  const std::string err = error_of(readers().at("tolerances"), R"({"format": 1, "version": 1, "tolerances": {}})", "T.json");
+  EXPECT_NE(err.find("T.json: key 'format': expected \"pdcal-tolerances\""), std::string::npos) << err;
 }
 
 // Nesting deeper than kMaxJsonDepth: a calibration's options or mechanism nested 200,000 deep

@@ -134,6 +134,10 @@ TEST(TrackerImport, NamingPatternUnknownDuplicateAndMissingNames) {
   // a configuration beyond the plan
   std::string beyond = points + "C999_R0_P1,1,2,3,0\n";
   EXPECT_NE(error_of(beyond, ImportPointsOptions{}).find("names configuration 999"), std::string::npos);
+  // a fuzz finding: an index past an int (std::stoi threw out_of_range)
+  std::string huge = points + "C77777777777777777777777_R0_P1,1,2,3,0\n";
+  EXPECT_NE(error_of(huge, ImportPointsOptions{}).find("names configuration 77777777777777777777777: too large"),
+            std::string::npos);
   // line 3 removed: missing, or empty cells with allow_missing
   std::string miss = points;
   miss.erase(l3, points.find('\n', l3) + 1 - l3);
