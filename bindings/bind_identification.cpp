@@ -85,7 +85,8 @@ void BindIdentifyOptions(py::module_& m) {
       .def_readwrite("step_tolerance", &O::step_tolerance, "Gauss-Newton: stop below this scaled step")
       .def_readwrite("identify_only", &O::identify_only, "names of the errors to identify (empty: by QR)")
       .def_readwrite("threads", &O::threads, "0 = all cores")
-      .def_readwrite("drift", &O::drift, "the tracker's drift estimate (from a drift set)");
+      .def_readwrite("drift", &O::drift, "the tracker's drift estimate (from a drift set)")
+      .def_readwrite("compute_covariance", &O::compute_covariance, "false: covariance null in the calibration");
 }
 
 // ErrorStats fields, by name: the attributes and as_dict() read this one list.
@@ -188,6 +189,8 @@ void BindCalibration(py::module_& m) {
       .def_readonly("outlier_threshold_sigmas", &C::outlier_threshold_sigmas, "0: no rejection")
       .def_readonly("noise_model_json", &C::noise_model_json)
       .def_readonly("drift", &C::drift, "the tracker's drift, estimated and removed (estimated false: none)")
+      .def_readonly("covariance_available", &C::covariance_available, "false: covariance null, no sigmas")
+      .def_readonly("warnings", &C::warnings, "what the user should know about this calibration")
       .def_readonly("predicted_mean", &C::predicted_mean, "per configuration: E|dp|, E|dOmega| of the prediction")
       .def_readonly("prior_source", &C::prior_source, "tolerances file of a MAP bundle ('': none)")
       .def_readonly("prior_sigma", &C::prior_sigma, "44 tolerances of the prior (0: none)")

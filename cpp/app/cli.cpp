@@ -206,6 +206,8 @@ void add_identify(Cli& s) {
   add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise, &c.noise_model);
   idfc->add_flag("--keep-outliers", c.keep_outliers, "bundle: do not reject gross outliers");
   idfc->add_option("--max-iterations", c.max_iterations, "iterations of the solver");
+  idfc->add_flag("--no-covariance", c.no_covariance,
+                 "skip the covariance (faster): the calibration has covariance null and no standard deviations");
   idfc->add_flag("--drift-rotation", c.drift_rotation, "estimate the rotation of the tracker's drift too");
   idfc->add_option("--drift-warning-mm", c.drift_warning_mm, "warn when the tracker drifts more than this (mm)");
   idfc->add_option("--fit", c.fit,

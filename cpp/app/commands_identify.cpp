@@ -28,6 +28,7 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.noise.kind = noise_model_from_string(io.noise_model);
   p.reject_outliers = !io.keep_outliers;
   p.max_iterations = io.max_iterations;
+  p.compute_covariance = !io.no_covariance;
   p.fit = parameter_set_from_string(io.fit);
   if (!io.prior.empty()) p.prior = read_tolerances(io.prior);
   p.threads = o.threads;
@@ -93,6 +94,7 @@ std::string command_identify(const CommonOptions& o, const std::string& measurem
     std::cerr << "warning: identify: the solver did not converge (" << c.summary.termination << " after "
               << c.summary.iterations << " iterations); " << out
               << " is written with solver.converged = false: raise --max-iterations or check the data\n";
+  for (const std::string& w : c.warnings) std::cerr << "warning: identify: " << w << "; " << out << " is written\n";
   if (c.drift.warning)
     std::fprintf(stderr, "warning: the tracker drifted %.4f mm over the campaign (threshold %.4f mm)\n",
                  c.drift.max_displacement_mm, c.drift.warning_mm);

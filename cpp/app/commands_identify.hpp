@@ -20,6 +20,7 @@ struct IdentifyCommandOptions {
   std::string noise_model = to_string(TrackerNoise{}.kind);  // isotropic | anisotropic
   bool keep_outliers = false;         // bundle: no gross-outlier rejection
   int max_iterations = IdentifyOptions{}.max_iterations;
+  bool no_covariance = false;  // skip the covariance: covariance null in the file
   bool drift_rotation = DriftOptions{}.rotation;         // estimate the drift's rotation too
   double drift_warning_mm = DriftOptions{}.warning_mm;  // warn above this drift over the campaign
   std::string fit = to_string(IdentifyOptions{}.fit);  // physical | paper

@@ -316,14 +316,19 @@ void solution_covariance(const BundleInput& in, BundleProblem* bp, int num_threa
   std::vector<std::pair<const double*, const double*>> pairs;
   for (std::size_t a = 0; a < fb.size(); ++a)
     for (std::size_t b = a; b < fb.size(); ++b) pairs.push_back({fb[a], fb[b]});
-  if (!covariance.Compute(pairs, bp->problem.get()))
-    throw Error("bundle: the covariance of the solution does not exist (the problem is not well posed: some "
-                "combination of the free errors and the tracker pose is not determined by the data)");
+  if (!covariance.Compute(pairs, bp->problem.get())) {
+    out->covariance_failure =
+        "the covariance of the bundle's solution does not exist (its Jacobian is rank deficient: some combination "
+        "of the free errors and the tracker pose is not determined by the data)";
+    return;
+  }
   const Eigen::Index nf = static_cast<Eigen::Index>(in.free.size());
   std::vector<const double*> cb(fb.begin(), fb.end());
   std::vector<double> buf(static_cast<std::size_t>((nf + 6) * (nf + 6)));
-  if (!covariance.GetCovarianceMatrixInTangentSpace(cb, buf.data()))
-    throw Error("bundle: covariance extraction failed");
+  if (!covariance.GetCovarianceMatrixInTangentSpace(cb, buf.data())) {
+    out->covariance_failure = "the covariance of the bundle's solution could not be extracted";
+    return;
+  }
   out->joint_covariance =
       Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(buf.data(), nf + 6, nf + 6);
   out->covariance = out->joint_covariance.topLeftCorner(nf, nf);
@@ -427,7 +432,10 @@ BundleOutput run_bundle(const BundleInput& in) {
   read_solution(in, bp, summary, &out);
   out.summary.initial_cost = initial_cost;  // Ceres sums its threads' parts in any order
   out.summary.final_cost = serial_cost(bp.problem.get());
-  solution_covariance(in, &bp, so.num_threads, &out);
+  if (in.options.compute_covariance)
+    solution_covariance(in, &bp, so.num_threads, &out);
+  else
+    out.covariance_failure = "the covariance was not computed (--no-covariance)";
   out.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
@@ -456,6 +464,7 @@ MethodResult identify_bundle(const Prepared& p) {
   if (o.reject_outliers) res.outlier_threshold = outlier_threshold(o.outlier_p);
   res.e = out.e;
   res.cov = out.covariance;
+  res.covariance_failure = out.covariance_failure;
   res.summary = out.summary;
   res.summary.method = "bundle";
   res.joint_cov = out.joint_covariance;

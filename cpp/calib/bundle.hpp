@@ -44,9 +44,11 @@ struct BundleOutput {
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();  // tangent (rot, trans)
   Eigen::MatrixXd joint_covariance;  // [free errors, pose tangent (left rotation, translation)]
   SolverSummary summary;
+  std::string covariance_failure;  // why the covariance does not exist ("": it does; else the matrices are empty)
 };
 
-// Solves the bundle adjustment; throws Error when it fails or its covariance does not exist.
+// Solves the bundle adjustment; throws Error when it fails. When its covariance does not exist,
+// the covariances are empty and covariance_failure says why.
 BundleOutput run_bundle(const BundleInput& in);
 
 // Normalised residual |L^-1 (predicted - measured)| of every point of `in` at the solution

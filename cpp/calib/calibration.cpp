@@ -155,7 +155,10 @@ std::string calibration_to_json(const Calibration& c) {
   for (int i = 0; i < kNumErrors; ++i) {
     errs[error_key(i)] = c.errors[i] * file_scale(i);
     ident[error_key(i)] = c.identified[i];
-    sd[error_key(i)] = c.stddev[i] * file_scale(i);
+    if (std::isfinite(c.stddev[i]))
+      sd[error_key(i)] = c.stddev[i] * file_scale(i);
+    else
+      sd[error_key(i)] = nullptr;  // no covariance
   }
   j["errors"] = errs;
   j["identified"] = ident;
@@ -169,7 +172,11 @@ std::string calibration_to_json(const Calibration& c) {
         covf(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) *=
             file_scale(c.identified_indices[a]) * file_scale(c.identified_indices[b]);
   }
-  j["covariance"] = {{"keys", keys}, {"matrix", matrix_json(covf)}, {"correlation", matrix_json(c.correlation)}};
+  if (c.covariance_available)
+    j["covariance"] = {{"keys", keys}, {"matrix", matrix_json(covf)}, {"correlation", matrix_json(c.correlation)}};
+  else
+    j["covariance"] = nullptr;
+  j["warnings"] = c.warnings;
   j["tracker_to_base"] = matrix_json(c.tracker_to_base.matrix());
   json res;
   res["rank"] = c.rank;
@@ -181,7 +188,7 @@ std::string calibration_to_json(const Calibration& c) {
       std::vector<double>(c.repeat_spread_mm.data(), c.repeat_spread_mm.data() + c.repeat_spread_mm.size());
   res["before"] = pose_errors_json(c.before);
   res["after"] = pose_errors_json(c.after);
-  res["predicted_sd"] = pose_errors_json(c.predicted_sd);
+  if (c.covariance_available) res["predicted_sd"] = pose_errors_json(c.predicted_sd);
   j["residuals"] = res;
   j["solver"] = {{"method", c.summary.method},         {"iterations", c.summary.iterations},
                  {"initial_cost", c.summary.initial_cost}, {"final_cost", c.summary.final_cost},
@@ -310,8 +317,13 @@ void read_errors(const Reader& rd, const json& j, Calibration* c) {
     const json& f = rd.at(ident, k, "identified");
     if (!f.is_boolean()) rd.fail("identified." + k, "expected true or false");
     c->identified[i] = f.get<bool>();
-    c->stddev[i] = rd.num(rd.at(sd, k, "stddev"), "stddev." + k) / file_scale(i);
-    if (c->stddev[i] < 0) rd.fail("stddev." + k, "must not be negative");
+    const json& s = rd.at(sd, k, "stddev");
+    if (s.is_null() && !c->covariance_available && f.get<bool>()) {
+      c->stddev[i] = std::nan("");  // covariance null: no standard deviation
+    } else {
+      c->stddev[i] = rd.num(s, "stddev." + k) / file_scale(i);
+      if (c->stddev[i] < 0) rd.fail("stddev." + k, "must not be negative");
+    }
     if (c->identified[i]) c->identified_indices.push_back(i);
   }
 }
@@ -519,9 +531,17 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   if (!j.is_object()) throw Error(source + ": expected a JSON object (a pdcal calibration)");
   Calibration c;
   read_head(rd, j, &c);
+  c.covariance_available = !(j.contains("covariance") && j["covariance"].is_null());
   read_errors(rd, j, &c);
   read_tracker_to_base(rd, j, &c);
-  if (j.contains("covariance")) read_covariance(rd, j["covariance"], &c);
+  if (j.contains("covariance") && !j["covariance"].is_null()) read_covariance(rd, j["covariance"], &c);
+  if (j.contains("warnings")) {
+    if (!j["warnings"].is_array()) rd.fail("warnings", "expected an array of strings");
+    for (const json& w : j["warnings"]) {
+      if (!w.is_string()) rd.fail("warnings", "expected an array of strings");
+      c.warnings.push_back(w.get<std::string>());
+    }
+  }
   if (j.contains("residuals")) read_residuals(rd, j["residuals"], &c);
   if (j.contains("solver")) read_solver(rd, j["solver"], &c);
   if (j.contains("provenance")) read_provenance(rd, j["provenance"], &c);

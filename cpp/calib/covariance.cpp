@@ -31,6 +31,21 @@ void store_result(const MethodResult& r, Calibration* cal) {
   cal->errors = r.e;
   cal->identified_indices = r.free;
   for (int i : r.free) cal->identified[i] = true;
+  cal->tracker_to_base = r.T;
+  cal->scaled_rank = r.scaled_rank;
+  if (!cal->errors.allFinite() || !r.T.matrix().allFinite())
+    throw Error("identification produced non-finite values (ill-posed data)");
+  const Eigen::Index nf = static_cast<Eigen::Index>(r.free.size());
+  if (cov.rows() != nf || cov.cols() != nf || !cov.allFinite()) {  // no covariance: the errors stand, their sigmas do not
+    cal->covariance_available = false;
+    cal->covariance.resize(0, 0);
+    cal->correlation.resize(0, 0);
+    for (int i : r.free) cal->stddev[i] = std::nan("");
+    cal->warnings.push_back((r.covariance_failure.empty() ? std::string("the covariance of the identified errors is not finite")
+                                                          : r.covariance_failure) +
+                            ": covariance null, no standard deviations and no predicted accuracy");
+    return;
+  }
   cal->covariance = cov;
   cal->correlation = cov;
   for (std::size_t a = 0; a < r.free.size(); ++a) {
@@ -42,10 +57,6 @@ void store_result(const MethodResult& r, Calibration* cal) {
       const double d = std::sqrt(std::max(0.0, cov(a, a) * cov(b, b)));
       cal->correlation(a, b) = d > 0 ? cov(a, b) / d : 0.0;
     }
-  cal->tracker_to_base = r.T;
-  cal->scaled_rank = r.scaled_rank;
-  if (!cal->errors.allFinite() || !cal->covariance.allFinite() || !r.T.matrix().allFinite())
-    throw Error("identification produced non-finite values (ill-posed data)");
 }
 
 double expected_norm(const Eigen::Matrix3d& C) {
@@ -118,6 +129,7 @@ void predict_sd_bundle(const Mechanism& m, const MethodResult& r, const ExactSen
 }  // namespace
 
 void predict_sd(const Prepared& p, const MethodResult& r, const MachineEval& fin, Calibration* cal) {
+  if (!cal->covariance_available) return;  // no prediction without a covariance
   cal->predicted_sd = make_pose_errors(p);
   cal->predicted_mean = make_pose_errors(p);
   for (std::size_t i = 0; i < p.cm.size(); ++i) {

@@ -72,6 +72,7 @@ json options_to_json(const IdentifyOptions& o) {
   j["step_tolerance"] = o.step_tolerance;
   j["identify_only"] = o.identify_only;
   j["threads"] = o.threads;
+  if (!o.compute_covariance) j["compute_covariance"] = false;
   if (o.drift.rotation || o.drift.warning_mm != DriftOptions{}.warning_mm)
     j["drift"] = {{"rotation", o.drift.rotation}, {"warning_mm", o.drift.warning_mm}};
   return j;
@@ -175,7 +176,12 @@ Calibration identify(const Mechanism& m, const MeasurementTable& table, const Id
   const detail::Prepared p = detail::prepare(m, drift.estimated ? remove_drift(table, drift) : table, o);
   Calibration cal = start_calibration(m, table, o, p);
   cal.drift = drift;
-  const detail::MethodResult r = run_method(p);
+  detail::MethodResult r = run_method(p);
+  if (!o.compute_covariance) {
+    r.cov.resize(0, 0);
+    r.joint_cov.resize(0, 0);
+    r.covariance_failure = "the covariance was not computed (--no-covariance)";
+  }
   cal.summary = r.summary;
   cal.rank = r.rank;
   detail::store_result(r, &cal);

@@ -66,6 +66,7 @@ struct MethodResult {
   Vec3 t_old = Vec3::Zero();  // bundle: the solved base-to-tracker translation (before the gauge fix)
   std::vector<OutlierPoint> outliers;  // bundle: points rejected as gross outliers
   double outlier_threshold = 0;        // their threshold (sigmas); 0: no rejection
+  std::string covariance_failure;      // why the covariance could not be computed ("": it was; cov empty)
 };
 
 // Checks the table, averages the repeats, solves the nominal machine at them, registers the

@@ -188,13 +188,15 @@ def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = 
                      noise_model: Optional[NoiseModel] = None,
                      keep_outliers: Optional[bool] = None, fit: Optional[Choice] = None,
                      prior: Optional[PathLike] = None, drift_rotation: Optional[bool] = None,
-                     drift_warning_mm: Optional[float] = None) -> _core.IdentifyOptions:
+                     drift_warning_mm: Optional[float] = None,
+                     compute_covariance: Optional[bool] = None) -> _core.IdentifyOptions:
     """The engine's IdentifyOptions (see identify()); arguments left None keep the engine's defaults.
     ``fit``: "physical" or "paper"; ``prior``: a tolerances file (maximum a posteriori bundle)."""
     o = options(_core.IdentifyOptions(), model=model, method=method, fit=fit, robust_loss=robust, robust_scale=robust_scale,
                 drop_bad_triangles=drop_bad_triangles, triangle_tolerance_mm=triangle_tolerance_mm,
                 max_iterations=max_iterations, identify_only=None if identify_only is None else list(identify_only),
-                threads=threads, reject_outliers=None if keep_outliers is None else not keep_outliers)
+                threads=threads, reject_outliers=None if keep_outliers is None else not keep_outliers,
+                compute_covariance=compute_covariance)
     set_noise_model(o.noise, noise_model)
     options(o.noise, a_mm=noise_a_mm, b_mm_per_m=noise_b_mm_per_m)
     if prior is not None:
@@ -212,7 +214,7 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
              options: Optional[_core.IdentifyOptions] = None, *, noise_model: Optional[NoiseModel] = None,
              keep_outliers: Optional[bool] = None, fit: Optional[Choice] = None,
              prior: Optional[PathLike] = None, drift_rotation: Optional[bool] = None,
-             drift_warning_mm: Optional[float] = None) -> Calibration:
+             drift_warning_mm: Optional[float] = None, compute_covariance: Optional[bool] = None) -> Calibration:
     """Identifies the geometric errors.
 
     measurements: a measurement CSV path, a :class:`Measurements`, or an object with a
@@ -227,13 +229,16 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
     paper (the paper's 35 errors under the paper model); prior: a tolerances file (bundle:
     maximum a posteriori). A drift set (the home pose repeated, set "drift") gives the tracker's
     drift, removed before identifying (drift_rotation: its rotation too; a warning above
-    drift_warning_mm; ``calibration.native.drift``).
+    drift_warning_mm; ``calibration.native.drift``). compute_covariance False (or a covariance
+    that cannot be computed): the calibration has no covariance (``native.covariance_available``
+    False, NaN sigmas; the file has covariance null) and a RuntimeWarning says so.
     """
     mech = mechanism if mechanism is not None else Mechanism()
     o = identify_options(model, method, robust, robust_scale, drop_bad_triangles, triangle_tolerance_mm,
                          noise_a_mm, noise_b_mm_per_m, max_iterations, identify_only, threads,
                          noise_model=noise_model, keep_outliers=keep_outliers, fit=fit, prior=prior,
-                         drift_rotation=drift_rotation, drift_warning_mm=drift_warning_mm) \
+                         drift_rotation=drift_rotation, drift_warning_mm=drift_warning_mm,
+                         compute_covariance=compute_covariance) \
         if options is None else options
     if isinstance(measurements, Measurements):
         m = measurements
@@ -248,6 +253,8 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
     if not c.summary.converged:
         warnings.warn(f"identify: the solver did not converge ({c.summary.termination} after {c.summary.iterations} "
                       "iterations): raise max_iterations or check the data", RuntimeWarning, stacklevel=2)
+    for w in c.warnings:
+        warnings.warn(f"identify: {w}", RuntimeWarning, stacklevel=2)
     return wrap_calibration(c)
 
 

@@ -744,3 +744,44 @@ TEST(Identification, TolerancesFile) {
   throws_naming(R"({"format": "x", "version": 1})", "format");
   throws_naming(R"({"format": "pdcal-tolerances", "version": 1})", "tolerances");
 }
+
+// Issue 14, degenerate data: a calibration without a covariance (not computable, or
+// --no-covariance) is still written: covariance null, null sigmas of the identified errors,
+// no predicted accuracy, a warning; it reads back and compensates.
+TEST(Identification, CalibrationWithoutCovarianceIsWrittenWithNull) {
+  for (auto method : {IdentifyMethod::PaperLinear, IdentifyMethod::Linear, IdentifyMethod::Bundle}) {
+    SCOPED_TRACE(to_string(method));
+    IdentifyOptions o = opts(method);
+    const Calibration with = identify(Mechanism(), shared_table(), o);
+    o.compute_covariance = false;
+    const Calibration c = identify(Mechanism(), shared_table(), o);
+    EXPECT_TRUE(with.covariance_available);
+    EXPECT_TRUE(with.warnings.empty());
+    EXPECT_FALSE(c.covariance_available);
+    ASSERT_EQ(c.warnings.size(), 1u);
+    EXPECT_NE(c.warnings[0].find("not computed (--no-covariance): covariance null"), std::string::npos) << c.warnings[0];
+    EXPECT_EQ(c.errors, with.errors);  // the solution does not depend on its covariance
+    EXPECT_EQ(c.predicted_sd.position_mm.size(), 0);
+    EXPECT_TRUE(c.combinations.empty());
+    const std::string text = calibration_to_json(c);
+    EXPECT_NE(text.find("\"covariance\": null"), std::string::npos);
+    EXPECT_EQ(text.find("NaN"), std::string::npos) << text.substr(text.find("NaN") > 200 ? text.find("NaN") - 200 : 0, 300);
+    const Calibration back = calibration_from_json(text, "cal.json");
+    EXPECT_FALSE(back.covariance_available);
+    EXPECT_EQ(back.warnings, c.warnings);
+    for (int i : c.identified_indices) EXPECT_TRUE(std::isnan(back.stddev[i])) << error_key(i);
+    EXPECT_TRUE(back.errors.isApprox(c.errors, 1e-12));
+    EXPECT_EQ(calibration_to_json(back).find("NaN"), std::string::npos);
+  }
+  // A null sigma of an identified error is an error when the covariance is given.
+  std::string text = calibration_to_json(identify(Mechanism(), shared_table(), opts(IdentifyMethod::Linear)));
+  const std::size_t at = text.find("\"stddev\"");
+  const std::size_t g1 = text.find("\"g1_mm\"", at);
+  text.replace(g1, text.find_first_of(",\n}", g1) - g1, "\"g1_mm\": null");
+  try {
+    calibration_from_json(text, "cal.json");
+    ADD_FAILURE() << "no error for a null sigma";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cal.json: key 'stddev.g1_mm'"), std::string::npos) << e.what();
+  }
+}

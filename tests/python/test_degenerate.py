@@ -107,3 +107,30 @@ def test_converged_solve_is_silent() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         pdcal.identify(str(DATA / "measurements.csv"), method="bundle")
+
+
+@pytest.mark.parametrize("method", ["paper-linear", "linear", "bundle"])
+def test_calibration_without_covariance(method: str, tmp_path: Path) -> None:
+    """A calibration without a covariance is still written: covariance null, null sigmas of the
+    identified errors, a warning line (both CLIs) or a RuntimeWarning (Python); it compensates."""
+    for cli in (CPP, cli_path("pdcal")):
+        out = tmp_path / f"cal-{Path(cli).name}.json"
+        r = run([cli, "identify", str(DATA / "measurements.csv"), "--method", method, "--no-covariance", "-o", str(out)])
+        assert r.returncode == 0, r.stderr
+        warn = [ln for ln in r.stderr.splitlines() if ln.startswith("warning:")]
+        assert len(warn) == 1 and "covariance null" in warn[0] and str(out) in warn[0], r.stderr
+        text = out.read_text()
+        assert "NaN" not in text
+        j = json.loads(text)
+        assert j["covariance"] is None and "predicted_sd" not in j["residuals"]
+        assert all(j["stddev"][k] is None for k, v in j["identified"].items() if v)
+        cal = pdcal.load_calibration(out)
+        assert not cal.native.covariance_available
+        mech = pdcal.Mechanism()
+        home = np.asarray(pdcal._core.nominal_tool_targets(mech, pdcal._core.StructuralModel.Paper,
+                                                           np.asarray([mech.home()])))[:, :5]
+        q = pdcal.compensate(home, out).q
+        assert np.all(np.isfinite(q))
+    with pytest.warns(RuntimeWarning, match="covariance null"):
+        cal = pdcal.identify(str(DATA / "measurements.csv"), method=method, compute_covariance=False)
+    assert not cal.native.covariance_available and np.all(np.isnan(np.asarray(cal.stddev)[cal.native.identified_indices]))

@@ -118,6 +118,10 @@ struct Calibration {
   // before/after): sqrt(trace) of the position (mm), Euler-angle (deg) and alpha-beta (deg)
   // covariances. For Gaussian errors E|dp| ~ 0.92 of this (isotropic case).
   PoseErrors predicted_sd;
+  // False when the covariance could not be computed (or was not asked for): the file then has
+  // covariance null, null standard deviations for the identified errors and a warning.
+  bool covariance_available = true;
+  std::vector<std::string> warnings;  // what the user should know about this calibration (file key warnings)
   // Partial observations, gross outliers and the noise model (optional keys of the file).
   Observations observations;
   std::vector<OutlierPoint> outliers;

@@ -99,6 +99,7 @@ struct IdentifyOptions {
   double triangle_tolerance_mm = 0.5;
   bool drop_bad_triangles = false;
   int max_iterations = 50;
+  bool compute_covariance = true;  // false: the calibration is written with covariance null (faster)
   double step_tolerance = 1e-10;  // Gauss-Newton: stop when the scaled step is below this
   // Identifiable set: by default from the QR analysis of the problem as posed; or the names
   // given here (the rest fixed at zero).
