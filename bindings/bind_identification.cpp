@@ -23,7 +23,7 @@ void BindIdentifyOptions(py::module_& m) {
       {{"PaperLinear", IdentifyMethod::PaperLinear}, {"Linear", IdentifyMethod::Linear}, {"Bundle", IdentifyMethod::Bundle}},
       &identify_method_from_string);
   pdcal_py::bind_choice<ParameterSet>(m, "ParameterSet", "Parameter set of the identification.",
-                                     {{"Physical", ParameterSet::Physical}, {"Paper", ParameterSet::Paper}},
+                                     {{"Auto", ParameterSet::Auto}, {"Physical", ParameterSet::Physical}, {"Paper", ParameterSet::Paper}},
                                      &parameter_set_from_string);
   py::class_<ErrorPrior>(m, "ErrorPrior", "A Gaussian prior on the errors (manufacturing tolerances), engine units.")
       .def(py::init<>())
@@ -72,7 +72,7 @@ void BindIdentifyOptions(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("model", &O::model, "structural model of the PUU limb")
       .def_readwrite("method", &O::method, "paper-linear, linear or bundle")
-      .def_readwrite("fit", &O::fit, "parameter set: physical or paper")
+      .def_readwrite("fit", &O::fit, "parameter set: auto (physical for bundle, paper for linear), physical or paper")
       .def_readwrite("prior", &O::prior, "bundle: the prior (maximum a posteriori)")
       .def_readwrite("noise", &O::noise, "the tracker's noise model (weights)")
       .def_readwrite("robust_loss", &O::robust_loss, "bundle: none, huber or cauchy")

@@ -211,9 +211,9 @@ void add_identify(Cli& s) {
   idfc->add_flag("--drift-rotation", c.drift_rotation, "estimate the rotation of the tracker's drift too");
   idfc->add_option("--drift-warning-mm", c.drift_warning_mm, "warn when the tracker drifts more than this (mm)");
   idfc->add_option("--fit", c.fit,
-                   "parameter set: physical (default; under --model paper x0 z0 tx tz c0 held) or paper (the "
-                   "paper's 35; paper-linear always)")
-      ->check(CLI::IsMember({"physical", "paper"}));
+                   "parameter set: auto (default: physical for bundle, paper for linear), physical (under --model "
+                   "paper x0 z0 tx tz c0 held) or paper (the paper's 35; paper-linear always)")
+      ->check(CLI::IsMember({"auto", "physical", "paper"}));
   idfc->add_option("--prior", c.prior, "tolerances JSON (pdcal-tolerances): maximum a posteriori bundle");
   add_common(idfc, &s.o, false);
 }

@@ -93,7 +93,8 @@ std::string names_of(const std::vector<int>& idx, int offset = 0) {
 // `order` without the errors the physical parameter set holds (paper model; not paper-linear,
 // the paper's method).
 std::vector<int> physical_columns(std::vector<int> order, int offset, const IdentifyOptions& o) {
-  if (o.fit != ParameterSet::Physical || o.model != StructuralModel::Paper || o.method == IdentifyMethod::PaperLinear)
+  if (effective_fit(o.fit, o.method) != ParameterSet::Physical || o.model != StructuralModel::Paper ||
+      o.method == IdentifyMethod::PaperLinear)
     return order;
   for (int e : paper_model_only_errors()) order.erase(std::remove(order.begin(), order.end(), e + offset), order.end());
   return order;

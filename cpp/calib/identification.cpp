@@ -62,7 +62,7 @@ json options_to_json(const IdentifyOptions& o) {
   j["tracker_noise"] = json::parse(tracker_noise_json(o.noise));
   j["reject_outliers"] = o.reject_outliers;
   j["outlier_p"] = o.outlier_p;
-  j["fit"] = to_string(o.fit);
+  j["fit"] = to_string(effective_fit(o.fit, o.method));
   if (!o.prior.empty()) j["prior"] = o.prior.source;
   j["robust_loss"] = o.robust_loss;
   j["robust_scale"] = o.robust_scale;

@@ -60,7 +60,7 @@ int add_prior_blocks(const ErrorPrior& prior, const std::vector<int>& free, cons
 
 std::vector<int> prior_free(const ErrorPrior& prior, const IdentifyOptions& o, const std::vector<int>& free) {
   std::vector<int> out = free;
-  const std::vector<int> held = o.fit == ParameterSet::Physical && o.model == StructuralModel::Paper
+  const std::vector<int> held = effective_fit(o.fit, o.method) == ParameterSet::Physical && o.model == StructuralModel::Paper
                                     ? paper_model_only_errors()
                                     : std::vector<int>{};
   for (int i = 0; i < err::x0; ++i)

@@ -9,11 +9,18 @@ namespace pdcal {
 
 using json = nlohmann::ordered_json;
 
-std::string to_string(ParameterSet f) { return f == ParameterSet::Paper ? "paper" : "physical"; }
+std::string to_string(ParameterSet f) {
+  return f == ParameterSet::Paper ? "paper" : f == ParameterSet::Physical ? "physical" : "auto";
+}
 ParameterSet parameter_set_from_string(const std::string& s) {
+  if (s == "auto") return ParameterSet::Auto;
   if (s == "physical") return ParameterSet::Physical;
   if (s == "paper") return ParameterSet::Paper;
-  throw Error("parameter set (--fit) '" + s + "': expected physical or paper");
+  throw Error("parameter set (--fit) '" + s + "': expected auto, physical or paper");
+}
+ParameterSet effective_fit(ParameterSet f, IdentifyMethod m) {
+  if (f != ParameterSet::Auto) return f;
+  return m == IdentifyMethod::Bundle ? ParameterSet::Physical : ParameterSet::Paper;
 }
 std::vector<int> paper_model_only_errors() { return {err::tx, err::tz, err::x0, err::z0, err::c0}; }
 

@@ -55,8 +55,9 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--repeats", type=int, default=3, help="measurements per configuration")
     p.add_argument("--out", default="", help="directory for the summary (CSV, JSON) and the plots")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
-    p.add_argument("--fit", choices=("physical", "paper"), default=None,
-                   help="parameter set of linear and bundle (default: physical; paper = the paper's 35)")
+    p.add_argument("--fit", choices=("auto", "physical", "paper"), default=None,
+                   help="parameter set of linear and bundle (default auto: physical for bundle, paper for "
+                   "linear; paper = the paper's 35)")
     p.add_argument("--truth-model", choices=("paper", "joint-axes"), default="",
                    help="structural model of the simulated machine (default: --model)")
     add_common(p)

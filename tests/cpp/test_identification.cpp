@@ -653,6 +653,9 @@ TEST(Identification, DefaultFitHoldsWhatOnlyEq16Separates) {
   for (auto method : {IdentifyMethod::Linear, IdentifyMethod::Bundle}) {
     SCOPED_TRACE(to_string(method));
     IdentifyOptions o = opts(method);
+    // The default (auto): physical for the bundle, the paper's set for linear (docs/models.md).
+    EXPECT_EQ(effective_fit(o.fit, method), method == IdentifyMethod::Bundle ? ParameterSet::Physical : ParameterSet::Paper);
+    o.fit = ParameterSet::Physical;
     const Calibration phys = identify(Mechanism(), shared_table(), o);
     o.fit = ParameterSet::Paper;
     const Calibration paper = identify(Mechanism(), shared_table(), o);
@@ -665,6 +668,7 @@ TEST(Identification, DefaultFitHoldsWhatOnlyEq16Separates) {
   IdentifyOptions o = opts(IdentifyMethod::PaperLinear);
   EXPECT_EQ(identify(Mechanism(), shared_table(), o).identified_indices.size(), 35u);
   EXPECT_EQ(parameter_set_from_string("paper"), ParameterSet::Paper);
+  EXPECT_EQ(parameter_set_from_string("auto"), ParameterSet::Auto);
   EXPECT_THROW(parameter_set_from_string("all"), Error);
 }
 

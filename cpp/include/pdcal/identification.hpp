@@ -56,14 +56,17 @@ struct TrackerNoise {
 
 // Which errors the structural model's identifiable set may fit (see docs/models.md).
 enum class ParameterSet {
+  Auto,      // per method: Physical for bundle, Paper for linear and paper-linear (what each does best)
   Physical,  // what the physics identifies: under the paper model x0, z0, tx, tz, c0 are held
              // (only its nominal-h gamma of Eq. 16 separates them); the joint-axes model as is
   Paper,     // the paper model's whole rank-35 set (reproduces the paper)
 };
-// "physical" or "paper".
+// "auto", "physical" or "paper".
 std::string to_string(ParameterSet f);
-// The parameter set named "physical" or "paper"; throws Error otherwise.
+// The parameter set named "auto", "physical" or "paper"; throws Error otherwise.
 ParameterSet parameter_set_from_string(const std::string& s);
+// The set a method fits: Auto resolved (Physical for the bundle, Paper for the pose-level methods).
+ParameterSet effective_fit(ParameterSet f, IdentifyMethod m);
 // The errors ParameterSet::Physical holds under the paper model: x0, z0, tx, tz, c0.
 std::vector<int> paper_model_only_errors();
 
@@ -87,7 +90,7 @@ struct IdentifyOptions {
   StructuralModel model = StructuralModel::Paper;
   IdentifyMethod method = IdentifyMethod::Bundle;
   // The parameter set of linear and bundle (paper-linear, the paper's method, always fits the paper's).
-  ParameterSet fit = ParameterSet::Physical;
+  ParameterSet fit = ParameterSet::Auto;
   ErrorPrior prior;  // bundle: maximum a posteriori with this prior (empty: plain least squares)
   TrackerNoise noise;
   std::string robust_loss = "none";  // "none" | "huber" | "cauchy"
