@@ -91,14 +91,15 @@ void BindMeasurementTable(py::module_& m) {
         "Reads a measurement CSV (errors name file, line and column).");
   m.def("parse_measurements", &parse_measurements, py::arg("text"), py::arg("source") = "<text>");
   m.def("import_points", [](const std::string& points, const std::string& plan, const std::string& pattern,
-                            const std::string& units, bool allow_missing) {
+                            const std::string& units, bool allow_missing, const Mat3& layout) {
     ImportPointsOptions o;
     o.pattern = pattern;
     o.units = units;
     o.allow_missing = allow_missing;
+    o.layout = layout;
     return read_import_points(points, plan, o);
   }, py::arg("points"), py::arg("plan"), py::arg("pattern") = ImportPointsOptions{}.pattern, py::arg("units") = "",
-        py::arg("allow_missing") = false,
+        py::arg("allow_missing") = false, py::arg("layout") = reference_reflector_layout(),
         "A tracker's point list (name, x, y, z [, time [s]] [, sigma]) measured on a plan -> a measurement table.");
   m.def("time_s", [](const MeasurementTable& t) {
     std::vector<double> v;

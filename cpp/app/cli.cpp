@@ -69,8 +69,12 @@ struct Cli {
   }
 };
 
-void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
+void add_mechanism(CLI::App* c, CommonOptions* o) {
   c->add_option("--mechanism", o->mechanism, "mechanism JSON file (default: the embedded reference mechanism)");
+}
+
+void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
+  add_mechanism(c, o);
   if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
   c->add_option("--model", o->model, "structural model of the PUU limb: paper or joint-axes")
       ->check(CLI::IsMember({"paper", "joint-axes"}));
@@ -221,7 +225,7 @@ void add_identify(Cli& s) {
 void add_import(Cli& s) {
   ImportPointsCommand& c = s.imp;
   auto* ic = s.add("import-points", "a tracker's point list and its plan -> a measurement CSV",
-                   [&s] { std::cout << command_import_points(s.imp); });
+                   [&s] { std::cout << command_import_points(s.o, s.imp); });
   ic->add_option("points", c.points, "point list CSV: name, x, y, z [, time [s]] [, sigma]")->required();
   ic->add_option("--plan", c.plan, "the plan CSV the points were measured on")->required();
   ic->add_option("-o,--output", c.output, "measurement CSV to write")->required();
@@ -229,6 +233,7 @@ void add_import(Cli& s) {
   ic->add_option("--units", c.options.units, "units of x, y, z: mm, m or in (default: the header's, else mm)")
       ->check(CLI::IsMember({"mm", "m", "in"}));
   ic->add_flag("--allow-missing", c.options.allow_missing, "leave missing points empty instead of an error");
+  add_mechanism(ic, &s.o);  // its reflector layout: the units check
 }
 
 void run_plan(Cli& s) {

@@ -2,6 +2,7 @@
 #pragma once
 #include <string>
 
+#include "app/commands.hpp"
 #include "pdcal/import_points.hpp"
 
 namespace pdcal {
@@ -11,6 +12,7 @@ struct ImportPointsCommand {
   ImportPointsOptions options;
 };
 // Reads both files, writes the measurement CSV (whole or not at all); returns a summary line.
-std::string command_import_points(const ImportPointsCommand& c);
+// The mechanism of o (--mechanism) gives the reflector layout of the units check.
+std::string command_import_points(const CommonOptions& o, const ImportPointsCommand& c);
 
 }  // namespace pdcal

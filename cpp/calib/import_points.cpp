@@ -187,8 +187,7 @@ std::map<Key, Point> read_points(const std::string& text, const std::string& src
 }
 
 // Wrong units: the mean side of the complete triangles against the layout's.
-void check_scale(const MeasurementTable& t, const std::string& src, const std::string& unit) {
-  const Mat3 layout = reference_reflector_layout();
+void check_scale(const MeasurementTable& t, const std::string& src, const std::string& unit, const Mat3& layout) {
   double meas = 0, nom = 0;
   for (const auto& r : t.rows) {
     if (!r.points.allFinite()) continue;
@@ -237,7 +236,7 @@ MeasurementTable import_points(const std::string& points, const std::string& poi
       }
       if (found > 0) t.rows.push_back(r);
     }
-  check_scale(t, points_source, unit);
+  check_scale(t, points_source, unit, o.layout);
   return t;
 }
 

@@ -27,7 +27,10 @@ nlohmann::ordered_json parse_json(const std::string& text, const std::string& so
   try {
     return json::parse(text, depth_check);
   } catch (const json::parse_error& e) {
-    throw Error(source + ": malformed JSON: " + e.what());
+    std::string m = e.what();  // "[json.exception.parse_error.101] parse error at line 1, column 10: ..."
+    const std::size_t tag = m.find("] ");
+    if (m.rfind("[json.exception.", 0) == 0 && tag != std::string::npos) m = m.substr(tag + 2);
+    throw Error(source + ": malformed JSON: " + m);
   } catch (const json::exception& e) {
     // out_of_range.406 "number overflow parsing '1e999'": the place is where the number first appears.
     const std::string m = e.what();

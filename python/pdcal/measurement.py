@@ -31,12 +31,15 @@ def read_measurements(path: PathLike) -> Measurements:
 
 def import_points(points: PathLike, plan: PathLike, output: Optional[PathLike] = None, *,
                   pattern: str = "C{config}_R{repeat}_P{reflector}", units: str = "",
-                  allow_missing: bool = False) -> Measurements:
+                  allow_missing: bool = False, mechanism: Optional[Mechanism] = None) -> Measurements:
     """A tracker's point list (name, x, y, z [, time [s]] [, sigma]) measured on `plan` (a plan
     CSV; its drift_check rows are set drift): the measurements, written to `output` when given.
     Point names follow `pattern` ({config}: the plan's row, {repeat}, {reflector} 1..3); units
-    mm, m or in ('' = the header's, else mm). Errors name the file and line."""
-    t = _core.import_points(os.fspath(points), os.fspath(plan), pattern, units, allow_missing)
+    mm, m or in ('' = the header's, else mm); the units are checked against the reflector layout
+    of ``mechanism`` (default: the reference). Errors name the file and line."""
+    layout = (mechanism if mechanism is not None else Mechanism()).reflectors
+    t = _core.import_points(os.fspath(points), os.fspath(plan), pattern, units, allow_missing,
+                            np.asarray(layout, dtype=float))
     if output is not None:
         write_text(output, t.to_csv())
     return Measurements(set=list(t.set), config=np.asarray(t.config), repeat=np.asarray(t.repeat),

@@ -145,7 +145,7 @@ def plot_drift(cal: Calibration, path: PathLike) -> Optional[str]:
     d = drift_section(cal)
     if d is None:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     ref = d["reference"]
     t_h = np.asarray(ref["time_s"], dtype=float) / 3600.0
     rate = float(np.linalg.norm(d["translation_mm_per_h"])) * 1000.0
@@ -159,10 +159,7 @@ def plot_drift(cal: Calibration, path: PathLike) -> Optional[str]:
     ax.set_title("Tracker drift" + (" (warning)" if d["warning"] else ""))
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return save(fig, path)
 
 
 def _drift_figures(cal: Calibration, out: Path) -> list[tuple[str, str]]:

@@ -48,7 +48,10 @@ std::string command_identify(const CommonOptions& o, const std::string&, const I
   parameter_set_from_string(io.fit);
   return "";
 }
-std::string command_import_points(const ImportPointsCommand&) { return ""; }
+std::string command_import_points(const CommonOptions& o, const ImportPointsCommand&) {
+  check_common(o);
+  return "";
+}
 std::string command_validate_model(const CommonOptions& o, unsigned, const std::string&) {
   check_common(o);
   return "";

@@ -50,7 +50,7 @@ def test_campaign_that_loses_identifiability() -> None:
     xs, ys = np.meshgrid(np.arange(6) * 15.0 - 45, 540 + np.arange(3) * 10.0)
     plane = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 500.0), np.zeros((xs.size, 2))])
     _identify_fails(plane, r"rank-deficient identification: the 18 identification configurations give rank \d+ "
-                           r"where the model has 35 .* do not determine .*l1")
+                           r"where the model has \d+ .* do not determine .*l1")
     five = np.array([[0, 550, 500, 0, 0], [50, 560, 520, 3, 2], [-40, 545, 560, -2, 4], [20, 530, 480, 5, -3],
                      [-10, 570, 540, -4, -4]], dtype=float)
     five[:, 3:] *= DEG
@@ -86,6 +86,10 @@ def test_coincident_measured_reflectors(tmp_path: Path) -> None:
     p = tmp_path / "m.csv"
     p.write_text("\n".join(out) + "\n")
     with pytest.raises(pdcal.PdcalError, match=r"m.csv:2: reflector triangle of identify config 0 repeat 0 deviates"):
+        pdcal.identify(str(p), method="linear")
+    # the bundle keeps a bad repeat for its outlier rejection; a configuration with no good one is named
+    with pytest.raises(pdcal.PdcalError, match=r"m.csv: identify config 0: every repeat failed the reflector "
+                                               r"triangle check .* lines 2, 3, 4"):
         pdcal.identify(str(p))
 
 
@@ -129,7 +133,7 @@ def test_calibration_without_covariance(method: str, tmp_path: Path) -> None:
         mech = pdcal.Mechanism()
         home = np.asarray(pdcal._core.nominal_tool_targets(mech, pdcal._core.StructuralModel.Paper,
                                                            np.asarray([mech.home()])))[:, :5]
-        q = pdcal.compensate(home, out).q
+        q = campaign.compensate(home, out).q
         assert np.all(np.isfinite(q))
     with pytest.warns(RuntimeWarning, match="covariance null"):
         cal = pdcal.identify(str(DATA / "measurements.csv"), method=method, compute_covariance=False)

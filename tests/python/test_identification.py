@@ -39,7 +39,9 @@ def _read_arrays(path: Path) -> pdcal.Measurements:
 
 @pytest.fixture(scope="module")
 def bundle() -> pdcal.Calibration:
-    return pdcal.identify(MEAS, method="bundle")
+    # data/tracker-sim-A: isotropic point noise on a paper-model machine (its README): identified
+    # with that noise model and the paper's parameter set, as the C++ test does.
+    return pdcal.identify(MEAS, method="bundle", noise_model="isotropic", fit="paper")
 
 
 def test_bundle_predicts_the_truth(bundle: pdcal.Calibration) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import pdcal
-from pdcal import measurement, report
+from pdcal import campaign, measurement, report
 from pdcal.cli import main as pdcal_main
 from conftest import run
 
@@ -87,7 +87,7 @@ def test_python_api_import_and_report(tmp_path: Path) -> None:
 def test_python_api_drift_simulate_identify_plan() -> None:
     """The drift options through the Python API: simulate with a clock, a drift and drift
     checks; identify estimates and removes it; plan inserts the drift checks."""
-    sim = pdcal.simulate(n_identify=12, n_verify=0, seed=4, seconds_per_config=300, seconds_per_repeat=10,
+    sim = campaign.simulate(n_identify=12, n_verify=0, seed=4, seconds_per_config=300, seconds_per_repeat=10,
                          drift_check_every=4, drift_mm_per_h=[0.012, -0.016, 0])
     cal = pdcal.identify(sim, method="linear", drift_warning_mm=0.001)
     d = cal.native.drift
@@ -96,7 +96,7 @@ def test_python_api_drift_simulate_identify_plan() -> None:
     quiet = pdcal.identify(sim, method="linear", drift_warning_mm=1.0)
     assert not quiet.native.drift.warning
     with pytest.raises(pdcal.PdcalError, match="drift_mm_per_h"):
-        pdcal.simulate(n_identify=3, n_verify=0, drift_mm_per_h=[0.0, 1.0])
+        campaign.simulate(n_identify=3, n_verify=0, drift_mm_per_h=[0.0, 1.0])
     grid = np.asarray(pdcal._core.workspace_grid(pdcal.Mechanism()))[::997][:60]
     p = pdcal.plan(6, index="O1", candidates=grid, show_progress=False, certificate=False, drift_check_every=3)
     lines = p.csv.strip().splitlines()

@@ -14,6 +14,7 @@ struct ImportPointsOptions {
   std::string pattern = "C{config}_R{repeat}_P{reflector}";
   std::string units;           // mm, m or in; empty: from the header (x [m], x_m), else mm
   bool allow_missing = false;  // missing points: empty cells (else an error)
+  Mat3 layout = reference_reflector_layout();  // reflectors in {O3}: the units check compares triangles with it
 };
 
 // The measurement table of the point list `points` (CSV text) measured on plan `plan` (CSV text
