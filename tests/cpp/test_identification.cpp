@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
+#include <tuple>
 #include <cstdio>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
@@ -609,23 +611,30 @@ TEST(Identification, BadTrianglesAreRejectedOrDropped) {
   EXPECT_EQ(c.point_residuals_mm.rows(), 90);
 }
 
-// data/tracker-sim-B (issue 11b): a campaign of the project's simulator with a 20 um/h tracker
-// drift over 2.2 h and reference repeats every 5 configurations; bounds in its README.
-TEST(Identification, TrackerSimBDriftCorrectedPredictsTheTruth) {
+// data/tracker-sim-B (issue 11): a campaign of the project's simulator with anisotropic tracker
+// noise, 3 points not observed, 3 gross outliers of 1 mm and a 20 um/h tracker drift over 2.2 h,
+// the home pose every 5 configurations; identified with the defaults (bundle, anisotropic
+// weighting, outlier rejection, drift correction). Bounds in its README.
+TEST(Identification, TrackerSimBRealCampaignPredictsTheTruth) {
   const std::string dir = PDCAL_SOURCE_DIR "/data/tracker-sim-B";
   Eigen::Isometry3d T_true;
   const std::vector<TruePose> truth = read_truth(dir + "/truth.json", &T_true);
   const MeasurementTable t = read_measurements(dir + "/measurements.csv");
-  const Calibration cal = identify(Mechanism(), t, opts(IdentifyMethod::Bundle));
+  const Calibration cal = identify(Mechanism(), t, IdentifyOptions{});
   ASSERT_TRUE(cal.drift.estimated);
   EXPECT_TRUE(cal.drift.warning);
-  EXPECT_LT((cal.drift.translation_mm_per_h - Vec3(0.012, -0.016, 0)).norm(), 0.008);  // within 8 um/h
+  EXPECT_LT((cal.drift.translation_mm_per_h - Vec3(0.012, -0.016, 0)).norm(), 0.015);  // within 15 um/h
+  // The three outliers of truth.json, and nothing else.
+  std::set<std::tuple<int, int, int>> found;
+  for (const OutlierPoint& p : cal.outliers) found.insert({p.config, p.repeat, p.reflector});
+  EXPECT_EQ(found, (std::set<std::tuple<int, int, int>>{{0, 1, 2}, {9, 2, 2}, {23, 1, 1}}));
+  EXPECT_EQ(cal.observations.points_observed, cal.observations.points_expected - 3);
   const Compare v = compare_with_truth(cal, t, truth, T_true, "verify");
   std::printf("[ tracker-sim-B ] drift %.2f um/h; verify vs truth: mean %.5f mm (max %.5f), alpha/beta %.5f deg\n",
               cal.drift.translation_mm_per_h.norm() * 1000, v.mean_position, v.max_position, v.mean_alpha_beta_deg);
-  EXPECT_LT(v.mean_position, 0.010);
-  EXPECT_LT(v.max_position, 0.025);
-  EXPECT_LT(v.mean_alpha_beta_deg, 0.006);
+  EXPECT_LT(v.mean_position, 0.013);
+  EXPECT_LT(v.max_position, 0.030);
+  EXPECT_LT(v.mean_alpha_beta_deg, 0.007);
 }
 
 // ---- parameter set, prior from tolerances, combinations, predicted accuracy (issue 13) ----
