@@ -1,10 +1,14 @@
 // Benchmark of measurement planning on the real mechanism: the identification Jacobians of
 // every workspace-grid configuration (304,920) on the identifiable errors, SFFS for n
-// configurations on OT over all of them, and fast vs naive (a full SVD per candidate; for I a
-// Cholesky of M(S + c) per candidate) on a subset of real candidates (same selection, speed
-// ratio). Index I: the blocks and weight of `pdcal plan --index I` (app/plan_design.hpp).
+// configurations on OT over all of them, the same search by the reference path
+// (PlanOptions::exact_search: every candidate's bound each step, no lazy bounds, Hadamard
+// below full rank) in the same process (time ratio, same selection), and fast vs naive (a
+// full SVD per candidate; for I a Cholesky of M(S + c) per candidate) on a subset of real
+// candidates (same selection, speed ratio). Index I: the blocks and weight of
+// `pdcal plan --index I` (app/plan_design.hpp).
 //
-// usage: bench_plan_grid [n=30] [subset=2000] [threads=0] [index=OT] [method=SFFS] [subset_n=n]
+// usage: bench_plan_grid [n=30] [subset=2000] [threads=0] [index=OT] [method=SFFS] [subset_n=n] [reference=1]
+// Exits 1 when a selection differs.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -31,6 +35,7 @@ int main(int argc, char** argv) {
   const ObservabilityIndex index = observability_index_from_string(argc > 4 ? argv[4] : "OT");
   const PlanMethod method = plan_method_from_string(argc > 5 ? argv[5] : "SFFS");
   const int subset_n = argc > 6 ? std::atoi(argv[6]) : n;
+  const bool reference = argc > 7 ? std::atoi(argv[7]) != 0 : true;
   const Mechanism m;
   std::printf("threads: %d (hardware %d)\n", resolve_threads(threads), resolve_threads(0));
 
@@ -81,6 +86,23 @@ int main(int argc, char** argv) {
               full.pruned, full_wall, full_cpu);
   std::printf("  pruned fraction: %.4f\n",
               static_cast<double>(full.pruned) / static_cast<double>(full.pruned + full.exact_evaluations));
+
+  // The reference search (today's exact path) on the same blocks.
+  if (reference) {
+    PlanOptions ro = o;
+    ro.exact_search = true;
+    t0 = Clock::now();
+    c0 = cpu_seconds();
+    const PlanResult ref = plan_configurations(blocks, ro);
+    const double ref_wall = seconds_since(t0), ref_cpu = cpu_seconds() - c0;
+    std::printf("reference (exact_search) %s = %.6g, %zu cycles, %lld exact, %lld pruned: %.2f s wall, %.2f s cpu\n",
+                to_string(index).c_str(), ref.index_value, ref.cycles.size(), ref.exact_evaluations, ref.pruned,
+                ref_wall, ref_cpu);
+    const bool same = ref.selected == full.selected;
+    std::printf("fast vs reference: same selection (same order): %s; time ratio reference/fast %.2fx wall, %.2fx cpu\n",
+                same ? "yes" : "NO", ref_wall / full_wall, ref_cpu / full_cpu);
+    if (!same) return 1;
+  }
 
   // Fast vs naive on a subset of real candidates.
   if (subset > 0) {

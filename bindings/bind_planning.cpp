@@ -55,7 +55,10 @@ void BindPlanOptions(py::module_& m) {
       .def_readwrite("rank_tol", &O::rank_tol, "sigma > rank_tol * sigma_max counts as nonzero")
       .def_readwrite("max_cycles", &O::max_cycles, "SFFS: cycles; Exchange: exchange steps")
       .def_readwrite("initial", &O::initial, "Exchange: start set (size n); empty: the greedy result")
-      .def_readwrite("weight", &O::weight, "index I: the k x k weight W of trace(W M^-1)");
+      .def_readwrite("weight", &O::weight, "index I: the k x k weight W of trace(W M^-1)")
+      .def_readwrite("exact_search", &O::exact_search,
+                     "True: the reference search of every candidate each step (same selection as the default "
+                     "lazy search, slower)");
   using D = DesignModel;
   py::class_<D>(m, "DesignModel", "How the campaign is measured, for the I index and the predicted error.")
       .def(py::init<>())

@@ -26,6 +26,8 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <memory>
 #include <numeric>
 
 #include "core/parallel.hpp"
@@ -542,10 +544,13 @@ struct BoundSetup {
   Eigen::MatrixXd P;              // the columns of V the bound pass multiplies by
   double interlace = kInf;        // 7th smallest lambda (full rank, k >= 7)
   double logdet_m = 0.0;          // sum log lambda (full rank, O1)
-  Eigen::VectorXd inv_lambda;     // 1 / lambda (full rank, O1)
+  Eigen::VectorXd inv_lambda;     // 1 / lambda (full rank, O1; rank deficient with det_bound: the r nonzero)
+  bool det_bound = false;         // rank deficient, O1: the determinant bound (deficient_bounds)
 };
 
-BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index) {
+// `det_bound`: below full rank on O1, bound log det by the determinant identity of
+// deficient_bounds (the fast search) instead of Hadamard's inequality alone (the reference).
+BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bool det_bound = false) {
   BoundSetup bs;
   const int k = sc.columns();
   const Eigen::VectorXd& lambda = sc.lambda();
@@ -572,6 +577,11 @@ BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index) {
   if (bs.full_rank && index == ObservabilityIndex::O1) {
     bs.logdet_m = lambda.array().log().sum();
     bs.inv_lambda = lambda.cwiseInverse();
+  }
+  if (!bs.full_rank && det_bound && index == ObservabilityIndex::O1) {
+    bs.det_bound = true;
+    bs.logdet_m = lambda.head(bs.r).array().log().sum();
+    bs.inv_lambda = lambda.head(bs.r).cwiseInverse();
   }
   return bs;
 }
@@ -605,6 +615,12 @@ EigenBounds full_rank_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
 
 // Rank deficient: range columns give C_jj = lambda_j + |b_j|^2; the new directions the
 // eigenvalues g of the Gram B0 B0^T, inflated by their rounding so that they stay optimistic.
+// With bs.det_bound (O1), log det also by the identity (compress()'s basis, B0 = U0 S0 W0^T
+// with the rho counted directions U0, Q the other 6 - rho eigenvectors of B0 B0^T):
+//   det C = det(S0^2) det(Lambda_r + Br^T (I - U0 U0^T) Br)
+//         = prod g_counted * prod lambda_r * det(I + Q^T Br Lambda_r^-1 Br^T Q)
+// (Schur complement on the new directions, then the determinant lemma), exact when the
+// exact evaluation counts the same rho, and the rank bound is optimistic otherwise.
 template <class Yb>
 EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda, double tol,
                              Eigen::VectorXd& diag) {
@@ -613,14 +629,30 @@ EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
   diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
   const Eigen::Matrix<double, 6, 6> G = Yc.rightCols(nn) * Yc.rightCols(nn).transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(G, Eigen::EigenvaluesOnly);
-  const Eigen::Matrix<double, 6, 1>& g = es.eigenvalues();  // ascending
+  const Eigen::Matrix<double, 6, 1> g = es.eigenvalues();  // ascending
   const double gmax = std::max(g(5), 0.0);
   const double noise = 1e3 * kEps * gmax;
   const double threshold = tol * tol * ((r > 0 ? lambda(0) : 0.0) + gmax);
   int rho = 0;
   for (int j = 5; j >= 0 && rho < std::min(nn, 6); --j)
     if (g(j) + noise > threshold) diag(r + rho++) = std::max(g(j), 0.0) + noise;
-  return bounds_from_diagonal(diag.head(r + rho));
+  EigenBounds b = bounds_from_diagonal(diag.head(r + rho));
+  if (bs.det_bound && rho > 0) {
+    double ld = bs.logdet_m + diag.segment(r, rho).array().log().sum();
+    const int q = 6 - rho;
+    if (q > 0 && r > 0) {
+      using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+      es.compute(G, Eigen::ComputeEigenvectors);
+      const Small Q = es.eigenvectors().leftCols(q);
+      const Eigen::Matrix<double, 6, 6> H = Yc.leftCols(r) * bs.inv_lambda.asDiagonal() * Yc.leftCols(r).transpose();
+      Small Gq = Q.transpose() * H * Q;
+      Gq.diagonal().array() += 1.0;
+      const Eigen::LLT<Small> llt(Gq);
+      ld = llt.info() == Eigen::Success ? ld + 2.0 * llt.matrixLLT().diagonal().array().log().sum() : kInf;
+    }
+    if (ld < b.logdet_ub) b.logdet_ub = ld;
+  }
+  return b;
 }
 
 // The bound pass: rank bound and optimistic index of every candidate not excluded (one
@@ -796,10 +828,9 @@ void evaluate_in_order(ExactPass& pass, const std::vector<int>& order, const std
 // Rayleigh bound on the full C (kScreenSteps inverse-iteration steps with its Cholesky
 // factor) against the best known when the batch started skips the eigensolver for
 // candidates that cannot beat it; the exact values themselves are computed unchanged.
-AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& excluded,
+AddOutcome best_addition(const IncrementalScorer& sc, const BoundSetup& bs, const std::vector<char>& excluded,
                          ObservabilityIndex index, const SetScore* incumbent, int threads) {
   const int N = PlanningInternals::view(sc).n_candidates;
-  const BoundSetup bs = bound_setup(sc, index);
   std::vector<int> rank_ub(N, -1);
   std::vector<double> bound(N, kNaN);
   bound_pass(sc, bs, excluded, index, threads, rank_ub, bound);
@@ -820,6 +851,265 @@ AddOutcome best_addition(const IncrementalScorer& sc, const std::vector<char>& e
     if (rank_ub[c] >= 0 && c != first && pass.promising(rank_ub[c], bound[c])) order.push_back(c);
   std::sort(order.begin(), order.end(), key_less);
   evaluate_in_order(pass, order, rank_ub, bound);
+  pass.out.pruned = open - pass.out.exact;
+  return pass.out;
+}
+
+// The lazy O1 search at full rank. The gain of adding c to S, g_c(S) = log det(G_c(S)),
+// G_c(S) = I + J_c M(S)^-1 J_c^T (full_rank_bounds' determinant; log det M(S + c) =
+// log det M(S) + g_c(S)), can only fall as the set grows (M(S) grows in the Loewner order), so
+// a gain computed at an earlier set T ⊆ S bounds it from above (and so does any upper bound on
+// it: after each addition every candidate's bound is kept as its bound at the current set).
+// After deletions T need not lie in S. Then, M(T) = L L^T, K = L^-1 (M(S) - M(T)) L^-T = sum kappa_i z_i z_i^T (kappa_i > -1 at
+// full rank): I + K >= I + sum_{kappa_i < 0} kappa_i z_i z_i^T, whose inverse is
+// I + sum_{kappa_i < 0} c_i z_i z_i^T, c_i = -kappa_i / (1 + kappa_i), so with Z = L^-T [z_i sqrt(c_i)]
+// over the negative kappa_i and Y = J_c Z,
+//     M(S)^-1 <= M(T)^-1 + Z Z^T,   G_c(S) <= G_c(T) + Y Y^T,
+//     g_c(S) <= g_c(T) + log det(I + Y^T G_c(T)^-1 Y) <= g_c(T) + log det(I + Y^T Y)
+// (G_c(T) >= I); the kappa_i within the rounding margin eps of zero are taken as -eps for
+// all directions at once (a factor 1 + eps on M(T)^-1: 6 log(1 + eps) more).
+// Each addition takes candidates in order of that bound, computes the gain afresh (the bound
+// pass's own value) and evaluates exactly as best_addition does, until the next stale bound
+// cannot beat the best; so it finds the same candidate as best_addition, which takes the best
+// exact value over all candidates. Below full rank: best_addition with the determinant bound.
+class LazyLogdet {
+ public:
+  LazyLogdet(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt)
+      : blocks_(blocks), opt_(opt), N_(static_cast<int>(blocks.rows() / 6)), k_(static_cast<int>(blocks.cols())),
+        gain_(N_, kNaN), version_(N_, -1) {}
+  AddOutcome addition(const IncrementalScorer& sc, const std::vector<int>& set, const std::vector<char>& excluded,
+                      const SetScore* incumbent);
+
+ private:
+  // A set at which gains were computed: its members (sorted), M(T)'s Cholesky factor, the
+  // candidates whose gain is from it.
+  struct Version {
+    std::vector<int> members;
+    Eigen::MatrixXd L;
+    bool factored = false;
+    int refs = 0;
+  };
+  // How a version's gains bound those at the current set (sorted members).
+  struct Staleness {
+    bool valid = false;   // false: no bound (the candidate is scored afresh)
+    bool nested = false;  // the version's set lies in the current one: the gain itself
+    Eigen::MatrixXd Z;    // k x m (see above)
+    double extra = 0.0;   // 6 log(1 + eps)
+  };
+  Staleness staleness(const Version& v, const std::vector<int>& members) const;
+  void refresh(const IncrementalScorer& sc, const BoundSetup& bs, std::vector<int>& list, int version,
+               std::vector<double>& bound);
+  void assign(int c, int version);
+
+  const Eigen::Ref<const MatrixXdR>& blocks_;
+  const PlanOptions& opt_;
+  int N_, k_;
+  std::vector<double> gain_;  // g_c(T) of the candidate's version T
+  std::vector<int> version_;  // -1: none yet
+  std::vector<Version> versions_;
+};
+
+void LazyLogdet::assign(int c, int version) {
+  if (version_[c] >= 0 && --versions_[version_[c]].refs == 0) versions_[version_[c]] = Version{};
+  version_[c] = version;
+  ++versions_[version].refs;
+}
+
+LazyLogdet::Staleness LazyLogdet::staleness(const Version& v, const std::vector<int>& members) const {
+  Staleness st;
+  if (std::includes(members.begin(), members.end(), v.members.begin(), v.members.end())) {
+    st.valid = st.nested = true;
+    return st;
+  }
+  if (!v.factored) return st;
+  // K from the blocks that differ: + added, - removed.
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(k_, k_);
+  auto add_block = [&](int c, double sign) {
+    const Eigen::MatrixXd X = v.L.triangularView<Eigen::Lower>().solve(blocks_.middleRows(6 * c, 6).transpose());
+    K.noalias() += sign * X * X.transpose();
+  };
+  std::vector<int> diff;
+  std::set_difference(members.begin(), members.end(), v.members.begin(), v.members.end(), std::back_inserter(diff));
+  for (int c : diff) add_block(c, 1.0);
+  diff.clear();
+  std::set_difference(v.members.begin(), v.members.end(), members.begin(), members.end(), std::back_inserter(diff));
+  for (int c : diff) add_block(c, -1.0);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(K);
+  const Eigen::VectorXd& kappa = es.eigenvalues();  // ascending
+  // Rounding of the solves, relative to the largest term.
+  const double eps = 1e-8 * std::max(1.0, kappa.cwiseAbs().maxCoeff());
+  int m = 0;
+  while (m < k_ && kappa(m) < -eps) ++m;
+  if (m > 0 && !(1.0 + kappa(0) - eps > 0.0)) return st;  // not bounded away from singular
+  const Eigen::VectorXd c = (-(kappa.head(m).array() - eps) / (1.0 + kappa.head(m).array() - eps)).sqrt().matrix();
+  st.Z = v.L.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors().leftCols(m) * c.asDiagonal());
+  st.extra = 6.0 * std::log1p(eps / (1.0 - eps));
+  st.valid = st.Z.allFinite();
+  return st;
+}
+
+// The bound pass on `list` (sorted here): each candidate's fresh O1 bound and its gain at
+// `version`. Candidates are grouped by chunk of kChunk indices: one GEMM for a chunk holding
+// many of them, one product per candidate otherwise.
+void LazyLogdet::refresh(const IncrementalScorer& sc, const BoundSetup& bs, std::vector<int>& list, int version,
+                         std::vector<double>& bound) {
+  const BlocksView v = PlanningInternals::view(sc);
+  const Eigen::VectorXd& lambda = sc.lambda();
+  std::sort(list.begin(), list.end());
+  std::vector<std::size_t> group{0};  // list[group[g] .. group[g + 1]) share a chunk
+  for (std::size_t i = 1; i < list.size(); ++i)
+    if (list[i] / kChunk != list[i - 1] / kChunk) group.push_back(i);
+  group.push_back(list.size());
+  const std::size_t groups = list.empty() ? 0 : group.size() - 1;
+  parallel_chunks(groups, opt_.threads, [&](std::size_t gb, std::size_t ge, int) {
+    Eigen::MatrixXd Y;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> Y1(6, bs.k);
+    Eigen::VectorXd diag(bs.k + 6);
+    auto score = [&](int c, const auto& Yc) {
+      const EigenBounds eb = full_rank_bounds(bs, Yc, lambda, ObservabilityIndex::O1, diag);
+      bound[c] = optimistic_index(ObservabilityIndex::O1, eb);
+      gain_[c] = eb.logdet_ub - bs.logdet_m;
+    };
+    for (std::size_t g = gb; g < ge; ++g) {
+      const std::size_t b = group[g], e = group[g + 1];
+      const int first = list[b] / kChunk * kChunk, len = std::min(kChunk, N_ - first);
+      const bool gemm = 4 * (e - b) >= static_cast<std::size_t>(len);
+      if (gemm) Y.noalias() = v.rows(first, len) * bs.P;
+      for (std::size_t i = b; i < e; ++i) {
+        const int c = list[i];
+        if (gemm) {
+          score(c, Y.middleRows(6 * (c - first), 6));
+        } else {
+          Y1.noalias() = v.block(c) * bs.P;
+          score(c, Y1);
+        }
+      }
+    }
+  });
+  for (int c : list) assign(c, version);
+}
+
+AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<int>& set,
+                                const std::vector<char>& excluded, const SetScore* incumbent) {
+  constexpr ObservabilityIndex kO1 = ObservabilityIndex::O1;
+  const BoundSetup bs = bound_setup(sc, kO1, true);
+  if (!bs.full_rank) return best_addition(sc, bs, excluded, kO1, incumbent, opt_.threads);
+  Version cur;
+  cur.members = set;
+  std::sort(cur.members.begin(), cur.members.end());
+  {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(k_, k_);
+    for (int c : set) M.selfadjointView<Eigen::Lower>().rankUpdate(blocks_.middleRows(6 * c, 6).transpose());
+    const Eigen::LLT<Eigen::MatrixXd> llt(M.selfadjointView<Eigen::Lower>());
+    cur.factored = llt.info() == Eigen::Success;
+    if (cur.factored) cur.L = llt.matrixL();
+  }
+  std::vector<Staleness> stal(versions_.size());
+  for (std::size_t t = 0; t < versions_.size(); ++t)
+    if (versions_[t].refs > 0) stal[t] = staleness(versions_[t], cur.members);
+  const int now = static_cast<int>(versions_.size());
+  versions_.push_back(std::move(cur));
+
+  // Stale bounds on log det M(S + c); none (infinite) for candidates never scored at full rank.
+  std::vector<double> sgain(N_, kInf), stale(N_, kInf), bound(N_, kNaN);
+  // One GEMM per chunk and version for a version many of the chunk's candidates hold, one
+  // product per candidate otherwise; log det(I + Y^T Y) = log det(I_6 + Y Y^T).
+  auto stale_of = [&](int c, const auto& Y, const Staleness& st) {
+    Eigen::Matrix<double, 6, 6> G = Eigen::Matrix<double, 6, 6>::Identity();
+    G.noalias() += Y * Y.transpose();
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
+    const double g = llt.info() == Eigen::Success
+                         ? gain_[c] + st.extra + 2.0 * llt.matrixLLT().diagonal().array().log().sum()
+                         : kInf;
+    sgain[c] = std::isnan(g) ? kInf : g;
+  };
+  const int chunks = (N_ + kChunk - 1) / kChunk;
+  parallel_chunks(static_cast<std::size_t>(chunks), opt_.threads, [&](std::size_t b, std::size_t e, int) {
+    Eigen::MatrixXd Y;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> Y1;
+    std::vector<int> seen;
+    for (std::size_t ch = b; ch < e; ++ch) {
+      const int first = static_cast<int>(ch) * kChunk, len = std::min(kChunk, N_ - first);
+      seen.clear();
+      for (int c = first; c < first + len; ++c) {
+        if (excluded[c] || version_[c] < 0) continue;
+        const Staleness& st = stal[version_[c]];
+        if (!st.valid) continue;
+        if (st.nested) {
+          sgain[c] = gain_[c];
+        } else if (st.Z.cols() == 0) {
+          sgain[c] = gain_[c] + st.extra;
+        } else if (std::find(seen.begin(), seen.end(), version_[c]) == seen.end()) {
+          seen.push_back(version_[c]);
+        }
+      }
+      for (int t : seen) {
+        const Staleness& st = stal[t];
+        int count = 0;
+        for (int c = first; c < first + len; ++c) count += !excluded[c] && version_[c] == t;
+        const bool gemm = 4 * count >= len;
+        if (gemm) Y.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(first), 6 * len) * st.Z;
+        for (int c = first; c < first + len; ++c) {
+          if (excluded[c] || version_[c] != t) continue;
+          if (gemm) {
+            stale_of(c, Y.middleRows(6 * (c - first), 6), st);
+          } else {
+            Y1.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(c), 6).lazyProduct(st.Z);
+            stale_of(c, Y1, st);
+          }
+        }
+      }
+    }
+  });
+  // Every bound is one at the current set too (for later, larger sets as well): all move to it.
+  for (int c = 0; c < N_; ++c) {
+    if (excluded[c] || !std::isfinite(sgain[c]) || std::isnan(gain_[c])) continue;
+    stale[c] = bs.logdet_m + sgain[c];
+    gain_[c] = sgain[c];
+    assign(c, now);
+  }
+  std::vector<int> heap, fresh;
+  for (int c = 0; c < N_; ++c)
+    if (!excluded[c]) (std::isfinite(stale[c]) ? heap : fresh).push_back(c);
+  const long long open = static_cast<long long>(heap.size() + fresh.size());
+  // Candidates without a finite bound: all afresh first.
+  refresh(sc, bs, fresh, now, bound);
+  // Max-heap on the stale bound, ties to the lowest index.
+  auto heap_less = [&stale](int a, int b) { return stale[a] != stale[b] ? stale[a] < stale[b] : a > b; };
+  std::make_heap(heap.begin(), heap.end(), heap_less);
+
+  const std::vector<int> rank_ub(N_, k_);
+  const BoundOrder key_less{rank_ub, bound, false};
+  ExactPass pass(sc, bs, kO1, incumbent, opt_.threads);
+  auto stale_index = [&](int c) {
+    EigenBounds eb;
+    eb.count = k_;
+    eb.logdet_ub = stale[c];
+    return optimistic_index(kO1, eb);
+  };
+  std::vector<int> batch = fresh;
+  for (;;) {
+    std::sort(batch.begin(), batch.end(), key_less);
+    std::vector<int> order;
+    for (int c : batch)
+      if (pass.promising(k_, bound[c])) order.push_back(c);
+    // The most promising first (as best_addition): its exact value prunes most of the rest.
+    if (!order.empty()) {
+      pass.evaluate({order.front()});
+      order.erase(order.begin());
+    }
+    evaluate_in_order(pass, order, rank_ub, bound);
+    // The next candidates by stale bound, while they can beat the best.
+    batch.clear();
+    while (!heap.empty() && static_cast<int>(batch.size()) < kBatch && pass.promising(k_, stale_index(heap.front()))) {
+      std::pop_heap(heap.begin(), heap.end(), heap_less);
+      batch.push_back(heap.back());
+      heap.pop_back();
+    }
+    if (batch.empty()) break;
+    refresh(sc, bs, batch, now, bound);
+  }
+  if (versions_[now].refs == 0) versions_[now] = Version{};
   pass.out.pruned = open - pass.out.exact;
   return pass.out;
 }
@@ -1053,7 +1343,7 @@ detail::AddOutcome detail::index_addition(const Eigen::Ref<const MatrixXdR>& blo
                                           const std::vector<char>& excluded, const SetScore* incumbent,
                                           ObservabilityIndex index, const PlanOptions& opt) {
   const IncrementalScorer sc(blocks, set, opt.rank_tol);
-  return best_addition(sc, excluded, index, incumbent, opt.threads);
+  return best_addition(sc, bound_setup(sc, index, !opt.exact_search), excluded, index, incumbent, opt.threads);
 }
 
 detail::AddOutcome detail::index_addition_naive(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,
@@ -1086,6 +1376,15 @@ PlanResult plan_configurations(const Eigen::Ref<const MatrixXdR>& blocks, const 
   AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded, const SetScore* incumbent) {
     return detail::index_addition(blocks, set, excluded, incumbent, opt.index, opt);
   };
+  std::shared_ptr<LazyLogdet> lazy;
+  if (opt.index == ObservabilityIndex::O1 && !opt.exact_search) {
+    lazy = std::make_shared<LazyLogdet>(blocks, opt);
+    add = [&blocks, &opt, lazy](const std::vector<int>& set, const std::vector<char>& excluded,
+                                const SetScore* incumbent) {
+      const IncrementalScorer sc(blocks, set, opt.rank_tol);
+      return lazy->addition(sc, set, excluded, incumbent);
+    };
+  }
   return detail::run_search(blocks, opt, index_criterion(blocks, opt), add);
 }
 

@@ -476,6 +476,7 @@ class PlanMethod:
     def value(self) -> int: ...
 
 class PlanOptions:
+    exact_search: bool
     index: ObservabilityIndex
     initial: list[int]
     max_cycles: int

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
 #include <thread>
 
 namespace {
@@ -233,6 +234,71 @@ TEST(PlanningSearch, ExchangeAtLeastAsGoodAsItsStart) {
     const PlanResult from_greedy = pdcal::plan_configurations(b, options(12, index, PlanMethod::Exchange));
     EXPECT_TRUE(at_least_as_good(from_greedy.index_value, greedy.index_value, index));
   }
+}
+
+// The fast search (lazy bounds for O1, the determinant bound below full rank) against the
+// reference of every candidate each step (PlanOptions::exact_search): same selection in the same
+// order, same cycles, fewer exact evaluations. Smooth real-like blocks (a few dominant
+// directions per candidate) so that SFFS deletes, which the lazy bounds must survive.
+MatrixXdR smooth_blocks(int n, int k, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int features = 9;
+  std::vector<Eigen::MatrixXd> A(features, Eigen::MatrixXd(6, k));
+  for (auto& a : A)
+    for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = gauss(rng) * (i % 7 == 0 ? 0.02 : 1.0);
+  MatrixXdR b(6 * n, k);
+  for (int c = 0; c < n; ++c) {
+    const double x = u(rng), y = u(rng), z = u(rng);
+    const double f[features] = {1.0, x, y, z, x * y, y * z, x * z, std::sin(3 * x), std::cos(2 * y + z)};
+    Eigen::MatrixXd blk = Eigen::MatrixXd::Zero(6, k);
+    for (int t = 0; t < features; ++t) blk += f[t] * A[t];
+    b.middleRows(6 * c, 6) = blk;
+  }
+  return b;
+}
+
+TEST(PlanningSearch, FastSearchMatchesExactSearch) {
+  for (unsigned seed : {61u, 62u}) {
+    const MatrixXdR b = seed == 61u ? smooth_blocks(1500, 35, seed) : make_blocks(1500, 35, seed);
+    for (auto index : {ObservabilityIndex::O1, ObservabilityIndex::OT})
+      for (auto method : {PlanMethod::SFFS, PlanMethod::Greedy, PlanMethod::Exchange}) {
+        PlanOptions o = options(method == PlanMethod::Exchange ? 12 : 24, index, method, 2);
+        o.max_cycles = method == PlanMethod::Exchange ? 6 : 1000;
+        PlanOptions ro = o;
+        ro.exact_search = true;
+        const PlanResult fast = pdcal::plan_configurations(b, o);
+        const PlanResult ref = pdcal::plan_configurations(b, ro);
+        const std::string what = pdcal::to_string(index) + " " + pdcal::to_string(method) + " seed " +
+                                 std::to_string(seed);
+        EXPECT_EQ(fast.selected, ref.selected) << what;
+        EXPECT_EQ(fast.index_value, ref.index_value) << what;
+        ASSERT_EQ(fast.cycles.size(), ref.cycles.size()) << what;
+        for (std::size_t i = 0; i < fast.cycles.size(); ++i) EXPECT_EQ(fast.cycles[i].deleted, ref.cycles[i].deleted);
+        if (index == ObservabilityIndex::O1) {
+          EXPECT_LT(fast.exact_evaluations, ref.exact_evaluations) << what;
+        }
+        if (index == ObservabilityIndex::O1 && method == PlanMethod::SFFS) {
+          // The deletions happen, so the bounds after a deletion are exercised.
+          const bool any = std::any_of(fast.cycles.begin(), fast.cycles.end(),
+                                       [](const pdcal::PlanCycle& c) { return c.deleted; });
+          EXPECT_TRUE(any) << what;
+        }
+      }
+  }
+}
+
+// The fast O1 search gives the same plan, evaluations and cycles with 1 and 2 threads.
+TEST(PlanningSearch, FastO1ThreadCountDoesNotChangeTheResult) {
+  const MatrixXdR b = smooth_blocks(2000, 35, 71);
+  const PlanResult one = pdcal::plan_configurations(b, options(20, ObservabilityIndex::O1, PlanMethod::SFFS, 1));
+  const PlanResult two = pdcal::plan_configurations(b, options(20, ObservabilityIndex::O1, PlanMethod::SFFS, 2));
+  EXPECT_EQ(one.selected, two.selected);
+  EXPECT_EQ(one.index_value, two.index_value);
+  EXPECT_EQ(one.exact_evaluations, two.exact_evaluations);
+  EXPECT_EQ(one.pruned, two.pruned);
+  EXPECT_EQ(one.cycles.size(), two.cycles.size());
 }
 
 // (d) Same result with 1 and 2 threads.

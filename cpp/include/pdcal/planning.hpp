@@ -117,6 +117,10 @@ struct PlanOptions {
   std::function<void(const PlanProgress&)> progress;  // called on the calling thread only
   std::vector<int> initial;  // Exchange: start set (size n); empty = greedy result
   Eigen::MatrixXd weight;    // index I: the k x k weight W of trace(W M^-1) (design.hpp)
+  // false (default): the fast search (O1 and I: lazy bounds; below full rank: the exact
+  // determinant bound); true: the reference search of every candidate each step (same
+  // selection, slower; for benchmarks and tests).
+  bool exact_search = false;
 };
 
 // One cycle of the search's history (Fig. 14).
