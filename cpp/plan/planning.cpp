@@ -546,6 +546,7 @@ struct BoundSetup {
   double logdet_m = 0.0;          // sum log lambda (full rank, O1)
   Eigen::VectorXd inv_lambda;     // 1 / lambda (full rank, O1; rank deficient with det_bound: the r nonzero)
   bool det_bound = false;         // rank deficient, O1: the determinant bound (deficient_bounds)
+  bool null_only = false;         // det_bound with k - r >= 6: P holds the null columns of M only
 };
 
 // `det_bound`: below full rank on O1, bound log det by the determinant identity of
@@ -570,6 +571,10 @@ BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bo
   } else {
     p_index.resize(k);
     std::iota(p_index.begin(), p_index.end(), 0);
+  }
+  if (!bs.full_rank && det_bound && index == ObservabilityIndex::O1 && k - bs.r >= 6) {
+    bs.null_only = true;
+    p_index.erase(p_index.begin(), p_index.begin() + bs.r);
   }
   bs.P.resize(k, static_cast<Eigen::Index>(p_index.size()));
   for (std::size_t j = 0; j < p_index.size(); ++j) bs.P.col(j) = sc.basis().col(p_index[j]);
@@ -621,11 +626,24 @@ EigenBounds full_rank_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
 //         = prod g_counted * prod lambda_r * det(I + Q^T Br Lambda_r^-1 Br^T Q)
 // (Schur complement on the new directions, then the determinant lemma), exact when the
 // exact evaluation counts the same rho, and the rank bound is optimistic otherwise.
+// With bs.null_only (k - r >= 6, Yc = B0 alone) the rank bound is r + 6 and log det is bounded by
+// the identity with Q empty and g + noise for every eigenvalue: prod (g_j + noise) = det(G + noise I)
+// (a candidate of lower rank cannot win against rank r + 6, and is evaluated when none has it).
 template <class Yb>
 EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda, double tol,
                              Eigen::VectorXd& diag) {
   constexpr double kEps = std::numeric_limits<double>::epsilon();
   const int r = bs.r, nn = bs.k - r;
+  if (bs.null_only) {
+    Eigen::Matrix<double, 6, 6> G = Yc * Yc.transpose();
+    G.diagonal().array() += 1e3 * kEps * G.trace();
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
+    EigenBounds b;
+    b.count = r + 6;
+    b.logdet_ub = llt.info() == Eigen::Success ? bs.logdet_m + 2.0 * llt.matrixLLT().diagonal().array().log().sum()
+                                               : kInf;
+    return b;
+  }
   diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
   const Eigen::Matrix<double, 6, 6> G = Yc.rightCols(nn) * Yc.rightCols(nn).transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(G, Eigen::EigenvaluesOnly);
