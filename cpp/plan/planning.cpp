@@ -607,8 +607,13 @@ EigenBounds probe_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Vector
 template <class Yb>
 EigenBounds full_rank_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda,
                              ObservabilityIndex index, Eigen::VectorXd& diag) {
-  diag.head(bs.k) = lambda + Yc.colwise().squaredNorm().transpose();
-  EigenBounds eb = bounds_from_diagonal(diag.head(bs.k));
+  EigenBounds eb;
+  if (index == ObservabilityIndex::O1) {
+    eb.count = bs.k;  // O1 needs the count and log det only
+  } else {
+    diag.head(bs.k) = lambda + Yc.colwise().squaredNorm().transpose();
+    eb = bounds_from_diagonal(diag.head(bs.k));
+  }
   if (index == ObservabilityIndex::O1) {
     Eigen::Matrix<double, 6, 6> G = Yc * bs.inv_lambda.asDiagonal() * Yc.transpose();
     G.diagonal().array() += 1.0;
