@@ -42,6 +42,22 @@ def _plan_3000() -> planning.Plan:
     return planning.plan(20, candidates=cand, show_progress=False)
 
 
+def test_lazy_o1_search_matches_the_exact_search_on_real_blocks() -> None:
+    """The default (lazy) O1 search against PlanOptions.exact_search on 2,000 real grid candidates."""
+    cand = _core.random_grid_poses(pdcal.Mechanism(), 2000, 9)
+    blocks = planning.stacked_jacobian(cand, _plan_3000().column_keys)
+    o = _core.PlanOptions()
+    o.n, o.index, o.method = 30, _core.ObservabilityIndex.O1, _core.PlanMethod.SFFS
+    assert o.exact_search is False
+    fast = _core.plan_configurations(blocks, o)
+    o.exact_search = True
+    exact = _core.plan_configurations(blocks, o)
+    assert fast.selected == exact.selected
+    assert fast.index_value == exact.index_value
+    assert [c.deleted for c in fast.cycles] == [c.deleted for c in exact.cycles]
+    assert fast.exact_evaluations < exact.exact_evaluations
+
+
 def test_plan_index_equals_full_svd_of_the_stacked_identification_matrix() -> None:
     p = _plan_3000()
     assert len(p.column_keys) == 35
