@@ -117,9 +117,9 @@ struct PlanOptions {
   std::function<void(const PlanProgress&)> progress;  // called on the calling thread only
   std::vector<int> initial;  // Exchange: start set (size n); empty = greedy result
   Eigen::MatrixXd weight;    // index I: the k x k weight W of trace(W M^-1) (design.hpp)
-  // false (default): the fast search (O1 and I: lazy bounds; below full rank: the exact
-  // determinant bound); true: the reference search of every candidate each step (same
-  // selection, slower; for benchmarks and tests).
+  // false (default): the fast search (O1 at full rank: lazy bounds; O1 below full rank, also
+  // the first additions of the I search: the determinant bound); true: the reference search
+  // that bounds every candidate at every step (same selection, slower; benchmarks and tests).
   bool exact_search = false;
 };
 
