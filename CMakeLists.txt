@@ -46,7 +46,8 @@ set(PDCAL_RUNTIME_SOURCES
   cpp/model/kinematics.cpp
   cpp/model/errormodel.cpp
   cpp/calib/calibration.cpp
-  cpp/comp/compensation.cpp)
+  cpp/comp/compensation.cpp
+  cpp/comp/second_stage.cpp)
 # pdcal (pdcal::pdcal): everything else, on Ceres.
 set(PDCAL_SOURCES
   cpp/core/table.cpp
@@ -66,11 +67,16 @@ set(PDCAL_SOURCES
   cpp/plan/planning.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
+  cpp/sim/nongeometric.cpp
+  cpp/sim/second_stage_study.cpp
+  cpp/calib/second_stage_fit.cpp
+  cpp/plan/space_filling.cpp
   cpp/app/commands.cpp
   cpp/app/commands_model.cpp
   cpp/app/commands_campaign.cpp
   cpp/app/commands_identify.cpp
-  cpp/app/commands_plan.cpp)
+  cpp/app/commands_plan.cpp
+  cpp/app/commands_second_stage.cpp)
 
 function(pdcal_engine_library name)
   add_library(${name} STATIC ${ARGN})
@@ -114,7 +120,7 @@ if(PDCAL_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
-    bindings/bind_planning.cpp bindings/bind_cli.cpp)
+    bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp)
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
   target_link_libraries(_core PRIVATE pdcal_internal pdcal_cli)
   install(TARGETS _core DESTINATION pdcal)
@@ -152,7 +158,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_kinematics.cpp tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp
     tests/cpp/test_validation.cpp tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp
-    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp)
+    tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
+    tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")

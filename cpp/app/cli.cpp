@@ -11,6 +11,7 @@
 #include "app/commands_identify.hpp"
 #include "app/commands_model.hpp"
 #include "app/commands_plan.hpp"
+#include "app/commands_second_stage.hpp"
 
 namespace pdcal {
 
@@ -54,6 +55,7 @@ struct Cli {
   unsigned vseed = ValidationOptions{}.seed;
   std::string vout;
   PlanArgs pla;
+  SecondStageCommand ss;
   std::string plots;
   std::vector<std::pair<CLI::App*, std::function<void()>>> commands;
 
@@ -153,6 +155,8 @@ void add_simulate(Cli& s) {
                     &c.point_b_mm_per_m);
   simc->add_option("--pose-sigma-mm", c.pose_sigma_mm, "pose noise: sigma of each position coordinate (mm)");
   simc->add_option("--pose-sigma-deg", c.pose_sigma_deg, "pose noise: sigma of each Euler angle (deg)");
+  simc->add_option("--nongeometric", c.nongeometric,
+                   "non-geometric errors: a pdcal-nongeometric JSON file or the preset paper-experiment (docs/nongeometric.md)");
   add_common(simc, &s.o);
 
   auto* compc = s.add("compensate", "actuator commands for tool targets with a calibration",
@@ -213,7 +217,8 @@ void add_plan(Cli& s) {
                     [&s] { run_plan(s); });
   plc->add_option("-n", a.n, "configurations to choose");
   plc->add_option("--index", a.index, "observability index: OT (minimised), O1..O5 (maximised)");
-  plc->add_option("--method", a.method, "search: sffs, greedy or exchange; random: the seeded baseline");
+  plc->add_option("--method", a.method,
+                  "search: sffs, greedy or exchange; random: the seeded baseline; maximin: space-filling (no index)");
   plc->add_option("--seed", a.seed, "seed of --method random");
   plc->add_option("--candidates", a.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
   plc->add_option("--scaling", a.scaling, "column scaling: none (mm, rad), rms (each column divided by its RMS over the candidates) or expected (0.2 mm, 0.02 deg)");
@@ -222,8 +227,23 @@ void add_plan(Cli& s) {
   plc->add_option("--plots", s.plots,
                   "directory for the PNG plots (index per cycle, chosen configurations); pdcal draws them, pdcal_cpp "
                   "does not");
+  plc->add_flag("--both-directions", a.both_directions,
+                "method maximin: each configuration twice, approached from below and from above");
   plc->add_option("-o,--output", a.output, "plan CSV to write")->required();
   add_common(plc, &s.o, false);
+}
+
+void add_second_stage(Cli& s) {
+  SecondStageCommand& c = s.ss;
+  auto* ssc = s.add("second-stage", "fit actuator error tables and a residual field on what the geometric calibration leaves",
+                    [&s] { std::cout << command_second_stage(s.o, s.ss); });
+  ssc->add_option("measurements", c.measurements, "measurement CSV (its identify rows)")->required();
+  ssc->add_option("--calibration", c.calibration, "geometric calibration JSON of these measurements")->required();
+  ssc->add_option("-o,--output", c.output, "calibration JSON to write (version 2 with the stage)")->required();
+  ssc->add_option("--forms", c.forms, "tables, field or tables,field");
+  ssc->add_option("--folds", c.folds, "folds of the cross-validation");
+  ssc->add_option("--max-degree", c.max_degree, "highest total degree of the field's polynomials");
+  ssc->add_option("--mechanism", s.o.mechanism, "mechanism JSON file (default: the calibration's)");
 }
 
 void define(Cli& s, const std::string& prog) {
@@ -236,6 +256,7 @@ void define(Cli& s, const std::string& prog) {
   add_plan(s);
   add_simulate(s);
   add_identify(s);
+  add_second_stage(s);
   for (const auto& [name, help] : s.host.extra_commands)
     s.add(name, help, [] {})->group("Python subcommands (pdcal only)")->allow_extras()->prefix_command();
 }

@@ -6,13 +6,15 @@
 #include <sstream>
 
 #include "core/table.hpp"
+#include "plan/space_filling.hpp"
 
 namespace pdcal {
 
 namespace {
-MatrixXdR read_targets(const std::string& path) {
+MatrixXdR read_targets(const std::string& path, std::vector<int>* approach = nullptr) {
   Table t = read_table(path);
   if (t.data.rows() == 0) throw Error(path + ": no data rows");
+  if (approach) *approach = read_plan_approach(t);
   return table_columns(t, pose5_columns());
 }
 double mean(const Eigen::VectorXd& v) { return v.size() ? v.mean() : 0.0; }
@@ -36,11 +38,14 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
   so.repeats = c.repeats;
   so.seed = c.seed;
   if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
-  const ErrorVector e = o.errors.empty() ? random_errors(static_cast<unsigned>(c.seed)) : read_errors(o.errors);
+  if (!c.nongeometric.empty()) so.nongeometric = read_nongeometric(c.nongeometric);
+  const ErrorVector e = o.errors.empty()
+                            ? ErrorVector(random_errors(static_cast<unsigned>(c.seed)) * so.nongeometric.geometric_error_scale)
+                            : read_errors(o.errors);
   // random sets: drawn together so that they are distinct
   const int n_rand = (c.identify.empty() ? c.n_identify : 0) + (c.verify.empty() ? c.n_verify : 0);
   MatrixXdR rnd = random_grid_configurations(m, n_rand, c.seed);
-  MatrixXdR id = c.identify.empty() ? MatrixXdR(rnd.topRows(c.n_identify)) : read_targets(c.identify);
+  MatrixXdR id = c.identify.empty() ? MatrixXdR(rnd.topRows(c.n_identify)) : read_targets(c.identify, &so.identify_approach);
   MatrixXdR ve = c.verify.empty() ? MatrixXdR(rnd.bottomRows(c.n_verify)) : read_targets(c.verify);
   return simulate_campaign(m, e, id, ve, so);
 }

@@ -24,6 +24,7 @@ struct SimulateCommand {
   double pose_sigma_mm = 0.020, pose_sigma_deg = 0.02;
   std::string output;            // measurement CSV
   std::string truth;             // truth JSON (optional)
+  std::string nongeometric;      // non-geometric errors: a pdcal-nongeometric JSON file or a preset name
 };
 // Builds the simulation the command describes (reads the files; no output).
 SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c);

@@ -14,6 +14,7 @@
 #include "pdcal/errormodel.hpp"
 #include "core/parallel.hpp"
 #include "core/random.hpp"
+#include "plan/space_filling.hpp"
 #include "core/table.hpp"
 
 namespace pdcal {
@@ -440,7 +441,7 @@ PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a) {
   else if (me == "random")
     s.random = true;
   else
-    throw Error("method: unknown planning method '" + a.method + "' (expected sffs, greedy, exchange or random)");
+    throw Error("method: unknown planning method '" + a.method + "' (expected sffs, greedy, exchange, random or maximin)");
   s.seed = a.seed;
   s.model = structural_model_from_string(o.model);
   s.jacobian = a.jacobian;
@@ -486,6 +487,7 @@ PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
 
 std::string command_plan(const CommonOptions& o, const PlanArgs& a,
                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
+  if (lower(a.method) == "maximin") return command_plan_space_filling(o, a);  // plan/space_filling.hpp
   const PlanRun r = run_plan_command(o, a, progress, stage);
   std::string text = format_plan_summary(r);
   const std::string sp = plan_summary_path(a);

@@ -106,6 +106,7 @@ struct PlanArgs {
   std::string jacobian = "auto";   // auto | paper | exact
   std::string output;              // PLAN.csv (required)
   std::string summary;             // JSON; empty: output with its extension replaced by .json
+  bool both_directions = false;    // method maximin: each configuration approached from below and above
 };
 // Parses the names into a setup (throws Error naming a bad value).
 PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);

@@ -90,7 +90,7 @@ json matrix_json(const Eigen::MatrixXd& M) {
 std::string calibration_to_json(const Calibration& c) {
   json j;
   j["format"] = "pdcal-calibration";
-  j["version"] = 1;
+  j["version"] = c.second_stage.empty() ? 1 : 2;
   j["structural_model"] = to_string(c.model);
   j["method"] = c.method;
   json errs, ident, sd;
@@ -135,6 +135,7 @@ std::string calibration_to_json(const Calibration& c) {
   prov["options"] = c.options_json.empty() ? json::object() : json::parse(c.options_json);
   j["provenance"] = prov;
   j["mechanism"] = c.mechanism_json.empty() ? json::object() : json::parse(c.mechanism_json);
+  if (!c.second_stage.empty()) j["second_stage"] = json::parse(second_stage_to_json(c.second_stage));
   return j.dump(1) + "\n";
 }
 
@@ -216,7 +217,8 @@ void read_head(const Reader& rd, const json& j, Calibration* c) {
   if (!fmtj.is_string() || fmtj.get<std::string>() != "pdcal-calibration")
     rd.fail("format", "expected \"pdcal-calibration\"");
   const json& ver = rd.at(j, "version", "");
-  if (!ver.is_number_integer() || ver.get<int>() != 1) rd.fail("version", "expected 1 (the only version this pdcal reads)");
+  if (!ver.is_number_integer() || (ver.get<int>() != 1 && ver.get<int>() != 2))
+    rd.fail("version", "expected 1 or 2 (the versions this pdcal reads)");
   const json& model = rd.at(j, "structural_model", "");
   if (!model.is_string()) rd.fail("structural_model", "expected a string");
   try {
@@ -360,6 +362,10 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   if (j.contains("solver")) read_solver(rd, j["solver"], &c);
   if (j.contains("provenance")) read_provenance(rd, j["provenance"], &c);
   if (j.contains("mechanism")) read_mechanism(rd, j["mechanism"], &c);
+  if (j.contains("second_stage")) {
+    if (j["version"].get<int>() < 2) rd.fail("second_stage", "needs version 2");
+    c.second_stage = second_stage_from_json(j["second_stage"].dump(), source);
+  }
   return c;
 }
 

@@ -216,7 +216,15 @@ struct Header {
   int line = 0;
   std::size_t n_fields = 0;
   std::vector<int> field_of;  // per columns() entry
+  std::array<int, 5> approach_field{{-1, -1, -1, -1, -1}};  // optional approach_g1..approach_g5
 };
+
+// The optional column approach_g<i>: its actuator index 0..4, else -1.
+int approach_column(const std::string& name) {
+  for (int i = 0; i < 5; ++i)
+    if (name == "approach_g" + std::to_string(i + 1)) return i;
+  return -1;
+}
 
 // A header name that is no column: a known quantity with a wrong (or no) unit gives its error
 // and marks the quantity (reported, not "missing"); else false.
@@ -257,6 +265,13 @@ Header parse_header(const CsvLine& l, const std::string& source) {
                          std::to_string(f + 1) + ")");
       else
         h.field_of[k] = static_cast<int>(f);
+      continue;
+    }
+    const int a = approach_column(name);
+    if (a >= 0) {
+      if (h.approach_field[static_cast<std::size_t>(a)] >= 0)
+        errors.push_back("column " + name + ": appears twice");
+      h.approach_field[static_cast<std::size_t>(a)] = static_cast<int>(f);
       continue;
     }
     if (!wrong_unit_error(name, &wrong_unit, &errors)) unknown.push_back(name);
@@ -314,6 +329,16 @@ MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& s
     if (!set_field(cols[k], l.fields[static_cast<std::size_t>(h.field_of[k])], &row, &why))
       throw Error(where(source, l.line) + "column " + cols[k].name + ": " + why);
   }
+  for (std::size_t a = 0; a < 5; ++a) {
+    if (h.approach_field[a] < 0) continue;
+    const std::string& f = l.fields[static_cast<std::size_t>(h.approach_field[a])];
+    if (f == "1" || f == "+1") row.approach[a] = 1;
+    else if (f == "-1") row.approach[a] = -1;
+    else if (f == "0") row.approach[a] = 0;
+    else
+      throw Error(where(source, l.line) + "column approach_g" + std::to_string(a + 1) + ": '" + f +
+                  "' is not an approach direction, expected 1, -1 or 0");
+  }
   return row;
 }
 
@@ -353,7 +378,14 @@ MeasurementTable read_measurements(const std::string& path) { return parse_measu
 
 std::string format_measurements(const MeasurementTable& table) {
   const auto& cols = columns();
-  std::string out = join(measurement_columns(), ",") + "\n";
+  // The approach columns only when some row records a direction.
+  bool approach = false;
+  for (const auto& r : table.rows)
+    for (int a : r.approach) approach = approach || a != 0;
+  std::string out = join(measurement_columns(), ",");
+  if (approach)
+    for (int a = 1; a <= 5; ++a) out += ",approach_g" + std::to_string(a);
+  out += "\n";
   for (const auto& r : table.rows) {
     std::vector<std::string> f;
     f.reserve(cols.size());
@@ -369,6 +401,8 @@ std::string format_measurements(const MeasurementTable& table) {
         case Kind::Point: f.push_back(format_double(r.points(c.index % 3, c.index / 3))); break;
       }
     }
+    if (approach)
+      for (int a : r.approach) f.push_back(std::to_string(a));
     out += join(f, ",") + "\n";
   }
   return out;

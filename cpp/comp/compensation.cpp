@@ -223,9 +223,25 @@ Compensator::Compensator(const Mechanism& m, const ErrorVector& e, StructuralMod
 }
 
 Compensator::Compensator(const Mechanism& m, const Calibration& c, const CompensationOptions& o)
-    : Compensator(m, c.errors, c.model, o) {}
+    : Compensator(m, c.errors, c.model, o) {
+  stage_ = c.second_stage;
+}
 
-KinStatus Compensator::solve(const Vec5& target, CompensationDetail* out) const noexcept {
+// The second stage around the geometric compensation: the model aims at the predicted pose P
+// with P + r(P) = target (two fixed-point steps), the tables correct its commands.
+KinStatus Compensator::solve(const Vec5& target, CompensationDetail* out, const int* approach) const noexcept {
+  const bool field = o_.apply_field && !stage_.field.empty();
+  const bool tables = o_.apply_tables && stage_.has_tables();
+  if (!field && !tables) return solve_geometric(target, out);
+  Vec5 aim = target;
+  if (field && finite5(target.data()))
+    for (int it = 0; it < 2; ++it) aim = target - field_residual(stage_.field, aim);
+  const KinStatus st = solve_geometric(aim, out);
+  if (st.ok() && tables) out->q = table_commands(stage_, out->q, approach);
+  return st;
+}
+
+KinStatus Compensator::solve_geometric(const Vec5& target, CompensationDetail* out) const noexcept {
   const std::array<double, 5>* lo = o_.check_limits ? &nom_.q_lo : nullptr;
   const std::array<double, 5>* hi = o_.check_limits ? &nom_.q_hi : nullptr;
   if (o_.method == CompensationMethod::Model) return tool_ik_solve(g_, model_, target, o_, lo, hi, out);

@@ -98,6 +98,12 @@ void check_simulation_inputs(const ErrorVector& errors, const MatrixXdR& identif
       !std::isfinite(o.tracker.b_mm_per_m))
     throw Error("simulate: noise sigmas must be finite and >= 0");
   if (!o.tracker_pose_in_base.matrix().allFinite()) throw Error("simulate: the tracker pose is not finite");
+  if (!o.identify_approach.empty() && static_cast<Eigen::Index>(o.identify_approach.size()) != identify.rows())
+    throw Error("simulate: identify_approach: expected one entry per identification configuration (" +
+                std::to_string(identify.rows()) + "), got " + std::to_string(o.identify_approach.size()));
+  for (std::size_t i = 0; i < o.identify_approach.size(); ++i)
+    if (o.identify_approach[i] < -1 || o.identify_approach[i] > 1)
+      throw Error("simulate: identify_approach[" + std::to_string(i) + "]: expected -1, 0 or +1");
 }
 
 KinematicsOptions truth_kinematics_options(const SimulationOptions& o) {
@@ -117,10 +123,12 @@ class CampaignSimulator {
         truth_(m, errors, truth_kinematics_options(o)),
         base_to_tracker_(o.tracker_pose_in_base.inverse()),
         o_(o),
-        rng_(o.seed, 2) {}
+        rng_(o.seed, 2),
+        machine_(m, errors, o.model, o.nongeometric) {}
   // Target i of `set`: commands, reached pose and tool poses (*R: the reached tool
   // orientation); throws Error naming it.
-  TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) const;
+  // orientation); throws Error naming it. Runs the machine: configurations in run order.
+  TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R);
   // Repeat r of the tracker's measurement of a reached pose (draws the noise).
   MeasurementRow measure(const TruthPose& tp, const Mat3& R, int r);
 
@@ -131,9 +139,10 @@ class CampaignSimulator {
   const Eigen::Isometry3d base_to_tracker_;
   const SimulationOptions& o_;
   Rng rng_;
+  NonGeometricMachine machine_;
 };
 
-TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) const {
+TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) {
   const std::string what = std::string(set) + " configuration " + std::to_string(i);
   TruthPose tp;
   tp.set = set;
@@ -147,10 +156,14 @@ TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& t
   Vec6 Xn;
   Xn << tp.target, ik.gamma;
   tp.target_tool = tool_pose6(gn_, Xn);
-  Kinematics::FkResult fr;
-  st = truth_.fk_solve(tp.q, &Xn, &fr);
-  if (!st.ok()) throw Error("simulate: " + what + ": forward kinematics of the machine with errors: " + st.message());
-  tp.X = fr.X;
+  std::array<int, 5> ap;
+  const bool explicit_approach = std::string(set) == "identify" && i < static_cast<Eigen::Index>(o_.identify_approach.size()) &&
+                                 o_.identify_approach[static_cast<std::size_t>(i)] != 0;
+  if (explicit_approach) ap.fill(o_.identify_approach[static_cast<std::size_t>(i)]);
+  const NonGeometricMachine::Move mv = machine_.move(tp.q, explicit_approach ? &ap : nullptr, "simulate: " + what, &Xn);
+  tp.X = mv.X;
+  tp.approach = mv.approach;
+  tp.time_s = mv.time_s;
   Vec3 P;
   tool_pose_in_base(truth_.geometry(), tp.X.data(), &P, R);
   tp.tool << P, euler_xyz(*R);
@@ -173,6 +186,7 @@ MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, in
   row.repeat = r;
   row.target = tp.target;
   row.q = tp.q;
+  if (o_.nongeometric.any()) row.approach = tp.approach;
   for (int k = 0; k < 3; ++k) {
     Vec3 x = base_to_tracker_ * (Pm + Rm * nom_.reflectors.col(k));
     if (o_.noise == NoiseKind::Point) {
@@ -252,8 +266,14 @@ std::string truth_to_json(const SimulationResult& r) {
     e["tool_euler_xyz_deg"] = v3(p.tool, 3, 1.0 / kDeg);
     e["target_tool_position_mm"] = v3(p.target_tool, 0, 1.0);
     e["target_tool_euler_xyz_deg"] = v3(p.target_tool, 3, 1.0 / kDeg);
+    if (r.options.nongeometric.any()) {
+      e["approach"] = p.approach;
+      e["time_s"] = p.time_s;
+    }
     poses.push_back(e);
   }
+  if (r.options.nongeometric.any())
+    j["nongeometric"] = nlohmann::ordered_json::parse(nongeometric_to_json(r.options.nongeometric));
   j["poses"] = poses;
   return j.dump(1) + "\n";
 }

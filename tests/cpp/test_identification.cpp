@@ -538,7 +538,7 @@ TEST(Identification, CalibrationJsonRoundTrips) {
   j3["tracker_to_base"][0][0] = 3.0;
   expect_key(j3.dump(), "tracker_to_base");
   auto j4 = j;
-  j4["version"] = 2;
+  j4["version"] = 3;  // 1 and 2 are read
   expect_key(j4.dump(), "version");
   auto j5 = j;
   j5["identified"]["g1_mm"] = 1;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "pdcal/mechanism.hpp"
+#include "pdcal/second_stage.hpp"
 
 namespace pdcal {
 
@@ -71,11 +72,15 @@ struct Calibration {
   // before/after): sqrt(trace) of the position (mm), Euler-angle (deg) and alpha-beta (deg)
   // covariances. For Gaussian errors E|dp| ~ 0.92 of this (isotropic case).
   PoseErrors predicted_sd;
+  // The second compensation stage (second_stage.hpp); empty for a geometric calibration. A
+  // calibration with one is written as version 2 (key "second_stage"), else as version 1.
+  SecondStage second_stage;
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };
 
-// The calibration file's text (JSON, format "pdcal-calibration", version 1).
+// The calibration file's text (JSON, format "pdcal-calibration", version 1; version 2 with a
+// second stage). The reader takes both versions.
 std::string calibration_to_json(const Calibration& c);
 // Parses a calibration file's text; throws Error naming `source` and the key.
 Calibration calibration_from_json(const std::string& text, const std::string& source);

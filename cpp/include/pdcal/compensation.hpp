@@ -33,6 +33,11 @@ struct CompensationOptions {
   double tolerance_mm = 1e-10;    // on the tool position residual
   double tolerance_rad = 1e-12;   // on the alpha, beta residuals
   bool check_limits = true;       // commands outside the strokes -> KinCode::ActuatorLimit
+  // The calibration's second stage (second_stage.hpp), when it has one: the residual field
+  // (the model aims at T - r(T)) and the actuator error tables (commands q - e(q)). Off for a
+  // controller that applies the tables itself (LinuxCNC's joint compensation files).
+  bool apply_field = true;
+  bool apply_tables = true;
 };
 
 // One compensated target: the commands, the predicted gamma, the reached pose, the convergence.
@@ -57,8 +62,9 @@ class Compensator {
   // Writes q_out[0..4] (mm) and *gamma_out (rad; may be null). Returns 0 (KinCode::Ok) or
   // another KinCode value; on failure the outputs are left unchanged.
   int compensate(const double target[5], double q_out[5], double* gamma_out) const noexcept;
-  // The same with details.
-  KinStatus solve(const Vec5& target, CompensationDetail* out) const noexcept;
+  // The same with details. approach: per actuator +1 / -1 (the direction the next move comes
+  // from) for the tables' backlash, or nullptr for the mean of both directions.
+  KinStatus solve(const Vec5& target, CompensationDetail* out, const int* approach = nullptr) const noexcept;
   // N x 5 targets -> N x 6 [g1..g5, gamma]; throws Error naming the first failing row (0-based)
   // with `what` (e.g. the file name) as prefix.
   MatrixXdR compensate_batch(const MatrixXdR& targets, const std::string& what = "targets") const;
@@ -66,8 +72,11 @@ class Compensator {
   const Geometry& geometry() const { return g_; }              // the compensated machine's geometry
   const CompensationOptions& options() const { return o_; }   // the options it was built with
   StructuralModel model() const { return model_; }            // its structural model
+  const SecondStage& second_stage() const { return stage_; }  // the calibration's (empty otherwise)
 
  private:
+  KinStatus solve_geometric(const Vec5& target, CompensationDetail* out) const noexcept;
+  SecondStage stage_;
   Nominal nom_;
   ErrorVector e_;
   Geometry g_, gn_;

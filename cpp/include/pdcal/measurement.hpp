@@ -24,6 +24,9 @@ struct MeasurementRow {
   Vec5 target = Vec5::Zero();  // target X' of {O2} in {O1}: x, y, z mm, alpha, beta rad
   Vec5 q = Vec5::Zero();       // actuator commands g1..g5, mm
   Mat3 points = Mat3::Zero();  // columns M1, M2, M3: reflector centres in the tracker frame, mm
+  // Optional columns approach_g1..approach_g5: the direction each actuator approached from
+  // (+1 from below, -1 from above; 0: not recorded, the file order then decides).
+  std::array<int, 5> approach{};
   int line = 0;                // 1-based line number in the source text (0: not from a file)
 };
 

@@ -17,6 +17,7 @@
 #include "pdcal/identification.hpp"
 #include "pdcal/kinematics.hpp"
 #include "pdcal/measurement.hpp"
+#include "pdcal/nongeometric.hpp"
 
 namespace pdcal {
 
@@ -51,6 +52,10 @@ struct SimulationOptions {
   std::uint64_t seed = 1;            // noise stream; reported in the truth file
   Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
   bool check_limits = true;          // commands must be within the strokes
+  NonGeometric nongeometric;         // non-geometric errors of the machine (nongeometric.hpp); none by default
+  // Per identification configuration: +1 / -1 (every actuator approaches from below / above,
+  // pre-positioned past the target) or 0 (the run order decides); empty: the run order.
+  std::vector<int> identify_approach;
 };
 
 // One simulated configuration (engine units; poses in the base frame {O1'}).
@@ -62,6 +67,8 @@ struct TruthPose {
   Vec6 X = Vec6::Zero();            // reached pose of {O2} in {O1} (exact perturbed FK)
   Vec6 tool = Vec6::Zero();         // reached tool pose in {O1'}: P, Euler X-Y-Z
   Vec6 target_tool = Vec6::Zero();  // nominal tool pose of the target (gamma of the nominal IK)
+  std::array<int, 5> approach{};    // approach direction per actuator (+1 from below, -1 from above)
+  double time_s = 0;                // the campaign's clock at this configuration
 };
 
 // A simulated campaign: the measurements, the truth and the errors before calibration.
