@@ -298,3 +298,40 @@ TEST(Runtime, NonFiniteInputIsInvalidInputAndWritesNothing) {
     }
   }
 }
+
+TEST(Runtime, CompensateWithASecondStageAllocatesNothing) {
+  const Machine& s = machine();
+  Calibration cal;
+  cal.errors = s.e;
+  for (int i = 0; i < 5; ++i) {
+    cal.second_stage.tables[i].position_mm = {0, 200, 400, 600};
+    cal.second_stage.tables[i].error_mm = {0.01, -0.02, 0.03, 0.0};
+    cal.second_stage.tables[i].backlash_mm = 0.05;
+  }
+  ResidualField& f = cal.second_stage.field;
+  f.degree = 2;
+  f.exponents = monomials(2);
+  f.center << 0, 550, 500, 0, 0;
+  f.scale << 100, 100, 80, 0.1, 0.1;
+  f.coefficients = Eigen::MatrixXd::Constant(21, 5, 1e-3);
+  const Compensator comp(s.m, cal);
+  const Compensator geo(s.m, s.e, StructuralModel::Paper);
+  long long allocations = 0;
+  int ok = 0, differ = 0;
+  {
+    CountAllocations count;
+    for (Eigen::Index i = 0; i < s.targets.rows(); ++i) {
+      double t[5], q[5], q0[5], g = 0;
+      for (int k = 0; k < 5; ++k) t[k] = s.targets(i, k);
+      if (comp.compensate(t, q, &g) == 0) ++ok;
+      if (geo.compensate(t, q0, &g) == 0 && std::abs(q[0] - q0[0]) > 1e-6) ++differ;
+      CompensationDetail d;
+      const int dir[5] = {1, -1, 1, -1, 1};
+      (void)comp.solve(Eigen::Map<const Vec5>(t), &d, dir);
+    }
+    allocations = count.count();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(ok, s.targets.rows());
+  EXPECT_EQ(differ, s.targets.rows());
+}
