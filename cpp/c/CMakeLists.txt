@@ -36,8 +36,13 @@ if(PDCAL_BUILD_TESTS)
   add_test(NAME c_api_calibration COMMAND pdcal_cpp identify ${PROJECT_SOURCE_DIR}/data/tracker-sim-A/measurements.csv
            -o ${CMAKE_BINARY_DIR}/c_api_cal.json)
   set_tests_properties(c_api_calibration PROPERTIES FIXTURES_SETUP c_api_cal)
-  add_test(NAME c_api COMMAND pdcal_c_test ${CMAKE_BINARY_DIR}/c_api_cal.json)
-  set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED c_api_cal)
+  # and one with a second stage (calibration version 2): the preset machine on a maximin plan
+  set(_c2 ${CMAKE_BINARY_DIR}/c_api_ng)
+  add_test(NAME c_api_calibration_second_stage COMMAND sh -c
+           "mkdir -p '${_c2}' && '$<TARGET_FILE:pdcal_cpp>' plan --method maximin -n 60 --both-directions -o '${_c2}/plan.csv' >/dev/null && '$<TARGET_FILE:pdcal_cpp>' simulate --identify '${_c2}/plan.csv' --n-verify 5 --seed 3 --nongeometric paper-experiment -o '${_c2}/m.csv' >/dev/null && '$<TARGET_FILE:pdcal_cpp>' identify '${_c2}/m.csv' -o '${_c2}/cal1.json' >/dev/null && '$<TARGET_FILE:pdcal_cpp>' second-stage '${_c2}/m.csv' --calibration '${_c2}/cal1.json' -o '${_c2}/cal2.json'")
+  set_tests_properties(c_api_calibration_second_stage PROPERTIES FIXTURES_SETUP c_api_cal2)
+  add_test(NAME c_api COMMAND pdcal_c_test ${CMAKE_BINARY_DIR}/c_api_cal.json ${_c2}/cal1.json ${_c2}/cal2.json)
+  set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED "c_api_cal;c_api_cal2")
 endif()
 
 # ---- LinuxCNC: the kinematics module pdcalkins.so -------------------------------------

@@ -23,6 +23,8 @@ struct pdcal_machine {
   pdcal::Vec5 home_tool;  // the home tool pose (base frame)
   pdcal::Vec5 home_q;
   std::string description;
+  pdcal::SecondStage stage;  // the calibration's second stage, as the inverse applies it
+  bool tables = true;        // the inverse applies the stage's actuator tables
 };
 
 namespace {
@@ -62,6 +64,11 @@ pdcal::Vec6 platform_near(const pdcal::Geometry& g, const double tool[5]) {
 extern "C" {
 
 pdcal_machine* pdcal_create(const char* mechanism_path, const char* calibration_path, char* msg, size_t msg_len) noexcept {
+  return pdcal_create_ex(mechanism_path, calibration_path, 0, msg, msg_len);
+}
+
+pdcal_machine* pdcal_create_ex(const char* mechanism_path, const char* calibration_path, int flags, char* msg,
+                               size_t msg_len) noexcept {
   put(msg, msg_len, "");
   try {
     const bool has_mech = mechanism_path && *mechanism_path;
@@ -74,8 +81,11 @@ pdcal_machine* pdcal_create(const char* mechanism_path, const char* calibration_
     else if (has_cal && !cal.mechanism_json.empty())
       m->mech = pdcal::Mechanism::from_json(cal.mechanism_json, std::string(calibration_path) + ": mechanism");
     m->model = has_cal ? cal.model : pdcal::StructuralModel::Paper;
-    pdcal::CompensationOptions co;  // model-based compensation, strokes checked
-    m->comp = std::make_unique<pdcal::Compensator>(m->mech, cal.errors, m->model, co);
+    pdcal::CompensationOptions co;  // model-based compensation, strokes checked, the second stage
+    m->tables = (flags & PDCAL_NO_TABLES) == 0;
+    co.apply_tables = m->tables;
+    m->stage = cal.second_stage;
+    m->comp = std::make_unique<pdcal::Compensator>(m->mech, cal, co);
     pdcal::KinematicsOptions ko;
     ko.model = m->model;
     ko.check_limits = false;  // forward is defined outside the strokes too
@@ -97,6 +107,9 @@ pdcal_machine* pdcal_create(const char* mechanism_path, const char* calibration_
                                    std::to_string(pdcal::kNumErrors) + " errors identified"
                              : std::string("nominal machine (no calibration), model paper");
     if (has_mech) m->description += std::string(", mechanism ") + mechanism_path;
+    if (!m->stage.empty())
+      m->description += std::string(", second stage:") + (m->stage.has_tables() ? (m->tables ? " tables" : " tables (not applied)") : "") +
+                        (m->stage.field.empty() ? "" : " field of degree " + std::to_string(m->stage.field.degree));
     return m.release();
   } catch (const std::exception& e) {
     put(msg, msg_len, e.what());
@@ -135,6 +148,9 @@ int pdcal_forward(const pdcal_machine* m, const double joints[5], const double s
   if (!m || !joints || !tool) return fail(detail, PDCAL_NULL_ARGUMENT);
   pdcal::Vec5 q;
   for (int k = 0; k < 5; ++k) q[k] = joints[k];
+  // the carriages stand where the tables say the commands take them
+  if (m->tables)
+    for (int k = 0; k < 5; ++k) q[k] += pdcal::table_error(m->stage.tables[k], q[k], 0);
   bool seeded = seed != nullptr;
   for (int k = 0; seeded && k < 5; ++k) seeded = std::isfinite(seed[k]);
   const pdcal::Vec6 start = seeded ? platform_near(m->kin->geometry(), seed) : m->home_X;
@@ -151,7 +167,8 @@ int pdcal_forward(const pdcal_machine* m, const double joints[5], const double s
     detail->residual_mm = r.residual;
   }
   if (!st.ok()) return from_status(st, detail);
-  const pdcal::Vec6 T = pdcal::tool_pose6(m->kin->geometry(), r.X);
+  pdcal::Vec6 T = pdcal::tool_pose6(m->kin->geometry(), r.X);
+  T.head<5>() += pdcal::field_residual(m->stage.field, T.head<5>());  // the residual field, when there is one
   for (int k = 0; k < 6; ++k) {
     if (!std::isfinite(T[k])) return fail(detail, PDCAL_INTERNAL, 0, 0, T[k]);
   }

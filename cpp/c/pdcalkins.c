@@ -33,6 +33,8 @@ static char* calibration = "";
 RTAPI_MP_STRING(calibration, "pdcal-calibration JSON file (absolute path); empty: the nominal machine");
 static char* mechanism = "";
 RTAPI_MP_STRING(mechanism, "pdcal-mechanism JSON file (absolute path); empty: the calibration's own");
+static int tables = 1;
+RTAPI_MP_INT(tables, "1: apply the calibration's actuator error tables (second stage); 0: LinuxCNC's joint compensation files do");
 
 struct pdcalkins_pins {
   hal_s32_t* last_status;
@@ -140,7 +142,7 @@ EXPORT_SYMBOL(kinematicsInverse);
 int rtapi_app_main(void) {
   char msg[512];
   int res;
-  machine = pdcal_create(mechanism, calibration, msg, sizeof msg);
+  machine = pdcal_create_ex(mechanism, calibration, tables ? 0 : PDCAL_NO_TABLES, msg, sizeof msg);
   if (!machine) {
     rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: cannot load the machine (calibration=\"%s\", mechanism=\"%s\"): %s\n",
                     calibration ? calibration : "", mechanism ? mechanism : "", msg);

@@ -4,7 +4,7 @@
  * functions: malloc, calloc, realloc and free are replaced by counting wrappers (glibc's
  * __libc_* underneath), which also sees every C++ operator new of the engine.
  *
- *   pdcal_c_test [CALIBRATION.json]
+ *   pdcal_c_test [CALIBRATION.json [GEOMETRIC.json SECOND_STAGE.json]]
  */
 #include <math.h>
 #include <stdio.h>
@@ -219,6 +219,52 @@ static void check_calibrated(const char* path, const double home_tool[5], const 
   }
 }
 
+/* a calibration with a second stage (version 2) against the same campaign's geometric one:
+ * other commands, round trips, no allocation, the tables left out with PDCAL_NO_TABLES */
+static void check_second_stage(const char* geometric, const char* staged) {
+  char msg[512];
+  int bad;
+  long allocs;
+  pdcal_machine* g = pdcal_create(NULL, geometric, msg, sizeof msg);
+  CHECK(g != NULL, "calibration %s: %s", geometric, msg);
+  pdcal_machine* s = pdcal_create(NULL, staged, msg, sizeof msg);
+  CHECK(s != NULL, "calibration %s: %s", staged, msg);
+  pdcal_machine* n = pdcal_create_ex(NULL, staged, PDCAL_NO_TABLES, msg, sizeof msg);
+  CHECK(n != NULL, "calibration %s (PDCAL_NO_TABLES): %s", staged, msg);
+  if (!g || !s || !n) return;
+  printf("%s\n", pdcal_describe(s));
+  CHECK(strstr(pdcal_describe(s), "second stage") != NULL, "the description names the second stage");
+  lcg = 777;
+  double worst_change = 0, worst_tables = 0;
+  for (int i = 0; i < 200; ++i) {
+    double tool[5], qg[5], qs[5], qn[5], gamma;
+    random_tool(tool);
+    if (pdcal_inverse(g, tool, qg, &gamma, NULL) != PDCAL_OK || pdcal_inverse(s, tool, qs, &gamma, NULL) != PDCAL_OK ||
+        pdcal_inverse(n, tool, qn, &gamma, NULL) != PDCAL_OK) {
+      CHECK(0, "inverse failed at pose %d", i);
+      continue;
+    }
+    double d = max_joint_diff(qg, qs), t = max_joint_diff(qs, qn);
+    if (d > worst_change) worst_change = d;
+    if (t > worst_tables) worst_tables = t;
+  }
+  printf("second stage: commands differ from the geometric calibration's by up to %.4f mm (the tables' share %.4f mm)\n",
+         worst_change, worst_tables);
+  CHECK(worst_change > 1e-3 && worst_change < 2, "the second stage changes the commands (%.4f mm)", worst_change);
+  lcg = 12345;
+  double worst = round_trips(s, 1000, &allocs, &bad);
+  printf("second stage: 1000 poses, forward(inverse) worst %.3g (mm, mrad), %ld allocations, %d failures\n", worst,
+         allocs, bad);
+  CHECK(bad == 0 && worst < 1e-8, "round trips with the second stage");
+  CHECK(allocs == 0, "the per-call functions allocate nothing with a second stage (%ld allocations)", allocs);
+  lcg = 12345;
+  worst = round_trips(n, 200, &allocs, &bad);
+  CHECK(bad == 0 && worst < 1e-8, "round trips with the second stage, tables left out");
+  pdcal_destroy(g);
+  pdcal_destroy(s);
+  pdcal_destroy(n);
+}
+
 int main(int argc, char** argv) {
   double home_tool[5], home_q[5];
   check_creation_failures();
@@ -227,6 +273,7 @@ int main(int argc, char** argv) {
   check_failures(m, home_tool, home_q);
   pdcal_destroy(m);
   if (argc > 1) check_calibrated(argv[1], home_tool, home_q);
+  if (argc > 3) check_second_stage(argv[2], argv[3]);
   if (failures) {
     fprintf(stderr, "%d checks failed\n", failures);
     return 1;

@@ -228,14 +228,19 @@ Compensator::Compensator(const Mechanism& m, const Calibration& c, const Compens
 }
 
 // The second stage around the geometric compensation: the model aims at the predicted pose P
-// with P + r(P) = target (two fixed-point steps), the tables correct its commands.
+// with P + r(P) = target (fixed-point steps, at most 30), the tables correct its commands.
 KinStatus Compensator::solve(const Vec5& target, CompensationDetail* out, const int* approach) const noexcept {
   const bool field = o_.apply_field && !stage_.field.empty();
   const bool tables = o_.apply_tables && stage_.has_tables();
   if (!field && !tables) return solve_geometric(target, out);
   Vec5 aim = target;
   if (field && finite5(target.data()))
-    for (int it = 0; it < 2; ++it) aim = target - field_residual(stage_.field, aim);
+    for (int it = 0; it < 30; ++it) {
+      const Vec5 next = target - field_residual(stage_.field, aim);
+      const double step = (next - aim).cwiseAbs().maxCoeff();
+      aim = next;
+      if (step < 1e-13) break;
+    }
   const KinStatus st = solve_geometric(aim, out);
   if (st.ok() && tables) out->q = table_commands(stage_, out->q, approach);
   return st;

@@ -79,7 +79,12 @@ Vec5 table_commands(const SecondStage& s, const Vec5& q, const int* dir) noexcep
     const ActuatorTable& t = s.tables[i];
     if (t.empty()) continue;
     const int d = dir ? dir[i] : 0;
-    for (int it = 0; it < 3; ++it) c[i] = q[i] - table_error(t, c[i], d);
+    for (int it = 0; it < 10; ++it) {
+      const double next = q[i] - table_error(t, c[i], d);
+      const double step = std::abs(next - c[i]);
+      c[i] = next;
+      if (step < 1e-13) break;
+    }
   }
   return c;
 }

@@ -44,12 +44,6 @@ SimulationResult campaign(const NonGeometric& n, std::uint64_t seed, int n_confi
 
 double mean_position(const PoseErrors& e) { return error_stats(e, "verify").mean_position_mm; }
 
-int chosen_nodes(const SecondStageFit& f) {
-  for (const auto& c : f.candidates)
-    if (c.chosen && c.form == "tables") return c.size;
-  return -1;
-}
-
 }  // namespace
 
 TEST(SecondStage, TablesInterpolateAndTheirCommandsInvertThem) {

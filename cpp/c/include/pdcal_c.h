@@ -54,11 +54,19 @@ typedef struct pdcal_machine pdcal_machine;
  * On failure returns NULL and writes a message naming the file and the problem into
  * msg (msg_len bytes, always NUL-terminated when msg_len > 0). */
 pdcal_machine* pdcal_create(const char* mechanism_path, const char* calibration_path, char* msg, size_t msg_len) PDCAL_NOEXCEPT;
+/* The same with flags: PDCAL_NO_TABLES leaves the calibration's actuator error tables (its
+ * second stage, calibration version 2) to the controller (LinuxCNC's joint compensation
+ * files); the residual field is always applied. pdcal_create(...) = pdcal_create_ex(..., 0, ...). */
+enum pdcal_create_flags { PDCAL_NO_TABLES = 1 };
+pdcal_machine* pdcal_create_ex(const char* mechanism_path, const char* calibration_path, int flags, char* msg,
+                               size_t msg_len) PDCAL_NOEXCEPT;
 void pdcal_destroy(pdcal_machine* m) PDCAL_NOEXCEPT;
 
 /* Inverse: the compensated commands. tool[5] = x, y, z (mm), alpha, beta (rad) in the
  * calibration's base frame -> joints[5] = g1..g5 (mm), *gamma (rad; gamma may be NULL).
- * The exact tool-pose inverse kinematics of the identified machine, with the stroke check.
+ * The exact tool-pose inverse kinematics of the identified machine, with the stroke check,
+ * and the calibration's second stage when it has one (the field; the tables unless
+ * PDCAL_NO_TABLES; the tables' mean over both approach directions). Forward inverts it.
  * detail may be NULL. */
 int pdcal_inverse(const pdcal_machine* m, const double tool[5], double joints[5], double* gamma,
                   pdcal_detail* detail) PDCAL_NOEXCEPT;

@@ -47,7 +47,7 @@ std::vector<std::array<int, 5>> monomials(int degree);
 double table_error(const ActuatorTable& t, double q, int dir) noexcept;
 // The field's residual r(T) at a tool pose T = [x y z alpha beta] (mm, rad); zero without a field.
 Vec5 field_residual(const ResidualField& f, const Vec5& tool) noexcept;
-// The commands that put each carriage at q: q - e(q_cmd), by fixed-point iteration (3 steps).
+// The commands that put each carriage at q: q - e(q_cmd), by fixed-point iteration (at most 10 steps).
 // dir: per actuator +1 / -1, or nullptr for the mean of both directions.
 Vec5 table_commands(const SecondStage& s, const Vec5& q, const int* dir) noexcept;
 
