@@ -47,6 +47,8 @@ void BindNonGeometric(py::module_& m) {
       .def_readonly("source", &N::source)
       .def_readwrite("geometric_error_scale", &N::geometric_error_scale,
                      "the random geometric errors' scale of the machine (a preset's)")
+      .def("random_errors", &scaled_random_errors, py::arg("seed"),
+           "random_errors(seed) x geometric_error_scale")
       .def_property_readonly("effects", &effects_on, "the effects that are on")
       .def("any", &N::any)
       .def("only", &only, py::arg("effect"), "a copy with only this effect on ('none': none)")
@@ -93,6 +95,7 @@ void BindSecondStage(py::module_& m) {
       .def_readwrite("position_mm", &ActuatorTable::position_mm)
       .def_readwrite("error_mm", &ActuatorTable::error_mm)
       .def_readwrite("backlash_mm", &ActuatorTable::backlash_mm)
+      .def("empty", &ActuatorTable::empty)
       .def("error", [](const ActuatorTable& t, double q, int dir) { return table_error(t, q, dir); }, py::arg("q"),
            py::arg("direction") = 0);
   py::class_<ResidualField>(m, "ResidualField", "Polynomial residual field of the tool pose (mm, rad).")
@@ -102,6 +105,7 @@ void BindSecondStage(py::module_& m) {
       .def_readonly("scale", &ResidualField::scale)
       .def_readonly("exponents", &ResidualField::exponents)
       .def_readonly("coefficients", &ResidualField::coefficients)
+      .def("empty", &ResidualField::empty)
       .def("residual",
            [](const ResidualField& f, const RowsRef& tools) {
              const RowsRef t = rows(tools, 5, "tools");

@@ -39,9 +39,8 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
   so.seed = c.seed;
   if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
   if (!c.nongeometric.empty()) so.nongeometric = read_nongeometric(c.nongeometric);
-  const ErrorVector e = o.errors.empty()
-                            ? ErrorVector(random_errors(static_cast<unsigned>(c.seed)) * so.nongeometric.geometric_error_scale)
-                            : read_errors(o.errors);
+  const ErrorVector e =
+      o.errors.empty() ? scaled_random_errors(so.nongeometric, static_cast<unsigned>(c.seed)) : read_errors(o.errors);
   // random sets: drawn together so that they are distinct
   const int n_rand = (c.identify.empty() ? c.n_identify : 0) + (c.verify.empty() ? c.n_verify : 0);
   MatrixXdR rnd = random_grid_configurations(m, n_rand, c.seed);

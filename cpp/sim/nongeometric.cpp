@@ -18,14 +18,14 @@ namespace {
 const char* kPaperExperiment = R"({
  "format": "pdcal-nongeometric",
  "version": 1,
- "description": "resembling the paper's experiment: 2.8 mm / 1.1 deg before, 0.26 mm / 0.18 deg after geometric calibration",
- "geometric_error_scale": 4.6,
- "gravity": {"mass_kg": 60, "com_mm": [0, 0, 80], "compliance_mm_per_N": [4e-4, 3e-4, 3e-4, 5e-4, 5e-4]},
- "lead_screw": {"pitch_error_mm_per_m": [0.12, -0.10, 0.08, -0.15, 0.14],
+ "description": "resembling the paper's experiment (docs/nongeometric.md): about 2.8 mm / 0.9 deg before calibration, 0.26 mm / 0.18 deg after the geometric one",
+ "geometric_error_scale": 4.4,
+ "gravity": {"mass_kg": 60, "com_mm": [0, 0, 80], "compliance_mm_per_N": [2e-4, 1.5e-4, 1.5e-4, 2.5e-4, 2.5e-4]},
+ "lead_screw": {"pitch_error_mm_per_m": [0.24, -0.20, 0.16, -0.30, 0.28],
                 "periodic_amplitude_mm": [0.006, 0.005, 0.006, 0.004, 0.005], "period_mm": 5,
                 "phase_deg": [0, 40, 80, 120, 160]},
- "backlash": {"lost_motion_mm": [0.05, 0.06, 0.045, 0.05, 0.055]},
- "thermal": {"expansion_per_K": 1.15e-5, "rise_K": 1.0, "time_constant_min": 90, "minutes_per_configuration": 1.5},
+ "backlash": {"lost_motion_mm": [0.06, 0.07, 0.055, 0.25, 0.28]},
+ "thermal": {"expansion_per_K": 1.15e-5, "rise_K": 3.0, "time_constant_min": 90, "minutes_per_configuration": 1.5},
  "quantisation": {"resolution_mm": 0.001}
 }
 )";
@@ -198,6 +198,10 @@ std::string nongeometric_to_json(const NonGeometric& n) {
                     {"minutes_per_configuration", n.thermal.seconds_per_configuration / 60}};
   if (n.quantisation.on) j["quantisation"] = {{"resolution_mm", arr5(n.quantisation.resolution_mm)}};
   return j.dump(1) + "\n";
+}
+
+ErrorVector scaled_random_errors(const NonGeometric& n, unsigned seed) {
+  return random_errors(seed) * n.geometric_error_scale;
 }
 
 // ---- the model ---------------------------------------------------------------------------

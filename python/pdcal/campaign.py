@@ -94,8 +94,15 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
              tracker_pose: Optional[np.ndarray] = None, model: Optional[Choice] = None,
              mechanism: Optional[Mechanism] = None, point_a_mm: Optional[float] = None,
              point_b_mm_per_m: Optional[float] = None, pose_sigma_mm: Optional[float] = None,
-             pose_sigma_rad: Optional[float] = None, check_limits: Optional[bool] = None) -> SimulationResult:
+             pose_sigma_rad: Optional[float] = None, check_limits: Optional[bool] = None,
+             nongeometric: Any = None, identify_approach: Optional[Sequence[int]] = None) -> SimulationResult:
     """Simulates a campaign on a machine with errors (``random_errors(seed)`` when not given).
+
+    nongeometric: non-geometric errors of the machine (a pdcal-nongeometric file, a preset
+    name such as "paper-experiment", or a NonGeometric; see pdcal.second_stage); without
+    errors the geometric ones are then ``random_errors(seed)`` times its geometric_error_scale.
+    identify_approach: per identification configuration +1 / -1 (approached from below /
+    above, e.g. a space-filling plan's) or 0 (the run order).
 
     identify / verify: N x 5 targets X' (mm, rad); when None, drawn at random from the grid
     (distinct, seeded), as ``pdcal simulate`` does. tracker_pose: 4x4 pose of the tracker
@@ -114,7 +121,13 @@ def simulate(identify: Optional[np.ndarray] = None, verify: Optional[np.ndarray]
         id_t = rnd[:n_identify]
     if ve_t is None:
         ve_t = rnd[len(rnd) - n_verify:] if n_verify else np.zeros((0, 5))
-    e = _core.random_errors(o.seed) if errors is None else np.asarray(errors, dtype=float)
+    if nongeometric is not None:
+        from .second_stage import nongeometric as _nongeometric
+
+        o.nongeometric = _nongeometric(nongeometric)
+    if identify_approach is not None:
+        o.identify_approach = [int(a) for a in identify_approach]
+    e = np.asarray(o.nongeometric.random_errors(o.seed)) if errors is None else np.asarray(errors, dtype=float)
     r = _core.simulate_campaign(mech, e, id_t, ve_t, o)
     return SimulationResult(measurements_csv=r.measurements_csv, truth=json.loads(r.truth_json),
                             errors=np.asarray(r.errors), targets=np.asarray(r.targets), q=np.asarray(r.q),

@@ -10,6 +10,17 @@ def _study(a: argparse.Namespace) -> int:
     from .mechanism import Mechanism
 
     mech = Mechanism.from_file(a.mechanism) if a.mechanism else None
+    if a.second_stage or a.nongeometric:
+        from . import second_stage
+
+        r = second_stage.study(a.runs, seed=a.seed, nongeometric_spec=a.nongeometric or "paper-experiment",
+                               cases=a.cases.split(",") if a.cases else None, n_configs=a.n_configs,
+                               n_baseline=a.n_identify, n_verify=a.n_verify, mechanism=mech,
+                               out=a.out or None, threads=a.threads)
+        sys.stdout.write(second_stage.format_table(r.summary))
+        for f in r.files:
+            sys.stdout.write(f"wrote {f}\n")
+        return 0
     res = campaign.study(a.runs, seed=a.seed, n_identify=a.n_identify, n_verify=a.n_verify, plan=a.plan or None,
                          methods=a.methods, noises=a.noises, repeats=a.repeats, model=a.model, mechanism=mech,
                          out=a.out or None, plots=not a.no_plots, threads=a.threads)
@@ -54,5 +65,15 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--repeats", type=int, default=3, help="measurements per configuration")
     p.add_argument("--out", default="", help="directory for the summary (CSV, JSON) and the plots")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
+    p.add_argument("--second-stage", action="store_true",
+                   help="the second-stage study (docs/nongeometric.md): per non-geometric effect, geometric calibration "
+                        "on --n-identify random configurations and on a space-filling plan, and the second stage")
+    p.add_argument("--nongeometric", default="",
+                   help="with --second-stage: a pdcal-nongeometric file or preset (default: paper-experiment)")
+    p.add_argument("--cases", default="",
+                   help="with --second-stage: geometric, the file's effects (gravity, lead_screw, backlash, thermal, "
+                        "quantisation) and all, comma-separated (default: every one)")
+    p.add_argument("--n-configs", type=int, default=100,
+                   help="with --second-stage: configurations of the space-filling plan (each measured from both sides)")
     add_common(p)
     p.set_defaults(handler=_study)

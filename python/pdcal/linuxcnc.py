@@ -152,7 +152,7 @@ def tour_program(targets: np.ndarray, feed_mm_min: float = 2400.0) -> str:
 
 
 def _ini_text(*, name: str, display: str, kinematics: str, lim: np.ndarray, jlim: np.ndarray, home_world: np.ndarray,
-              home_joints: np.ndarray, description: str) -> str:
+              home_joints: np.ndarray, description: str, comp_files: Optional[list[str]] = None) -> str:
     lines = [
         f"# LinuxCNC 2.9 configuration written by `pdcal linuxcnc-config` ({description}).",
         "# Simulated joints: each joint's motor command is looped back to its feedback (pdcal.hal).",
@@ -187,8 +187,22 @@ def _ini_text(*, name: str, display: str, kinematics: str, lim: np.ndarray, jlim
                   f"MAX_VELOCITY = {_fmt(JOINT_VELOCITY)}", f"MAX_ACCELERATION = {_fmt(JOINT_ACCELERATION)}",
                   "FERROR = 1.0", "MIN_FERROR = 0.5", "BACKLASH = 0",
                   f"HOME = {h}", f"HOME_OFFSET = {h}", "HOME_SEARCH_VEL = 0", "HOME_LATCH_VEL = 0",
-                  "HOME_USE_INDEX = NO", "HOME_IGNORE_LIMITS = NO", "HOME_SEQUENCE = 0", ""]
+                  "HOME_USE_INDEX = NO", "HOME_IGNORE_LIMITS = NO", "HOME_SEQUENCE = 0"]
+        if comp_files:
+            lines += ["# the calibration's actuator error table (second stage): nominal, forward trim, reverse trim",
+                      f"COMP_FILE = {comp_files[j]}", "COMP_FILE_TYPE = 1"]
+        lines.append("")
     return "\n".join(lines)
+
+
+def joint_comp_text(table: "_core.ActuatorTable", lo: float, hi: float, actuator: int) -> str:
+    """A LinuxCNC joint compensation file (COMP_FILE_TYPE = 1) of one actuator's error table."""
+    from .second_stage import linuxcnc_comp_rows
+
+    lines = [f"# pdcal: actuator g{actuator} error table (second stage), mm: nominal forward-trim reverse-trim"]
+    for q, f, r in linuxcnc_comp_rows(table, lo, hi):
+        lines.append(f"{q!r} {f!r} {r!r}")
+    return "\n".join(lines) + "\n"
 
 
 def _hal_text() -> str:
@@ -283,12 +297,17 @@ def _check_reach(inp: _Inputs, lim: np.ndarray, home_world: np.ndarray) -> tuple
 
 
 def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanism: Optional[PathLike] = None,
-                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S") -> LinuxcncConfig:
+                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S", joint_comp: bool = False) -> LinuxcncConfig:
     """Writes a ready LinuxCNC configuration into ``out`` (see the module's docstring).
 
     Everything is computed and checked before the first file is written; each file is written
     whole (temporary file, then rename). Errors (a bad calibration or mechanism file, an
-    unreachable workspace corner, another INI file in ``out``) raise PdcalError naming it."""
+    unreachable workspace corner, another INI file in ``out``) raise PdcalError naming it.
+
+    joint_comp: the calibration's actuator error tables (its second stage, calibration version
+    2) go to LinuxCNC's joint compensation files (g1.comp .. g5.comp, COMP_FILE_TYPE = 1, which
+    LinuxCNC applies by the direction of travel, backlash included) and the module leaves
+    them out (tables=0); without it the module applies their mean over both directions."""
     d = Path(out).resolve()
     _check_output_dir(d)
     inp = _load_inputs(calibration, mechanism)
@@ -308,8 +327,18 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     if inp.mech_text is not None:
         files["mechanism.json"] = inp.mech_text
         kin += f" mechanism={d / 'mechanism.json'}"
+    comp_files: Optional[list[str]] = None
+    if joint_comp:
+        stage = _core.read_calibration(str(inp.cal_path)).second_stage if inp.cal_path is not None else None
+        if stage is None or not stage.has_tables():
+            raise _core.PdcalError(f"--joint-comp: {inp.cal_path or 'the nominal machine'} has no actuator error tables "
+                                   "(fit them with `pdcal second-stage`)")
+        comp_files = [f"g{j + 1}.comp" for j in range(5)]
+        for j in range(5):
+            files[comp_files[j]] = joint_comp_text(stage.tables[j], float(jlim[j, 0]), float(jlim[j, 1]), j + 1)
+        kin += " tables=0"
     files[INI_NAME] = _ini_text(name=name, display=display, kinematics=kin, lim=lim, jlim=jlim, home_world=home_world,
-                                home_joints=home_joints, description=desc)
+                                home_joints=home_joints, description=desc, comp_files=comp_files)
     files[HAL_NAME] = _hal_text()
     files["tool.tbl"] = "T1 P1 D0 Z0 ;pdcal: no tool offsets (the tool frame is the calibration's)\n"
     files[TOUR_NAME] = tour_program(tour)
@@ -346,7 +375,8 @@ def install_module(built: PathLike, module_dir: PathLike = MODULE_DIR) -> Path:
 # ---- the CLI: pdcal linuxcnc-config ------------------------------------------------------
 
 def _command(a: argparse.Namespace) -> int:
-    cfg = write_config(a.output, a.calibration or None, a.mechanism or None, display=a.display)
+    cfg = write_config(a.output, a.calibration or None, a.mechanism or None, display=a.display,
+                       joint_comp=a.joint_comp)
     for p in cfg.files:
         print(f"wrote {p}")
     lim = cfg.axis_limits
@@ -364,4 +394,6 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--mechanism", default="", help="mechanism JSON file (default: the calibration's, or the embedded one)")
     p.add_argument("--display", default="axis", help="[DISPLAY]DISPLAY: axis, or a program (e.g. a Python UI)")
     p.add_argument("-o", "--output", required=True, help="configuration directory to write (one INI file)")
+    p.add_argument("--joint-comp", action="store_true",
+                   help="write the calibration's actuator error tables as LinuxCNC joint compensation files")
     p.set_defaults(handler=_command)

@@ -22,6 +22,7 @@ from .mechanism import ERROR_NAMES, _IS_ANGLE
 from .paper import PAPER as PAPER_FIGURES
 from .planning import Plan, load_plan, plot_configurations, plot_history
 from ._plots import pyplot, save
+from . import report_second_stage
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -241,8 +242,15 @@ def _figures(inp: ReportInputs, cal: Calibration, out: Path) -> list[tuple[str, 
                      "Measurement planning: the index per cycle (Fig. 14)"))
         figs.append((plot_configurations(inp.plan, out / "plan_configurations.png"),
                      "The chosen configurations, numbered in run order (Fig. 15)"))
-
+    figs += report_second_stage.figures(cal, _mechanism(cal).q_lo, _mechanism(cal).q_hi, out)
     return figs
+
+
+def _mechanism(cal: Calibration) -> Any:
+    from .mechanism import Mechanism
+
+    mj = cal.native.mechanism_json
+    return Mechanism.from_json(mj, "calibration: mechanism") if mj else Mechanism()
 
 
 def _errors_table(cal: Calibration, truth: Optional[np.ndarray]) -> tuple[list[str], list[list[str]]]:
@@ -278,7 +286,7 @@ def _body(inp: ReportInputs, cal: Calibration, figs: list[tuple[str, str]]) -> l
         "<p>The paper's figures (mean position mm / orientation deg):</p>",
         _table(["case", "before", "after"], paper_rows),
     ]
-    for t, h, rows in inp.extra_tables:
+    for t, h, rows in list(inp.extra_tables) + report_second_stage.tables(cal):
         parts += [f"<h2>{html.escape(t)}</h2>", _table(h, rows)]
     parts += [
         "<h2>Solver</h2>",

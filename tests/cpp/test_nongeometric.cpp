@@ -264,5 +264,8 @@ TEST(NonGeometricSimulation, CommandLine) {
   EXPECT_TRUE(tj["poses"][0].contains("approach"));
   // the preset's geometric errors are the random ones scaled
   const ErrorVector e = errors_from_json(nlohmann::json{{"errors", tj["errors"]}}.dump(), "truth");
-  EXPECT_NEAR(e[0], random_errors(2)[0] * read_nongeometric("paper-experiment").geometric_error_scale, 1e-9);
+  const NonGeometric p = read_nongeometric("paper-experiment");
+  EXPECT_NEAR(e[0], random_errors(2)[0] * p.geometric_error_scale, 1e-9);
+  EXPECT_NEAR(e[err::phi1], random_errors(2)[err::phi1] * p.geometric_error_scale, 1e-12);
+  EXPECT_TRUE(scaled_random_errors(p, 2).isApprox(e, 1e-12));
 }

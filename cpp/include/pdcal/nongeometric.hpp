@@ -65,6 +65,9 @@ struct NonGeometric {
   bool any() const { return gravity.on || lead_screw.on || backlash.on || thermal.on || quantisation.on; }
 };
 
+// The geometric errors of a simulated machine with these parameters and no errors file:
+// random_errors(seed) x geometric_error_scale.
+ErrorVector scaled_random_errors(const NonGeometric& n, unsigned seed);
 // Parses a file's text; throws Error naming `source` and the key (unknown keys rejected).
 NonGeometric nongeometric_from_json(const std::string& text, const std::string& source);
 // A file path, or the name of a preset ("paper-experiment"); throws Error naming it.
