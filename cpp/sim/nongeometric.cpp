@@ -18,7 +18,7 @@ namespace {
 const char* kPaperExperiment = R"({
  "format": "pdcal-nongeometric",
  "version": 1,
- "description": "resembling the paper's experiment (docs/nongeometric.md): about 2.8 mm / 0.9 deg before calibration, 0.26 mm / 0.18 deg after the geometric one",
+ "description": "resembling the paper's experiment (docs/nongeometric.md): 2.7 mm / 1.0 deg before calibration, 0.30 mm / 0.17 deg after the geometric one (20 seeds)",
  "geometric_error_scale": 4.4,
  "gravity": {"mass_kg": 60, "com_mm": [0, 0, 80], "compliance_mm_per_N": [2e-4, 1.5e-4, 1.5e-4, 2.5e-4, 2.5e-4]},
  "lead_screw": {"pitch_error_mm_per_m": [0.24, -0.20, 0.16, -0.30, 0.28],
