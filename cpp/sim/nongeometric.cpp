@@ -15,7 +15,7 @@ namespace {
 
 // The preset resembling the paper's experiment (docs/nongeometric.md says how it was tuned);
 // data/nongeometric/paper-experiment.json is the same text (a test checks it).
-const char* kPaperExperiment = R"({
+const char* kPaperExperiment = R"json({
  "format": "pdcal-nongeometric",
  "version": 1,
  "description": "resembling the paper's experiment (docs/nongeometric.md): 2.7 mm / 1.0 deg before calibration, 0.30 mm / 0.17 deg after the geometric one (20 seeds)",
@@ -28,7 +28,7 @@ const char* kPaperExperiment = R"({
  "thermal": {"expansion_per_K": 1.15e-5, "rise_K": 3.0, "time_constant_min": 90, "minutes_per_configuration": 1.5},
  "quantisation": {"resolution_mm": 0.001}
 }
-)";
+)json";
 
 struct Reader {
   std::string source;
