@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pdcal/kinematics.hpp"
+#include "pdcal/nongeometric.hpp"
 
 namespace pdcal {
 
@@ -217,10 +218,7 @@ StageData second_stage_data(const Mechanism& m, const Calibration& cal, const Me
     d.predicted.row(j) = pred.head<5>().transpose();
     for (int i = 0; i < 5; ++i) {
       int a = r0.approach[i];
-      if (a == 0) {
-        const double diff = r0.q[i] - last[i];
-        a = diff > 0 ? 1 : diff < 0 ? -1 : dir[i];
-      }
+      if (a == 0) a = approach_direction(r0.q[i], last[i], dir[i]);
       dir[i] = a;
       d.approach(j, i) = a;
     }

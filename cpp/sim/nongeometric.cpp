@@ -227,6 +227,10 @@ double actuator_error_mm(const NonGeometric& n, int i, double q, int dir, double
   return e;
 }
 
+int approach_direction(double q, double last, int previous) noexcept {
+  return q > last ? 1 : q < last ? -1 : previous;
+}
+
 NonGeometricMachine::NonGeometricMachine(const Mechanism& m, const ErrorVector& e, StructuralModel model,
                                          const NonGeometric& n)
     : n_(n), kin_(m, e, [model] {
@@ -282,8 +286,7 @@ NonGeometricMachine::Move NonGeometricMachine::move(const Vec5& q, const std::ar
       d = (*approach)[i];
       if (d != 1 && d != -1) throw Error(what + ": approach of g" + std::to_string(i + 1) + " must be +1 or -1");
     } else {
-      const double diff = q[i] - last_[i];
-      d = diff > 0 ? 1 : diff < 0 ? -1 : dir_[i];
+      d = approach_direction(q[i], last_[i], dir_[i]);
     }
     mv.approach[i] = d;
     mv.actuators[i] = q[i] + actuator_error_mm(n_, i, q[i], d, clock_s_, nom_.q_lo[i]);

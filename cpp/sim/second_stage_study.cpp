@@ -14,28 +14,30 @@ PoseErrors check_compensation_nongeometric(const Mechanism& m, const SimulationR
     throw Error("check compensation: expected one set and config label per target");
   NonGeometricMachine mach(m, sim.errors, sim.options.model, sim.options.nongeometric);
   Vec5 last;
+  int dir[5] = {1, 1, 1, 1, 1};
   for (int k = 0; k < 5; ++k) last[k] = m.nominal().q_lo[k];
   for (const TruthPose& tp : sim.poses) {  // the identification campaign, as it was run
     if (tp.set != "identify") continue;
     mach.move(tp.q, &tp.approach, "replay", &tp.X);
     last = tp.q;
+    for (int k = 0; k < 5; ++k) dir[k] = tp.approach[k];
   }
   const Eigen::Isometry3d M = cal_tracker_to_base * sim.options.tracker_pose_in_base.inverse();
   MatrixXdR reached(n, 6);
   for (Eigen::Index i = 0; i < n; ++i) {
     const std::string what = "check compensation: " + set[i] + " configuration " + std::to_string(config[i]);
     const Vec5 target = tool_targets.block<1, 5>(i, 0).transpose();
-    // the approach of the move: from the last command towards the geometric compensation's
+    // the approach of the move: from the last command towards the commands with the tables' mean
     CompensationDetail d0;
     KinStatus st = comp.solve(target, &d0);
     if (!st.ok()) throw Error(what + ": compensation: " + st.message());
-    int dir[5];
-    for (int k = 0; k < 5; ++k) dir[k] = d0.q[k] >= last[k] ? 1 : -1;
+    for (int k = 0; k < 5; ++k) dir[k] = approach_direction(d0.q[k], last[k], dir[k]);
     CompensationDetail d;
     st = comp.solve(target, &d, dir);
     if (!st.ok()) throw Error(what + ": compensation: " + st.message());
     const NonGeometricMachine::Move mv = mach.move(d.q, nullptr, what, &d.X);
     last = d.q;
+    for (int k = 0; k < 5; ++k) dir[k] = mv.approach[k];
     Vec3 P;
     Mat3 R;
     tool_pose_in_base(mach.kinematics().geometry(), mv.X.data(), &P, &R);

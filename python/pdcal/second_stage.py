@@ -161,8 +161,8 @@ def study(runs: int = 20, *, seed: int = 1, nongeometric_spec: Union[PathLike, N
                     o.identify_approach = list(plan.approach)
                     sim_s = _core.simulate_campaign(mech, errors, plan.poses, ve_t, o)
                     case_s = _core.second_stage_case(mech, sim_s, io)
-                except _core.PdcalError as e:  # reported, left out of the means
-                    row["failed"] = str(e)
+                except _core.PdcalError as ex:  # reported, left out of the means
+                    row["failed"] = str(ex)
                     rows.append(row)
                     bar.update(1)
                     continue
