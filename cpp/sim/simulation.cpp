@@ -126,8 +126,8 @@ class CampaignSimulator {
         rng_(o.seed, 2),
         machine_(m, errors, o.model, o.nongeometric) {}
   // Target i of `set`: commands, reached pose and tool poses (*R: the reached tool
-  // orientation); throws Error naming it.
-  // orientation); throws Error naming it. Runs the machine: configurations in run order.
+  // orientation); throws Error naming it. Moves the machine (non-geometric errors): call in
+  // run order.
   TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R);
   // Repeat r of the tracker's measurement of a reached pose (draws the noise).
   MeasurementRow measure(const TruthPose& tp, const Mat3& R, int r);

@@ -269,3 +269,23 @@ TEST(NonGeometricSimulation, CommandLine) {
   EXPECT_NEAR(e[err::phi1], random_errors(2)[err::phi1] * p.geometric_error_scale, 1e-12);
   EXPECT_TRUE(scaled_random_errors(p, 2).isApprox(e, 1e-12));
 }
+
+TEST(NonGeometricSimulation, MeasurementApproachColumnsAreChecked) {
+  NonGeometric n;
+  n.backlash.on = true;
+  n.backlash.lost_motion_mm.fill(0.05);
+  const std::string csv = format_measurements(sim_with(n, 3, 1).table);
+  const std::size_t eol = csv.find('\n');
+  std::string bad = csv;
+  const std::size_t last_comma = bad.rfind(',', bad.find('\n', eol + 1));
+  bad.replace(last_comma + 1, bad.find('\n', eol + 1) - last_comma - 1, "2");
+  try {
+    parse_measurements(bad, "m.csv");
+    ADD_FAILURE() << "approach 2 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("m.csv:2: column approach_g5: '2'"), std::string::npos) << e.what();
+  }
+  std::string twice = csv;
+  twice.insert(eol, ",approach_g1");
+  EXPECT_THROW(parse_measurements(twice, "m.csv"), Error);
+}
