@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <functional>
 #include <iostream>
@@ -189,6 +190,10 @@ void add_identify(Cli& s) {
 }
 
 void run_plan(Cli& s) {
+  std::string method = s.pla.method;
+  for (char& ch : method) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (!s.plots.empty() && method == "maximin")
+    throw Error("--plots: a maximin plan has no search to plot (leave --plots out)");
   if (s.host.draws_plots && !s.plots.empty() && s.pla.output == "-")
     throw Error("--plots: the plots are drawn from the written plan: give -o PLAN.csv, not '-'");
   ProgressLine line;

@@ -249,3 +249,22 @@ TEST(SpaceFilling, MaximinSpreadsTheConfigurationsAndPairsTheDirections) {
   t.data(3, t.column("approach")) = 2;
   EXPECT_THROW(read_plan_approach(t), Error);
 }
+
+TEST(SpaceFilling, CommandLineErrors) {
+  const std::string d = tmp_dir();
+  std::string err;
+  EXPECT_EQ(run_cli("plan --method MaxiMin -n 10 -o '" + d + "/p.csv' --plots '" + d + "/plots'", &err), 2);
+  EXPECT_NE(err.find("--plots: a maximin plan has no search to plot"), std::string::npos) << err;
+  EXPECT_EQ(run_cli("plan --method maximin -n 0 -o '" + d + "/p.csv'", &err), 2);
+  EXPECT_NE(err.find("n: must be positive"), std::string::npos) << err;
+  ASSERT_EQ(run_cli("plan --method maximin -n 8 -o '" + d + "/p.csv'", &err), 0) << err;
+  const Table t = read_table(d + "/p.csv");
+  EXPECT_EQ(t.data.rows(), 8);
+  for (int a : read_plan_approach(t)) EXPECT_EQ(a, 0);
+  // a bad approach in a plan given to simulate names the file and row
+  std::string text = read_file(d + "/p.csv");
+  text.replace(text.rfind(",0\n"), 3, ",5\n");
+  pdcal_test::write_text(d + "/bad.csv", text);
+  EXPECT_EQ(run_cli("simulate --identify '" + d + "/bad.csv' --n-verify 2 -o '" + d + "/m.csv'", &err), 2);
+  EXPECT_NE(err.find("bad.csv: data row 8: column approach"), std::string::npos) << err;
+}
