@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <functional>
 #include <iostream>
@@ -15,6 +16,7 @@
 #include "app/commands_import.hpp"
 #include "app/commands_model.hpp"
 #include "app/commands_plan.hpp"
+#include "app/commands_second_stage.hpp"
 
 namespace pdcal {
 
@@ -59,6 +61,7 @@ struct Cli {
   std::string vout;
   PlanArgs pla;
   ImportPointsCommand imp;
+  SecondStageCommand ss;
   std::string plots;
   std::vector<std::pair<CLI::App*, std::function<void()>>> commands;
 
@@ -181,6 +184,8 @@ void add_simulate(Cli& s) {
   simc->add_option("--drift-urad-per-h", c.drift_urad_per_h, "tracker drift, rotation rate about its origin: x,y,z (urad/h)");
   simc->add_option("--seconds-per-config", c.seconds_per_config, "campaign clock: moving to the next configuration (s)");
   simc->add_option("--seconds-per-repeat", c.seconds_per_repeat, "campaign clock: between repeats (s)");
+  simc->add_option("--nongeometric", c.nongeometric,
+                   "non-geometric errors: a pdcal-nongeometric JSON file or the preset paper-experiment (docs/nongeometric.md)");
   add_common(simc, &s.o);
 
   auto* compc = s.add("compensate", "actuator commands for tool targets with a calibration",
@@ -237,6 +242,10 @@ void add_import(Cli& s) {
 }
 
 void run_plan(Cli& s) {
+  std::string method = s.pla.method;
+  for (char& ch : method) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (!s.plots.empty() && method == "maximin")
+    throw Error("--plots: a maximin plan has no search to plot (leave --plots out)");
   if (s.host.draws_plots && !s.plots.empty() && s.pla.output == "-")
     throw Error("--plots: the plots are drawn from the written plan: give -o PLAN.csv, not '-'");
   ProgressLine line;
@@ -267,7 +276,8 @@ void add_plan(Cli& s) {
   plc->add_option("--index", a.index,
                   "observability index: OT (minimised), O1..O5 (maximised), I (the predicted mean squared tool-pose "
                   "error after calibration, minimised)");
-  plc->add_option("--method", a.method, "search: sffs, greedy or exchange; random: the seeded baseline");
+  plc->add_option("--method", a.method,
+                  "search: sffs, greedy or exchange; random: the seeded baseline; maximin: space-filling (no index)");
   plc->add_option("--seed", a.seed, "seed of --method random");
   plc->add_option("--candidates", a.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
   plc->add_option("--scaling", a.scaling, "column scaling: none (mm, rad), rms (each column divided by its RMS over the candidates) or expected (0.2 mm, 0.02 deg)");
@@ -287,10 +297,25 @@ void add_plan(Cli& s) {
   plc->add_option("--plots", s.plots,
                   "directory for the PNG plots (index per cycle, chosen configurations); pdcal draws them, pdcal_cpp "
                   "does not");
+  plc->add_flag("--both-directions", a.both_directions,
+                "method maximin: each configuration twice, approached from below and from above");
   plc->add_option("-o,--output", a.output, "plan CSV to write")->required();
   plc->add_option("--drift-check-every", a.drift_check_every,
                   "insert the home pose (drift_check 1) every K configurations of the run, first and last");
   add_common(plc, &s.o, false);
+}
+
+void add_second_stage(Cli& s) {
+  SecondStageCommand& c = s.ss;
+  auto* ssc = s.add("second-stage", "fit actuator error tables and a residual field on what the geometric calibration leaves",
+                    [&s] { std::cout << command_second_stage(s.o, s.ss); });
+  ssc->add_option("measurements", c.measurements, "measurement CSV (its identify rows)")->required();
+  ssc->add_option("--calibration", c.calibration, "geometric calibration JSON of these measurements")->required();
+  ssc->add_option("-o,--output", c.output, "calibration JSON to write (version 2 with the stage)")->required();
+  ssc->add_option("--forms", c.forms, "tables, field or tables,field");
+  ssc->add_option("--folds", c.folds, "folds of the cross-validation");
+  ssc->add_option("--max-degree", c.max_degree, "highest total degree of the field's polynomials");
+  ssc->add_option("--mechanism", s.o.mechanism, "mechanism JSON file (default: the calibration's)");
 }
 
 void define(Cli& s, const std::string& prog) {
@@ -304,6 +329,7 @@ void define(Cli& s, const std::string& prog) {
   add_simulate(s);
   add_identify(s);
   add_import(s);
+  add_second_stage(s);
   for (const auto& [name, help] : s.host.extra_commands)
     s.add(name, help, [] {})->group("Python subcommands (pdcal only)")->allow_extras()->prefix_command();
 }

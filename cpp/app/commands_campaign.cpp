@@ -6,23 +6,30 @@
 #include <sstream>
 
 #include "core/table.hpp"
+#include "plan/space_filling.hpp"
 
 namespace pdcal {
 
 namespace {
-// The targets of a CSV; a plan's drift_check rows are left out, and their spacing (the K of
-// `plan --drift-check-every`) goes to *every when given.
-MatrixXdR read_targets(const std::string& path, int* every = nullptr) {
+// The targets of a CSV and, when asked, its approach column (per kept row); a plan's
+// drift_check rows are left out, and their spacing (the K of `plan --drift-check-every`) goes
+// to *every when given.
+MatrixXdR read_targets(const std::string& path, int* every = nullptr, std::vector<int>* approach = nullptr) {
   Table t = read_table(path);
   if (t.data.rows() == 0) throw Error(path + ": no data rows");
-  const int dc = t.column("drift_check");
-  if (dc < 0) return table_columns(t, pose5_columns());
+  const std::vector<int> ap = approach ? read_plan_approach(t) : std::vector<int>{};
   const MatrixXdR all = table_columns(t, pose5_columns());
   std::vector<Eigen::Index> keep, checks;
-  for (Eigen::Index i = 0; i < all.rows(); ++i) (t.data(i, dc) != 0 ? checks : keep).push_back(i);
+  const int dc = t.column("drift_check");
+  for (Eigen::Index i = 0; i < all.rows(); ++i) (dc >= 0 && t.data(i, dc) != 0 ? checks : keep).push_back(i);
   if (every && checks.size() >= 2) *every = static_cast<int>(checks[1] - checks[0] - 1);
   MatrixXdR out(static_cast<Eigen::Index>(keep.size()), 5);
   for (std::size_t k = 0; k < keep.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = all.row(keep[k]);
+  if (approach) {
+    approach->clear();
+    if (!ap.empty())
+      for (Eigen::Index i : keep) approach->push_back(ap[static_cast<std::size_t>(i)]);
+  }
   return out;
 }
 // "x,y,z" -> the vector times scale; empty -> zero.
@@ -72,13 +79,16 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
   so.seconds_per_repeat = c.seconds_per_repeat;
   if (!(c.seconds_per_config >= 0) || !(c.seconds_per_repeat >= 0))
     throw Error("--seconds-per-config, --seconds-per-repeat: must be >= 0 seconds");
-  const ErrorVector e = o.errors.empty() ? random_errors(static_cast<unsigned>(c.seed)) : read_errors(o.errors);
+  if (!c.nongeometric.empty()) so.nongeometric = read_nongeometric(c.nongeometric);
+  const ErrorVector e =
+      o.errors.empty() ? scaled_random_errors(so.nongeometric, static_cast<unsigned>(c.seed)) : read_errors(o.errors);
   // random sets: drawn together so that they are distinct
   const int n_rand = (c.identify.empty() ? c.n_identify : 0) + (c.verify.empty() ? c.n_verify : 0);
   MatrixXdR rnd = random_grid_configurations(m, n_rand, c.seed);
   so.drift_check_every = c.drift_check_every;
   MatrixXdR id = c.identify.empty() ? MatrixXdR(rnd.topRows(c.n_identify))
-                                    : read_targets(c.identify, c.drift_check_every ? nullptr : &so.drift_check_every);
+                                    : read_targets(c.identify, c.drift_check_every ? nullptr : &so.drift_check_every,
+                                                   &so.identify_approach);
   MatrixXdR ve = c.verify.empty() ? MatrixXdR(rnd.bottomRows(c.n_verify)) : read_targets(c.verify);
   return simulate_campaign(m, e, id, ve, so);
 }

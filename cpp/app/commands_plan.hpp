@@ -145,6 +145,7 @@ struct PlanArgs {
   std::string tracker_pose;        // x,y,z,a,b,c (mm, deg); empty: default_tracker_pose()
   double target_error_mm = 0;      // > 0: choose n for this predicted mean position error
   bool certificate = true;         // O1 and I: the relaxation's efficiency
+  bool both_directions = false;    // method maximin: each configuration approached from below and above
 };
 // Parses the names into a setup (throws Error naming a bad value).
 PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);

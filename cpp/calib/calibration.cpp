@@ -148,7 +148,7 @@ static void observations_to_json(const Calibration& c, json* j) {
 std::string calibration_to_json(const Calibration& c) {
   json j;
   j["format"] = "pdcal-calibration";
-  j["version"] = 1;
+  j["version"] = c.second_stage.empty() ? 1 : 2;
   j["structural_model"] = to_string(c.model);
   j["method"] = c.method;
   json errs, ident, sd;
@@ -203,6 +203,7 @@ std::string calibration_to_json(const Calibration& c) {
   j["mechanism"] = c.mechanism_json.empty() ? json::object() : json::parse(c.mechanism_json);
   observations_to_json(c, &j);
   if (c.drift.estimated) j["drift"] = drift_json(c.drift);
+  if (!c.second_stage.empty()) j["second_stage"] = json::parse(second_stage_to_json(c.second_stage));
   return j.dump(1) + "\n";
 }
 
@@ -284,7 +285,8 @@ void read_head(const Reader& rd, const json& j, Calibration* c) {
   if (!fmtj.is_string() || fmtj.get<std::string>() != "pdcal-calibration")
     rd.fail("format", "expected \"pdcal-calibration\"");
   const json& ver = rd.at(j, "version", "");
-  if (!ver.is_number_integer() || ver.get<int>() != 1) rd.fail("version", "expected 1 (the only version this pdcal reads)");
+  if (!ver.is_number_integer() || (ver.get<int>() != 1 && ver.get<int>() != 2))
+    rd.fail("version", "expected 1 or 2 (the versions this pdcal reads)");
   const json& model = rd.at(j, "structural_model", "");
   if (!model.is_string()) rd.fail("structural_model", "expected a string");
   try {
@@ -549,6 +551,10 @@ Calibration calibration_from_json(const std::string& text, const std::string& so
   read_observations(rd, j, &c);
   if (j.contains("drift")) read_drift(rd, j["drift"], &c);
   read_accuracy_keys(rd, j, &c);
+  if (j.contains("second_stage")) {
+    if (j["version"].get<int>() < 2) rd.fail("second_stage", "needs version 2");
+    c.second_stage = second_stage_from_json(j["second_stage"].dump(), source);
+  }
   return c;
 }
 

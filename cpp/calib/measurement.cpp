@@ -218,7 +218,15 @@ struct Header {
   std::size_t n_fields = 0;
   std::vector<int> field_of;  // per columns() entry
   int time_field = -1;        // the optional column time_s
+  std::array<int, 5> approach_field{{-1, -1, -1, -1, -1}};  // optional approach_g1..approach_g5
 };
+
+// The optional column approach_g<i>: its actuator index 0..4, else -1.
+int approach_column(const std::string& name) {
+  for (int i = 0; i < 5; ++i)
+    if (name == "approach_g" + std::to_string(i + 1)) return i;
+  return -1;
+}
 
 // A header name that is no column: a known quantity with a wrong (or no) unit gives its error
 // and marks the quantity (reported, not "missing"); else false.
@@ -263,6 +271,13 @@ Header parse_header(const CsvLine& l, const std::string& source) {
     }
     if (name == "time_s" && h.time_field < 0) {
       h.time_field = static_cast<int>(f);
+      continue;
+    }
+    const int a = approach_column(name);
+    if (a >= 0) {
+      if (h.approach_field[static_cast<std::size_t>(a)] >= 0)
+        errors.push_back("column " + name + ": appears twice");
+      h.approach_field[static_cast<std::size_t>(a)] = static_cast<int>(f);
       continue;
     }
     if (!wrong_unit_error(name, &wrong_unit, &errors)) unknown.push_back(name);
@@ -348,6 +363,16 @@ MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& s
         (row.time_s < 0 && (why = "negative, expected seconds since the campaign's start", true)))
       throw Error(where(source, l.line) + "column time_s: " + why);
   }
+  for (std::size_t a = 0; a < 5; ++a) {
+    if (h.approach_field[a] < 0) continue;
+    const std::string& f = l.fields[static_cast<std::size_t>(h.approach_field[a])];
+    if (f == "1" || f == "+1") row.approach[a] = 1;
+    else if (f == "-1") row.approach[a] = -1;
+    else if (f == "0") row.approach[a] = 0;
+    else
+      throw Error(where(source, l.line) + "column approach_g" + std::to_string(a + 1) + ": '" + f +
+                  "' is not an approach direction, expected 1, -1 or 0");
+  }
   return row;
 }
 
@@ -390,6 +415,14 @@ std::string format_measurements(const MeasurementTable& table) {
   const bool timed = std::any_of(table.rows.begin(), table.rows.end(),
                                  [](const MeasurementRow& r) { return r.time_s != MeasurementRow::kNoTime; });
   std::string out = join(measurement_columns(), ",") + (timed ? ",time_s\n" : "\n");
+  // The approach columns only when some row records a direction.
+  bool approach = false;
+  for (const auto& r : table.rows)
+    for (int a : r.approach) approach = approach || a != 0;
+  std::string out = join(measurement_columns(), ",");
+  if (approach)
+    for (int a = 1; a <= 5; ++a) out += ",approach_g" + std::to_string(a);
+  out += "\n";
   for (const auto& r : table.rows) {
     std::vector<std::string> f;
     f.reserve(cols.size());
@@ -410,6 +443,8 @@ std::string format_measurements(const MeasurementTable& table) {
       }
     }
     if (timed) f.push_back(r.time_s == MeasurementRow::kNoTime ? std::string() : format_double(r.time_s));
+    if (approach)
+      for (int a : r.approach) f.push_back(std::to_string(a));
     out += join(f, ",") + "\n";
   }
   return out;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "pdcal/mechanism.hpp"
+#include "pdcal/second_stage.hpp"
 
 namespace pdcal {
 
@@ -138,11 +139,15 @@ struct Calibration {
   std::vector<ErrorCombination> combinations;     // best determined first
   std::vector<ToleranceFlag> tolerance_check;     // what to fix mechanically
   PoseErrors predicted_mean;  // per configuration: E|dp|, E|dOmega|, E|dab| of the Gaussian prediction
+  // The second compensation stage (second_stage.hpp); empty for a geometric calibration. A
+  // calibration with one is written as version 2 (key "second_stage"), else as version 1.
+  SecondStage second_stage;
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };
 
-// The calibration file's text (JSON, format "pdcal-calibration", version 1).
+// The calibration file's text (JSON, format "pdcal-calibration", version 1; version 2 with a
+// second stage). The reader takes both versions.
 std::string calibration_to_json(const Calibration& c);
 // Parses a calibration file's text; throws Error naming `source` and the key.
 Calibration calibration_from_json(const std::string& text, const std::string& source);

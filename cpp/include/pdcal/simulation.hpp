@@ -17,6 +17,7 @@
 #include "pdcal/identification.hpp"
 #include "pdcal/kinematics.hpp"
 #include "pdcal/measurement.hpp"
+#include "pdcal/nongeometric.hpp"
 
 namespace pdcal {
 
@@ -63,6 +64,10 @@ struct SimulationOptions {
   Vec3 drift_translation_mm_per_h = Vec3::Zero();  // u
   Vec3 drift_rotation_rad_per_h = Vec3::Zero();    // w, about the tracker's origin
   int drift_check_every = 0;      // K; 0: no reference repeats
+  NonGeometric nongeometric;         // non-geometric errors of the machine (nongeometric.hpp); none by default
+  // Per identification configuration: +1 / -1 (every actuator approaches from below / above,
+  // pre-positioned past the target) or 0 (the run order decides); empty: the run order.
+  std::vector<int> identify_approach;
 };
 
 // Where the reference configuration is measured in a run of n configurations, every K: before
@@ -78,6 +83,8 @@ struct TruthPose {
   Vec6 X = Vec6::Zero();            // reached pose of {O2} in {O1} (exact perturbed FK)
   Vec6 tool = Vec6::Zero();         // reached tool pose in {O1'}: P, Euler X-Y-Z
   Vec6 target_tool = Vec6::Zero();  // nominal tool pose of the target (gamma of the nominal IK)
+  std::array<int, 5> approach{};    // approach direction per actuator (+1 from below, -1 from above)
+  double time_s = 0;                // the campaign's clock at this configuration
 };
 
 // A simulated campaign: the measurements, the truth and the errors before calibration.
