@@ -414,12 +414,11 @@ std::string format_measurements(const MeasurementTable& table) {
   const auto& cols = columns();
   const bool timed = std::any_of(table.rows.begin(), table.rows.end(),
                                  [](const MeasurementRow& r) { return r.time_s != MeasurementRow::kNoTime; });
-  std::string out = join(measurement_columns(), ",") + (timed ? ",time_s\n" : "\n");
   // The approach columns only when some row records a direction.
   bool approach = false;
   for (const auto& r : table.rows)
     for (int a : r.approach) approach = approach || a != 0;
-  std::string out = join(measurement_columns(), ",");
+  std::string out = join(measurement_columns(), ",") + (timed ? ",time_s" : "");
   if (approach)
     for (int a = 1; a <= 5; ++a) out += ",approach_g" + std::to_string(a);
   out += "\n";

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "core/json.hpp"
+
 namespace pdcal {
 
 using json = nlohmann::ordered_json;
@@ -88,12 +90,7 @@ json arr5(const std::array<double, 5>& a, double scale = 1) {
 }  // namespace
 
 NonGeometric nongeometric_from_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const std::exception& ex) {
-    throw Error(source + ": not valid JSON: " + ex.what());
-  }
+  const json j = parse_json(text, source);
   Reader rd{source};
   if (!j.is_object()) throw Error(source + ": expected a JSON object (pdcal-nongeometric)");
   rd.only(j, "", {"format", "version", "description", "geometric_error_scale", "gravity", "lead_screw", "backlash",

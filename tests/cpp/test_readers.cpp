@@ -11,6 +11,7 @@
 #include "pdcal/calibration.hpp"
 #include "pdcal/identification.hpp"
 #include "pdcal/import_points.hpp"
+#include "pdcal/nongeometric.hpp"
 #include "pdcal/measurement.hpp"
 #include "pdcal/mechanism.hpp"
 
@@ -40,6 +41,7 @@ const std::map<std::string, Reader>& readers() {
       {"errors", [](const std::string& t, const std::string& s) { EXPECT_TRUE(errors_from_json(t, s).allFinite()); }},
       {"calibration", [](const std::string& t, const std::string& s) { calibration_from_json(t, s); }},
       {"tolerances", [](const std::string& t, const std::string& s) { tolerances_from_json(t, s); }},
+      {"nongeometric", [](const std::string& t, const std::string& s) { nongeometric_from_json(t, s); }},
       {"points",
        [](const std::string& t, const std::string& s) {
          const std::string plan =

@@ -1,7 +1,8 @@
 # libFuzzer targets, one per reader of outside data (docs/fuzzing.md). Built only with
 # PDCAL_FUZZ=ON and clang; the engine is then compiled with ASan, UBSan and fuzzer coverage
 # (top CMakeLists.txt), and each target links it with -fsanitize=fuzzer.
-set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli points tolerances)
+set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli points tolerances
+    nongeometric)
 # The one command-line definition (run_cli), compiled into the cli target with stub commands.
 set(PDCAL_FUZZ_CLI_SOURCE ${PROJECT_SOURCE_DIR}/cpp/app/cli.cpp)
 
@@ -9,7 +10,7 @@ set(PDCAL_FUZZ_CLI_SOURCE ${PROJECT_SOURCE_DIR}/cpp/app/cli.cpp)
 # tables and measurements, compiled here with the instrumentation; the rest of the engine (the
 # Ceres solvers, planning, the commands) is left out, the sanitized build covers it.
 set(PDCAL_FUZZ_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
-    cpp/calib/import_points.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp)
+    cpp/calib/import_points.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp cpp/sim/nongeometric.cpp)
 list(TRANSFORM PDCAL_FUZZ_READER_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
 add_library(pdcal_fuzz_readers STATIC ${PDCAL_FUZZ_READER_SOURCES})
 target_include_directories(pdcal_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/cpp/include ${PROJECT_SOURCE_DIR}/cpp)

@@ -12,6 +12,7 @@
 #include "app/commands_import.hpp"
 #include "app/commands_model.hpp"
 #include "app/commands_plan.hpp"
+#include "app/commands_second_stage.hpp"
 #include "fuzz_util.hpp"
 
 namespace {
@@ -63,6 +64,10 @@ std::string command_plan(const CommonOptions& o, const PlanArgs& a, const std::f
   return "";
 }
 std::string plan_summary_path(const PlanArgs& a) { return a.summary; }
+std::string command_second_stage(const CommonOptions& o, const SecondStageCommand&) {
+  check_common(o);
+  return "";
+}
 }  // namespace pdcal
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
