@@ -965,7 +965,10 @@ LazyLogdet::Staleness LazyLogdet::staleness(const Version& v, const std::vector<
   while (m < k_ && kappa(m) < -eps) ++m;
   if (m > 0 && !(1.0 + kappa(0) - eps > 0.0)) return st;  // not bounded away from singular
   const Eigen::VectorXd c = (-(kappa.head(m).array() - eps) / (1.0 + kappa.head(m).array() - eps)).sqrt().matrix();
-  st.Z = v.L.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors().leftCols(m) * c.asDiagonal());
+  if (m == 0)  // no direction lost: no correction (and no triangular solve of an empty right side)
+    st.Z.resize(v.L.rows(), 0);
+  else
+    st.Z = v.L.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors().leftCols(m) * c.asDiagonal());
   st.extra = 6.0 * std::log1p(eps / (1.0 - eps));
   st.valid = st.Z.allFinite();
   return st;
