@@ -667,20 +667,20 @@ std::string plan_summary_path(const PlanArgs& a) {
   return p + ".json";
 }
 
+MatrixXdR read_plan_candidates(const std::string& path) {
+  const MatrixXdR cand = table_columns(read_table(path), pose5_columns());
+  if (cand.rows() < 1) throw Error(path + ": no candidate configurations (no data rows)");
+  for (Eigen::Index i = 0; i < cand.rows(); ++i)
+    if (!cand.row(i).allFinite()) throw Error(path + ": row " + std::to_string(i + 1) + " holds a non-finite value");
+  return cand;
+}
+
 PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
   if (a.output.empty()) throw Error("plan: an output CSV is required (-o PLAN.csv)");
   const PlanSetup s = plan_setup(o, a);
   const Mechanism m = load_mechanism(o);
-  MatrixXdR cand;
-  if (!a.candidates.empty()) {
-    const Table t = read_table(a.candidates);
-    cand = table_columns(t, pose5_columns());
-    if (cand.rows() < 1) throw Error(a.candidates + ": no candidate configurations (no data rows)");
-    for (Eigen::Index i = 0; i < cand.rows(); ++i)
-      if (!cand.row(i).allFinite())
-        throw Error(a.candidates + ": row " + std::to_string(i + 1) + " holds a non-finite value");
-  }
+  const MatrixXdR cand = a.candidates.empty() ? MatrixXdR() : read_plan_candidates(a.candidates);
   PlanRun r = plan_measurements(m, a.candidates.empty() ? nullptr : &cand, s, progress, stage);
   const std::string csv = a.drift_check_every > 0 ? plan_with_drift_checks(plan_to_csv(r), m, a.drift_check_every)
                                                   : plan_to_csv(r);

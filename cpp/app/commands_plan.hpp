@@ -151,6 +151,9 @@ struct PlanArgs {
 PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);
 // The summary JSON's path for the arguments.
 std::string plan_summary_path(const PlanArgs& a);
+// The candidate poses of --candidates (x_mm..beta_deg): errors name the file, and the row of a
+// non-finite value.
+MatrixXdR read_plan_candidates(const std::string& path);
 // Reads the inputs, plans, writes PLAN.csv and the JSON (whole or not at all).
 PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
                          const std::function<void(const PlanProgress&)>& progress = nullptr,

@@ -111,12 +111,7 @@ std::string command_plan_space_filling(const CommonOptions& o, const PlanArgs& a
   if (a.output.empty()) throw Error("plan: an output CSV is required (-o PLAN.csv)");
   if (a.n <= 0) throw Error("n: must be positive, got " + std::to_string(a.n));
   const Mechanism m = load_mechanism(o);
-  MatrixXdR cand;
-  if (!a.candidates.empty()) {
-    const Table t = read_table(a.candidates);
-    cand = table_columns(t, pose5_columns());
-    if (cand.rows() < 1) throw Error(a.candidates + ": no candidate configurations (no data rows)");
-  }
+  const MatrixXdR cand = a.candidates.empty() ? MatrixXdR() : read_plan_candidates(a.candidates);
   const SpaceFillingPlan p =
       plan_space_filling(m, a.candidates.empty() ? nullptr : &cand, a.n, a.both_directions, structural_model_from_string(o.model));
   write_file_atomic(a.output, space_filling_to_csv(p));
