@@ -15,13 +15,26 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 
-option(PDCAL_BUILD_TESTS "Build the GoogleTest suite" ON)
+# The Python package's build (scikit-build-core) builds the module and pdcal_cpp; the tests and
+# benchmarks only when asked (-DPDCAL_BUILD_TESTS=ON): `make` shares that build tree with ctest.
+if(DEFINED SKBUILD)
+  set(_pdcal_default_extras OFF)
+else()
+  set(_pdcal_default_extras ON)
+endif()
+option(PDCAL_BUILD_TESTS "Build the GoogleTest suite" ${_pdcal_default_extras})
 option(PDCAL_BUILD_PYTHON "Build the pybind11 module" OFF)
-option(PDCAL_BUILD_BENCH "Build the benchmarks" ON)
+option(PDCAL_BUILD_BENCH "Build the benchmarks" ${_pdcal_default_extras})
 if(DEFINED SKBUILD)
   set(PDCAL_BUILD_PYTHON ON)
-  set(PDCAL_BUILD_TESTS OFF)
-  set(PDCAL_BUILD_BENCH OFF)
+endif()
+# The C++ package (find_package(pdcal): libraries, headers, pdcal_cpp, CMake files) is the
+# install component `dev`: a plain `cmake --install` installs it; in the Python package's tree it
+# is left out of the wheel and installed only on request (`--component dev`).
+if(DEFINED SKBUILD)
+  set(PDCAL_DEV_INSTALL COMPONENT dev EXCLUDE_FROM_ALL)
+else()
+  set(PDCAL_DEV_INSTALL COMPONENT dev)
 endif()
 
 include(GNUInstallDirs)
@@ -36,9 +49,9 @@ find_package(CLI11 REQUIRED)
 set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 
 # ---- sanitizers and fuzzing (docs/fuzzing.md) ---------------------------------
-# PDCAL_SANITIZE: everything built with ASan + UBSan (gcc or clang; `make test-asan`, build/asan).
-# PDCAL_FUZZ: the libFuzzer targets of tests/fuzz on the engine built with ASan + UBSan and
-# fuzzer coverage (clang only; `make fuzz`, build/fuzz).
+# PDCAL_SANITIZE: everything built with ASan + UBSan (gcc or clang).
+# PDCAL_FUZZ: the same, with fuzzer coverage, and the libFuzzer targets of tests/fuzz (clang only).
+# `make test-asan` and `make fuzz` share one such build, build/sanitize (PDCAL_FUZZ, -O1).
 option(PDCAL_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PDCAL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang)" OFF)
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
@@ -107,6 +120,15 @@ set(PDCAL_SOURCES
   cpp/app/plan_design.cpp
   cpp/app/commands_second_stage.cpp)
 
+# The planning searches are the suite's hot loops (millions of small Eigen products): at the
+# sanitized build's -O1 (Eigen barely inlined, its asserts on) they made the sanitized C++ suite
+# 20 times slower than the ordinary one; -O2 on these three sources (asserts still on) keeps it
+# to minutes.
+if(PDCAL_SANITIZE OR PDCAL_FUZZ)
+  set_source_files_properties(cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/relaxation.cpp
+    PROPERTIES COMPILE_OPTIONS -O2)
+endif()
+
 function(pdcal_engine_library name)
   add_library(${name} STATIC ${ARGN})
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -157,26 +179,24 @@ if(PDCAL_BUILD_PYTHON)
 endif()
 
 # ---- install and export for find_package(pdcal) ------------------------------
-if(NOT DEFINED SKBUILD)
-  install(TARGETS pdcal_runtime EXPORT pdcalRuntimeTargets
-    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-    INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(EXPORT pdcalRuntimeTargets NAMESPACE pdcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal)
-  install(TARGETS pdcal EXPORT pdcalTargets
-    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-    INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(TARGETS pdcal_cpp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  install(DIRECTORY cpp/include/pdcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(EXPORT pdcalTargets NAMESPACE pdcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal)
-  configure_package_config_file(cmake/pdcalConfig.cmake.in
-    ${CMAKE_CURRENT_BINARY_DIR}/pdcalConfig.cmake
-    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal)
-  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pdcalConfigVersion.cmake
-    COMPATIBILITY SameMajorVersion)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pdcalConfig.cmake
-    ${CMAKE_CURRENT_BINARY_DIR}/pdcalConfigVersion.cmake
-    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal)
-endif()
+install(TARGETS pdcal_runtime EXPORT pdcalRuntimeTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} ${PDCAL_DEV_INSTALL}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT pdcalRuntimeTargets NAMESPACE pdcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal ${PDCAL_DEV_INSTALL})
+install(TARGETS pdcal EXPORT pdcalTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} ${PDCAL_DEV_INSTALL}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS pdcal_cpp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} ${PDCAL_DEV_INSTALL})
+install(DIRECTORY cpp/include/pdcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${PDCAL_DEV_INSTALL})
+install(EXPORT pdcalTargets NAMESPACE pdcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal ${PDCAL_DEV_INSTALL})
+configure_package_config_file(cmake/pdcalConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pdcalConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pdcalConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pdcalConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/pdcalConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pdcal ${PDCAL_DEV_INSTALL})
 
 # ---- tests and benchmarks ----------------------------------------------------
 if(PDCAL_BUILD_TESTS)

@@ -4,9 +4,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 CPP_BUILD := build/cpp
 OUT ?= out/demo
-# Sanitized build (ASan + UBSan) and fuzz build (libFuzzer, clang): docs/fuzzing.md.
-ASAN_BUILD := build/asan
-FUZZ_BUILD := build/fuzz
+# One sanitized build (clang, ASan + UBSan, libFuzzer coverage, -O1) for the C++ suite, pdcal_cpp,
+# the module _core and the fuzz targets: docs/fuzzing.md.
+SAN_BUILD := build/sanitize
 FUZZ_SECONDS ?= 300
 FUZZ_TEST_SECONDS ?= 30
 
@@ -21,8 +21,10 @@ setup:
 demo: setup
 	$(BIN)/pdcal demo --out $(OUT)
 
+# build/cpp is the Python package's build tree (scripts/setup.sh): this adds the C++ suite, the
+# benchmarks and the C API to it, on the same objects of the engine.
 cpp: setup
-	@cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_BUILD_TESTS=ON >/dev/null
+	@cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_BUILD_TESTS=ON -DPDCAL_BUILD_BENCH=ON >/dev/null
 	@cmake --build $(CPP_BUILD)
 
 test-cpp: cpp
@@ -38,23 +40,25 @@ test-python: setup linuxcnc-module
 typecheck: setup
 	$(BIN)/python -m mypy
 
-# The engine, pdcal_tests, pdcal_cpp and the module _core with ASan + UBSan (gcc).
+# The engine, pdcal_tests, pdcal_cpp, the C API, the module _core and the fuzz targets, one build.
+SAN_CONFIGURE = cmake -S . -B $(SAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE=-O1 \
+  -DCMAKE_C_FLAGS_RELEASE=-O1 -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DPDCAL_FUZZ=ON \
+  -DPDCAL_BUILD_TESTS=ON -DPDCAL_BUILD_BENCH=OFF -DPDCAL_BUILD_PYTHON=ON -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF \
+  -DPython_EXECUTABLE=$(CURDIR)/$(BIN)/python -Dpybind11_DIR="$$($(BIN)/python -m pybind11 --cmakedir)" >/dev/null
+
 asan: setup
-	@cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_SANITIZE=ON -DPDCAL_BUILD_TESTS=ON \
-	  -DPDCAL_BUILD_BENCH=OFF -DPDCAL_BUILD_PYTHON=ON -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF \
-	  -DPython_EXECUTABLE=$(CURDIR)/$(BIN)/python -Dpybind11_DIR="$$($(BIN)/python -m pybind11 --cmakedir)" >/dev/null
-	@cmake --build $(ASAN_BUILD)
+	@$(SAN_CONFIGURE)
+	@cmake --build $(SAN_BUILD)
 
 # The C++ suite (but the install test) and the fast Python tests against the sanitized build.
 test-asan: asan
-	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+	cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
 	@bash scripts/asan_pytest.sh
 
-# The fuzz targets of tests/fuzz (clang, libFuzzer, ASan + UBSan).
+# The fuzz targets of tests/fuzz alone (the same build directory and options).
 fuzz-build: setup
-	@cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE=-O1 -DCMAKE_CXX_COMPILER=clang++ -DPDCAL_FUZZ=ON \
-	  -DPDCAL_BUILD_TESTS=OFF -DPDCAL_BUILD_BENCH=OFF >/dev/null
-	@cmake --build $(FUZZ_BUILD) --target pdcal_fuzz
+	@$(SAN_CONFIGURE)
+	@cmake --build $(SAN_BUILD) --target pdcal_fuzz
 
 # Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (30 s) each.
 fuzz: fuzz-build

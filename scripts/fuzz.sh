@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# Runs the fuzz targets of build/fuzz (tests/fuzz/fuzz_*.cpp) for SECONDS each and prints the
+# Runs the fuzz targets of build/sanitize (tests/fuzz/fuzz_*.cpp) for SECONDS each and prints the
 # executions per target; fails when a target finds a crash, a hang or a broken contract.
 # Usage: scripts/fuzz.sh SECONDS [TARGET...]   (used by `make fuzz` and `make test-fuzz`)
-# New corpus entries go to build/fuzz/corpus/TARGET; findings to build/fuzz/findings/.
+# New corpus entries go to build/sanitize/corpus/TARGET; findings to build/sanitize/findings/.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:?usage: scripts/fuzz.sh SECONDS [TARGET...]}
 shift
-build=build/fuzz
+build=build/sanitize
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
   for f in tests/fuzz/fuzz_*.cpp; do t=${f#tests/fuzz/fuzz_}; targets+=("${t%.cpp}"); done

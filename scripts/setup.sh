@@ -57,6 +57,7 @@ fi
 stamp=.venv/.pdcal-installed
 if [ ! -f "$stamp" ] || [ -n "$(find cpp bindings python CMakeLists.txt pyproject.toml cmake -newer "$stamp" -type f 2>/dev/null | head -1)" ]; then
   echo "setup: building and installing pdcal"
-  $PY -m pip install -q --no-build-isolation --no-deps .
+  # In build/cpp, the tree `make cpp` adds the tests to: the engine is compiled once for both.
+  $PY -m pip install -q --no-build-isolation --no-deps -C build-dir=build/cpp .
   touch "$stamp"
 fi

@@ -1,7 +1,7 @@
 # The C API (pdcal_c), its C test, and the LinuxCNC kinematics module pdcalkins (built when
 # LinuxCNC's headers, linuxcnc-uspace-dev, are found). Included from the top CMakeLists.txt.
-if(DEFINED SKBUILD)
-  return()  # the Python package does not use them
+if(DEFINED SKBUILD AND NOT PDCAL_BUILD_TESTS)
+  return()  # the Python package does not use them (its tree shared with ctest does)
 endif()
 enable_language(C)
 
@@ -21,10 +21,8 @@ target_include_directories(pdcal_c PUBLIC
 target_compile_options(pdcal_c PRIVATE ${PDCAL_WARNINGS})
 target_link_libraries(pdcal_c PUBLIC ${PDCAL_C_ENGINE})
 
-if(NOT DEFINED SKBUILD)
-  install(TARGETS pdcal_c EXPORT pdcalRuntimeTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(FILES include/pdcal_c.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-endif()
+install(TARGETS pdcal_c EXPORT pdcalRuntimeTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} ${PDCAL_DEV_INSTALL})
+install(FILES include/pdcal_c.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${PDCAL_DEV_INSTALL})
 
 if(PDCAL_BUILD_TESTS)
   # A C program on the C API; it also counts allocations in the per-call functions.

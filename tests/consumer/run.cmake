@@ -4,7 +4,9 @@
 # -D: PDCAL_BUILD, PDCAL_SOURCE, GENERATOR, RUNTIME_SOURCES (PDCAL_RUNTIME_SOURCES joined by ",").
 set(prefix ${PDCAL_BUILD}/consumer/prefix)
 file(REMOVE_RECURSE ${PDCAL_BUILD}/consumer)
-execute_process(COMMAND ${CMAKE_COMMAND} --install ${PDCAL_BUILD} --prefix ${prefix} RESULT_VARIABLE rc OUTPUT_QUIET)
+# The component `dev` (the C++ package): the build tree may be the Python package's too.
+execute_process(COMMAND ${CMAKE_COMMAND} --install ${PDCAL_BUILD} --prefix ${prefix} --component dev
+                RESULT_VARIABLE rc OUTPUT_QUIET)
 if(rc)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()

@@ -700,8 +700,11 @@ TEST(Identification, MatchingPriorShrinksTheErrorsNotThePoses) {
   EXPECT_EQ(map.prior_source, "matching");
   EXPECT_GT(map.identified_indices.size(), plain.identified_indices.size());
   // Every posterior sigma is at most the prior's.
-  for (int i : map.identified_indices)
-    if (i < err::x0) EXPECT_LE(map.stddev[i], o.prior.sigma[i] * (1 + 1e-9)) << error_key(i);
+  for (int i : map.identified_indices) {
+    if (i < err::x0) {
+      EXPECT_LE(map.stddev[i], o.prior.sigma[i] * (1 + 1e-9)) << error_key(i);
+    }
+  }
   o.method = IdentifyMethod::Linear;
   EXPECT_THROW(identify(Mechanism(), s.table, o), Error);
 }

@@ -106,9 +106,9 @@ TEST(Kinematics, ConstraintJacobianMatchesJetsAndFiniteDifferences) {
     h << 1e-5, 1e-5, 1e-5, 1e-7, 1e-7, 1e-7;
     const Eigen::MatrixXd fd = pdcal_test::numeric_jacobian(
         [&](const Eigen::VectorXd& x) {
-          Vec6 F;
-          constraint_residuals(g, x.data(), q, model, F.data());
-          return F;
+          Vec6 Fx;
+          constraint_residuals(g, x.data(), q, model, Fx.data());
+          return Fx;
         },
         Eigen::VectorXd(X), h);
     for (int c = 0; c < 6; ++c)
