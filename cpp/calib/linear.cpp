@@ -3,6 +3,8 @@
 // rotation vectors log(R_measured R_model^T) in the base frame, whose Jacobian is
 // exact_sensitivity's dTheta.
 #include <algorithm>
+#include <cmath>
+#include <string>
 #include <vector>
 
 #include "calib/covariance.hpp"
@@ -28,16 +30,53 @@ void weighted_rows(const Prepared& p, const MachineEval& ev, Eigen::MatrixXd* H,
   }
 }
 
-// 0.5 * the weighted squared residual of the machine e at the identify set (FK from X).
-double final_cost(const Prepared& p, const ErrorVector& e, const std::vector<Vec6>& X, std::vector<Vec6>* X_solved) {
-  const MachineEval ev = evaluate_machine(e, p, p.id, X, false, "identified");
+// The machine at r->e, its forward kinematics from X (then, where that fails, from the
+// nominal FK starts). When it still fails at some configuration, the last step overshot: a
+// weakly determined combination of errors carried past where the data hold it, to a machine
+// that does not assemble there (or not near the start). Then the step from the last good
+// estimate `good` is halved until the machine assembles at every configuration (at most
+// kMaxHalvings times; r->e is updated, *halvings counts them); throws naming the
+// configuration when even the smallest step fails. X: updated to the solution.
+constexpr int kMaxHalvings = 12;
+MachineEval evaluate_damped(const Prepared& p, const ErrorVector& good, bool sens, std::vector<Vec6>* X,
+                            MethodResult* r, int* halvings) {
+  const ErrorVector step = r->e - good;
+  for (int h = 0;; ++h) {
+    int failed = -1;
+    std::string why;
+    MachineEval ev = try_evaluate_machine(r->e, p, p.id, *X, sens, &failed, &why);
+    if (failed >= 0) {  // the nominal starts, for every configuration (deterministic, whatever failed)
+      int failed_nominal = -1;
+      std::string why_nominal;
+      MachineEval evn = try_evaluate_machine(r->e, p, p.id, p.Xid, sens, &failed_nominal, &why_nominal);
+      if (failed_nominal < 0) {
+        ev = std::move(evn);
+        failed = -1;
+      }
+    }
+    if (failed < 0) {
+      *X = ev.X;
+      return ev;
+    }
+    if (h == kMaxHalvings || step.isZero(0)) {
+      const ConfigMeasurement& c = p.cm[p.id[static_cast<std::size_t>(failed)]];
+      throw Error(cfg_name(c.set, c.config) + ": forward kinematics of the identified machine failed: " + why +
+                  (h > 0 ? " (also after halving the identification's step " + std::to_string(h) + " times)" : ""));
+    }
+    r->e = good + std::ldexp(1.0, -(h + 1)) * step;
+    ++*halvings;
+  }
+}
+
+// 0.5 * the weighted squared residual of the machine at the identify set (FK from X, damped).
+double final_cost(const Prepared& p, const ErrorVector& good, std::vector<Vec6>* X, MethodResult* r, int* halvings) {
+  const MachineEval ev = evaluate_damped(p, good, false, X, r, halvings);
   double cst = 0;
   for (int j = 0; j < p.nid(); ++j) {
-    const Pose mp = model_pose(*p.mechanism, e, ev.X[j]);
+    const Pose mp = model_pose(*p.mechanism, r->e, ev.X[j]);
     cst += ((p.meas[j].P - mp.P) / p.sig[j].first).squaredNorm() +
            (so3_log(p.meas[j].R * mp.R.transpose()) / p.sig[j].second).squaredNorm();
   }
-  *X_solved = ev.X;
   return 0.5 * cst;
 }
 
@@ -66,10 +105,12 @@ GaussNewton gauss_newton(const Prepared& p, double tol) {
   r.T = p.T;
   sum.method = to_string(o.method);
   std::vector<Vec6> X = p.Xid;
+  ErrorVector good = r.e;  // the last estimate whose machine assembled at every configuration
+  int halvings = 0;
   double prev_step = 1e300;
   for (int it = 0; it < o.max_iterations; ++it) {
-    const MachineEval ev = evaluate_machine(r.e, p, p.id, X, true, "identified");
-    X = ev.X;
+    const MachineEval ev = evaluate_damped(p, good, true, &X, &r, &halvings);
+    good = r.e;
     Eigen::MatrixXd H;
     Eigen::VectorXd res;
     weighted_rows(p, ev, &H, &res);
@@ -94,7 +135,11 @@ GaussNewton gauss_newton(const Prepared& p, double tol) {
     prev_step = step;
   }
   if (!sum.converged) sum.termination = "NO_CONVERGENCE (max_iterations)";
-  sum.final_cost = final_cost(p, r.e, X, &gn.X);
+  sum.final_cost = final_cost(p, good, &X, &r, &halvings);
+  gn.X = X;
+  gn.halvings = halvings;
+  if (halvings > 0)
+    sum.termination += " (step halved " + std::to_string(halvings) + " times where the machine did not assemble)";
   return gn;
 }
 

@@ -20,6 +20,7 @@ struct GaussNewton {
   MethodResult r;
   std::vector<Vec6> X;
   std::vector<ExactSensitivity> s_nominal;
+  int halvings = 0;  // steps halved because the stepped machine did not assemble (linear.cpp)
 };
 GaussNewton gauss_newton(const Prepared& p, double tol);
 

@@ -238,8 +238,8 @@ double triangle_angle_sigma(const Mat3& layout, double sigma_mm) {
   return sigma_mm * std::sqrt(2.0) / side;
 }
 
-MachineEval evaluate_machine(const ErrorVector& e, const Prepared& p, const std::vector<int>& which,
-                             const std::vector<Vec6>& starts, bool sens, const std::string& what) {
+MachineEval try_evaluate_machine(const ErrorVector& e, const Prepared& p, const std::vector<int>& which,
+                                 const std::vector<Vec6>& starts, bool sens, int* failed, std::string* why) {
   const IdentifyOptions& o = *p.options;
   KinematicsOptions ko;
   ko.model = o.model;
@@ -257,10 +257,25 @@ MachineEval evaluate_machine(const ErrorVector& e, const Prepared& p, const std:
     out.X[j] = fk.X;
     if (sens) out.s[j] = exact_sensitivity(p.mechanism->nominal(), e, fk.X, c.q, o.model);
   });
+  *failed = -1;
   for (std::size_t j = 0; j < which.size(); ++j)
-    if (!st[j].ok())
-      throw Error(cfg_name(p.cm[which[j]].set, p.cm[which[j]].config) + ": forward kinematics of the " + what +
-                  " machine failed: " + st[j].message());
+    if (!st[j].ok()) {
+      *failed = static_cast<int>(j);
+      *why = st[j].message();
+      break;
+    }
+  return out;
+}
+
+MachineEval evaluate_machine(const ErrorVector& e, const Prepared& p, const std::vector<int>& which,
+                             const std::vector<Vec6>& starts, bool sens, const std::string& what) {
+  int failed = -1;
+  std::string why;
+  MachineEval out = try_evaluate_machine(e, p, which, starts, sens, &failed, &why);
+  if (failed >= 0) {
+    const ConfigMeasurement& c = p.cm[which[static_cast<std::size_t>(failed)]];
+    throw Error(cfg_name(c.set, c.config) + ": forward kinematics of the " + what + " machine failed: " + why);
+  }
   return out;
 }
 

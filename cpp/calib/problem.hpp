@@ -100,6 +100,10 @@ struct MachineEval {
 };
 MachineEval evaluate_machine(const ErrorVector& e, const Prepared& p, const std::vector<int>& which,
                              const std::vector<Vec6>& starts, bool sens, const std::string& what);
+// The same without throwing: *failed is the index into `which` of the first failure (-1:
+// none) and *why its message.
+MachineEval try_evaluate_machine(const ErrorVector& e, const Prepared& p, const std::vector<int>& which,
+                                 const std::vector<Vec6>& starts, bool sens, int* failed, std::string* why);
 
 }  // namespace detail
 }  // namespace pdcal
