@@ -57,7 +57,7 @@ void BindSimulationOptions(py::module_& m) {
                     [](O& o, const Eigen::Matrix4d& T) { o.tracker_pose_in_base = pdcal_py::to_pose(T, "tracker_pose"); },
                     "4 x 4: x_base = T x_tracker")
       .def_readwrite("check_limits", &O::check_limits, "commands must be within the strokes")
-      .def_readwrite("seconds_per_config", &O::seconds_per_config, "campaign clock: from one configuration to the next (s)")
+      .def_readwrite("seconds_per_config", &O::seconds_per_config, "campaign clock: from one configuration to the next (s); None: the non-geometric file's minutes_per_configuration, else 0")
       .def_readwrite("seconds_per_repeat", &O::seconds_per_repeat, "campaign clock: between repeats (s)")
       .def_readwrite("drift_translation_mm_per_h", &O::drift_translation_mm_per_h, "tracker drift u (mm/h)")
       .def_readwrite("drift_rotation_rad_per_h", &O::drift_rotation_rad_per_h, "tracker drift w about its origin (rad/h)")

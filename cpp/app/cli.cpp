@@ -182,7 +182,7 @@ void add_simulate(Cli& s) {
                    "measure the home pose (set drift) every K configurations, first and last (0: a plan's)");
   simc->add_option("--drift-mm-per-h", c.drift_mm_per_h, "tracker drift, translation rate: x,y,z (mm/h)");
   simc->add_option("--drift-urad-per-h", c.drift_urad_per_h, "tracker drift, rotation rate about its origin: x,y,z (urad/h)");
-  simc->add_option("--seconds-per-config", c.seconds_per_config, "campaign clock: moving to the next configuration (s)");
+  simc->add_option("--seconds-per-config", c.seconds_per_config, "campaign clock: moving to the next configuration (s; default: the --nongeometric file's minutes_per_configuration, else 0)");
   simc->add_option("--seconds-per-repeat", c.seconds_per_repeat, "campaign clock: between repeats (s)");
   simc->add_option("--nongeometric", c.nongeometric,
                    "non-geometric errors: a pdcal-nongeometric JSON file or the preset paper-experiment (docs/nongeometric.md)");

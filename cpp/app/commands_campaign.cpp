@@ -1,6 +1,7 @@
 #include "app/commands_campaign.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <sstream>
@@ -75,9 +76,9 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
   if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
   so.drift_translation_mm_per_h = parse_vec3(c.drift_mm_per_h, "--drift-mm-per-h", 1.0);
   so.drift_rotation_rad_per_h = parse_vec3(c.drift_urad_per_h, "--drift-urad-per-h", 1e-6);
-  so.seconds_per_config = c.seconds_per_config;
+  if (!std::isnan(c.seconds_per_config)) so.seconds_per_config = c.seconds_per_config;
   so.seconds_per_repeat = c.seconds_per_repeat;
-  if (!(c.seconds_per_config >= 0) || !(c.seconds_per_repeat >= 0))
+  if (!(std::isnan(c.seconds_per_config) || c.seconds_per_config >= 0) || !(c.seconds_per_repeat >= 0))
     throw Error("--seconds-per-config, --seconds-per-repeat: must be >= 0 seconds");
   if (!c.nongeometric.empty()) so.nongeometric = read_nongeometric(c.nongeometric);
   const ErrorVector e =

@@ -4,6 +4,7 @@
 // Python `pdcal study` orchestrates.
 #pragma once
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "app/commands.hpp"
@@ -30,7 +31,9 @@ struct SimulateCommand {
   std::string truth;             // truth JSON (optional)
   int drift_check_every = 0;     // 0: the plan's (its drift_check rows), else none
   std::string drift_mm_per_h, drift_urad_per_h;  // "x,y,z"; empty: none
-  double seconds_per_config = 0, seconds_per_repeat = 0;  // the campaign clock; 0, 0: no time stamps
+  // the campaign clock; 0, 0: no time stamps; seconds_per_config NaN (not given): the
+  // non-geometric file's minutes_per_configuration, else 0
+  double seconds_per_config = std::numeric_limits<double>::quiet_NaN(), seconds_per_repeat = 0;
   std::string nongeometric;      // non-geometric errors: a pdcal-nongeometric JSON file or a preset name
 };
 // Builds the simulation the command describes (reads the files; no output).

@@ -20,14 +20,15 @@ namespace {
 const char* kPaperExperiment = R"json({
  "format": "pdcal-nongeometric",
  "version": 1,
- "description": "resembling the paper's experiment (docs/nongeometric.md): 2.7 mm / 1.0 deg before calibration, 0.30 mm / 0.17 deg after the geometric one (20 seeds)",
- "geometric_error_scale": 4.4,
- "gravity": {"mass_kg": 60, "com_mm": [0, 0, 80], "compliance_mm_per_N": [2e-4, 1.5e-4, 1.5e-4, 2.5e-4, 2.5e-4]},
+ "description": "resembling the paper's experiment (docs/nongeometric.md): 2.8 mm / 1.1 deg before calibration, 0.28 mm / 0.17 deg after the geometric one (20 seeds, pdcal study --second-stage)",
+ "geometric_error_scale": 4.6,
+ "minutes_per_configuration": 1.5,
+ "gravity": {"mass_kg": 60, "com_mm": [0, 0, 80], "compliance_mm_per_N": [1.2e-4, 0.9e-4, 0.9e-4, 1.5e-4, 1.5e-4]},
  "lead_screw": {"pitch_error_mm_per_m": [0.24, -0.20, 0.16, -0.30, 0.28],
                 "periodic_amplitude_mm": [0.006, 0.005, 0.006, 0.004, 0.005], "period_mm": 5,
                 "phase_deg": [0, 40, 80, 120, 160]},
- "backlash": {"lost_motion_mm": [0.06, 0.07, 0.055, 0.25, 0.28]},
- "thermal": {"expansion_per_K": 1.15e-5, "rise_K": 3.0, "time_constant_min": 90, "minutes_per_configuration": 1.5},
+ "backlash": {"lost_motion_mm": [0.03, 0.035, 0.03, 0.21, 0.23]},
+ "thermal": {"expansion_per_K": 1.15e-5, "rise_K": 3.0, "time_constant_min": 90},
  "quantisation": {"resolution_mm": 0.001}
 }
 )json";
@@ -93,8 +94,8 @@ NonGeometric nongeometric_from_json(const std::string& text, const std::string& 
   const json j = parse_json(text, source);
   Reader rd{source};
   if (!j.is_object()) throw Error(source + ": expected a JSON object (pdcal-nongeometric)");
-  rd.only(j, "", {"format", "version", "description", "geometric_error_scale", "gravity", "lead_screw", "backlash",
-                  "thermal", "quantisation"});
+  rd.only(j, "", {"format", "version", "description", "geometric_error_scale", "minutes_per_configuration", "gravity",
+                  "lead_screw", "backlash", "thermal", "quantisation"});
   if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "pdcal-nongeometric")
     rd.fail("format", "expected \"pdcal-nongeometric\"");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
@@ -103,6 +104,8 @@ NonGeometric nongeometric_from_json(const std::string& text, const std::string& 
   NonGeometric n;
   n.source = source;
   if (j.contains("geometric_error_scale")) n.geometric_error_scale = rd.num(j["geometric_error_scale"], "geometric_error_scale", 0, 1000);
+  if (j.contains("minutes_per_configuration"))
+    n.seconds_per_config = 60 * rd.num(j["minutes_per_configuration"], "minutes_per_configuration", 0, 1e4);
   if (j.contains("gravity")) {
     const json& g = j["gravity"];
     rd.only(g, "gravity", {"mass_kg", "com_mm", "gravity_m_per_s2", "compliance_mm_per_N"});
@@ -138,8 +141,15 @@ NonGeometric nongeometric_from_json(const std::string& text, const std::string& 
     n.thermal.expansion_per_K = rd.num(t, "expansion_per_K", "thermal", 0, 1e-3, n.thermal.expansion_per_K);
     n.thermal.rise_K = rd.num(t["rise_K"], "thermal.rise_K", -100, 100);
     n.thermal.time_constant_s = 60 * rd.num(t, "time_constant_min", "thermal", 1e-3, 1e6, n.thermal.time_constant_s / 60);
-    n.thermal.seconds_per_configuration =
-        60 * rd.num(t, "minutes_per_configuration", "thermal", 0, 1e4, n.thermal.seconds_per_configuration / 60);
+    // The thermal section's own time step (before the one campaign clock): read as the
+    // campaign clock's default, the top-level minutes_per_configuration.
+    if (t.contains("minutes_per_configuration")) {
+      const double s = 60 * rd.num(t["minutes_per_configuration"], "thermal.minutes_per_configuration", 0, 1e4);
+      if (n.seconds_per_config >= 0 && s != n.seconds_per_config)
+        rd.fail("thermal.minutes_per_configuration",
+                "differs from minutes_per_configuration (one campaign clock: give it once, at the top level)");
+      n.seconds_per_config = s;
+    }
   }
   if (j.contains("quantisation")) {
     const json& q = j["quantisation"];
@@ -175,6 +185,7 @@ std::string nongeometric_to_json(const NonGeometric& n) {
   j["format"] = "pdcal-nongeometric";
   j["version"] = 1;
   j["geometric_error_scale"] = n.geometric_error_scale;
+  if (n.seconds_per_config >= 0) j["minutes_per_configuration"] = n.seconds_per_config / 60;
   if (n.gravity.on) {
     const auto& g = n.gravity;
     j["gravity"] = {{"mass_kg", g.mass_kg},
@@ -191,8 +202,7 @@ std::string nongeometric_to_json(const NonGeometric& n) {
   if (n.thermal.on)
     j["thermal"] = {{"expansion_per_K", n.thermal.expansion_per_K},
                     {"rise_K", n.thermal.rise_K},
-                    {"time_constant_min", n.thermal.time_constant_s / 60},
-                    {"minutes_per_configuration", n.thermal.seconds_per_configuration / 60}};
+                    {"time_constant_min", n.thermal.time_constant_s / 60}};
   if (n.quantisation.on) j["quantisation"] = {{"resolution_mm", arr5(n.quantisation.resolution_mm)}};
   return j.dump(1) + "\n";
 }
@@ -300,7 +310,6 @@ NonGeometricMachine::Move NonGeometricMachine::move(const Vec5& q, const std::ar
   mv.X = fr.X;
   last_ = q;
   dir_ = mv.approach;
-  clock_s_ += n_.thermal.seconds_per_configuration;
   return mv;
 }
 

@@ -16,8 +16,15 @@ PoseErrors check_compensation_nongeometric(const Mechanism& m, const SimulationR
   Vec5 last;
   int dir[5] = {1, 1, 1, 1, 1};
   for (int k = 0; k < 5; ++k) last[k] = m.nominal().q_lo[k];
+  // The campaign's clock: each identification move at its time, each target at the time of
+  // the simulated pose with its set and configuration (the verification ran after the
+  // identification), or one configuration after the last.
+  const double step_s = campaign_seconds_per_config(sim.options);
+  double clock_s = 0;
   for (const TruthPose& tp : sim.poses) {  // the identification campaign, as it was run
     if (tp.set != "identify") continue;
+    clock_s = tp.time_s;
+    mach.set_clock_s(clock_s);
     mach.move(tp.q, &tp.approach, "replay", &tp.X);
     last = tp.q;
     for (int k = 0; k < 5; ++k) dir[k] = tp.approach[k];
@@ -35,6 +42,10 @@ PoseErrors check_compensation_nongeometric(const Mechanism& m, const SimulationR
     CompensationDetail d;
     st = comp.solve(target, &d, dir);
     if (!st.ok()) throw Error(what + ": compensation: " + st.message());
+    clock_s += step_s;
+    for (const TruthPose& tp : sim.poses)
+      if (tp.set == set[i] && tp.config == config[i]) clock_s = tp.time_s;
+    mach.set_clock_s(clock_s);
     const NonGeometricMachine::Move mv = mach.move(d.q, nullptr, what, &d.X);
     last = d.q;
     for (int k = 0; k < 5; ++k) dir[k] = mv.approach[k];

@@ -103,6 +103,8 @@ void check_simulation_inputs(const ErrorVector& errors, const MatrixXdR& identif
     throw Error("simulate: missing fraction must be in [0, 1), got " + format_double(o.missing_fraction));
   if (o.outliers < 0 || !(o.outlier_mm >= 0) || !std::isfinite(o.outlier_mm))
     throw Error("simulate: outliers must be >= 0 and outlier_mm finite and >= 0");
+  if (o.seconds_per_config && !(std::isfinite(*o.seconds_per_config) && *o.seconds_per_config >= 0))
+    throw Error("simulate: seconds per configuration must be finite and >= 0, got " + format_double(*o.seconds_per_config));
   if (!o.identify_approach.empty() && static_cast<Eigen::Index>(o.identify_approach.size()) != identify.rows())
     throw Error("simulate: identify_approach: expected one entry per identification configuration (" +
                 std::to_string(identify.rows()) + "), got " + std::to_string(o.identify_approach.size()));
@@ -132,8 +134,8 @@ class CampaignSimulator {
         machine_(m, errors, o.model, o.nongeometric) {}
   // Target i of `set`: commands, reached pose and tool poses (*R: the reached tool
   // orientation); throws Error naming it. Moves the machine (non-geometric errors): call in
-  // run order.
-  TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R);
+  // run order, at the campaign clock t_s.
+  TruthPose pose(const char* set, Eigen::Index i, const Vec5& target, double t_s, Mat3* R);
   // Repeat r of the tracker's measurement of a reached pose at time t_s (draws the noise).
   MeasurementRow measure(const TruthPose& tp, const Mat3& R, int r, double t_s);
 
@@ -147,7 +149,7 @@ class CampaignSimulator {
   NonGeometricMachine machine_;
 };
 
-TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& target, Mat3* R) {
+TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& target, double t_s, Mat3* R) {
   const std::string what = std::string(set) + " configuration " + std::to_string(i);
   TruthPose tp;
   tp.set = set;
@@ -165,6 +167,7 @@ TruthPose CampaignSimulator::pose(const char* set, Eigen::Index i, const Vec5& t
   const bool explicit_approach = std::string(set) == "identify" && i < static_cast<Eigen::Index>(o_.identify_approach.size()) &&
                                  o_.identify_approach[static_cast<std::size_t>(i)] != 0;
   if (explicit_approach) ap.fill(o_.identify_approach[static_cast<std::size_t>(i)]);
+  machine_.set_clock_s(t_s);
   const NonGeometricMachine::Move mv = machine_.move(tp.q, explicit_approach ? &ap : nullptr, "simulate: " + what, &Xn);
   tp.X = mv.X;
   tp.approach = mv.approach;
@@ -191,7 +194,7 @@ MeasurementRow CampaignSimulator::measure(const TruthPose& tp, const Mat3& R, in
   row.repeat = r;
   row.target = tp.target;
   row.q = tp.q;
-  if (o_.seconds_per_config > 0 || o_.seconds_per_repeat > 0) row.time_s = t_s;
+  if (campaign_seconds_per_config(o_) > 0 || o_.seconds_per_repeat > 0) row.time_s = t_s;
   if (o_.nongeometric.any()) row.approach = tp.approach;
   for (int k = 0; k < 3; ++k) {
     Vec3 x = base_to_tracker_ * (Pm + Rm * nom_.reflectors.col(k));
@@ -265,23 +268,24 @@ SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors
   const char* names[2] = {"identify", "verify"};
   const int n_run = static_cast<int>(identify.rows() + verify.rows());
   const std::vector<int> checks = drift_check_positions(n_run, o.drift_check_every);
+  const double step_s = campaign_seconds_per_config(o);
   double clock_s = 0;
   int run = 0, n_checks = 0;
   // Measures a configuration's repeats at the clock and advances it.
   auto measure = [&](const TruthPose& tp, const Mat3& R) {
     for (int r = 0; r < o.repeats; ++r) res.table.rows.push_back(sim.measure(tp, R, r, clock_s + r * o.seconds_per_repeat));
-    clock_s += (o.repeats - 1) * o.seconds_per_repeat + o.seconds_per_config;
+    clock_s += (o.repeats - 1) * o.seconds_per_repeat + step_s;
   };
   auto drift_check = [&] {
     if (std::find(checks.begin(), checks.end(), run) == checks.end()) return;
     Mat3 R;
-    measure(sim.pose("drift", n_checks++, m.home(), &R), R);
+    measure(sim.pose("drift", n_checks++, m.home(), clock_s, &R), R);
   };
   for (int s = 0; s < 2; ++s) {
     for (Eigen::Index i = 0; i < sets[s]->rows(); ++i, ++run) {
       drift_check();
       Mat3 R;
-      const TruthPose tp = sim.pose(names[s], i, sets[s]->row(i).transpose(), &R);
+      const TruthPose tp = sim.pose(names[s], i, sets[s]->row(i).transpose(), clock_s, &R);
       measure(tp, R);
       res.poses.push_back(tp);
     }
@@ -290,6 +294,11 @@ SimulationResult simulate_campaign(const Mechanism& m, const ErrorVector& errors
   res.before = errors_before(res.poses);
   spoil_campaign(o, &res);
   return res;
+}
+
+double campaign_seconds_per_config(const SimulationOptions& o) {
+  if (o.seconds_per_config) return *o.seconds_per_config;
+  return o.nongeometric.seconds_per_config >= 0 ? o.nongeometric.seconds_per_config : 0;
 }
 
 std::vector<int> drift_check_positions(int n, int every) {
@@ -323,7 +332,7 @@ std::string truth_to_json(const SimulationResult& r) {
                   {"rotation_rad_per_h", {w.x(), w.y(), w.z()}},
                   {"about", "tracker origin"},
                   {"check_every", r.options.drift_check_every},
-                  {"seconds_per_config", r.options.seconds_per_config},
+                  {"seconds_per_config", campaign_seconds_per_config(r.options)},
                   {"seconds_per_repeat", r.options.seconds_per_repeat}};
   }
   j["errors"] = nlohmann::ordered_json::parse(errors_to_json(r.errors))["errors"];

@@ -905,7 +905,7 @@ class SimulationOptions:
     pose_sigma_mm: float
     pose_sigma_rad: float
     repeats: int
-    seconds_per_config: float
+    seconds_per_config: float | None
     seconds_per_repeat: float
     seed: int
     tracker: TrackerNoise

@@ -289,3 +289,53 @@ TEST(NonGeometricSimulation, MeasurementApproachColumnsAreChecked) {
   twice.insert(eol, ",approach_g1");
   EXPECT_THROW(parse_measurements(twice, "m.csv"), Error);
 }
+
+TEST(NonGeometricSimulation, ThermalGrowthRunsOnTheCampaignClock) {
+  // the file's minutes_per_configuration is the campaign clock's default; the thermal
+  // section's own key (before the one clock) reads as the same, a different value is refused
+  const NonGeometric a = parse(R"(, "minutes_per_configuration": 10, "thermal": {"rise_K": 5, "time_constant_min": 30})");
+  const NonGeometric b = parse(R"(, "thermal": {"rise_K": 5, "time_constant_min": 30, "minutes_per_configuration": 10})");
+  EXPECT_DOUBLE_EQ(a.seconds_per_config, 600);
+  EXPECT_EQ(nongeometric_to_json(a), nongeometric_to_json(b));
+  EXPECT_NE(error_of(R"(, "minutes_per_configuration": 10, "thermal": {"rise_K": 5, "minutes_per_configuration": 2})")
+                .find("key 'thermal.minutes_per_configuration': differs from minutes_per_configuration"),
+            std::string::npos);
+  EXPECT_LT(parse(R"(, "thermal": {"rise_K": 5})").seconds_per_config, 0);  // none: the campaign's, else 0
+  Mechanism m;
+  MatrixXdR c = random_grid_configurations(m, 8, 4);
+  SimulationOptions o;
+  o.noise = NoiseKind::None;
+  o.repeats = 3;
+  o.nongeometric = a;
+  auto run = [&] { return simulate_campaign(m, random_errors(4), c.topRows(6), c.bottomRows(2), o); };
+  const SimulationResult file_clock = run();
+  EXPECT_DOUBLE_EQ(campaign_seconds_per_config(o), 600);
+  for (std::size_t i = 0; i < file_clock.poses.size(); ++i) {
+    EXPECT_DOUBLE_EQ(file_clock.poses[i].time_s, 600.0 * static_cast<double>(i));
+    for (int r = 0; r < 3; ++r) EXPECT_DOUBLE_EQ(file_clock.table.rows[3 * i + r].time_s, 600.0 * static_cast<double>(i));
+  }
+  // the campaign's own clock wins, repeats included: the machine moves at its time
+  o.seconds_per_config = 1200;
+  o.seconds_per_repeat = 100;
+  const SimulationResult own = run();
+  for (std::size_t i = 0; i < own.poses.size(); ++i) {
+    EXPECT_DOUBLE_EQ(own.poses[i].time_s, 1400.0 * static_cast<double>(i));
+    EXPECT_DOUBLE_EQ(own.table.rows[3 * i + 2].time_s, 1400.0 * static_cast<double>(i) + 200);
+  }
+  EXPECT_GT(max_tool_difference(own, file_clock), 1e-5);  // a faster clock: more growth
+  // the growth at the last pose is the model's at the campaign's time
+  const TruthPose& last = own.poses.back();
+  NonGeometric cold = a;
+  cold.thermal.on = false;
+  o.nongeometric = cold;
+  const SimulationResult none = run();
+  const double grown = (last.tool - none.poses.back().tool).head<3>().norm();
+  EXPECT_GT(grown, 0.5 * a.thermal.expansion_per_K * thermal_rise_K(a, last.time_s) * 10);
+  // a clock of 0: no growth at all
+  o.nongeometric = a;
+  o.seconds_per_config = 0;
+  o.seconds_per_repeat = 0;
+  EXPECT_LT(max_tool_difference(run(), none), 1e-12);
+  o.seconds_per_config = -1;
+  EXPECT_THROW(run(), Error);
+}

@@ -179,6 +179,33 @@ TEST(SecondStage, GravityIsTakenByTheField) {
   EXPECT_EQ(second_stage_to_json(c.both_fit.stage), second_stage_to_json(d.both_fit.stage));
 }
 
+// The study's seed 13 (python/pdcal/second_stage.py): the gravity machine of the preset as it
+// was (scale 4.4 geometric errors, 60 kg at 80 mm on 0.15-0.25 um/N) on the space-filling
+// campaign. The first Gauss-Newton step of the iterated linear start from the nominal machine
+// overshoots to a machine whose forward kinematics does not converge at configuration 30;
+// the identification stopped there. Now the step is halved until the machine assembles.
+TEST(SecondStage, IdentificationSurvivesAnOvershootingLinearStep) {
+  Mechanism m;
+  NonGeometric n = ng(R"(, "geometric_error_scale": 4.4,
+      "gravity": {"mass_kg": 60, "com_mm": [0, 0, 80], "compliance_mm_per_N": [2e-4, 1.5e-4, 1.5e-4, 2.5e-4, 2.5e-4]})");
+  const SpaceFillingPlan p = plan_space_filling(m, nullptr, 100, true, StructuralModel::Paper);
+  SimulationOptions o;
+  o.seed = 13;
+  o.nongeometric = n;
+  o.identify_approach = p.approach;
+  const MatrixXdR rnd = random_grid_configurations(m, 50, 13);
+  const SimulationResult sim = simulate_campaign(m, scaled_random_errors(n, 13), p.poses, rnd.bottomRows(20), o);
+  IdentifyOptions lin;
+  lin.method = IdentifyMethod::Linear;
+  const Calibration cl = identify(m, sim.table, lin);
+  EXPECT_NE(cl.summary.termination.find("step halved"), std::string::npos) << cl.summary.termination;  // the case is the one
+  EXPECT_TRUE(cl.summary.converged) << cl.summary.termination;
+  const SecondStageCase c = run_second_stage_case(m, sim, IdentifyOptions{});  // the bundle, from that start
+  EXPECT_TRUE(c.calibration.summary.converged) << c.calibration.summary.termination;
+  EXPECT_LT(mean_position(c.geometric), 0.1);  // the gravity row of the study: 0.04-0.05 mm
+  EXPECT_LT(mean_position(c.both), mean_position(c.geometric));
+}
+
 TEST(SecondStage, FitNeedsEnoughConfigurations) {
   Mechanism m;
   const SimulationResult sim = campaign(NonGeometric{}, 1, 30);

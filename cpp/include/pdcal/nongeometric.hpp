@@ -11,8 +11,9 @@
 //  - backlash: per actuator, lost motion b: the carriage stops b/2 short of the command in
 //    the direction it approached from (the direction of the last move, set by the run order);
 //  - thermal: the rails and screws grow with a temperature rising over the campaign,
-//    dT(t) = rise (1 - exp(-t / tau)), t = minutes per configuration x configurations run;
-//    the travel from the stroke's lower end scales by (1 + alpha dT);
+//    dT(t) = rise (1 - exp(-t / tau)), t the campaign's clock (SimulationOptions::
+//    seconds_per_config; the file's minutes_per_configuration is its default); the travel
+//    from the stroke's lower end scales by (1 + alpha dT);
 //  - quantisation: the servo settles at the encoder count nearest the command.
 // The actuator's position: the encoder's count -> + lead-screw error -> + thermal growth ->
 // - backlash -> + compliance under gravity; the exact forward kinematics of the machine with
@@ -52,7 +53,6 @@ struct NonGeometric {
     double expansion_per_K = 11.5e-6;  // steel
     double rise_K = 0;                 // the asymptotic temperature rise
     double time_constant_s = 3600;
-    double seconds_per_configuration = 60;
   } thermal;
   struct Quantisation {
     bool on = false;
@@ -61,6 +61,9 @@ struct NonGeometric {
   // Scale of the random geometric errors a preset's machine has (random_errors(seed) x this,
   // used when no errors file is given); 1 for a plain effects file.
   double geometric_error_scale = 1;
+  // The campaign clock's step for a machine of this file where the campaign sets none
+  // (SimulationOptions::seconds_per_config); < 0: none (file key minutes_per_configuration).
+  double seconds_per_config = -1;
   std::string source;  // file or preset name
   bool any() const { return gravity.on || lead_screw.on || backlash.on || thermal.on || quantisation.on; }
 };
@@ -105,8 +108,9 @@ class NonGeometricMachine {
   };
   // Moves to command q. approach: nullptr for the run order (the sign of q - last command;
   // an actuator that does not move keeps its last direction), or +1/-1 per actuator for a
-  // move that pre-positions past q and approaches from that side. Advances the clock by one
-  // configuration. Throws Error naming `what` when the forward kinematics fails.
+  // move that pre-positions past q and approaches from that side. The move happens at the
+  // clock (set_clock_s: the campaign's, which the caller keeps). Throws Error naming `what`
+  // when the forward kinematics fails.
   // start: a pose of {O2} near the one reached (the forward kinematics' start; nullptr: home).
   Move move(const Vec5& q, const std::array<int, 5>* approach, const std::string& what, const Vec6* start = nullptr);
   // The actuators' deflection under gravity at the machine's pose X (mm, per actuator).

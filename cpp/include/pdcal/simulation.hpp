@@ -10,6 +10,7 @@
 // Deterministic for a seed on every platform (the engine's one seeded generator).
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,7 +60,10 @@ struct SimulationOptions {
   // Issue 11b: the campaign clock (time stamps when either is > 0), the tracker's drift (a rigid
   // motion linear in time: a point x seen at x + t (w x x + u), t in hours, x in the tracker
   // frame) and the reference configuration (home pose, set "drift") every K configurations.
-  double seconds_per_config = 0;  // from one configuration's last repeat to the next's first
+  // The one clock of the campaign: tracker drift and the machine's thermal growth follow it.
+  // seconds_per_config unset: the non-geometric file's minutes_per_configuration, else 0
+  // (campaign_seconds_per_config).
+  std::optional<double> seconds_per_config;  // from one configuration's last repeat to the next's first
   double seconds_per_repeat = 0;  // between repeats
   Vec3 drift_translation_mm_per_h = Vec3::Zero();  // u
   Vec3 drift_rotation_rad_per_h = Vec3::Zero();    // w, about the tracker's origin
@@ -69,6 +73,10 @@ struct SimulationOptions {
   // pre-positioned past the target) or 0 (the run order decides); empty: the run order.
   std::vector<int> identify_approach;
 };
+
+// The campaign clock's step: seconds_per_config, or where unset the non-geometric file's
+// minutes_per_configuration, or 0.
+double campaign_seconds_per_config(const SimulationOptions& o);
 
 // Where the reference configuration is measured in a run of n configurations, every K: before
 // configurations 0, K, 2K, ... and after the last (n), each once. Empty when every is 0.
