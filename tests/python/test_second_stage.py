@@ -62,6 +62,13 @@ def test_simulate_with_effects_records_the_approach() -> None:
     scale = second_stage.nongeometric("paper-experiment").geometric_error_scale
     np.testing.assert_allclose(a.errors, pdcal.random_errors(2) * scale)
     assert np.all(np.diff(a.core.time_s) >= 0)
+    # one clock: the preset's 1.5 min per configuration is the campaign's unless it sets its own
+    np.testing.assert_allclose(a.core.time_s, 90.0 * np.arange(len(a.core.time_s)))
+    assert "time_s" in a.measurements_csv.splitlines()[0] and "time_s" not in g.measurements_csv.splitlines()[0]
+    own = campaign.simulate(plan.poses, n_verify=4, seed=2, nongeometric="paper-experiment",
+                            identify_approach=plan.approach, seconds_per_config=300)
+    np.testing.assert_allclose(own.core.time_s, 300.0 * np.arange(len(own.core.time_s)))
+    assert np.abs(own.tool - a.tool).max() > 1e-6  # the rails grew faster
     # every effect moves the tool, by less than a millimetre
     d = np.linalg.norm(a.tool[:, :3] - campaign.simulate(plan.poses, n_verify=4, seed=2, errors=a.errors).tool[:, :3],
                        axis=1)
@@ -138,3 +145,17 @@ def test_study_cli(tmp_path: Path) -> None:
     assert [c["case"] for c in s["summary"]] == ["geometric", "gravity"]
     r = run([cli_path("pdcal"), "study", "--second-stage", "--runs", "1", "--cases", "wind"])
     assert r.returncode == 2 and "wind" in r.stderr
+
+
+def test_preset_resembles_the_paper_and_both_stages_take_two_thirds() -> None:
+    """The preset as tuned (docs/nongeometric.md; 20 seeds in the README): over seeds 1..3 the
+    geometric calibration leaves about the paper's 0.263 mm / 0.176 deg, and both stages at most
+    a third of it, in position and in orientation."""
+    r = second_stage.study(3, cases=["all"], show_progress=False)
+    (s,) = r.summary
+    assert s["runs"] == 3 and s["failed_runs"] == 0
+    assert 0.2 < s["geometric_baseline_position_mm"] < 0.35
+    assert 0.12 < s["geometric_baseline_orientation_deg"] < 0.22
+    assert 2.0 < s["before_position_mm"] < 3.5 and 0.7 < s["before_orientation_deg"] < 1.5
+    assert s["both_position_mm"] < s["geometric_baseline_position_mm"] / 3
+    assert s["both_orientation_deg"] < s["geometric_baseline_orientation_deg"] / 3
