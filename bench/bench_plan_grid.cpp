@@ -84,6 +84,9 @@ int main(int argc, char** argv) {
               to_string(method).c_str(), n, to_string(index).c_str(), static_cast<long long>(grid.rows()),
               to_string(index).c_str(), full.index_value, full.rank, full.cycles.size(), full.exact_evaluations,
               full.pruned, full_wall, full_cpu);
+  std::printf("  selected:");
+  for (int c : full.selected) std::printf(" %d", c);
+  std::printf("\n");
   std::printf("  pruned fraction: %.4f\n",
               static_cast<double>(full.pruned) / static_cast<double>(full.pruned + full.exact_evaluations));
 

@@ -29,6 +29,8 @@
 #include <iterator>
 #include <memory>
 #include <numeric>
+#include <cstdio>
+#include <cstdlib>
 
 #include "core/parallel.hpp"
 #include "pdcal/design.hpp"
@@ -54,6 +56,8 @@ constexpr int kRitzHigh = 2;
 constexpr int kInverseSteps = 6;
 // Inverse-iteration steps on the full updated matrix in the screen before an exact evaluation.
 constexpr int kScreenSteps = 3;
+// Power-iteration steps for lambda'_max in the fast search's screen.
+constexpr int kPowerSteps = 4;
 
 using BlockMap = Eigen::Map<const MatrixXdR, 0, Eigen::OuterStride<>>;
 
@@ -270,8 +274,9 @@ struct PlanningInternals {
     return sv;
   }
 
-  // Full rank only: the exact singular values with candidate c, unless `screen` (given
-  // C = diag(lambda) + B^T B and B = J V) shows that it cannot beat the best; then false.
+  // The exact singular values with candidate c, unless `screen` (given the compressed
+  // C = diag(lt) + Bt^T Bt, at full rank diag(lambda) + B^T B, and B = J V) shows that it
+  // cannot beat the best; then false. (The reference screens at full rank only.)
   // The exact values are computed exactly as singular_values_with() computes them.
   template <class Screen>
   static bool screened_singular_values_with(const IncrementalScorer& s, int c, const Screen& screen,
@@ -519,14 +524,63 @@ double ritz_rayleigh(const double (&y)[6][P], const Eigen::VectorXd& lambda_low,
   return rq;
 }
 
+// The pruning threshold on lambda'_min: a candidate whose lambda'_min lies below it cannot beat
+// (or tie) `best` (a full-rank score) whatever lambda'_max >= lmax_lb is, by can_beat's own test
+// on optimistic_index (slack included); -inf when no such threshold (no pruning).
+double lmin_threshold(ObservabilityIndex index, const SetScore& best, double lmax_lb) {
+  const double b = best.value;
+  if (!(b > 0.0) || !std::isfinite(b) || !(lmax_lb > 0.0) || !std::isfinite(lmax_lb)) return -kInf;
+  const double up = b * (1.0 + kBoundSlack), down = b * (1.0 - kBoundSlack);
+  switch (index) {
+    case ObservabilityIndex::OT: return lmax_lb / (up * up);      // sqrt(lmax / lmin) <= up
+    case ObservabilityIndex::O2: return lmax_lb * down * down;    // sqrt(lmin / lmax) >= down
+    case ObservabilityIndex::O3: return down * down;              // sqrt(lmin) >= down
+    case ObservabilityIndex::O4: return down * std::sqrt(lmax_lb); // lmin / sqrt(lmax) >= down
+    default: return -kInf;
+  }
+}
+
+// lambda_min(A) < mu for the symmetric A (lower triangle of the P x P array), decided by the
+// definiteness of A - mu I: true when its Cholesky factorisation breaks down. This is the exact
+// test of which Ritz bounds (ritz_min_bound) are approximations: by Cauchy interlacing
+// lambda'_min <= lambda_min of any compression of C, so a failing compression prunes, and on
+// the full C it decides lambda'_min against mu directly (no eigen solve). Cholesky's rounding
+// is relative to the diagonal (sqrt(a_ii a_jj)), so graded matrices such as diag(lambda) + B^T B
+// are decided to about their own accuracy, as the Rayleigh quotients it replaces.
+template <int P>
+bool lmin_below_fixed(const double (&A)[P][P], double mu) {
+  double S[P][P], L[P][P];
+  for (int i = 0; i < P; ++i) {
+    for (int j = 0; j < i; ++j) S[i][j] = A[i][j];
+    S[i][i] = A[i][i] - mu;
+  }
+  return !ritz_cholesky<P>(S, L);
+}
+
+template <class Mat>
+bool lmin_below(const Mat& A, double mu) {
+  using Dyn = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, Mat::MaxRowsAtCompileTime,
+                            Mat::MaxColsAtCompileTime>;
+  Dyn S = A;
+  S.diagonal().array() -= mu;
+  const Eigen::LLT<Dyn, Eigen::Lower> llt(S);
+  return llt.info() != Eigen::Success;
+}
+
 // ritz_min_bound for the fixed subspace size P (plain arrays, no dynamic sizes): the
 // projected matrix, its Cholesky factor, inverse iteration from e_j0 (j0 the first
 // smallest diagonal entry) and the Rayleigh quotient.
+// With mu > -inf: -inf when lambda_min of the projected matrix is below mu (lmin_below_fixed),
+// so that the candidate is pruned without the rest.
 template <int P, class Y>
-double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low) {
+double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low, double mu = -kInf);
+
+template <int P, class Y>
+double ritz_min_bound_fixed(const Y& Yl, const Eigen::VectorXd& lambda_low, double mu) {
   double y[6][P], A[P][P], L[P][P], Li[P][P], x[P];
   double dmin = kInf;
   const int j0 = ritz_project<P>(Yl, lambda_low, y, A, &dmin);
+  if (mu > -kInf && (dmin < mu || lmin_below_fixed<P>(A, mu))) return -kInf;
   if (!ritz_cholesky<P>(A, L)) return dmin;
   ritz_invert_lower<P>(L, Li);
   if (!ritz_inverse_iteration<P>(Li, j0, x)) return dmin;
@@ -547,11 +601,15 @@ struct BoundSetup {
   Eigen::VectorXd inv_lambda;     // 1 / lambda (full rank, O1; rank deficient with det_bound: the r nonzero)
   bool det_bound = false;         // rank deficient, O1: the determinant bound (deficient_bounds)
   bool null_only = false;         // det_bound with k - r >= 6: P holds the null columns of M only
+  bool count_test = false;        // probe, fast search: the definiteness tests of lmin_below (see there)
+  bool fast_screen = false;       // OT/O2/O3/O4, fast search, any rank: ExactPass::screen's definiteness test
 };
 
-// `det_bound`: below full rank on O1, bound log det by the determinant identity of
-// deficient_bounds (the fast search) instead of Hadamard's inequality alone (the reference).
-BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bool det_bound = false) {
+// `fast` (the fast search): below full rank on O1, bound log det by the determinant identity of
+// deficient_bounds instead of Hadamard's inequality alone (the reference); at full rank on
+// OT/O2/O3/O4, prune by the definiteness tests of lmin_below.
+BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bool fast = false) {
+  const bool det_bound = fast;
   BoundSetup bs;
   const int k = sc.columns();
   const Eigen::VectorXd& lambda = sc.lambda();
@@ -579,6 +637,9 @@ BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bo
   bs.P.resize(k, static_cast<Eigen::Index>(p_index.size()));
   for (std::size_t j = 0; j < p_index.size(); ++j) bs.P.col(j) = sc.basis().col(p_index[j]);
   bs.interlace = (bs.full_rank && k >= 7) ? lambda(k - 7) : kInf;
+  bs.count_test = fast && bs.probe;
+  bs.fast_screen = fast && (index == ObservabilityIndex::OT || index == ObservabilityIndex::O2 ||
+                            index == ObservabilityIndex::O3 || index == ObservabilityIndex::O4);
   if (bs.full_rank && index == ObservabilityIndex::O1) {
     bs.logdet_m = lambda.array().log().sum();
     bs.inv_lambda = lambda.cwiseInverse();
@@ -591,14 +652,41 @@ BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bo
   return bs;
 }
 
-// Full rank, OT/O2/O3/O4: Ritz bounds from Yc = J P, capped by interlacing.
+// Full rank, OT/O2/O3/O4: Ritz bounds from Yc = J P, capped by interlacing. With `best` (the
+// fast search, bs.count_test): *cut when the candidate cannot beat it (lmin_threshold: by
+// interlacing, or by lmin_below on the projected matrix), the bounds then not computed.
 template <class Yb>
-EigenBounds probe_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda) {
+EigenBounds probe_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda, ObservabilityIndex index,
+                         const SetScore* best = nullptr, bool* cut = nullptr) {
   EigenBounds eb;
   eb.count = bs.k;
   eb.lmax_lb = ritz_max(Yc.leftCols(bs.high), lambda);
-  const double rb = bs.low == kRitzLow ? ritz_min_bound_fixed<kRitzLow>(Yc.rightCols(bs.low), bs.lambda_low)
-                                       : ritz_min_bound(Yc.rightCols(bs.low), bs.lambda_low);
+  double mu = -kInf;
+  if (best && best->rank == bs.k) mu = lmin_threshold(index, *best, eb.lmax_lb);
+  if (mu > -kInf && bs.interlace < mu) {
+    *cut = true;
+    return eb;
+  }
+  double rb;
+  if (bs.low == kRitzLow) {
+    rb = ritz_min_bound_fixed<kRitzLow>(Yc.rightCols(bs.low), bs.lambda_low, mu);
+  } else {
+    if (mu > -kInf) {
+      using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kRitzLow, kRitzLow>;
+      Small A(bs.low, bs.low);
+      A.noalias() = Yc.rightCols(bs.low).transpose() * Yc.rightCols(bs.low);
+      A.diagonal() += bs.lambda_low;
+      if (lmin_below(A, mu)) {
+        *cut = true;
+        return eb;
+      }
+    }
+    rb = ritz_min_bound(Yc.rightCols(bs.low), bs.lambda_low);
+  }
+  if (rb == -kInf) {
+    *cut = true;
+    return eb;
+  }
   eb.lmin_ub = std::min(bs.interlace, rb);
   return eb;
 }
@@ -679,9 +767,11 @@ EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
 }
 
 // The bound pass: rank bound and optimistic index of every candidate not excluded (one
-// GEMM per chunk of candidates); excluded ones keep rank_ub -1.
+// GEMM per chunk of candidates); excluded ones keep rank_ub -1. With `best` (probe_bounds'
+// count test) the candidates that cannot beat it get rank_ub -2.
 void bound_pass(const IncrementalScorer& sc, const BoundSetup& bs, const std::vector<char>& excluded,
-                ObservabilityIndex index, int threads, std::vector<int>& rank_ub, std::vector<double>& bound) {
+                ObservabilityIndex index, int threads, std::vector<int>& rank_ub, std::vector<double>& bound,
+                const SetScore* best = nullptr) {
   const BlocksView v = PlanningInternals::view(sc);
   const Eigen::VectorXd& lambda = sc.lambda();
   const double tol = PlanningInternals::tol(sc);
@@ -695,9 +785,14 @@ void bound_pass(const IncrementalScorer& sc, const BoundSetup& bs, const std::ve
         const int c = static_cast<int>(s) + t;
         if (excluded[c]) continue;
         const auto Yc = Y.middleRows(6 * t, 6);
-        const EigenBounds eb = bs.probe       ? probe_bounds(bs, Yc, lambda)
+        bool cut = false;
+        const EigenBounds eb = bs.probe       ? probe_bounds(bs, Yc, lambda, index, best, &cut)
                                : bs.full_rank ? full_rank_bounds(bs, Yc, lambda, index, diag)
                                               : deficient_bounds(bs, Yc, lambda, tol, diag);
+        if (cut) {
+          rank_ub[c] = -2;
+          continue;
+        }
         rank_ub[c] = eb.count;
         bound[c] = optimistic_index(index, eb);
       }
@@ -735,10 +830,13 @@ class ExactPass {
   bool promising(int rank_ub, double bound) const { return can_beat(rank_ub, bound, best_, have_best_, index_); }
   // Exact scores of the batch (in parallel), then the best taken in batch order.
   void evaluate(const std::vector<int>& batch);
+  const SetScore* best() const { return have_best_ ? &best_ : nullptr; }
   AddOutcome out;
+  std::vector<std::pair<int, SetScore>> log;  // every exact evaluation (candidate, score)
 
  private:
   bool screen(const Eigen::MatrixXd& C, const Eigen::MatrixXd& B, const SetScore& best0, bool have_best0) const;
+  bool fast_screen(const Eigen::MatrixXd& C, const SetScore& best0) const;
   void take(const std::vector<int>& batch);
 
   const IncrementalScorer& sc_;
@@ -751,6 +849,54 @@ class ExactPass {
   std::vector<char> done_;
 };
 
+// The fast search's screen (any rank; C the compressed update, d = its size, the rank of the set
+// with the candidate unless eigenvalues of C fall below the rank threshold, and then the candidate
+// cannot beat a best of rank d either): the threshold mu on lambda'_min that best0 and a lower
+// bound on lambda'_max allow (lmin_threshold), decided by the definiteness of C - mu I (lmin_below)
+// instead of inverse iteration. Passing it, lambda'_min >= mu is known, and both ends are then
+// bounded by Rayleigh quotients: inverse iteration with the factor of C - mu I (shifted just below
+// lambda'_min, so a few steps converge) from the smallest diagonal entry, power iteration on C
+// from the first (largest eigenvalue of M).
+bool ExactPass::fast_screen(const Eigen::MatrixXd& C, const SetScore& best0) const {
+  const Eigen::Index d = C.rows();
+  if (best0.rank != d || d == 0) return true;
+  EigenBounds eb;
+  eb.count = static_cast<int>(d);
+  Eigen::Index j0 = 0;
+  eb.lmin_ub = C.diagonal().minCoeff(&j0);
+  eb.lmax_lb = C.diagonal().maxCoeff();
+  if (d >= 2) {  // the larger eigenvalue of C's leading 2 x 2 block (ritz_max on C)
+    const double a = C(0, 0), c = C(1, 1), b = C(1, 0);
+    eb.lmax_lb = std::max(eb.lmax_lb, 0.5 * (a + c) + std::sqrt(0.25 * (a - c) * (a - c) + b * b));
+  }
+  if (d == bs_.k) eb.lmin_ub = std::min(eb.lmin_ub, bs_.interlace);
+  const double mu = lmin_threshold(index_, best0, eb.lmax_lb);
+  if (!(mu > -kInf)) return true;
+  if (eb.lmin_ub < mu) return false;
+  Eigen::MatrixXd S = C;
+  S.diagonal().array() -= mu;
+  const Eigen::LLT<Eigen::MatrixXd> shifted(S);
+  if (shifted.info() != Eigen::Success) return false;  // lambda'_min < mu (lmin_below)
+  Eigen::VectorXd x = Eigen::VectorXd::Unit(d, j0);
+  for (int step = 0; step < kScreenSteps; ++step) {
+    x = shifted.solve(x);
+    const double nx = x.norm();
+    if (!(nx > 0.0) || !std::isfinite(nx)) return true;
+    x /= nx;
+  }
+  Eigen::VectorXd y = Eigen::VectorXd::Unit(d, 0);
+  for (int step = 0; step < kPowerSteps; ++step) {
+    y = C * y;
+    const double ny = y.norm();
+    if (!(ny > 0.0) || !std::isfinite(ny)) return true;
+    y /= ny;
+  }
+  const double rq_min = x.dot(C * x), rq_max = y.dot(C * y);
+  if (std::isfinite(rq_min)) eb.lmin_ub = std::min(eb.lmin_ub, rq_min);
+  if (std::isfinite(rq_max)) eb.lmax_lb = std::max(eb.lmax_lb, rq_max);
+  return can_beat(eb.count, optimistic_index(index_, eb), best0, true, index_);
+}
+
 // Before an exact evaluation in the probe case: a Rayleigh bound on the full C (a few steps
 // of inverse iteration with its Cholesky factor, from the smallest direction of M) against
 // the best known when the batch started (so independent of the thread count).
@@ -758,6 +904,7 @@ bool ExactPass::screen(const Eigen::MatrixXd& C, const Eigen::MatrixXd& B, const
                        bool have_best0) const {
   if (!have_best0) return true;
   const int k = bs_.k;
+  if (bs_.fast_screen) return fast_screen(C, best0);
   Eigen::LLT<Eigen::MatrixXd> llt(C);
   if (llt.info() != Eigen::Success) return true;
   EigenBounds eb;
@@ -782,7 +929,7 @@ void ExactPass::evaluate(const std::vector<int>& batch) {
   const bool have_best0 = have_best_;
   auto screen = [&](const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) { return this->screen(C, B, best0, have_best0); };
   parallel_for(batch.size(), threads_, [&](std::size_t i) {
-    if (bs_.probe) {
+    if (bs_.probe || bs_.fast_screen) {
       Eigen::VectorXd sv;
       done_[i] = PI::screened_singular_values_with(sc_, batch[i], screen, sv);
       if (done_[i]) scores_[i] = score_from_singular_values(sv, index_, PI::tol(sc_));
@@ -801,6 +948,7 @@ void ExactPass::take(const std::vector<int>& batch) {
     ++out.exact;
     const int c = batch[i];
     const SetScore& s = scores_[i];
+    log.emplace_back(c, s);
     const bool wins = out.candidate < 0 ? (!have_best_ || better(s, best_, index_))
                                         : (better(s, best_, index_) || (!better(best_, s, index_) && c < out.candidate));
     if (wins) {
@@ -851,30 +999,66 @@ void evaluate_in_order(ExactPass& pass, const std::vector<int>& order, const std
 // Rayleigh bound on the full C (kScreenSteps inverse-iteration steps with its Cholesky
 // factor) against the best known when the batch started skips the eigensolver for
 // candidates that cannot beat it; the exact values themselves are computed unchanged.
+//
+// The fast search on OT/O2/O3/O4 (bs.count_test, `seeds` given) first evaluates exactly the
+// seeds (the best kBatch candidates of the previous addition, still open): any exact value is
+// a valid best so far, and the previous step's best are usually close to this one's. The bound
+// pass then prunes against it by the exact definiteness test on the projected matrix
+// (probe_bounds), so that the Ritz bound is computed only for the candidates that survive.
+// Every candidate the seeds' value prunes is one the best's value prunes (it is at least as
+// good), so the selection is that of the reference.
 AddOutcome best_addition(const IncrementalScorer& sc, const BoundSetup& bs, const std::vector<char>& excluded,
-                         ObservabilityIndex index, const SetScore* incumbent, int threads) {
+                         ObservabilityIndex index, const SetScore* incumbent, int threads,
+                         std::vector<int>* seeds = nullptr) {
   const int N = PlanningInternals::view(sc).n_candidates;
+  ExactPass pass(sc, bs, index, incumbent, threads);
+  std::vector<char> seeded;
+  if (seeds && bs.count_test) {
+    std::vector<int> batch;
+    seeded.assign(N, 0);
+    for (int c : *seeds)
+      if (!excluded[c] && !seeded[c]) {
+        seeded[c] = 1;
+        batch.push_back(c);
+      }
+    if (!batch.empty()) pass.evaluate(batch);
+  }
   std::vector<int> rank_ub(N, -1);
   std::vector<double> bound(N, kNaN);
-  bound_pass(sc, bs, excluded, index, threads, rank_ub, bound);
+  bound_pass(sc, bs, excluded, index, threads, rank_ub, bound, bs.count_test ? pass.best() : nullptr);
   const BoundOrder key_less{rank_ub, bound, minimised(index)};
   long long open = 0;
   int first = -1;
   for (int c = 0; c < N; ++c) {
-    if (rank_ub[c] < 0) continue;
+    if (rank_ub[c] == -1) continue;
     ++open;
+    if (rank_ub[c] < 0 || (!seeded.empty() && seeded[c])) continue;
     if (first < 0 || key_less(c, first)) first = c;
   }
-  ExactPass pass(sc, bs, index, incumbent, threads);
-  if (first < 0) return pass.out;
-  // The most promising candidate first: its exact value prunes most of the rest.
-  if (pass.promising(rank_ub[first], bound[first])) pass.evaluate({first});
-  std::vector<int> order;
-  for (int c = 0; c < N; ++c)
-    if (rank_ub[c] >= 0 && c != first && pass.promising(rank_ub[c], bound[c])) order.push_back(c);
-  std::sort(order.begin(), order.end(), key_less);
-  evaluate_in_order(pass, order, rank_ub, bound);
+  if (first >= 0) {
+    // The most promising candidate first: its exact value prunes most of the rest.
+    if (pass.promising(rank_ub[first], bound[first])) pass.evaluate({first});
+    std::vector<int> order;
+    for (int c = 0; c < N; ++c)
+      if (rank_ub[c] >= 0 && c != first && (seeded.empty() || !seeded[c]) && pass.promising(rank_ub[c], bound[c]))
+        order.push_back(c);
+    std::sort(order.begin(), order.end(), key_less);
+    evaluate_in_order(pass, order, rank_ub, bound);
+  }
   pass.out.pruned = open - pass.out.exact;
+  if (std::getenv("PDCAL_PLAN_DEBUG")) std::fprintf(stderr, "add: rank %d probe %d exact %lld open %lld\n", bs.r, bs.probe, pass.out.exact, open);
+  if (seeds && bs.count_test) {
+    // The next seeds: the best kBatch exact values of this addition (ties to the lowest index).
+    auto& log = pass.log;
+    std::sort(log.begin(), log.end(), [index](const auto& a, const auto& b) {
+      if (better(a.second, b.second, index)) return true;
+      if (better(b.second, a.second, index)) return false;
+      return a.first < b.first;
+    });
+    seeds->clear();
+    for (std::size_t i = 0; i < log.size() && static_cast<int>(seeds->size()) < kBatch; ++i)
+      seeds->push_back(log[i].first);
+  }
   return pass.out;
 }
 
@@ -1146,6 +1330,17 @@ AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<i
 
 }  // namespace
 
+bool detail::min_eigenvalue_below(const Eigen::MatrixXd& A, double mu) {
+  if (A.rows() != A.cols()) throw Error("min_eigenvalue_below: the matrix is not square");
+  if (A.rows() == kRitzLow) {  // the bound pass's fixed-size path
+    double a[kRitzLow][kRitzLow];
+    for (int i = 0; i < kRitzLow; ++i)
+      for (int j = 0; j <= i; ++j) a[i][j] = A(i, j);
+    return lmin_below_fixed<kRitzLow>(a, mu);
+  }
+  return lmin_below(A, mu);
+}
+
 void detail::validate_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt) {
   if (blocks.cols() < 1) throw Error("planning: blocks have no columns (k = 0)");
   if (blocks.rows() % 6 != 0)
@@ -1403,6 +1598,18 @@ PlanResult plan_configurations(const Eigen::Ref<const MatrixXdR>& blocks, const 
     return detail::index_addition(blocks, set, excluded, incumbent, opt.index, opt);
   };
   std::shared_ptr<LazyLogdet> lazy;
+  const bool probe_index = opt.index == ObservabilityIndex::OT || opt.index == ObservabilityIndex::O2 ||
+                           opt.index == ObservabilityIndex::O3 || opt.index == ObservabilityIndex::O4;
+  if (probe_index && !opt.exact_search) {
+    // The seeds of best_addition, carried from one addition to the next.
+    auto seeds = std::make_shared<std::vector<int>>();
+    add = [&blocks, &opt, seeds](const std::vector<int>& set, const std::vector<char>& excluded,
+                                 const SetScore* incumbent) {
+      const IncrementalScorer sc(blocks, set, opt.rank_tol);
+      return best_addition(sc, bound_setup(sc, opt.index, true), excluded, opt.index, incumbent, opt.threads,
+                           seeds.get());
+    };
+  }
   if (opt.index == ObservabilityIndex::O1 && !opt.exact_search) {
     lazy = std::make_shared<LazyLogdet>(blocks, opt);
     add = [&blocks, &opt, lazy](const std::vector<int>& set, const std::vector<char>& excluded,

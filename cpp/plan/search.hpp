@@ -39,6 +39,10 @@ AddOutcome index_addition_naive(const Eigen::Ref<const MatrixXdR>& blocks, const
                                 const std::vector<char>& excluded, const SetScore* incumbent,
                                 ObservabilityIndex index, const PlanOptions& opt);
 
+// lambda_min(A) < mu for the symmetric A (its lower triangle is read), decided by the breakdown of
+// the Cholesky factorisation of A - mu I: the pruning test of the fast OT/O2/O3/O4 search.
+bool min_eigenvalue_below(const Eigen::MatrixXd& A, double mu);
+
 // Checks the blocks and options (throws Error naming what is wrong).
 void validate_search(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt);
 // The search of opt.method on the criterion, additions by `add`; validates first.

@@ -3,11 +3,15 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
 #include <thread>
+
+#include "plan/search.hpp"
 
 namespace {
 
@@ -344,6 +348,49 @@ TEST(PlanningSearch, ProgressAndCyclesAreConsistent) {
   std::vector<int> s = r.selected;
   std::sort(s.begin(), s.end());
   EXPECT_EQ(std::unique(s.begin(), s.end()), s.end());
+}
+
+// The definiteness test of the fast OT search (lambda_min(C) < mu by the breakdown of the Cholesky
+// factorisation of C - mu I) against Eigen's eigen solver, on rank-6 updates C = diag(lambda) + B^T B
+// as the search forms them: graded, clustered and repeated lambda, columns of B that are zero (so
+// that eigenvalues of M stay eigenvalues of C, repeated), the full 35 x 35 C and the bound pass's
+// 12 x 12 compression.
+TEST(PlanningScorer, DefinitenessTestMatchesEigenSolver) {
+  std::mt19937 rng(97);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  int checked = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const int k = trial % 2 ? 35 : 12;
+    Eigen::VectorXd lambda(k);
+    const int kind = trial % 5;
+    for (int j = 0; j < k; ++j) {
+      switch (kind) {
+        case 0: lambda(j) = std::pow(10.0, -10.0 * uni(rng)); break;     // graded over 10 decades
+        case 1: lambda(j) = 1.0 + 1e-13 * j; break;                      // a tight cluster
+        case 2: lambda(j) = j < k / 2 ? 1e-6 : 1.0; break;               // two repeated values
+        case 3: lambda(j) = std::pow(10.0, -(j % 4)); break;              // repeated, graded
+        default: lambda(j) = uni(rng); break;
+      }
+    }
+    std::sort(lambda.data(), lambda.data() + k, std::greater<double>());
+    Eigen::MatrixXd B(6, k);
+    for (Eigen::Index i = 0; i < B.size(); ++i) B.data()[i] = gauss(rng) * (trial % 3 ? 1.0 : 1e-4);
+    if (trial % 4 == 0)
+      for (int j = k - 1; j >= std::max(0, k - 1 - 2 * (trial % 7)); --j) B.col(j).setZero();  // lambda_min stays
+    Eigen::MatrixXd C = B.transpose() * B;
+    C.diagonal() += lambda;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C, Eigen::EigenvaluesOnly);
+    const double lmin = es.eigenvalues()(0), lmax = es.eigenvalues()(k - 1);
+    // Eigen's own accuracy: relative to lmin for these graded matrices, eps-size against lmax.
+    const double margin = 1e-7 * lmin + 1e-13 * lmax;
+    EXPECT_TRUE(pdcal::detail::min_eigenvalue_below(C, lmin + margin)) << "trial " << trial;
+    EXPECT_FALSE(pdcal::detail::min_eigenvalue_below(C, lmin - margin)) << "trial " << trial;
+    EXPECT_FALSE(pdcal::detail::min_eigenvalue_below(C, -1.0)) << "trial " << trial;
+    EXPECT_TRUE(pdcal::detail::min_eigenvalue_below(C, 2.0 * lmax)) << "trial " << trial;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 400);
 }
 
 // (e) Bad input.
