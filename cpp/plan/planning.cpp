@@ -29,8 +29,6 @@
 #include <iterator>
 #include <memory>
 #include <numeric>
-#include <cstdio>
-#include <cstdlib>
 
 #include "core/parallel.hpp"
 #include "pdcal/design.hpp"
@@ -1046,7 +1044,6 @@ AddOutcome best_addition(const IncrementalScorer& sc, const BoundSetup& bs, cons
     evaluate_in_order(pass, order, rank_ub, bound);
   }
   pass.out.pruned = open - pass.out.exact;
-  if (std::getenv("PDCAL_PLAN_DEBUG")) std::fprintf(stderr, "add: rank %d probe %d exact %lld open %lld\n", bs.r, bs.probe, pass.out.exact, open);
   if (seeds && bs.count_test) {
     // The next seeds: the best kBatch exact values of this addition (ties to the lowest index).
     auto& log = pass.log;
