@@ -50,6 +50,9 @@ constexpr int kChunk = 128;
 // Rayleigh-Ritz subspaces of the full-rank bound pass: this many smallest and largest
 // eigenvectors of M, and the inverse-iteration steps for the smallest Ritz vector.
 constexpr int kRitzLow = 12;
+// The fast search's smallest-eigenvector count (its exact definiteness test on the compression
+// prunes as well on fewer of them, and the bound pass's product is that much smaller).
+constexpr int kRitzLowFast = 8;
 constexpr int kRitzHigh = 2;
 constexpr int kInverseSteps = 6;
 // Inverse-iteration steps on the full updated matrix in the screen before an exact evaluation.
@@ -619,7 +622,7 @@ BoundSetup bound_setup(const IncrementalScorer& sc, ObservabilityIndex index, bo
               index == ObservabilityIndex::O3 || index == ObservabilityIndex::O4);
   std::vector<int> p_index;  // eigenvalue indices of the columns of P
   bs.high = std::min(kRitzHigh, k);
-  bs.low = std::min(kRitzLow, k - bs.high);
+  bs.low = std::min(fast ? kRitzLowFast : kRitzLow, k - bs.high);
   if (bs.probe) {
     for (int t = 0; t < bs.high; ++t) p_index.push_back(t);         // largest
     for (int t = 0; t < bs.low; ++t) p_index.push_back(k - 1 - t);  // smallest
@@ -668,6 +671,8 @@ EigenBounds probe_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Vector
   double rb;
   if (bs.low == kRitzLow) {
     rb = ritz_min_bound_fixed<kRitzLow>(Yc.rightCols(bs.low), bs.lambda_low, mu);
+  } else if (bs.low == kRitzLowFast) {
+    rb = ritz_min_bound_fixed<kRitzLowFast>(Yc.rightCols(bs.low), bs.lambda_low, mu);
   } else {
     if (mu > -kInf) {
       using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kRitzLow, kRitzLow>;
