@@ -52,7 +52,7 @@ constexpr int kChunk = 128;
 constexpr int kRitzLow = 12;
 // The fast search's smallest-eigenvector count (its exact definiteness test on the compression
 // prunes as well on fewer of them, and the bound pass's product is that much smaller).
-constexpr int kRitzLowFast = 8;
+constexpr int kRitzLowFast = 6;
 constexpr int kRitzHigh = 2;
 constexpr int kInverseSteps = 6;
 // Inverse-iteration steps on the full updated matrix in the screen before an exact evaluation.
