@@ -118,7 +118,8 @@ struct PlanOptions {
   std::vector<int> initial;  // Exchange: start set (size n); empty = greedy result
   Eigen::MatrixXd weight;    // index I: the k x k weight W of trace(W M^-1) (design.hpp)
   // false (default): the fast search (O1 at full rank: lazy bounds; O1 below full rank, also
-  // the first additions of the I search: the determinant bound); true: the reference search
+  // the first additions of the I search: the determinant bound; OT/O2/O3/O4: definiteness tests
+  // against the best so far, seeded by the previous addition's best); true: the reference search
   // that bounds every candidate at every step (same selection, slower; benchmarks and tests).
   bool exact_search = false;
 };
