@@ -63,7 +63,6 @@ if(PDCAL_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "PDCAL_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # ---- the engine: two static, position-independent libraries -------------------
@@ -129,6 +128,16 @@ if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     PROPERTIES COMPILE_OPTIONS -O2)
 endif()
 
+# The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
+# a call on every comparison) on the sources the targets reach, the readers of outside data, only:
+# on the rest it would only slow the sanitized suite down.
+if(PDCAL_FUZZ)
+  set(PDCAL_FUZZ_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
+      cpp/calib/import_points.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp cpp/sim/nongeometric.cpp
+      cpp/sim/simulation.cpp cpp/app/cli.cpp)
+  set_property(SOURCE ${PDCAL_FUZZ_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+endif()
+
 function(pdcal_engine_library name)
   add_library(${name} STATIC ${ARGN})
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -168,10 +177,16 @@ target_link_libraries(pdcal_cpp PRIVATE pdcal_cli)
 if(PDCAL_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 3 CONFIG REQUIRED)
-  pybind11_add_module(_core MODULE
+  set(PDCAL_BINDING_SOURCES
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
     bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp)
+  pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
+  if(PDCAL_SANITIZE OR PDCAL_FUZZ)
+    # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
+    # there, still instrumented: the sanitized Python tests spend their time in the engine.
+    set_source_files_properties(${PDCAL_BINDING_SOURCES} PROPERTIES COMPILE_OPTIONS -O0)
+  endif()
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
   target_link_libraries(_core PRIVATE pdcal_internal pdcal_cli)
   install(TARGETS _core DESTINATION pdcal)

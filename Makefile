@@ -13,7 +13,7 @@ FUZZ_TEST_SECONDS ?= 30
 SUDO := $(shell [ "$$(id -u)" -ne 0 ] && echo sudo)
 
 .PHONY: demo test setup cpp test-cpp test-python typecheck bench clean linuxcnc-module
-.PHONY: asan test-asan fuzz-build fuzz test-fuzz
+.PHONY: asan test-asan fuzz-build fuzz test-fuzz test-ordinary test-sanitized
 
 setup:
 	@bash scripts/setup.sh
@@ -67,7 +67,19 @@ fuzz: fuzz-build
 test-fuzz: fuzz-build
 	@bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS)
 
-test: test-cpp test-python typecheck test-asan test-fuzz
+# Every test, in two chains side by side once the package is built: the ordinary suites (ctest,
+# pytest, mypy: one core, often waiting on LinuxCNC or on subprocesses) beside the sanitized build
+# and its suites and the fuzzing (both cores). Each chain runs its steps in order; lines of output
+# come whole (--output-sync=line); the first failure fails `make test`.
+test: setup
+	@$(MAKE) --no-print-directory -j2 --output-sync=line test-ordinary test-sanitized
+
+test-ordinary:
+	@$(MAKE) --no-print-directory test-cpp && $(MAKE) --no-print-directory test-python && \
+	  $(MAKE) --no-print-directory typecheck
+
+test-sanitized:
+	@$(MAKE) --no-print-directory test-asan && $(MAKE) --no-print-directory test-fuzz
 
 bench: cpp
 	@for b in $(CPP_BUILD)/bench_*; do echo "== $$b"; $$b; done

@@ -5,12 +5,14 @@ set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism error
     nongeometric)
 
 # The targets link the engine of this build (top CMakeLists.txt), which PDCAL_FUZZ compiles with
-# the instrumentation: the same objects serve the sanitized C++ suite, pdcal_cpp and the module.
+# ASan + UBSan, and the readers among its sources with the fuzzer's coverage: the same objects
+# serve the sanitized C++ suite, pdcal_cpp and the module.
 add_custom_target(pdcal_fuzz)
 foreach(t ${PDCAL_FUZZ_TARGETS})
   add_executable(fuzz_${t} fuzz_${t}.cpp)
   target_compile_options(fuzz_${t} PRIVATE ${PDCAL_WARNINGS})
   target_link_libraries(fuzz_${t} PRIVATE pdcal_internal)
+  target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer-no-link)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
   add_dependencies(pdcal_fuzz fuzz_${t})
 endforeach()
