@@ -13,7 +13,7 @@ FUZZ_TEST_SECONDS ?= 30
 SUDO := $(shell [ "$$(id -u)" -ne 0 ] && echo sudo)
 
 .PHONY: demo test setup cpp test-cpp test-python typecheck bench clean linuxcnc-module
-.PHONY: asan test-asan fuzz-build fuzz test-fuzz test-ordinary test-sanitized
+.PHONY: asan test-asan test-asan-cpp test-asan-python fuzz-build fuzz test-fuzz test-ordinary test-sanitized
 
 setup:
 	@bash scripts/setup.sh
@@ -25,7 +25,7 @@ demo: setup
 # benchmarks and the C API to it, on the same objects of the engine.
 cpp: setup
 	@cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_BUILD_TESTS=ON -DPDCAL_BUILD_BENCH=ON >/dev/null
-	@cmake --build $(CPP_BUILD)
+	@MAKEFLAGS= cmake --build $(CPP_BUILD)
 
 test-cpp: cpp
 	cd $(CPP_BUILD) && ctest --output-on-failure -j2
@@ -48,17 +48,21 @@ SAN_CONFIGURE = cmake -S . -B $(SAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -
 
 asan: setup
 	@$(SAN_CONFIGURE)
-	@cmake --build $(SAN_BUILD)
+	@MAKEFLAGS= cmake --build $(SAN_BUILD)
 
 # The C++ suite (but the install test) and the fast Python tests against the sanitized build.
-test-asan: asan
+test-asan: test-asan-cpp test-asan-python
+
+test-asan-cpp: asan
 	cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+
+test-asan-python: asan
 	@bash scripts/asan_pytest.sh
 
 # The fuzz targets of tests/fuzz alone (the same build directory and options).
 fuzz-build: setup
 	@$(SAN_CONFIGURE)
-	@cmake --build $(SAN_BUILD) --target pdcal_fuzz
+	@MAKEFLAGS= cmake --build $(SAN_BUILD) --target pdcal_fuzz
 
 # Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (30 s) each.
 fuzz: fuzz-build
@@ -70,7 +74,8 @@ test-fuzz: fuzz-build
 # Every test, in two chains side by side once the package is built: the ordinary suites (ctest,
 # pytest, mypy: one core, often waiting on LinuxCNC or on subprocesses) beside the sanitized build
 # and its suites and the fuzzing (both cores). Each chain runs its steps in order; lines of output
-# come whole (--output-sync=line); the first failure fails `make test`.
+# come whole (--output-sync=line); the first failure fails `make test`. The builds' ninja is kept
+# off make's jobserver (MAKEFLAGS=): each uses its own parallelism.
 test: setup
 	@$(MAKE) --no-print-directory -j2 --output-sync=line test-ordinary test-sanitized
 
@@ -78,8 +83,11 @@ test-ordinary:
 	@$(MAKE) --no-print-directory test-cpp && $(MAKE) --no-print-directory test-python && \
 	  $(MAKE) --no-print-directory typecheck
 
+# After the sanitized C++ suite, its Python tests (one core) beside the fuzzing (30 s a target).
 test-sanitized:
-	@$(MAKE) --no-print-directory test-asan && $(MAKE) --no-print-directory test-fuzz
+	@$(MAKE) --no-print-directory test-asan-cpp && $(MAKE) --no-print-directory fuzz-build && \
+	  { bash scripts/asan_pytest.sh & py=$$!; bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS); \
+	    fz=$$?; wait $$py; pr=$$?; [ $$fz -eq 0 ] && [ $$pr -eq 0 ]; }
 
 bench: cpp
 	@for b in $(CPP_BUILD)/bench_*; do echo "== $$b"; $$b; done

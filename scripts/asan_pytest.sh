@@ -18,7 +18,12 @@ files=${ASAN_PYTEST_FILES:-tests/python/test_kinematics.py tests/python/test_mod
 # The sanitizers' reports go to build/sanitize/sanitizer-python.PID (pytest captures stderr, and a
 # process the sanitizer ends takes its captured output with it).
 rm -f "$build"/sanitizer-python.*
-export PDCAL_CPP=$PWD/$build/pdcal_cpp PYTHONPATH=$PWD/$build/python
+# pdcal_cpp carries clang's static ASan runtime, which refuses the preloaded shared one: the CLI
+# tests run it through a wrapper that drops the preload.
+wrap=$build/python/pdcal_cpp
+printf '#!/bin/sh\nunset LD_PRELOAD\nexec "%s" "$@"\n' "$PWD/$build/pdcal_cpp" >"$wrap"
+chmod +x "$wrap"
+export PDCAL_CPP=$PWD/$wrap PYTHONPATH=$PWD/$build/python
 # clang links no sanitizer runtime into a shared library: the module takes it from the preload.
 export LD_PRELOAD="$(clang++ -print-runtime-dir)/libclang_rt.asan-x86_64.so $(gcc -print-file-name=libstdc++.so)"
 export ASAN_OPTIONS=detect_leaks=0:log_path=$PWD/$build/sanitizer-python UBSAN_OPTIONS=print_stacktrace=1:log_path=$PWD/$build/sanitizer-python

@@ -73,7 +73,9 @@ TEST(Readers, FuzzCorporaGiveAResultOrAnErrorNamingTheFile) {
         ADD_FAILURE() << path << ": an exception other than pdcal::Error: " << e.what();
         continue;
       }
-      if (!err.empty()) EXPECT_NE(err.find(path), std::string::npos) << err;
+      if (!err.empty()) {
+        EXPECT_NE(err.find(path), std::string::npos) << err;
+      }
       ++files;
     }
   }
