@@ -103,6 +103,7 @@ set(PDCAL_SOURCES
   cpp/calib/identification.cpp
   cpp/plan/planning.cpp
   cpp/plan/design.cpp
+  cpp/plan/gain_state.cpp
   cpp/plan/relaxation.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
@@ -121,11 +122,11 @@ set(PDCAL_SOURCES
 
 # The planning searches are the suite's hot loops (millions of small Eigen products): at the
 # sanitized build's -O1 (Eigen barely inlined, its asserts on) they made the sanitized C++ suite
-# 20 times slower than the ordinary one; -O2 on these three sources (asserts still on) keeps it
+# 20 times slower than the ordinary one; -O2 on these sources (asserts still on) keeps it
 # to minutes.
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
-  set_source_files_properties(cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/relaxation.cpp
-    PROPERTIES COMPILE_OPTIONS -O2)
+  set_property(SOURCE cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/gain_state.cpp cpp/plan/relaxation.cpp
+    APPEND PROPERTY COMPILE_OPTIONS -O2)
 endif()
 
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
@@ -151,6 +152,34 @@ pdcal_engine_library(pdcal_runtime ${PDCAL_RUNTIME_SOURCES})
 add_library(pdcal::runtime ALIAS pdcal_runtime)
 set_target_properties(pdcal_runtime PROPERTIES EXPORT_NAME runtime)
 target_compile_definitions(pdcal_runtime PUBLIC PDCAL_VERSION="${PROJECT_VERSION}")
+# AVX2 and FMA where the build machine has them (the planning searches' small dense products over
+# 304,920 candidates: about 1.3x, docs/planning.md), public: every object of one link must use the
+# same SIMD level, since Eigen's template instantiations of different levels share names but not
+# their blocking sizes (a mix corrupts the heap). EIGEN_MAX_ALIGN_BYTES=16 keeps the SSE2 layout of
+# every Eigen object, that of Debian's Ceres (Eigen's documented way of linking against a library
+# of another SIMD level; Ceres exports no Eigen code). The build then needs a CPU with AVX2 and FMA
+# wherever it runs: -DPDCAL_AVX2=OFF (pip: -C cmake.define.PDCAL_AVX2=OFF) for any x86-64.
+option(PDCAL_AVX2 "AVX2 and FMA when the build machine has them" ON)
+if(PDCAL_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND NOT CMAKE_CROSSCOMPILING)
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
+  check_cxx_source_runs("
+    #include <immintrin.h>
+    int main() {
+      if (!__builtin_cpu_supports(\"avx2\") || !__builtin_cpu_supports(\"fma\")) return 1;
+      volatile double x = 1.5;
+      __m256d a = _mm256_set1_pd(x);
+      a = _mm256_fmadd_pd(a, a, a);
+      double out[4];
+      _mm256_storeu_pd(out, a);
+      return out[0] == 3.75 ? 0 : 1;
+    }" PDCAL_HOST_HAS_AVX2)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(PDCAL_HOST_HAS_AVX2)
+    target_compile_options(pdcal_runtime PUBLIC -mavx2 -mfma)
+    target_compile_definitions(pdcal_runtime PUBLIC EIGEN_MAX_ALIGN_BYTES=16)
+  endif()
+endif()
 target_link_libraries(pdcal_runtime PUBLIC Eigen3::Eigen Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
 
 pdcal_engine_library(pdcal ${PDCAL_SOURCES})

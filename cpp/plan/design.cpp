@@ -2,13 +2,8 @@
 // certificate. Notation as in pdcal/design.hpp: blocks J_c (6 x p), M(S) = sum J_c^T J_c,
 // A = M^-1, B = A W A, I(S) = trace(W A).
 //
-// Incremental I. For each candidate c the state holds G_c = I_6 + J_c A J_c^T and
-// Q_c = J_c B J_c^T; adding c lowers I by gain_c = trace(G_c^-1 Q_c) (Woodbury). A change of the
-// set M' = M + U C U^T (U = [J_a^T ...] of the added and removed members, C = diag(+-1)) gives,
-// with H = C + U^T A U = V diag(h) V^T, T = V |h|^-1/2, s = sign(h), E = U^T B U:
-//     G'_c = G_c - X s X^T,    Q'_c = Q_c - X s Z^T - Z s X^T,
-//     X = J_c A U T,           Z = J_c (B U - A U H^-1 E / 2) T,
-// one product of each candidate's block with a p x 2r matrix (r = 6 per change).
+// Incremental I at full rank: every candidate's gain trace(G_c^-1 Q_c) from the state of
+// plan/gain_state.hpp, kept across set changes by low-rank updates.
 #include "pdcal/design.hpp"
 
 #include <Eigen/Cholesky>
@@ -18,6 +13,7 @@
 #include <numeric>
 
 #include "core/parallel.hpp"
+#include "plan/gain_state.hpp"
 #include "plan/search.hpp"
 
 namespace pdcal {
@@ -25,21 +21,14 @@ namespace pdcal {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Pending set changes applied as one low-rank update; more, or this many updates since the
-// last fresh computation, and the state is computed afresh.
-constexpr int kMaxChanges = 4;
-constexpr int kRefreshUpdates = 64;
 // Candidates whose incremental gain is within this fraction of I(S) of the best are re-scored
 // exactly (covers the rounding of the incremental values).
 constexpr double kShortlistSlack = 1e-9;
-// Candidates per GEMM chunk.
-constexpr int kChunk = 128;
 // A set is taken as of full rank without an SVD when M(S)'s Cholesky pivots^2 all exceed this
 // fraction of its largest diagonal entry (singular values above 1e-6 of the largest, far
 // above the rank tolerance).
 constexpr double kClearRank = 1e-12;
 
-using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Blocks = Eigen::Ref<const MatrixXdR>;
 using detail::AddOutcome;
 
@@ -61,23 +50,6 @@ void check_weight(const Blocks& blocks, const Eigen::MatrixXd& w) {
   if (!w.allFinite()) throw Error("design: the weight W holds a non-finite value");
 }
 
-Eigen::MatrixXd information(const Blocks& blocks, const std::vector<int>& set) {
-  const int p = columns_of(blocks);
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(p, p);
-  for (int c : set) M.selfadjointView<Eigen::Lower>().rankUpdate(blocks.middleRows(6 * c, 6).transpose());
-  return M.selfadjointView<Eigen::Lower>();
-}
-
-// M^-1 and M^-1 W M^-1 of a positive definite M; false when M is not.
-bool inverse_and_weighted(const Eigen::MatrixXd& M, const Eigen::MatrixXd& W, Eigen::MatrixXd* A,
-                          Eigen::MatrixXd* B) {
-  Eigen::LLT<Eigen::MatrixXd> llt(M);
-  if (llt.info() != Eigen::Success) return false;
-  *A = llt.solve(Eigen::MatrixXd::Identity(M.rows(), M.cols()));
-  *B = (*A) * W * (*A);
-  return A->allFinite();
-}
-
 // The I criterion: rank first, then I at full rank, O1 below it.
 struct ICriterion {
   const Blocks& blocks;
@@ -87,7 +59,7 @@ struct ICriterion {
   // pivot^2 above kClearRank of the largest diagonal entry); else the SVD's rank and O1.
   SetScore score(const std::vector<int>& set) const {
     if (static_cast<int>(set.size()) * 6 >= p) {
-      const Eigen::MatrixXd M = information(blocks, set);
+      const Eigen::MatrixXd M = detail::information_matrix(blocks, set);
       const Eigen::LLT<Eigen::MatrixXd> llt(M);
       if (llt.info() == Eigen::Success &&
           llt.matrixLLT().diagonal().array().square().minCoeff() > kClearRank * M.diagonal().maxCoeff())
@@ -150,141 +122,11 @@ AddOutcome deficient_addition(const ICriterion& crit, const std::vector<int>& se
   return a;
 }
 
-// The incremental state of the I search (see the top of the file).
-class IState {
- public:
-  IState(const Blocks& blocks, const Eigen::MatrixXd& W, int threads)
-      : blocks_(blocks), W_(W), threads_(threads), N_(candidates_of(blocks)), p_(columns_of(blocks)),
-        G_(36 * static_cast<std::size_t>(N_)), Q_(G_.size()), gain_(N_) {}
-  // Brings the state to `set` (full rank) and computes every candidate's gain; false when M(set)
-  // is not positive definite.
-  bool sync(const std::vector<int>& set);
-  double value() const { return value_; }
-  const std::vector<double>& gains() const { return gain_; }
-
- private:
-  void fresh();
-  void update(const std::vector<int>& added, const std::vector<int>& removed);
-  void finish(int c, const Mat6& G, const Mat6& Q);
-
-  const Blocks& blocks_;
-  const Eigen::MatrixXd& W_;
-  int threads_, N_, p_;
-  std::vector<int> set_;
-  bool valid_ = false;
-  int updates_ = 0;
-  Eigen::MatrixXd A_, B_;  // M^-1 and M^-1 W M^-1 of set_
-  double value_ = kNaN;
-  std::vector<double> G_, Q_, gain_;
-};
-
-void IState::finish(int c, const Mat6& G, const Mat6& Q) {
-  Eigen::Map<Mat6> g(&G_[36 * static_cast<std::size_t>(c)]), q(&Q_[36 * static_cast<std::size_t>(c)]);
-  g = G;
-  q = Q;
-  const Eigen::LLT<Mat6> llt(G);
-  gain_[c] = llt.info() == Eigen::Success ? llt.solve(Q).trace() : kNaN;
-}
-
-// G_c and Q_c of every candidate from A and B: one product with [A | B] per chunk.
-void IState::fresh() {
-  Eigen::MatrixXd R(p_, 2 * p_);
-  R << A_, B_;
-  parallel_chunks(static_cast<std::size_t>(N_), threads_, [&](std::size_t b, std::size_t e, int) {
-    Eigen::MatrixXd Y;
-    for (std::size_t s = b; s < e; s += kChunk) {
-      const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
-      const auto J = blocks_.middleRows(6 * static_cast<Eigen::Index>(s), 6 * len);
-      Y.noalias() = J * R;
-      for (int t = 0; t < len; ++t) {
-        const auto Jc = J.middleRows(6 * t, 6);
-        Mat6 G = Y.block(6 * t, 0, 6, p_) * Jc.transpose();
-        G.diagonal().array() += 1.0;
-        const Mat6 Q = Y.block(6 * t, p_, 6, p_) * Jc.transpose();
-        finish(static_cast<int>(s) + t, 0.5 * (G + G.transpose()), 0.5 * (Q + Q.transpose()));
-      }
-    }
-  });
-}
-
-// The low-rank update of every G_c, Q_c for the members added and removed (A_, B_ still those
-// of the old set).
-void IState::update(const std::vector<int>& added, const std::vector<int>& removed) {
-  const int r = 6 * static_cast<int>(added.size() + removed.size());
-  Eigen::MatrixXd U(p_, r);
-  Eigen::VectorXd sign(r);
-  int col = 0;
-  for (const auto* list : {&added, &removed})
-    for (int c : *list) {
-      U.middleCols(col, 6) = blocks_.middleRows(6 * c, 6).transpose();
-      sign.segment(col, 6).setConstant(list == &added ? 1.0 : -1.0);
-      col += 6;
-    }
-  const Eigen::MatrixXd AU = A_ * U;
-  Eigen::MatrixXd H = U.transpose() * AU;
-  H.diagonal() += sign;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H + H.transpose()));
-  const Eigen::VectorXd& h = es.eigenvalues();
-  const Eigen::MatrixXd T = es.eigenvectors() * h.cwiseAbs().cwiseSqrt().cwiseInverse().asDiagonal();
-  const Eigen::VectorXd s = h.array().sign().matrix();
-  const Eigen::MatrixXd Hinv = es.eigenvectors() * h.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
-  const Eigen::MatrixXd BU = B_ * U;
-  const Eigen::MatrixXd E = U.transpose() * BU;
-  Eigen::MatrixXd R(p_, 2 * r);
-  R << AU * T, (BU - 0.5 * AU * (Hinv * E)) * T;
-  parallel_chunks(static_cast<std::size_t>(N_), threads_, [&](std::size_t b, std::size_t e, int) {
-    Eigen::MatrixXd Y;
-    for (std::size_t st = b; st < e; st += kChunk) {
-      const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - st));
-      Y.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(st), 6 * len) * R;
-      for (int t = 0; t < len; ++t) {
-        const int c = static_cast<int>(st) + t;
-        const auto X = Y.block(6 * t, 0, 6, r);
-        const auto Z = Y.block(6 * t, r, 6, r);
-        const Eigen::Matrix<double, 6, Eigen::Dynamic> Xs = X * s.asDiagonal();
-        const Mat6 G = Eigen::Map<const Mat6>(&G_[36 * static_cast<std::size_t>(c)]) - Xs * X.transpose();
-        const Mat6 XZ = Xs * Z.transpose();
-        const Mat6 Q = Eigen::Map<const Mat6>(&Q_[36 * static_cast<std::size_t>(c)]) - XZ - XZ.transpose();
-        finish(c, G, Q);
-      }
-    }
-  });
-}
-
-bool IState::sync(const std::vector<int>& set) {
-  Eigen::MatrixXd A, B;
-  if (!inverse_and_weighted(information(blocks_, set), W_, &A, &B)) return false;
-  std::vector<int> added, removed;
-  std::vector<int> old_sorted = set_, new_sorted = set;
-  std::sort(old_sorted.begin(), old_sorted.end());
-  std::sort(new_sorted.begin(), new_sorted.end());
-  std::set_difference(new_sorted.begin(), new_sorted.end(), old_sorted.begin(), old_sorted.end(),
-                      std::back_inserter(added));
-  std::set_difference(old_sorted.begin(), old_sorted.end(), new_sorted.begin(), new_sorted.end(),
-                      std::back_inserter(removed));
-  const bool incremental = valid_ && updates_ < kRefreshUpdates &&
-                           static_cast<int>(added.size() + removed.size()) <= kMaxChanges;
-  if (incremental && !(added.empty() && removed.empty())) {
-    update(added, removed);
-    ++updates_;
-  }
-  A_ = std::move(A);
-  B_ = std::move(B);
-  if (!incremental) {
-    fresh();
-    updates_ = 0;
-  }
-  set_ = set;
-  valid_ = true;
-  value_ = (W_ * A_).trace();
-  return true;
-}
-
 // The fast addition at full rank: every candidate's gain from the state, the few best re-scored.
-AddOutcome full_rank_addition(const ICriterion& crit, IState& state, const std::vector<int>& set,
+AddOutcome full_rank_addition(const ICriterion& crit, detail::GainState& state, const std::vector<int>& set,
                               const std::vector<char>& excluded, const SetScore* incumbent) {
   if (!state.sync(set)) return deficient_addition(crit, set, excluded, incumbent, false);
-  const std::vector<double>& g = state.gains();
+  const std::vector<double>& g = state.i_gains();
   double best = -std::numeric_limits<double>::infinity();
   long long open = 0;
   for (std::size_t c = 0; c < g.size(); ++c)
@@ -292,7 +134,7 @@ AddOutcome full_rank_addition(const ICriterion& crit, IState& state, const std::
       ++open;
       if (g[c] > best) best = g[c];
     }
-  const double floor = best - kShortlistSlack * std::abs(state.value());
+  const double floor = best - kShortlistSlack * std::abs(state.i_value());
   std::vector<int> shortlist;
   for (std::size_t c = 0; c < g.size(); ++c)
     if (!excluded[c] && (g[c] >= floor || std::isnan(g[c]))) shortlist.push_back(static_cast<int>(c));
@@ -308,7 +150,7 @@ PlanResult run_i_search(const Blocks& blocks, const PlanOptions& opt, bool naive
   const ICriterion crit{blocks, opt, columns_of(blocks)};
   detail::SearchCriterion sc = crit.search();
   sc.stop = stop;
-  IState state(blocks, opt.weight, opt.threads);
+  detail::GainState state(blocks, &opt.weight, opt.threads);
   detail::AddFn add = [&](const std::vector<int>& set, const std::vector<char>& excluded,
                           const SetScore* incumbent) {
     const int rank = set.empty() ? 0 : crit.score(set).rank;
@@ -328,7 +170,7 @@ double i_index(const Blocks& blocks, const Eigen::MatrixXd& weight, const std::v
   check_weight(blocks, weight);
   check_set(blocks, set);
   if (set.empty()) return kNaN;
-  Eigen::LLT<Eigen::MatrixXd> llt(information(blocks, set));
+  Eigen::LLT<Eigen::MatrixXd> llt(detail::information_matrix(blocks, set));
   if (llt.info() != Eigen::Success) return kNaN;
   return llt.solve(weight).trace();
 }

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include "plan/gain_state.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -63,6 +66,63 @@ TEST(DesignIndex, EqualsBruteForce) {
   EXPECT_TRUE(std::isnan(pdcal::i_index(b, W, {0, 1})));  // 12 rows, 14 columns: singular
   EXPECT_THROW(pdcal::i_index(b, Eigen::MatrixXd::Identity(3, 3), {0}), pdcal::Error);
   EXPECT_THROW(pdcal::i_index(b, W, {40}), pdcal::Error);
+}
+
+// The incremental gains of every candidate (plan/gain_state.hpp) against plain inverses and
+// determinants, along a walk of set changes: additions, removals, exchanges (incremental
+// updates of up to 4 changes), a jump of 6 changes (computed afresh) and more than 64 updates in
+// a row (the periodic fresh computation), with and without the weight.
+TEST(GainState, GainsMatchDirectComputationAlongSetChanges) {
+  const int n = 60, p = 14;
+  const MatrixXdR b = design_blocks(n, p, 21);
+  const Eigen::MatrixXd W = design_weight(p, 10, 22);
+  auto info = [&](const std::vector<int>& set) {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(p, p);
+    for (int c : set) M += b.middleRows(6 * c, 6).transpose() * b.middleRows(6 * c, 6);
+    return M;
+  };
+  std::vector<std::vector<int>> walk = {{0, 1, 2, 3}, {0, 1, 2, 3, 4}, {0, 2, 3, 4}, {0, 2, 3, 4, 9, 10},
+                                        {2, 3, 4, 9, 10, 11}, {20, 21, 22, 23, 24, 25}};
+  std::mt19937 rng(23);
+  std::vector<int> set = walk.back();
+  for (int step = 0; step < 70; ++step) {  // single exchanges: 70 incremental updates in a row
+    int out = static_cast<int>(rng() % set.size()), in;
+    do in = static_cast<int>(rng() % n);
+    while (std::find(set.begin(), set.end(), in) != set.end());
+    set[out] = in;
+    walk.push_back(set);
+  }
+  for (const Eigen::MatrixXd* weight : {static_cast<const Eigen::MatrixXd*>(nullptr), &W}) {
+    pdcal::detail::GainState state(b, weight, 2);
+    int updates_seen = 0;
+    for (const auto& s : walk) {
+      ASSERT_TRUE(state.sync(s));
+      updates_seen = std::max(updates_seen, state.updates());
+      const Eigen::MatrixXd M = info(s);
+      const double logdet = std::log(M.determinant());
+      const Eigen::MatrixXd A = M.inverse();
+      EXPECT_NEAR(state.logdet(), logdet, 1e-9 * std::max(1.0, std::abs(logdet)));
+      if (weight) EXPECT_NEAR(state.i_value(), (W * A).trace(), 1e-9 * (W * A).trace());
+      for (int c = 0; c < n; ++c) {
+        const Eigen::MatrixXd Mc = M + b.middleRows(6 * c, 6).transpose() * b.middleRows(6 * c, 6);
+        const double ld = std::log(Mc.determinant()) - logdet;
+        EXPECT_NEAR(state.logdet_gains()[c], ld, 1e-8 * std::max(1.0, std::abs(ld))) << "candidate " << c;
+        if (weight) {
+          const double gain = (W * A).trace() - (W * Mc.inverse()).trace();
+          EXPECT_NEAR(state.i_gains()[c], gain, 1e-8 * (W * A).trace()) << "candidate " << c;
+        } else {
+          EXPECT_TRUE(std::isnan(state.i_gains()[c]));
+        }
+      }
+    }
+    EXPECT_EQ(updates_seen, 64);  // the periodic fresh computation was reached
+  }
+  // A singular set: false, and the state keeps serving the last set.
+  pdcal::detail::GainState state(b, nullptr, 1);
+  ASSERT_TRUE(state.sync({0, 1, 2}));
+  const double before = state.logdet_gains()[5];
+  EXPECT_FALSE(state.sync({0}));
+  EXPECT_EQ(state.logdet_gains()[5], before);
 }
 
 TEST(DesignSearch, IncrementalMatchesNaive) {
