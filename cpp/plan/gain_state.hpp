@@ -42,8 +42,7 @@ class GainState {
  private:
   void fresh();
   void update(const std::vector<int>& added, const std::vector<int>& removed);
-  template <class GM, class QM>
-  void finish(int c, const GM& G, const QM& Q);
+  void gains(int c);
 
   Eigen::Ref<const MatrixXdR> blocks_;  // a view (the caller keeps the blocks alive)
   const Eigen::MatrixXd* W_;             // the caller keeps the weight alive

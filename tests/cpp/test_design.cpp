@@ -102,7 +102,9 @@ TEST(GainState, GainsMatchDirectComputationAlongSetChanges) {
       const double logdet = std::log(M.determinant());
       const Eigen::MatrixXd A = M.inverse();
       EXPECT_NEAR(state.logdet(), logdet, 1e-9 * std::max(1.0, std::abs(logdet)));
-      if (weight) EXPECT_NEAR(state.i_value(), (W * A).trace(), 1e-9 * (W * A).trace());
+      if (weight) {
+        EXPECT_NEAR(state.i_value(), (W * A).trace(), 1e-9 * (W * A).trace());
+      }
       for (int c = 0; c < n; ++c) {
         const Eigen::MatrixXd Mc = M + b.middleRows(6 * c, 6).transpose() * b.middleRows(6 * c, 6);
         const double ld = std::log(Mc.determinant()) - logdet;
