@@ -40,63 +40,95 @@ GainState::GainState(const Eigen::Ref<const MatrixXdR>& blocks, const Eigen::Mat
 
 namespace {
 
-// The Cholesky factor L (lower) of the symmetric 6 x 6 g (either triangle read as the lower
-// one), on plain arrays: Eigen's LLT of a fixed 6 x 6 solves through its general triangular
-// kernels, most of the per-candidate time. False when g is not positive definite.
-bool cholesky6(const double* g, double (&L)[6][6]) {
+// The gains of kLanes candidates at once on plain arrays, the lanes innermost: the Cholesky
+// factor G = L L^T (the lower triangle read; Eigen's LLT of a fixed 6 x 6 solves through its
+// general triangular kernels), log det G = 2 log prod L_jj, and trace(G^-1 Q) = trace(Y Q Y^T)
+// with Y = L^-1. The square roots and divisions of independent candidates overlap (and fill the
+// vector units) instead of forming one chain of latencies per candidate. g[l]: candidate l's G
+// (column-major), q[l] its Q (or all null: the log det only); NaN where G is not positive
+// definite.
+constexpr int kLanes = 4;
+void gains_lanes(const double* const (&g)[kLanes], const double* const (&q)[kLanes], double (&ld)[kLanes],
+                 double (&ig)[kLanes]) {
+  double L[6][6][kLanes];
+  bool ok[kLanes];
+  for (int l = 0; l < kLanes; ++l) ok[l] = true;
   for (int j = 0; j < 6; ++j) {
-    double d = g[7 * j];
-    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
-    if (!(d > 0.0)) return false;
-    L[j][j] = std::sqrt(d);
-    const double inv = 1.0 / L[j][j];
+    double d[kLanes], inv[kLanes];
+    for (int l = 0; l < kLanes; ++l) d[l] = g[l][7 * j];
+    for (int k = 0; k < j; ++k)
+      for (int l = 0; l < kLanes; ++l) d[l] -= L[j][k][l] * L[j][k][l];
+    for (int l = 0; l < kLanes; ++l) {
+      ok[l] = ok[l] && d[l] > 0.0;
+      L[j][j][l] = std::sqrt(d[l] > 0.0 ? d[l] : 1.0);
+      inv[l] = 1.0 / L[j][j][l];
+    }
     for (int i = j + 1; i < 6; ++i) {
-      double x = g[6 * j + i];  // column-major (i, j)
-      for (int k = 0; k < j; ++k) x -= L[i][k] * L[j][k];
-      L[i][j] = x * inv;
+      double x[kLanes];
+      for (int l = 0; l < kLanes; ++l) x[l] = g[l][6 * j + i];
+      for (int k = 0; k < j; ++k)
+        for (int l = 0; l < kLanes; ++l) x[l] -= L[i][k][l] * L[j][k][l];
+      for (int l = 0; l < kLanes; ++l) L[i][j][l] = x[l] * inv[l];
     }
   }
-  return true;
-}
-
-// trace(G^-1 Q) = trace(Y Q Y^T), Y = L^-1 (G = L L^T), for the symmetric Q.
-double trace_inverse_times6(const double (&L)[6][6], const double* q) {
-  double Y[6][6] = {};
+  for (int l = 0; l < kLanes; ++l) {
+    double prod = 1.0;
+    for (int j = 0; j < 6; ++j) prod *= L[j][j][l];
+    ld[l] = ok[l] ? 2.0 * std::log(prod) : kNaN;
+  }
+  if (!q[0]) return;
+  double Y[6][6][kLanes];
   for (int i = 0; i < 6; ++i) {
-    Y[i][i] = 1.0 / L[i][i];
+    for (int l = 0; l < kLanes; ++l) Y[i][i][l] = 1.0 / L[i][i][l];
     for (int j = 0; j < i; ++j) {
-      double x = 0.0;
-      for (int k = j; k < i; ++k) x -= L[i][k] * Y[k][j];
-      Y[i][j] = x * Y[i][i];
+      double x[kLanes] = {};
+      for (int k = j; k < i; ++k)
+        for (int l = 0; l < kLanes; ++l) x[l] -= L[i][k][l] * Y[k][j][l];
+      for (int l = 0; l < kLanes; ++l) Y[i][j][l] = x[l] * Y[i][i][l];
     }
   }
-  double t = 0.0;
+  double t[kLanes] = {};
   for (int i = 0; i < 6; ++i)
-    for (int b = 0; b < 6; ++b) {
-      double yq = 0.0;
-      for (int a = 0; a <= i; ++a) yq += Y[i][a] * q[6 * b + a];
-      t += yq * Y[i][b];
+    for (int b = 0; b <= i; ++b) {  // Y is lower triangular
+      double yq[kLanes] = {};
+      for (int a = 0; a <= i; ++a)
+        for (int l = 0; l < kLanes; ++l) yq[l] += Y[i][a][l] * q[l][6 * b + a];
+      for (int l = 0; l < kLanes; ++l) t[l] += yq[l] * Y[i][b][l];
     }
-  return t;
+  for (int l = 0; l < kLanes; ++l) ig[l] = ok[l] ? t[l] : kNaN;
 }
 
 // One candidate's low-rank update (see gain_state.hpp): X = J_c R (6 x R, with Z beside it
 // when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place (column-major, both
-// triangles). J_c: 6 rows of k at `stride`; Rm: k rows of R (or 2R) values; s: the R signs.
+// triangles). J_c: 6 rows of k at `stride`; Rm: k rows of the R (or 2R) columns, padded with
+// zeros to a multiple of 4; s: the R signs.
+// Four doubles as one vector (GCC/clang vector extension: AVX registers where built for them,
+// pairs of SSE2 registers otherwise), loaded and stored unaligned.
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+
 template <int R, bool WITH_Q>
 void update_one(const double* J, Eigen::Index stride, int k, const double* Rm, const double* s, double* g,
                 double* q) {
   constexpr int NC = WITH_Q ? 2 * R : R;
-  double X[6][NC];
-  for (int i = 0; i < 6; ++i) {
-    double acc[NC] = {};
-    const double* row = J + i * stride;
+  constexpr int NV = (NC + 3) / 4;  // Rm rows are padded to 4 NV values
+  // RG rows at a time: RG x NV independent accumulations (one alone waits on the latency of each
+  // multiply-add), all in registers, and one load of each row of R for all of them.
+  constexpr int RG = NV <= 3 ? 3 : (NV <= 6 ? 2 : 1);
+  double X[6][4 * NV];
+  for (int i0 = 0; i0 < 6; i0 += RG) {
+    V4 acc[RG][NV];
+    for (int ii = 0; ii < RG; ++ii)
+      for (int v = 0; v < NV; ++v) acc[ii][v] = V4{0.0, 0.0, 0.0, 0.0};
     for (int j = 0; j < k; ++j) {
-      const double a = row[j];
-      const double* rj = Rm + j * NC;
-      for (int t = 0; t < NC; ++t) acc[t] += a * rj[t];
+      const V4* rj = reinterpret_cast<const V4*>(Rm + 4 * NV * j);
+      for (int ii = 0; ii < RG; ++ii) {
+        const double a = J[(i0 + ii) * stride + j];
+        const V4 av = {a, a, a, a};
+        for (int v = 0; v < NV; ++v) acc[ii][v] += av * rj[v];
+      }
     }
-    for (int t = 0; t < NC; ++t) X[i][t] = acc[t];
+    for (int ii = 0; ii < RG; ++ii)
+      for (int v = 0; v < NV; ++v) *reinterpret_cast<V4*>(&X[i0 + ii][4 * v]) = acc[ii][v];
   }
   for (int a = 0; a < 6; ++a)
     for (int b = 0; b <= a; ++b) {
@@ -116,15 +148,24 @@ void update_one(const double* J, Eigen::Index stride, int k, const double* Rm, c
 
 }  // namespace
 
-// The gains of candidate c from its stored G_c (and Q_c).
-void GainState::gains(int c) {
-  const double* g = &G_[36 * static_cast<std::size_t>(c)];
-  double L[6][6];
-  const bool ok = cholesky6(g, L);
-  // One logarithm: G_c >= I by construction, so every pivot is about >= 1 and their product
-  // stays far from overflow.
-  ldgain_[c] = ok ? 2.0 * std::log(L[0][0] * L[1][1] * L[2][2] * L[3][3] * L[4][4] * L[5][5]) : kNaN;
-  if (W_) igain_[c] = ok ? trace_inverse_times6(L, &Q_[36 * static_cast<std::size_t>(c)]) : kNaN;
+// The gains of candidates [b, e) from their stored G_c (and Q_c), kLanes at a time.
+void GainState::gains_of(std::size_t b, std::size_t e) {
+  for (std::size_t c = b; c < e; c += kLanes) {
+    const double* g[kLanes];
+    const double* q[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      // Past the end: the lane repeats the last candidate (its result is not stored).
+      const std::size_t cl = std::min(c + static_cast<std::size_t>(l), e - 1);
+      g[l] = &G_[36 * cl];
+      q[l] = W_ ? &Q_[36 * cl] : nullptr;
+    }
+    double ld[kLanes], ig[kLanes];
+    gains_lanes(g, q, ld, ig);
+    for (int l = 0; l < kLanes && c + static_cast<std::size_t>(l) < e; ++l) {
+      ldgain_[c + l] = ld[l];
+      if (W_) igain_[c + l] = ig[l];
+    }
+  }
 }
 
 // G_c (and Q_c) of every candidate from A (and B): one product with A (or [A | B]) per chunk.
@@ -149,8 +190,8 @@ void GainState::fresh() {
           const Mat6 Q = Y.block(6 * t, p_, 6, p_) * Jc.transpose();
           Eigen::Map<Mat6>{&Q_[36 * c]} = 0.5 * (Q + Q.transpose());
         }
-        gains(static_cast<int>(c));
       }
+      gains_of(s, s + static_cast<std::size_t>(len));
     }
   });
 }
@@ -183,10 +224,11 @@ void GainState::update(const std::vector<int>& added, const std::vector<int>& re
     const Eigen::MatrixXd E = U.transpose() * BU;
     R.rightCols(r) = (BU - 0.5 * AU * (Hinv * E)) * T;
   }
-  // R row by row (p x w), the layout of the fixed-size kernel.
-  const int w = static_cast<int>(R.cols());
-  std::vector<double> Rr(static_cast<std::size_t>(p_) * w);
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(Rr.data(), p_, w) = R;
+  // R row by row (p x w, each row padded with zeros to a multiple of 4), the layout of the kernel.
+  const int w = static_cast<int>(R.cols()), wp = (w + 3) / 4 * 4;
+  std::vector<double> Rr(static_cast<std::size_t>(p_) * wp, 0.0);
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>(
+      Rr.data(), p_, w, Eigen::OuterStride<>(wp)) = R;
   using Kernel = void (*)(const double*, Eigen::Index, int, const double*, const double*, double*, double*);
   // r = 6 per change, at most kMaxChanges changes.
   static constexpr Kernel kG[4] = {update_one<6, false>, update_one<12, false>, update_one<18, false>,
@@ -197,11 +239,10 @@ void GainState::update(const std::vector<int>& added, const std::vector<int>& re
   const double* J = blocks_.data();
   const Eigen::Index stride = blocks_.outerStride();
   parallel_chunks(static_cast<std::size_t>(N_), threads_, [&](std::size_t b, std::size_t e, int) {
-    for (std::size_t c = b; c < e; ++c) {
+    for (std::size_t c = b; c < e; ++c)
       kernel(J + 6 * static_cast<Eigen::Index>(c) * stride, stride, p_, Rr.data(), s.data(), &G_[36 * c],
              W_ ? &Q_[36 * c] : nullptr);
-      gains(static_cast<int>(c));
-    }
+    gains_of(b, e);
   });
 }
 

@@ -42,7 +42,7 @@ class GainState {
  private:
   void fresh();
   void update(const std::vector<int>& added, const std::vector<int>& removed);
-  void gains(int c);
+  void gains_of(std::size_t b, std::size_t e);
 
   Eigen::Ref<const MatrixXdR> blocks_;  // a view (the caller keeps the blocks alive)
   const Eigen::MatrixXd* W_;             // the caller keeps the weight alive
