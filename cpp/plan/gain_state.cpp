@@ -98,14 +98,14 @@ void gains_lanes(const double* const (&g)[kLanes], const double* const (&q)[kLan
   for (int l = 0; l < kLanes; ++l) ig[l] = ok[l] ? t[l] : kNaN;
 }
 
-// One candidate's low-rank update (see gain_state.hpp): X = J_c R (6 x R, with Z beside it
-// when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place (column-major, both
-// triangles). J_c: 6 rows of k at `stride`; Rm: k rows of the R (or 2R) columns, padded with
-// zeros to a multiple of 4; s: the R signs.
 // Four doubles as one vector (GCC/clang vector extension: AVX registers where built for them,
 // pairs of SSE2 registers otherwise), loaded and stored unaligned.
 typedef double V4 __attribute__((vector_size(32), aligned(8)));
 
+// One candidate's low-rank update (see gain_state.hpp): X = J_c R (6 x R, with Z beside it
+// when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place (column-major, both
+// triangles). J_c: 6 rows of k at `stride`; Rm: k rows of the R (or 2R) columns, padded with
+// zeros to a multiple of 4; s: the R signs.
 template <int R, bool WITH_Q>
 void update_one(const double* J, Eigen::Index stride, int k, const double* Rm, const double* s, double* g,
                 double* q) {

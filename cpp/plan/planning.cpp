@@ -23,6 +23,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -742,25 +743,35 @@ EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
     return b;
   }
   diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
-  const Eigen::Matrix<double, 6, 6> G = Yc.rightCols(nn) * Yc.rightCols(nn).transpose();
-  // The eigenvectors too where the determinant bound needs them (the same eigenvalues).
+  // The nonzero eigenvalues of the new directions' Gram G = B0 B0^T (6 x 6) are those of
+  // F = B0^T B0 (nn x nn), the smaller eigen problem where nn < 6 (1 x 1 and 2 x 2 at the last
+  // additions before full rank); with the eigenvectors where the determinant bound needs them.
+  using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+  const auto B0 = Yc.rightCols(nn);
+  const bool by_f = nn < 6;
+  const Small F = by_f ? Small(B0.transpose() * B0) : Small(B0 * B0.transpose());
+  const int m = static_cast<int>(F.rows());
   const bool vectors = bs.det_bound && r > 0;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(
-      G, vectors ? Eigen::ComputeEigenvectors : Eigen::EigenvaluesOnly);
-  const Eigen::Matrix<double, 6, 1> g = es.eigenvalues();  // ascending
-  const double gmax = std::max(g(5), 0.0);
+  const Eigen::SelfAdjointEigenSolver<Small> es(F, vectors ? Eigen::ComputeEigenvectors : Eigen::EigenvaluesOnly);
+  const auto& g = es.eigenvalues();  // ascending
+  const double gmax = std::max(g(m - 1), 0.0);
   const double noise = 1e3 * kEps * gmax;
   const double threshold = tol * tol * ((r > 0 ? lambda(0) : 0.0) + gmax);
   int rho = 0;
-  for (int j = 5; j >= 0 && rho < std::min(nn, 6); --j)
+  for (int j = m - 1; j >= 0 && rho < std::min(nn, 6); --j)
     if (g(j) + noise > threshold) diag(r + rho++) = std::max(g(j), 0.0) + noise;
   EigenBounds b = bounds_from_diagonal(diag.head(r + rho));
   if (bs.det_bound && rho > 0) {
     double ld = bs.logdet_m + diag.segment(r, rho).array().log().sum();
     const int q = 6 - rho;
     if (q > 0 && r > 0) {
-      using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-      const Small Q = es.eigenvectors().leftCols(q);
+      // Q: an orthonormal basis of the directions of R^6 that the counted ones leave, the
+      // complement (by a QR) of the counted eigenvectors of G: B0 w_j for those w_j of F.
+      using Tall = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6>;
+      const Tall U = by_f ? Tall(B0 * es.eigenvectors().rightCols(rho)) : Tall(es.eigenvectors().rightCols(rho));
+      const Eigen::HouseholderQR<Tall> qr(U);
+      const Eigen::Matrix<double, 6, 6> full = qr.householderQ();
+      const Small Q = full.rightCols(q);
       const Eigen::Matrix<double, 6, 6> H = Yc.leftCols(r) * bs.inv_lambda.asDiagonal() * Yc.leftCols(r).transpose();
       Small Gq = Q.transpose() * H * Q;
       Gq.diagonal().array() += 1.0;
