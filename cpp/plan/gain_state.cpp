@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "core/parallel.hpp"
+#include "plan/kernels.hpp"
 
 namespace pdcal::detail {
 
@@ -22,7 +23,7 @@ constexpr int kRefreshUpdates = 64;
 // Candidates per GEMM chunk.
 constexpr int kChunk = 128;
 
-using Mat6 = Eigen::Matrix<double, 6, 6>;
+
 
 }  // namespace
 
@@ -98,10 +99,6 @@ void gains_lanes(const double* const (&g)[kLanes], const double* const (&q)[kLan
   for (int l = 0; l < kLanes; ++l) ig[l] = ok[l] ? t[l] : kNaN;
 }
 
-// Four doubles as one vector (GCC/clang vector extension: AVX registers where built for them,
-// pairs of SSE2 registers otherwise), loaded and stored unaligned.
-typedef double V4 __attribute__((vector_size(32), aligned(8)));
-
 // One candidate's low-rank update (see gain_state.hpp): X = J_c R (6 x R, with Z beside it
 // when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place (column-major, both
 // triangles). J_c: 6 rows of k at `stride`; Rm: k rows of the R (or 2R) columns, padded with
@@ -111,25 +108,8 @@ void update_one(const double* J, Eigen::Index stride, int k, const double* Rm, c
                 double* q) {
   constexpr int NC = WITH_Q ? 2 * R : R;
   constexpr int NV = (NC + 3) / 4;  // Rm rows are padded to 4 NV values
-  // RG rows at a time: RG x NV independent accumulations (one alone waits on the latency of each
-  // multiply-add), all in registers, and one load of each row of R for all of them.
-  constexpr int RG = NV <= 3 ? 3 : (NV <= 6 ? 2 : 1);
   double X[6][4 * NV];
-  for (int i0 = 0; i0 < 6; i0 += RG) {
-    V4 acc[RG][NV];
-    for (int ii = 0; ii < RG; ++ii)
-      for (int v = 0; v < NV; ++v) acc[ii][v] = V4{0.0, 0.0, 0.0, 0.0};
-    for (int j = 0; j < k; ++j) {
-      const V4* rj = reinterpret_cast<const V4*>(Rm + 4 * NV * j);
-      for (int ii = 0; ii < RG; ++ii) {
-        const double a = J[(i0 + ii) * stride + j];
-        const V4 av = {a, a, a, a};
-        for (int v = 0; v < NV; ++v) acc[ii][v] += av * rj[v];
-      }
-    }
-    for (int ii = 0; ii < RG; ++ii)
-      for (int v = 0; v < NV; ++v) *reinterpret_cast<V4*>(&X[i0 + ii][4 * v]) = acc[ii][v];
-  }
+  block_times<NV>(J, stride, k, Rm, &X[0][0]);
   for (int a = 0; a < 6; ++a)
     for (int b = 0; b <= a; ++b) {
       double vg = 0.0, vq = 0.0;
@@ -168,28 +148,54 @@ void GainState::gains_of(std::size_t b, std::size_t e) {
   }
 }
 
-// G_c (and Q_c) of every candidate from A (and B): one product with A (or [A | B]) per chunk.
-void GainState::fresh() {
-  const int w = W_ ? 2 * p_ : p_;
-  Eigen::MatrixXd R(p_, w);
-  R.leftCols(p_) = A_;
-  if (W_) R.rightCols(p_) = B_;
+// G_c (and Q_c) of every candidate afresh, from M = L L^T: A = L^-T L^-1, and with
+// C = L^-1 W L^-T = E diag(mu) E^T and R = L^-T E (R = L^-T without a weight),
+//     G_c = I + X X^T,   Q_c = X diag(mu) X^T,   X = J_c R,
+// one product with p columns per candidate (instead of p for A and p more for B).
+void GainState::fresh(const Eigen::MatrixXd& L) {
+  const Eigen::MatrixXd Linv = L.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(p_, p_));
+  Eigen::MatrixXd R = Linv.transpose();
+  Eigen::VectorXd mu;
+  if (W_) {
+    const Eigen::MatrixXd C = Linv * (*W_) * Linv.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (C + C.transpose()));
+    R = R * es.eigenvectors();
+    mu = es.eigenvalues();
+  }
+  const int nv = (p_ + 3) / 4;
+  const BlockTimes times = block_times_for(nv);
+  const std::vector<double> Rm = times ? padded_rows(R) : std::vector<double>{};
   parallel_chunks(static_cast<std::size_t>(N_), threads_, [&](std::size_t b, std::size_t e, int) {
-    Eigen::MatrixXd Y;
+    std::vector<double> X(static_cast<std::size_t>(24 * nv));
+    // G_c and Q_c from the 6 x p rows x (at stride ld) of candidate c.
+    auto store = [&](std::size_t c, const double* x, Eigen::Index ld) {
+      double* g = &G_[36 * c];
+      double* q = W_ ? &Q_[36 * c] : nullptr;
+      for (int a = 0; a < 6; ++a)
+        for (int bb = 0; bb <= a; ++bb) {
+          double vg = 0.0, vq = 0.0;
+          for (int t = 0; t < p_; ++t) {
+            const double xx = x[a * ld + t] * x[bb * ld + t];
+            vg += xx;
+            if (q) vq += mu(t) * xx;
+          }
+          g[a + 6 * bb] = g[bb + 6 * a] = (a == bb ? 1.0 : 0.0) + vg;
+          if (q) q[a + 6 * bb] = q[bb + 6 * a] = vq;
+        }
+    };
     for (std::size_t s = b; s < e; s += kChunk) {
       const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
-      const auto J = blocks_.middleRows(6 * static_cast<Eigen::Index>(s), 6 * len);
-      Y.noalias() = J * R;
-      for (int t = 0; t < len; ++t) {
-        const auto Jc = J.middleRows(6 * t, 6);
-        Mat6 G = Y.block(6 * t, 0, 6, p_) * Jc.transpose();
-        G.diagonal().array() += 1.0;
-        const std::size_t c = s + static_cast<std::size_t>(t);
-        Eigen::Map<Mat6>{&G_[36 * c]} = 0.5 * (G + G.transpose());
-        if (W_) {
-          const Mat6 Q = Y.block(6 * t, p_, 6, p_) * Jc.transpose();
-          Eigen::Map<Mat6>{&Q_[36 * c]} = 0.5 * (Q + Q.transpose());
+      if (times) {
+        for (int t = 0; t < len; ++t) {
+          const std::size_t c = s + static_cast<std::size_t>(t);
+          times(blocks_.data() + 6 * static_cast<Eigen::Index>(c) * blocks_.outerStride(), blocks_.outerStride(), p_,
+                Rm.data(), X.data());
+          store(c, X.data(), 4 * nv);
         }
+      } else {
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr =
+            blocks_.middleRows(6 * static_cast<Eigen::Index>(s), 6 * len) * R;
+        for (int t = 0; t < len; ++t) store(s + static_cast<std::size_t>(t), Yr.data() + 6 * t * Yr.cols(), Yr.cols());
       }
       gains_of(s, s + static_cast<std::size_t>(len));
     }
@@ -224,11 +230,7 @@ void GainState::update(const std::vector<int>& added, const std::vector<int>& re
     const Eigen::MatrixXd E = U.transpose() * BU;
     R.rightCols(r) = (BU - 0.5 * AU * (Hinv * E)) * T;
   }
-  // R row by row (p x w, each row padded with zeros to a multiple of 4), the layout of the kernel.
-  const int w = static_cast<int>(R.cols()), wp = (w + 3) / 4 * 4;
-  std::vector<double> Rr(static_cast<std::size_t>(p_) * wp, 0.0);
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>(
-      Rr.data(), p_, w, Eigen::OuterStride<>(wp)) = R;
+  const std::vector<double> Rr = padded_rows(R);
   using Kernel = void (*)(const double*, Eigen::Index, int, const double*, const double*, double*, double*);
   // r = 6 per change, at most kMaxChanges changes.
   static constexpr Kernel kG[4] = {update_one<6, false>, update_one<12, false>, update_one<18, false>,
@@ -270,7 +272,7 @@ bool GainState::sync(const std::vector<int>& set) {
   A_ = std::move(A);
   B_ = std::move(B);
   if (!incremental) {
-    fresh();
+    fresh(llt.matrixL());
     updates_ = 0;
   }
   set_ = set;

@@ -40,7 +40,7 @@ class GainState {
   int updates() const { return updates_; }
 
  private:
-  void fresh();
+  void fresh(const Eigen::MatrixXd& L);
   void update(const std::vector<int>& added, const std::vector<int>& removed);
   void gains_of(std::size_t b, std::size_t e);
 

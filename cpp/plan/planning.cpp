@@ -34,6 +34,7 @@
 #include "core/parallel.hpp"
 #include "pdcal/design.hpp"
 #include "plan/gain_state.hpp"
+#include "plan/kernels.hpp"
 #include "plan/search.hpp"
 
 namespace pdcal {
@@ -792,26 +793,42 @@ void bound_pass(const IncrementalScorer& sc, const BoundSetup& bs, const std::ve
   const BlocksView v = PlanningInternals::view(sc);
   const Eigen::VectorXd& lambda = sc.lambda();
   const double tol = PlanningInternals::tol(sc);
+  // Yc = J_c P by the fixed-size kernel (plan/kernels.hpp), one candidate at a time.
+  const int w = static_cast<int>(bs.P.cols()), nv = (w + 3) / 4;
+  const detail::BlockTimes times = detail::block_times_for(nv);
+  const std::vector<double> Pm = times ? detail::padded_rows(bs.P) : std::vector<double>{};
   parallel_chunks(static_cast<std::size_t>(v.n_candidates), threads, [&](std::size_t b, std::size_t e, int) {
     Eigen::MatrixXd Y;
+    std::vector<double> X(static_cast<std::size_t>(24 * nv));
     Eigen::VectorXd diag(bs.k + 6);
+    auto bound_of = [&](int c, const auto& Yc) {
+      bool cut = false;
+      const EigenBounds eb = bs.probe       ? probe_bounds(bs, Yc, lambda, index, best, &cut)
+                             : bs.full_rank ? full_rank_bounds(bs, Yc, lambda, index, diag)
+                                            : deficient_bounds(bs, Yc, lambda, tol, diag);
+      if (cut) {
+        rank_ub[c] = -2;
+        return;
+      }
+      rank_ub[c] = eb.count;
+      bound[c] = optimistic_index(index, eb);
+    };
+    if (times) {
+      using RowBlock = Eigen::Map<const Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
+      const RowBlock Yc(X.data(), 6, w, Eigen::OuterStride<>(4 * nv));
+      for (std::size_t c = b; c < e; ++c) {
+        if (excluded[c]) continue;
+        times(v.data + 6 * static_cast<Eigen::Index>(c) * v.stride, v.stride, v.k, Pm.data(), X.data());
+        bound_of(static_cast<int>(c), Yc);
+      }
+      return;
+    }
     for (std::size_t s = b; s < e; s += kChunk) {
       const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
       Y.noalias() = v.rows(static_cast<int>(s), len) * bs.P;
       for (int t = 0; t < len; ++t) {
         const int c = static_cast<int>(s) + t;
-        if (excluded[c]) continue;
-        const auto Yc = Y.middleRows(6 * t, 6);
-        bool cut = false;
-        const EigenBounds eb = bs.probe       ? probe_bounds(bs, Yc, lambda, index, best, &cut)
-                               : bs.full_rank ? full_rank_bounds(bs, Yc, lambda, index, diag)
-                                              : deficient_bounds(bs, Yc, lambda, tol, diag);
-        if (cut) {
-          rank_ub[c] = -2;
-          continue;
-        }
-        rank_ub[c] = eb.count;
-        bound[c] = optimistic_index(index, eb);
+        if (!excluded[c]) bound_of(c, Y.middleRows(6 * t, 6));
       }
     }
   });
