@@ -23,8 +23,6 @@ constexpr int kRefreshUpdates = 64;
 // Candidates per GEMM chunk.
 constexpr int kChunk = 128;
 
-
-
 }  // namespace
 
 Eigen::MatrixXd information_matrix(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set) {
@@ -233,6 +231,7 @@ void GainState::update(const std::vector<int>& added, const std::vector<int>& re
   const std::vector<double> Rr = padded_rows(R);
   using Kernel = void (*)(const double*, Eigen::Index, int, const double*, const double*, double*, double*);
   // r = 6 per change, at most kMaxChanges changes.
+  static_assert(kMaxChanges <= 4, "update_one is instantiated for up to 4 changes");
   static constexpr Kernel kG[4] = {update_one<6, false>, update_one<12, false>, update_one<18, false>,
                                    update_one<24, false>};
   static constexpr Kernel kGQ[4] = {update_one<6, true>, update_one<12, true>, update_one<18, true>,
