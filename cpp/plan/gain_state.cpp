@@ -20,6 +20,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // last fresh computation, and the state is computed afresh.
 constexpr int kMaxChanges = 4;
 constexpr int kRefreshUpdates = 64;
+// The smallest |eigenvalue| of H = C + U^T A U that an incremental update takes (see update()).
+constexpr double kMinUpdatePivot = 1e-2;
 // Candidates per GEMM chunk.
 constexpr int kChunk = 128;
 
@@ -202,7 +204,7 @@ void GainState::fresh(const Eigen::MatrixXd& L) {
 
 // The low-rank update of every G_c (and Q_c) for the members added and removed (A_, B_ still
 // those of the old set).
-void GainState::update(const std::vector<int>& added, const std::vector<int>& removed) {
+bool GainState::update(const std::vector<int>& added, const std::vector<int>& removed) {
   const int r = 6 * static_cast<int>(added.size() + removed.size());
   Eigen::MatrixXd U(p_, r);
   Eigen::VectorXd sign(r);
@@ -218,6 +220,9 @@ void GainState::update(const std::vector<int>& added, const std::vector<int>& re
   H.diagonal() += sign;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H + H.transpose()));
   const Eigen::VectorXd& h = es.eigenvalues();
+  // A removal that leaves M nearly singular in some direction gives an h near 0, and the update
+  // (scaled by |h|^-1/2) would amplify the rounding by 1/|h|: computed afresh instead.
+  if (!(h.cwiseAbs().minCoeff() >= kMinUpdatePivot)) return false;
   const Eigen::MatrixXd T = es.eigenvectors() * h.cwiseAbs().cwiseSqrt().cwiseInverse().asDiagonal();
   const Eigen::VectorXd s = h.array().sign().matrix();
   Eigen::MatrixXd R(p_, W_ ? 2 * r : r);
@@ -245,6 +250,7 @@ void GainState::update(const std::vector<int>& added, const std::vector<int>& re
              W_ ? &Q_[36 * c] : nullptr);
     gains_of(b, e);
   });
+  return true;
 }
 
 bool GainState::sync(const std::vector<int>& set) {
@@ -262,10 +268,10 @@ bool GainState::sync(const std::vector<int>& set) {
                       std::back_inserter(added));
   std::set_difference(old_sorted.begin(), old_sorted.end(), new_sorted.begin(), new_sorted.end(),
                       std::back_inserter(removed));
-  const bool incremental = valid_ && updates_ < kRefreshUpdates &&
-                           static_cast<int>(added.size() + removed.size()) <= kMaxChanges;
+  bool incremental = valid_ && updates_ < kRefreshUpdates &&
+                     static_cast<int>(added.size() + removed.size()) <= kMaxChanges;
   if (incremental && !(added.empty() && removed.empty())) {
-    update(added, removed);
+    incremental = update(added, removed);
     ++updates_;
   }
   A_ = std::move(A);

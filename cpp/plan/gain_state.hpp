@@ -41,7 +41,8 @@ class GainState {
 
  private:
   void fresh(const Eigen::MatrixXd& L);
-  void update(const std::vector<int>& added, const std::vector<int>& removed);
+  // False (nothing changed) when the update would be ill-conditioned.
+  bool update(const std::vector<int>& added, const std::vector<int>& removed);
   void gains_of(std::size_t b, std::size_t e);
 
   Eigen::Ref<const MatrixXdR> blocks_;  // a view (the caller keeps the blocks alive)

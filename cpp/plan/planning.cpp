@@ -33,7 +33,6 @@
 
 #include "core/parallel.hpp"
 #include "pdcal/design.hpp"
-#include "plan/gain_state.hpp"
 #include "plan/kernels.hpp"
 #include "plan/search.hpp"
 
@@ -750,7 +749,8 @@ EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
   const auto B0 = Yc.rightCols(nn);
   const bool by_f = nn < 6;
-  const Small F = by_f ? Small(B0.transpose() * B0) : Small(B0 * B0.transpose());
+  // (lazyProduct: coefficient-wise, a general matrix product costs more than it saves at this size)
+  const Small F = by_f ? Small(B0.transpose().lazyProduct(B0)) : Small(B0.lazyProduct(B0.transpose()));
   const int m = static_cast<int>(F.rows());
   const bool vectors = bs.det_bound && r > 0;
   const Eigen::SelfAdjointEigenSolver<Small> es(F, vectors ? Eigen::ComputeEigenvectors : Eigen::EigenvaluesOnly);
@@ -773,7 +773,8 @@ EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
       const Eigen::HouseholderQR<Tall> qr(U);
       const Eigen::Matrix<double, 6, 6> full = qr.householderQ();
       const Small Q = full.rightCols(q);
-      const Eigen::Matrix<double, 6, 6> H = Yc.leftCols(r) * bs.inv_lambda.asDiagonal() * Yc.leftCols(r).transpose();
+      const Eigen::Matrix<double, 6, 6> H =
+          (Yc.leftCols(r) * bs.inv_lambda.asDiagonal()).lazyProduct(Yc.leftCols(r).transpose());
       Small Gq = Q.transpose() * H * Q;
       Gq.diagonal().array() += 1.0;
       const Eigen::LLT<Small> llt(Gq);
@@ -1095,48 +1096,264 @@ AddOutcome best_addition(const IncrementalScorer& sc, const BoundSetup& bs, cons
   return pass.out;
 }
 
-// The fast O1 search at full rank. The gain of adding c to S, g_c(S) = log det G_c(S),
+// The lazy O1 search at full rank. The gain of adding c to S, g_c(S) = log det(G_c(S)),
 // G_c(S) = I + J_c M(S)^-1 J_c^T (full_rank_bounds' determinant; log det M(S + c) =
-// log det M(S) + g_c(S)), is kept for every candidate by detail::GainState across set changes
-// (low-rank updates of each G_c, computed afresh after large changes). Each addition orders the
-// candidates by that value (the bound pass's own value, without its product by the eigenbasis)
-// and evaluates exactly as best_addition does, until the next one cannot beat the best; so it
-// finds the same candidate as best_addition. Below full rank (or when M(S) is not numerically
-// positive definite): best_addition with the determinant bound.
-AddOutcome logdet_addition(const IncrementalScorer& sc, detail::GainState& state, const std::vector<int>& set,
-                           const std::vector<char>& excluded, const SetScore* incumbent, int threads) {
+// log det M(S) + g_c(S)), can only fall as the set grows (M(S) grows in the Loewner order), so
+// a gain computed at an earlier set T ⊆ S bounds it from above (and so does any upper bound on
+// it: after each addition every candidate's bound is kept as its bound at the current set).
+// After deletions T need not lie in S. Then, M(T) = L L^T, K = L^-1 (M(S) - M(T)) L^-T = sum kappa_i z_i z_i^T (kappa_i > -1 at
+// full rank): I + K >= I + sum_{kappa_i < 0} kappa_i z_i z_i^T, whose inverse is
+// I + sum_{kappa_i < 0} c_i z_i z_i^T, c_i = -kappa_i / (1 + kappa_i), so with Z = L^-T [z_i sqrt(c_i)]
+// over the negative kappa_i and Y = J_c Z,
+//     M(S)^-1 <= M(T)^-1 + Z Z^T,   G_c(S) <= G_c(T) + Y Y^T,
+//     g_c(S) <= g_c(T) + log det(I + Y^T G_c(T)^-1 Y) <= g_c(T) + log det(I + Y^T Y)
+// (G_c(T) >= I); the kappa_i within the rounding margin eps of zero are taken as -eps for
+// all directions at once (a factor 1 + eps on M(T)^-1: 6 log(1 + eps) more).
+// Each addition takes candidates in order of that bound, computes the gain afresh (the bound
+// pass's own value) and evaluates exactly as best_addition does, until the next stale bound
+// cannot beat the best; so it finds the same candidate as best_addition, which takes the best
+// exact value over all candidates. Below full rank: best_addition with the determinant bound.
+class LazyLogdet {
+ public:
+  LazyLogdet(const Eigen::Ref<const MatrixXdR>& blocks, const PlanOptions& opt)
+      : blocks_(blocks), opt_(opt), N_(static_cast<int>(blocks.rows() / 6)), k_(static_cast<int>(blocks.cols())),
+        gain_(N_, kNaN), version_(N_, -1) {}
+  AddOutcome addition(const IncrementalScorer& sc, const std::vector<int>& set, const std::vector<char>& excluded,
+                      const SetScore* incumbent);
+
+ private:
+  // A set at which gains were computed: its members (sorted), M(T)'s Cholesky factor, the
+  // candidates whose gain is from it.
+  struct Version {
+    std::vector<int> members;
+    Eigen::MatrixXd L;
+    bool factored = false;
+    int refs = 0;
+  };
+  // How a version's gains bound those at the current set (sorted members).
+  struct Staleness {
+    bool valid = false;   // false: no bound (the candidate is scored afresh)
+    bool nested = false;  // the version's set lies in the current one: the gain itself
+    Eigen::MatrixXd Z;    // k x m (see above)
+    double extra = 0.0;   // 6 log(1 + eps)
+  };
+  Staleness staleness(const Version& v, const std::vector<int>& members) const;
+  void refresh(const IncrementalScorer& sc, const BoundSetup& bs, std::vector<int>& list, int version,
+               std::vector<double>& bound);
+  void assign(int c, int version);
+
+  const Eigen::Ref<const MatrixXdR>& blocks_;
+  const PlanOptions& opt_;
+  int N_, k_;
+  std::vector<double> gain_;  // g_c(T) of the candidate's version T
+  std::vector<int> version_;  // -1: none yet
+  std::vector<Version> versions_;
+};
+
+void LazyLogdet::assign(int c, int version) {
+  if (version_[c] >= 0 && --versions_[version_[c]].refs == 0) versions_[version_[c]] = Version{};
+  version_[c] = version;
+  ++versions_[version].refs;
+}
+
+LazyLogdet::Staleness LazyLogdet::staleness(const Version& v, const std::vector<int>& members) const {
+  Staleness st;
+  if (std::includes(members.begin(), members.end(), v.members.begin(), v.members.end())) {
+    st.valid = st.nested = true;
+    return st;
+  }
+  if (!v.factored) return st;
+  // K from the blocks that differ: + added, - removed.
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(k_, k_);
+  auto add_block = [&](int c, double sign) {
+    const Eigen::MatrixXd X = v.L.triangularView<Eigen::Lower>().solve(blocks_.middleRows(6 * c, 6).transpose());
+    K.noalias() += sign * X * X.transpose();
+  };
+  std::vector<int> diff;
+  std::set_difference(members.begin(), members.end(), v.members.begin(), v.members.end(), std::back_inserter(diff));
+  for (int c : diff) add_block(c, 1.0);
+  diff.clear();
+  std::set_difference(v.members.begin(), v.members.end(), members.begin(), members.end(), std::back_inserter(diff));
+  for (int c : diff) add_block(c, -1.0);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(K);
+  const Eigen::VectorXd& kappa = es.eigenvalues();  // ascending
+  // Rounding of the solves, relative to the largest term.
+  const double eps = 1e-8 * std::max(1.0, kappa.cwiseAbs().maxCoeff());
+  int m = 0;
+  while (m < k_ && kappa(m) < -eps) ++m;
+  if (m > 0 && !(1.0 + kappa(0) - eps > 0.0)) return st;  // not bounded away from singular
+  const Eigen::VectorXd c = (-(kappa.head(m).array() - eps) / (1.0 + kappa.head(m).array() - eps)).sqrt().matrix();
+  if (m == 0)  // no direction lost: no correction (and no triangular solve of an empty right side)
+    st.Z.resize(v.L.rows(), 0);
+  else
+    st.Z = v.L.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors().leftCols(m) * c.asDiagonal());
+  st.extra = 6.0 * std::log1p(eps / (1.0 - eps));
+  st.valid = st.Z.allFinite();
+  return st;
+}
+
+// The bound pass on `list` (sorted here): each candidate's fresh O1 bound and its gain at
+// `version`. Candidates are grouped by chunk of kChunk indices: one GEMM for a chunk holding
+// many of them, one product per candidate otherwise.
+void LazyLogdet::refresh(const IncrementalScorer& sc, const BoundSetup& bs, std::vector<int>& list, int version,
+                         std::vector<double>& bound) {
+  const BlocksView v = PlanningInternals::view(sc);
+  const Eigen::VectorXd& lambda = sc.lambda();
+  std::sort(list.begin(), list.end());
+  std::vector<std::size_t> group{0};  // list[group[g] .. group[g + 1]) share a chunk
+  for (std::size_t i = 1; i < list.size(); ++i)
+    if (list[i] / kChunk != list[i - 1] / kChunk) group.push_back(i);
+  group.push_back(list.size());
+  const std::size_t groups = list.empty() ? 0 : group.size() - 1;
+  parallel_chunks(groups, opt_.threads, [&](std::size_t gb, std::size_t ge, int) {
+    Eigen::MatrixXd Y;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> Y1(6, bs.k);
+    Eigen::VectorXd diag(bs.k + 6);
+    auto score = [&](int c, const auto& Yc) {
+      const EigenBounds eb = full_rank_bounds(bs, Yc, lambda, ObservabilityIndex::O1, diag);
+      bound[c] = optimistic_index(ObservabilityIndex::O1, eb);
+      gain_[c] = eb.logdet_ub - bs.logdet_m;
+    };
+    for (std::size_t g = gb; g < ge; ++g) {
+      const std::size_t b = group[g], e = group[g + 1];
+      const int first = list[b] / kChunk * kChunk, len = std::min(kChunk, N_ - first);
+      const bool gemm = 4 * (e - b) >= static_cast<std::size_t>(len);
+      if (gemm) Y.noalias() = v.rows(first, len) * bs.P;
+      for (std::size_t i = b; i < e; ++i) {
+        const int c = list[i];
+        if (gemm) {
+          score(c, Y.middleRows(6 * (c - first), 6));
+        } else {
+          Y1.noalias() = v.block(c) * bs.P;
+          score(c, Y1);
+        }
+      }
+    }
+  });
+  for (int c : list) assign(c, version);
+}
+
+AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<int>& set,
+                                const std::vector<char>& excluded, const SetScore* incumbent) {
   constexpr ObservabilityIndex kO1 = ObservabilityIndex::O1;
   const BoundSetup bs = bound_setup(sc, kO1, true);
-  if (!bs.full_rank || !state.sync(set)) return best_addition(sc, bs, excluded, kO1, incumbent, threads);
-  const int N = PlanningInternals::view(sc).n_candidates;
-  const std::vector<double>& g = state.logdet_gains();
-  std::vector<int> rank_ub(N, -1);
-  std::vector<double> bound(N, kNaN);
-  EigenBounds eb;
-  eb.count = bs.k;
-  long long open = 0;
-  const BoundOrder key_less{rank_ub, bound, false};
-  int first = -1;
-  for (int c = 0; c < N; ++c) {
-    if (excluded[c]) continue;
-    ++open;
-    rank_ub[c] = bs.k;
-    if (!std::isnan(g[c])) {
-      eb.logdet_ub = bs.logdet_m + g[c];
-      bound[c] = optimistic_index(kO1, eb);
+  if (!bs.full_rank) return best_addition(sc, bs, excluded, kO1, incumbent, opt_.threads);
+  Version cur;
+  cur.members = set;
+  std::sort(cur.members.begin(), cur.members.end());
+  {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(k_, k_);
+    for (int c : set) M.selfadjointView<Eigen::Lower>().rankUpdate(blocks_.middleRows(6 * c, 6).transpose());
+    const Eigen::LLT<Eigen::MatrixXd> llt(M.selfadjointView<Eigen::Lower>());
+    cur.factored = llt.info() == Eigen::Success;
+    if (cur.factored) cur.L = llt.matrixL();
+  }
+  std::vector<Staleness> stal(versions_.size());
+  for (std::size_t t = 0; t < versions_.size(); ++t)
+    if (versions_[t].refs > 0) stal[t] = staleness(versions_[t], cur.members);
+  const int now = static_cast<int>(versions_.size());
+  versions_.push_back(std::move(cur));
+
+  // Stale bounds on log det M(S + c); none (infinite) for candidates never scored at full rank.
+  std::vector<double> sgain(N_, kInf), stale(N_, kInf), bound(N_, kNaN);
+  // One GEMM per chunk and version for a version many of the chunk's candidates hold, one
+  // product per candidate otherwise; log det(I + Y^T Y) = log det(I_6 + Y Y^T).
+  auto stale_of = [&](int c, const auto& Y, const Staleness& st) {
+    Eigen::Matrix<double, 6, 6> G = Eigen::Matrix<double, 6, 6>::Identity();
+    G.noalias() += Y * Y.transpose();
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
+    const double g = llt.info() == Eigen::Success
+                         ? gain_[c] + st.extra + 2.0 * llt.matrixLLT().diagonal().array().log().sum()
+                         : kInf;
+    sgain[c] = std::isnan(g) ? kInf : g;
+  };
+  const int chunks = (N_ + kChunk - 1) / kChunk;
+  parallel_chunks(static_cast<std::size_t>(chunks), opt_.threads, [&](std::size_t b, std::size_t e, int) {
+    Eigen::MatrixXd Y;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> Y1;
+    std::vector<int> seen;
+    for (std::size_t ch = b; ch < e; ++ch) {
+      const int first = static_cast<int>(ch) * kChunk, len = std::min(kChunk, N_ - first);
+      seen.clear();
+      for (int c = first; c < first + len; ++c) {
+        if (excluded[c] || version_[c] < 0) continue;
+        const Staleness& st = stal[version_[c]];
+        if (!st.valid) continue;
+        if (st.nested) {
+          sgain[c] = gain_[c];
+        } else if (st.Z.cols() == 0) {
+          sgain[c] = gain_[c] + st.extra;
+        } else if (std::find(seen.begin(), seen.end(), version_[c]) == seen.end()) {
+          seen.push_back(version_[c]);
+        }
+      }
+      for (int t : seen) {
+        const Staleness& st = stal[t];
+        int count = 0;
+        for (int c = first; c < first + len; ++c) count += !excluded[c] && version_[c] == t;
+        const bool gemm = 4 * count >= len;
+        if (gemm) Y.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(first), 6 * len) * st.Z;
+        for (int c = first; c < first + len; ++c) {
+          if (excluded[c] || version_[c] != t) continue;
+          if (gemm) {
+            stale_of(c, Y.middleRows(6 * (c - first), 6), st);
+          } else {
+            Y1.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(c), 6).lazyProduct(st.Z);
+            stale_of(c, Y1, st);
+          }
+        }
+      }
     }
-    if (first < 0 || key_less(c, first)) first = c;
+  });
+  // Every bound is one at the current set too (for later, larger sets as well): all move to it.
+  for (int c = 0; c < N_; ++c) {
+    if (excluded[c] || !std::isfinite(sgain[c]) || std::isnan(gain_[c])) continue;
+    stale[c] = bs.logdet_m + sgain[c];
+    gain_[c] = sgain[c];
+    assign(c, now);
   }
-  ExactPass pass(sc, bs, kO1, incumbent, threads);
-  if (first >= 0) {
-    // The most promising candidate first: its exact value prunes most of the rest.
-    if (pass.promising(rank_ub[first], bound[first])) pass.evaluate({first});
+  std::vector<int> heap, fresh;
+  for (int c = 0; c < N_; ++c)
+    if (!excluded[c]) (std::isfinite(stale[c]) ? heap : fresh).push_back(c);
+  const long long open = static_cast<long long>(heap.size() + fresh.size());
+  // Candidates without a finite bound: all afresh first.
+  refresh(sc, bs, fresh, now, bound);
+  // Max-heap on the stale bound, ties to the lowest index.
+  auto heap_less = [&stale](int a, int b) { return stale[a] != stale[b] ? stale[a] < stale[b] : a > b; };
+  std::make_heap(heap.begin(), heap.end(), heap_less);
+
+  const std::vector<int> rank_ub(N_, k_);
+  const BoundOrder key_less{rank_ub, bound, false};
+  ExactPass pass(sc, bs, kO1, incumbent, opt_.threads);
+  auto stale_index = [&](int c) {
+    EigenBounds eb;
+    eb.count = k_;
+    eb.logdet_ub = stale[c];
+    return optimistic_index(kO1, eb);
+  };
+  std::vector<int> batch = fresh;
+  for (;;) {
+    std::sort(batch.begin(), batch.end(), key_less);
     std::vector<int> order;
-    for (int c = 0; c < N; ++c)
-      if (rank_ub[c] >= 0 && c != first && pass.promising(rank_ub[c], bound[c])) order.push_back(c);
-    std::sort(order.begin(), order.end(), key_less);
+    for (int c : batch)
+      if (pass.promising(k_, bound[c])) order.push_back(c);
+    // The most promising first (as best_addition): its exact value prunes most of the rest.
+    if (!order.empty()) {
+      pass.evaluate({order.front()});
+      order.erase(order.begin());
+    }
     evaluate_in_order(pass, order, rank_ub, bound);
+    // The next candidates by stale bound, while they can beat the best.
+    batch.clear();
+    while (!heap.empty() && static_cast<int>(batch.size()) < kBatch && pass.promising(k_, stale_index(heap.front()))) {
+      std::pop_heap(heap.begin(), heap.end(), heap_less);
+      batch.push_back(heap.back());
+      heap.pop_back();
+    }
+    if (batch.empty()) break;
+    refresh(sc, bs, batch, now, bound);
   }
+  if (versions_[now].refs == 0) versions_[now] = Version{};
   pass.out.pruned = open - pass.out.exact;
   return pass.out;
 }
@@ -1427,11 +1644,11 @@ PlanResult plan_configurations(const Eigen::Ref<const MatrixXdR>& blocks, const 
     };
   }
   if (opt.index == ObservabilityIndex::O1 && !opt.exact_search) {
-    auto state = std::make_shared<detail::GainState>(blocks, nullptr, opt.threads);
-    add = [&blocks, &opt, state](const std::vector<int>& set, const std::vector<char>& excluded,
-                                 const SetScore* incumbent) {
+    auto lazy = std::make_shared<LazyLogdet>(blocks, opt);
+    add = [&blocks, &opt, lazy](const std::vector<int>& set, const std::vector<char>& excluded,
+                                const SetScore* incumbent) {
       const IncrementalScorer sc(blocks, set, opt.rank_tol);
-      return logdet_addition(sc, *state, set, excluded, incumbent, opt.threads);
+      return lazy->addition(sc, set, excluded, incumbent);
     };
   }
   return detail::run_search(blocks, opt, index_criterion(blocks, opt), add);

@@ -240,10 +240,10 @@ TEST(PlanningSearch, ExchangeAtLeastAsGoodAsItsStart) {
   }
 }
 
-// The fast search (incremental gains for O1 at full rank, the determinant bound below it) against
-// the reference of every candidate each step (PlanOptions::exact_search): same selection in the
-// same order, same cycles, fewer exact evaluations. Smooth real-like blocks (a few dominant
-// directions per candidate) so that SFFS deletes, which the incremental gains must follow.
+// The fast search (lazy bounds for O1, the determinant bound below full rank) against the
+// reference of every candidate each step (PlanOptions::exact_search): same selection in the same
+// order, same cycles, fewer exact evaluations. Smooth real-like blocks (a few dominant
+// directions per candidate) so that SFFS deletes, which the lazy bounds must survive.
 MatrixXdR smooth_blocks(int n, int k, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> gauss;
