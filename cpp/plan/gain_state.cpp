@@ -41,64 +41,6 @@ GainState::GainState(const Eigen::Ref<const MatrixXdR>& blocks, const Eigen::Mat
 
 namespace {
 
-// The gains of kLanes candidates at once on plain arrays, the lanes innermost: the Cholesky
-// factor G = L L^T (the lower triangle read; Eigen's LLT of a fixed 6 x 6 solves through its
-// general triangular kernels), log det G = 2 log prod L_jj, and trace(G^-1 Q) = trace(Y Q Y^T)
-// with Y = L^-1. The square roots and divisions of independent candidates overlap (and fill the
-// vector units) instead of forming one chain of latencies per candidate. g[l]: candidate l's G
-// (column-major), q[l] its Q (or all null: the log det only); NaN where G is not positive
-// definite.
-constexpr int kLanes = 4;
-void gains_lanes(const double* const (&g)[kLanes], const double* const (&q)[kLanes], double (&ld)[kLanes],
-                 double (&ig)[kLanes]) {
-  double L[6][6][kLanes];
-  bool ok[kLanes];
-  for (int l = 0; l < kLanes; ++l) ok[l] = true;
-  for (int j = 0; j < 6; ++j) {
-    double d[kLanes], inv[kLanes];
-    for (int l = 0; l < kLanes; ++l) d[l] = g[l][7 * j];
-    for (int k = 0; k < j; ++k)
-      for (int l = 0; l < kLanes; ++l) d[l] -= L[j][k][l] * L[j][k][l];
-    for (int l = 0; l < kLanes; ++l) {
-      ok[l] = ok[l] && d[l] > 0.0;
-      L[j][j][l] = std::sqrt(d[l] > 0.0 ? d[l] : 1.0);
-      inv[l] = 1.0 / L[j][j][l];
-    }
-    for (int i = j + 1; i < 6; ++i) {
-      double x[kLanes];
-      for (int l = 0; l < kLanes; ++l) x[l] = g[l][6 * j + i];
-      for (int k = 0; k < j; ++k)
-        for (int l = 0; l < kLanes; ++l) x[l] -= L[i][k][l] * L[j][k][l];
-      for (int l = 0; l < kLanes; ++l) L[i][j][l] = x[l] * inv[l];
-    }
-  }
-  for (int l = 0; l < kLanes; ++l) {
-    double prod = 1.0;
-    for (int j = 0; j < 6; ++j) prod *= L[j][j][l];
-    ld[l] = ok[l] ? 2.0 * std::log(prod) : kNaN;
-  }
-  if (!q[0]) return;
-  double Y[6][6][kLanes];
-  for (int i = 0; i < 6; ++i) {
-    for (int l = 0; l < kLanes; ++l) Y[i][i][l] = 1.0 / L[i][i][l];
-    for (int j = 0; j < i; ++j) {
-      double x[kLanes] = {};
-      for (int k = j; k < i; ++k)
-        for (int l = 0; l < kLanes; ++l) x[l] -= L[i][k][l] * Y[k][j][l];
-      for (int l = 0; l < kLanes; ++l) Y[i][j][l] = x[l] * Y[i][i][l];
-    }
-  }
-  double t[kLanes] = {};
-  for (int i = 0; i < 6; ++i)
-    for (int b = 0; b <= i; ++b) {  // Y is lower triangular
-      double yq[kLanes] = {};
-      for (int a = 0; a <= i; ++a)
-        for (int l = 0; l < kLanes; ++l) yq[l] += Y[i][a][l] * q[l][6 * b + a];
-      for (int l = 0; l < kLanes; ++l) t[l] += yq[l] * Y[i][b][l];
-    }
-  for (int l = 0; l < kLanes; ++l) ig[l] = ok[l] ? t[l] : kNaN;
-}
-
 // One candidate's low-rank update (see gain_state.hpp): X = J_c R (6 x R, with Z beside it
 // when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place (column-major, both
 // triangles). J_c: 6 rows of k at `stride`; Rm: k rows of the R (or 2R) columns, padded with

@@ -1096,6 +1096,65 @@ AddOutcome best_addition(const IncrementalScorer& sc, const BoundSetup& bs, cons
   return pass.out;
 }
 
+// log det(I + X X^T) of X = J_c R (R: k x w, the same for many candidates) by the block kernel,
+// the 6 x 6 Cholesky factors kLanes candidates at a time (plan/kernels.hpp).
+class GramLogdet {
+ public:
+  explicit GramLogdet(Eigen::MatrixXd R)
+      : R_(std::move(R)), w_(static_cast<int>(R_.cols())), nv_(std::max(1, (w_ + 3) / 4)),
+        times_(detail::block_times_for(nv_)), Rm_(detail::padded_rows(R_)) {}
+  int vectors() const { return nv_; }
+  // G = I + X X^T of candidate c into g (36 values); X: 24 vectors() values of scratch.
+  void gram(const BlocksView& v, int c, double* X, double* g) const {
+    const double* J = v.data + 6 * static_cast<Eigen::Index>(c) * v.stride;
+    if (times_) {
+      times_(J, v.stride, v.k, Rm_.data(), X);
+    } else {
+      using Rows = Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
+      Rows Xm(X, 6, 4 * nv_, Eigen::OuterStride<>(4 * nv_));
+      Xm.setZero();
+      Xm.leftCols(w_).noalias() = v.block(c) * R_;
+    }
+    detail::identity_plus_gram(X, nv_, g);
+  }
+
+ private:
+  Eigen::MatrixXd R_;
+  int w_, nv_;
+  detail::BlockTimes times_;
+  std::vector<double> Rm_;
+};
+
+// Collects the G of up to kLanes candidates and hands out their log det (NaN where G is not
+// positive definite by rounding).
+class LogdetLanes {
+ public:
+  double* next(int c) {
+    who_[n_] = c;
+    return G_[n_];
+  }
+  template <class F>
+  void commit(F&& f) {
+    if (++n_ == detail::kLanes) flush(f);
+  }
+  template <class F>
+  void flush(F&& f) {
+    if (n_ == 0) return;
+    const double* g[detail::kLanes];
+    const double* const q[detail::kLanes] = {};
+    for (int l = 0; l < detail::kLanes; ++l) g[l] = G_[l < n_ ? l : 0];
+    double ld[detail::kLanes], ig[detail::kLanes];
+    detail::gains_lanes(g, q, ld, ig);
+    for (int l = 0; l < n_; ++l) f(who_[l], ld[l]);
+    n_ = 0;
+  }
+
+ private:
+  double G_[detail::kLanes][36];
+  int who_[detail::kLanes];
+  int n_ = 0;
+};
+
 // The lazy O1 search at full rank. The gain of adding c to S, g_c(S) = log det(G_c(S)),
 // G_c(S) = I + J_c M(S)^-1 J_c^T (full_rank_bounds' determinant; log det M(S + c) =
 // log det M(S) + g_c(S)), can only fall as the set grows (M(S) grows in the Loewner order), so
@@ -1135,6 +1194,7 @@ class LazyLogdet {
     bool valid = false;   // false: no bound (the candidate is scored afresh)
     bool nested = false;  // the version's set lies in the current one: the gain itself
     Eigen::MatrixXd Z;    // k x m (see above)
+    std::shared_ptr<const GramLogdet> by_z;  // log det(I + Y Y^T), Y = J_c Z (m > 0)
     double extra = 0.0;   // 6 log(1 + eps)
   };
   Staleness staleness(const Version& v, const std::vector<int>& members) const;
@@ -1189,46 +1249,33 @@ LazyLogdet::Staleness LazyLogdet::staleness(const Version& v, const std::vector<
     st.Z = v.L.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors().leftCols(m) * c.asDiagonal());
   st.extra = 6.0 * std::log1p(eps / (1.0 - eps));
   st.valid = st.Z.allFinite();
+  if (st.valid && m > 0) st.by_z = std::make_shared<const GramLogdet>(st.Z);
   return st;
 }
 
 // The bound pass on `list` (sorted here): each candidate's fresh O1 bound and its gain at
-// `version`. Candidates are grouped by chunk of kChunk indices: one GEMM for a chunk holding
-// many of them, one product per candidate otherwise.
+// `version`, g_c = log det(I + Y Y^T), Y = J_c V Lambda^-1/2 (the determinant of
+// full_rank_bounds in M's scaled eigenbasis).
 void LazyLogdet::refresh(const IncrementalScorer& sc, const BoundSetup& bs, std::vector<int>& list, int version,
                          std::vector<double>& bound) {
   const BlocksView v = PlanningInternals::view(sc);
-  const Eigen::VectorXd& lambda = sc.lambda();
   std::sort(list.begin(), list.end());
-  std::vector<std::size_t> group{0};  // list[group[g] .. group[g + 1]) share a chunk
-  for (std::size_t i = 1; i < list.size(); ++i)
-    if (list[i] / kChunk != list[i - 1] / kChunk) group.push_back(i);
-  group.push_back(list.size());
-  const std::size_t groups = list.empty() ? 0 : group.size() - 1;
-  parallel_chunks(groups, opt_.threads, [&](std::size_t gb, std::size_t ge, int) {
-    Eigen::MatrixXd Y;
-    Eigen::Matrix<double, 6, Eigen::Dynamic> Y1(6, bs.k);
-    Eigen::VectorXd diag(bs.k + 6);
-    auto score = [&](int c, const auto& Yc) {
-      const EigenBounds eb = full_rank_bounds(bs, Yc, lambda, ObservabilityIndex::O1, diag);
+  const GramLogdet gl(bs.P * bs.inv_lambda.cwiseSqrt().asDiagonal());
+  parallel_chunks(list.size(), opt_.threads, [&](std::size_t b, std::size_t e, int) {
+    std::vector<double> X(static_cast<std::size_t>(24 * gl.vectors()));
+    LogdetLanes lanes;
+    auto store = [&](int c, double g) {
+      EigenBounds eb;
+      eb.count = bs.k;
+      eb.logdet_ub = std::isnan(g) ? kInf : bs.logdet_m + g;
       bound[c] = optimistic_index(ObservabilityIndex::O1, eb);
-      gain_[c] = eb.logdet_ub - bs.logdet_m;
+      gain_[c] = g;
     };
-    for (std::size_t g = gb; g < ge; ++g) {
-      const std::size_t b = group[g], e = group[g + 1];
-      const int first = list[b] / kChunk * kChunk, len = std::min(kChunk, N_ - first);
-      const bool gemm = 4 * (e - b) >= static_cast<std::size_t>(len);
-      if (gemm) Y.noalias() = v.rows(first, len) * bs.P;
-      for (std::size_t i = b; i < e; ++i) {
-        const int c = list[i];
-        if (gemm) {
-          score(c, Y.middleRows(6 * (c - first), 6));
-        } else {
-          Y1.noalias() = v.block(c) * bs.P;
-          score(c, Y1);
-        }
-      }
+    for (std::size_t i = b; i < e; ++i) {
+      gl.gram(v, list[i], X.data(), lanes.next(list[i]));
+      lanes.commit(store);
     }
+    lanes.flush(store);
   });
   for (int c : list) assign(c, version);
 }
@@ -1255,55 +1302,34 @@ AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<i
   versions_.push_back(std::move(cur));
 
   // Stale bounds on log det M(S + c); none (infinite) for candidates never scored at full rank.
+  // log det(I + Y^T Y) = log det(I_6 + Y Y^T).
   std::vector<double> sgain(N_, kInf), stale(N_, kInf), bound(N_, kNaN);
-  // One GEMM per chunk and version for a version many of the chunk's candidates hold, one
-  // product per candidate otherwise; log det(I + Y^T Y) = log det(I_6 + Y Y^T).
-  auto stale_of = [&](int c, const auto& Y, const Staleness& st) {
-    Eigen::Matrix<double, 6, 6> G = Eigen::Matrix<double, 6, 6>::Identity();
-    G.noalias() += Y * Y.transpose();
-    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
-    const double g = llt.info() == Eigen::Success
-                         ? gain_[c] + st.extra + 2.0 * llt.matrixLLT().diagonal().array().log().sum()
-                         : kInf;
-    sgain[c] = std::isnan(g) ? kInf : g;
-  };
-  const int chunks = (N_ + kChunk - 1) / kChunk;
-  parallel_chunks(static_cast<std::size_t>(chunks), opt_.threads, [&](std::size_t b, std::size_t e, int) {
-    Eigen::MatrixXd Y;
-    Eigen::Matrix<double, 6, Eigen::Dynamic> Y1;
-    std::vector<int> seen;
-    for (std::size_t ch = b; ch < e; ++ch) {
-      const int first = static_cast<int>(ch) * kChunk, len = std::min(kChunk, N_ - first);
-      seen.clear();
-      for (int c = first; c < first + len; ++c) {
-        if (excluded[c] || version_[c] < 0) continue;
-        const Staleness& st = stal[version_[c]];
-        if (!st.valid) continue;
-        if (st.nested) {
-          sgain[c] = gain_[c];
-        } else if (st.Z.cols() == 0) {
-          sgain[c] = gain_[c] + st.extra;
-        } else if (std::find(seen.begin(), seen.end(), version_[c]) == seen.end()) {
-          seen.push_back(version_[c]);
-        }
-      }
-      for (int t : seen) {
-        const Staleness& st = stal[t];
-        int count = 0;
-        for (int c = first; c < first + len; ++c) count += !excluded[c] && version_[c] == t;
-        const bool gemm = 4 * count >= len;
-        if (gemm) Y.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(first), 6 * len) * st.Z;
-        for (int c = first; c < first + len; ++c) {
-          if (excluded[c] || version_[c] != t) continue;
-          if (gemm) {
-            stale_of(c, Y.middleRows(6 * (c - first), 6), st);
-          } else {
-            Y1.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(c), 6).lazyProduct(st.Z);
-            stale_of(c, Y1, st);
-          }
-        }
+  const BlocksView view = PlanningInternals::view(sc);
+  int max_vectors = 1;
+  for (const Staleness& st : stal)
+    if (st.by_z) max_vectors = std::max(max_vectors, st.by_z->vectors());
+  parallel_chunks(static_cast<std::size_t>(N_), opt_.threads, [&](std::size_t b, std::size_t e, int) {
+    std::vector<double> X(static_cast<std::size_t>(24 * max_vectors));
+    LogdetLanes lanes;
+    auto store = [&](int c, double g) {
+      const double s = gain_[c] + stal[version_[c]].extra + g;
+      sgain[c] = std::isnan(s) ? kInf : s;
+    };
+    for (std::size_t i = b; i < e; ++i) {
+      const int c = static_cast<int>(i);
+      if (excluded[c] || version_[c] < 0) continue;
+      const Staleness& st = stal[version_[c]];
+      if (!st.valid) continue;
+      if (st.nested) {
+        sgain[c] = gain_[c];
+      } else if (!st.by_z) {
+        sgain[c] = gain_[c] + st.extra;
+      } else {
+        st.by_z->gram(view, c, X.data(), lanes.next(c));
+        lanes.commit(store);
       }
     }
+    lanes.flush(store);
   });
   // Every bound is one at the current set too (for later, larger sets as well): all move to it.
   for (int c = 0; c < N_; ++c) {
@@ -1332,6 +1358,7 @@ AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<i
     return optimistic_index(kO1, eb);
   };
   std::vector<int> batch = fresh;
+  std::size_t refreshed = 0;
   for (;;) {
     std::sort(batch.begin(), batch.end(), key_less);
     std::vector<int> order;
@@ -1344,8 +1371,12 @@ AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<i
     }
     evaluate_in_order(pass, order, rank_ub, bound);
     // The next candidates by stale bound, while they can beat the best.
+    // (batches grow with the candidates refreshed so far: at most a quarter more are refreshed
+    // than one at a time would, in few parallel passes)
+    refreshed += batch.size();
+    const std::size_t limit = std::max<std::size_t>(kBatch, refreshed / 4);
     batch.clear();
-    while (!heap.empty() && static_cast<int>(batch.size()) < kBatch && pass.promising(k_, stale_index(heap.front()))) {
+    while (!heap.empty() && batch.size() < limit && pass.promising(k_, stale_index(heap.front()))) {
       std::pop_heap(heap.begin(), heap.end(), heap_less);
       batch.push_back(heap.back());
       heap.pop_back();
