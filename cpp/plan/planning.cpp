@@ -962,6 +962,10 @@ void ExactPass::evaluate(const std::vector<int>& batch) {
   using PI = PlanningInternals;
   const SetScore best0 = best_;
   const bool have_best0 = have_best_;
+  if (scores_.size() < batch.size()) {
+    scores_.resize(batch.size());
+    done_.resize(batch.size(), 1);
+  }
   auto screen = [&](const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) { return this->screen(C, B, best0, have_best0); };
   parallel_for(batch.size(), threads_, [&](std::size_t i) {
     if (bs_.probe || bs_.fast_screen) {
@@ -995,14 +999,17 @@ void ExactPass::take(const std::vector<int>& batch) {
   }
 }
 
-// The candidates in `order` (sorted by BoundOrder), evaluated in batches of kBatch until
-// the next one's bound cannot beat the best.
+// The candidates in `order` (sorted by BoundOrder), evaluated in batches until the next one's
+// bound cannot beat the best. Batches grow with the position (kBatch, then a quarter of the
+// candidates taken so far): where the bounds prune little (below full rank on OT, most of the
+// grid is screened), few parallel passes instead of thousands.
 void evaluate_in_order(ExactPass& pass, const std::vector<int>& order, const std::vector<int>& rank_ub,
                        const std::vector<double>& bound) {
   std::vector<int> batch;
   for (std::size_t pos = 0; pos < order.size();) {
     batch.clear();
-    while (pos < order.size() && static_cast<int>(batch.size()) < kBatch) {
+    const std::size_t limit = std::max<std::size_t>(kBatch, pos / 4);
+    while (pos < order.size() && batch.size() < limit) {
       const int c = order[pos];
       if (!pass.promising(rank_ub[c], bound[c])) {
         pos = order.size();  // sorted: nothing later can beat it either
