@@ -49,6 +49,8 @@ constexpr double kBoundSlack = 1e-8;
 constexpr int kBatch = 64;
 // Candidates per GEMM sub-chunk in the bound pass.
 constexpr int kChunk = 128;
+// Candidates ahead whose blocks the bound pass prefetches.
+constexpr std::size_t kPrefetch = 2;
 // Rayleigh-Ritz subspaces of the full-rank bound pass: this many smallest and largest
 // eigenvectors of M, and the inverse-iteration steps for the smallest Ritz vector.
 constexpr int kRitzLow = 12;
@@ -817,7 +819,13 @@ void bound_pass(const IncrementalScorer& sc, const BoundSetup& bs, const std::ve
     if (times) {
       using RowBlock = Eigen::Map<const Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
       const RowBlock Yc(X.data(), 6, w, Eigen::OuterStride<>(4 * nv));
+      const Eigen::Index block_doubles = 6 * v.stride;
       for (std::size_t c = b; c < e; ++c) {
+        // The block kPrefetch candidates ahead on its way while this one is bounded.
+        if (c + kPrefetch < e) {
+          const char* next = reinterpret_cast<const char*>(v.data + static_cast<Eigen::Index>(c + kPrefetch) * block_doubles);
+          for (Eigen::Index off = 0; off < block_doubles * 8; off += 64) __builtin_prefetch(next + off);
+        }
         if (excluded[c]) continue;
         times(v.data + 6 * static_cast<Eigen::Index>(c) * v.stride, v.stride, v.k, Pm.data(), X.data());
         bound_of(static_cast<int>(c), Yc);
