@@ -718,6 +718,72 @@ EigenBounds full_rank_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
   return eb;
 }
 
+// deficient_bounds' determinant bound where the candidate surely fills all nn = k - r < 6 null
+// directions (every eigenvalue g of F = B0^T B0 counted as deficient_bounds counts them), without
+// eigen solves:
+// with G = I + Br Lambda_r^-1 Br^T = L L^T and W = L^-1 B0 (the Schur complement on the new
+// directions, then the determinant lemma, as there),
+//     det C = prod lambda_r * det G * det(W^T W),
+// W^T W inflated by 1e3 eps of its trace (its rounding). NaN where that does not hold (the caller
+// takes the eigen path).
+template <class Yb>
+double det_bound_all_counted(const BoundSetup& bs, const Yb& Yc, const Eigen::VectorXd& lambda, double tol) {
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
+  const int r = bs.r, nn = bs.k - r;
+  double F0[6][6], trF = 0.0;  // F = B0^T B0 (lower triangle)
+  for (int a = 0; a < nn; ++a)
+    for (int c = 0; c <= a; ++c) {
+      double t = 0.0;
+      for (int i = 0; i < 6; ++i) t += Yc(i, r + a) * Yc(i, r + c);
+      F0[a][c] = t;
+      if (a == c) trF += t;
+    }
+  // Every g counted when g_min + 1e3 eps g_max > tol^2 (lambda_1 + g_max); g_max lies in
+  // [trF / nn, trF], so g_min > shift is enough (the largest threshold less the smallest inflation),
+  // decided by the definiteness of F - shift I where shift > 0.
+  const double shift = tol * tol * (lambda(0) + trF) - 1e3 * kEps * trF / nn;
+  if (!(trF > 0.0)) return kNaN;
+  if (shift >= 0.0) {
+    for (int a = 0; a < 6; ++a)
+      for (int c = 0; c <= a; ++c)
+        if (a >= nn) F0[a][c] = a == c ? 1.0 : 0.0;
+    for (int a = 0; a < nn; ++a) F0[a][a] -= shift;
+    double Lt[6][6];
+    if (!ritz_cholesky<6>(F0, Lt)) return kNaN;
+  }
+  double G[6][6], L[6][6];
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j <= i; ++j) {
+      double t = 0.0;
+      for (int q = 0; q < r; ++q) t += Yc(i, q) * Yc(j, q) * bs.inv_lambda(q);
+      G[i][j] = t + (i == j ? 1.0 : 0.0);
+    }
+  if (!ritz_cholesky<6>(G, L)) return kNaN;
+  double W[6][6];  // W = L^-1 B0, 6 x nn
+  for (int c = 0; c < nn; ++c)
+    for (int i = 0; i < 6; ++i) {
+      double t = Yc(i, r + c);
+      for (int q = 0; q < i; ++q) t -= L[i][q] * W[q][c];
+      W[i][c] = t / L[i][i];
+    }
+  double F[6][6], Lf[6][6], tr = 0.0;
+  for (int a = 0; a < nn; ++a)
+    for (int c = 0; c <= a; ++c) {
+      double t = 0.0;
+      for (int i = 0; i < 6; ++i) t += W[i][a] * W[i][c];
+      F[a][c] = t;
+      if (a == c) tr += t;
+    }
+  for (int a = 0; a < 6; ++a)  // the unused rows as identity: log 1 = 0
+    for (int c = 0; c <= a; ++c)
+      if (a >= nn) F[a][c] = a == c ? 1.0 : 0.0;
+  for (int a = 0; a < nn; ++a) F[a][a] += 1e3 * kEps * tr;
+  if (!ritz_cholesky<6>(F, Lf)) return kNaN;
+  double prod = 1.0;
+  for (int i = 0; i < 6; ++i) prod *= L[i][i] * Lf[i][i];
+  return bs.logdet_m + 2.0 * std::log(prod);
+}
+
 // Rank deficient: range columns give C_jj = lambda_j + |b_j|^2; the new directions the
 // eigenvalues g of the Gram B0 B0^T, inflated by their rounding so that they stay optimistic.
 // With bs.det_bound (O1), log det also by the identity (compress()'s basis, B0 = U0 S0 W0^T
@@ -743,6 +809,15 @@ EigenBounds deficient_bounds(const BoundSetup& bs, const Yb& Yc, const Eigen::Ve
     b.logdet_ub = llt.info() == Eigen::Success ? bs.logdet_m + 2.0 * llt.matrixLLT().diagonal().array().log().sum()
                                                : kInf;
     return b;
+  }
+  if (bs.det_bound && r > 0 && nn < 6) {
+    const double ld = det_bound_all_counted(bs, Yc, lambda, tol);
+    if (!std::isnan(ld)) {
+      EigenBounds b;
+      b.count = bs.k;
+      b.logdet_ub = ld;
+      return b;
+    }
   }
   diag.head(r) = lambda.head(r) + Yc.leftCols(r).colwise().squaredNorm().transpose();
   // The nonzero eigenvalues of the new directions' Gram G = B0 B0^T (6 x 6) are those of
@@ -1353,32 +1428,44 @@ AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<i
     gain_[c] = sgain[c];
     assign(c, now);
   }
-  std::vector<int> heap, fresh;
+  // Max-heap on the stale bound, ties to the lowest index (the bound beside the index: the heap's
+  // sifts then read contiguous memory).
+  struct Entry {
+    double stale;
+    int c;
+  };
+  std::vector<Entry> heap;
+  std::vector<int> fresh;
   for (int c = 0; c < N_; ++c)
-    if (!excluded[c]) (std::isfinite(stale[c]) ? heap : fresh).push_back(c);
+    if (!excluded[c]) {
+      if (std::isfinite(stale[c]))
+        heap.push_back({stale[c], c});
+      else
+        fresh.push_back(c);
+    }
   const long long open = static_cast<long long>(heap.size() + fresh.size());
   // Candidates without a finite bound: all afresh first.
   refresh(sc, bs, fresh, now, bound);
-  // Max-heap on the stale bound, ties to the lowest index.
-  auto heap_less = [&stale](int a, int b) { return stale[a] != stale[b] ? stale[a] < stale[b] : a > b; };
+  auto heap_less = [](const Entry& a, const Entry& b) { return a.stale != b.stale ? a.stale < b.stale : a.c > b.c; };
   std::make_heap(heap.begin(), heap.end(), heap_less);
 
   const std::vector<int> rank_ub(N_, k_);
   const BoundOrder key_less{rank_ub, bound, false};
   ExactPass pass(sc, bs, kO1, incumbent, opt_.threads);
-  auto stale_index = [&](int c) {
+  auto stale_index = [&](const Entry& e) {
     EigenBounds eb;
     eb.count = k_;
-    eb.logdet_ub = stale[c];
+    eb.logdet_ub = e.stale;
     return optimistic_index(kO1, eb);
   };
   std::vector<int> batch = fresh;
   std::size_t refreshed = 0;
+  bool filtered = false;
   for (;;) {
-    std::sort(batch.begin(), batch.end(), key_less);
     std::vector<int> order;
     for (int c : batch)
       if (pass.promising(k_, bound[c])) order.push_back(c);
+    std::sort(order.begin(), order.end(), key_less);
     // The most promising first (as best_addition): its exact value prunes most of the rest.
     if (!order.empty()) {
       pass.evaluate({order.front()});
@@ -1389,11 +1476,27 @@ AddOutcome LazyLogdet::addition(const IncrementalScorer& sc, const std::vector<i
     // (batches grow with the candidates refreshed so far: at most a quarter more are refreshed
     // than one at a time would, in few parallel passes)
     refreshed += batch.size();
-    const std::size_t limit = std::max<std::size_t>(kBatch, refreshed / 4);
+    std::size_t limit = std::max<std::size_t>(kBatch, refreshed / 4);
     batch.clear();
+    if (!filtered && pass.best()) {
+      // Once there is a best: only the candidates whose stale bound can beat it can ever be taken
+      // (the best only improves). When they are many (early additions: the gains fall fast while
+      // the set is small), all are refreshed in one pass instead of popped one by one.
+      filtered = true;
+      std::vector<Entry> keep;
+      for (const Entry& e : heap)
+        if (pass.promising(k_, stale_index(e))) keep.push_back(e);
+      if (4 * keep.size() >= heap.size() && keep.size() > static_cast<std::size_t>(kBatch)) {
+        for (const Entry& e : keep) batch.push_back(e.c);
+        heap.clear();
+      } else {
+        heap = std::move(keep);
+        std::make_heap(heap.begin(), heap.end(), heap_less);
+      }
+    }
     while (!heap.empty() && batch.size() < limit && pass.promising(k_, stale_index(heap.front()))) {
       std::pop_heap(heap.begin(), heap.end(), heap_less);
-      batch.push_back(heap.back());
+      batch.push_back(heap.back().c);
       heap.pop_back();
     }
     if (batch.empty()) break;
