@@ -22,8 +22,6 @@ constexpr int kMaxChanges = 4;
 constexpr int kRefreshUpdates = 64;
 // The smallest |eigenvalue| of H = C + U^T A U that an incremental update takes (see update()).
 constexpr double kMinUpdatePivot = 1e-2;
-// Candidates per GEMM chunk.
-constexpr int kChunk = 128;
 
 }  // namespace
 
@@ -36,56 +34,69 @@ Eigen::MatrixXd information_matrix(const Eigen::Ref<const MatrixXdR>& blocks, co
 
 GainState::GainState(const Eigen::Ref<const MatrixXdR>& blocks, const Eigen::MatrixXd* weight, int threads)
     : blocks_(blocks), W_(weight), threads_(threads), N_(static_cast<int>(blocks.rows() / 6)),
-      p_(static_cast<int>(blocks.cols())), G_(36 * static_cast<std::size_t>(N_)),
-      Q_(weight ? G_.size() : 0), ldgain_(N_, kNaN), igain_(N_, kNaN) {}
+      p_(static_cast<int>(blocks.cols())), groups_((N_ + kLanes - 1) / kLanes),
+      G_(static_cast<std::size_t>(kTri * kLanes) * groups_), Q_(weight ? G_.size() : 0), ldgain_(N_, kNaN),
+      igain_(N_, kNaN) {}
 
 namespace {
 
-// One candidate's low-rank update (see gain_state.hpp): X = J_c R (6 x R, with Z beside it
-// when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place (column-major, both
-// triangles). J_c: 6 rows of k at `stride`; Rm: k rows of the R (or 2R) columns, padded with
-// zeros to a multiple of 4; s: the R signs.
+// The lanes layout of kLanes candidates' 6 x NC products X_l (6 rows of 4 NV values each): Xv[a][t]
+// holds X_l(a, t) of the lanes.
+template <int NC, int NV>
+void lanes_of(const double (&X)[kLanes][6][4 * NV], V4 (&Xv)[6][NC]) {
+  for (int a = 0; a < 6; ++a)
+    for (int t = 0; t < NC; ++t) Xv[a][t] = V4{X[0][a][t], X[1][a][t], X[2][a][t], X[3][a][t]};
+}
+
+// The low-rank update of one group of kLanes candidates (see gain_state.hpp): X = J_c R (6 x R,
+// with Z beside it when WITH_Q), then G_c -= X s X^T and Q_c -= X s Z^T + Z s X^T, in place on the
+// group's packed lanes (g, q: kTri vectors each). J[l]: lane l's block, 6 rows of k at `stride`;
+// Rm: k rows of the R (or 2R) columns, padded with zeros to a multiple of 4; s: the R signs.
 template <int R, bool WITH_Q>
-void update_one(const double* J, Eigen::Index stride, int k, const double* Rm, const double* s, double* g,
-                double* q) {
+void update_group(const double* const (&J)[kLanes], Eigen::Index stride, int k, const double* Rm, const double* s,
+                  V4* g, V4* q) {
   constexpr int NC = WITH_Q ? 2 * R : R;
   constexpr int NV = (NC + 3) / 4;  // Rm rows are padded to 4 NV values
-  double X[6][4 * NV];
-  block_times<NV>(J, stride, k, Rm, &X[0][0]);
+  double X[kLanes][6][4 * NV];
+  for (int l = 0; l < kLanes; ++l) block_times<NV>(J[l], stride, k, Rm, &X[l][0][0]);
+  V4 Xv[6][NC], Xs[6][R];
+  lanes_of<NC, NV>(X, Xv);
+  for (int a = 0; a < 6; ++a)
+    for (int t = 0; t < R; ++t) Xs[a][t] = s[t] * Xv[a][t];
   for (int a = 0; a < 6; ++a)
     for (int b = 0; b <= a; ++b) {
-      double vg = 0.0, vq = 0.0;
-      for (int t = 0; t < R; ++t) {
-        vg += s[t] * X[a][t] * X[b][t];
-        if (WITH_Q) vq += s[t] * (X[a][t] * X[b][R + t] + X[a][R + t] * X[b][t]);
-      }
-      g[a + 6 * b] -= vg;
-      g[b + 6 * a] = g[a + 6 * b];
+      V4 vg = Xs[a][0] * Xv[b][0];
+      for (int t = 1; t < R; ++t) vg += Xs[a][t] * Xv[b][t];
+      g[tri(a, b)] -= vg;
       if (WITH_Q) {
-        q[a + 6 * b] -= vq;
-        q[b + 6 * a] = q[a + 6 * b];
+        V4 vq = Xs[a][0] * Xv[b][R] + Xs[b][0] * Xv[a][R];
+        for (int t = 1; t < R; ++t) vq += Xs[a][t] * Xv[b][R + t] + Xs[b][t] * Xv[a][R + t];
+        q[tri(a, b)] -= vq;
       }
     }
 }
 
+// The blocks of group gr's lanes (past the last candidate a lane repeats it; its result is not
+// stored).
+void group_blocks(const double* data, Eigen::Index stride, int N, std::size_t gr, const double* (&J)[kLanes]) {
+  for (int l = 0; l < kLanes; ++l) {
+    const std::size_t c = std::min(static_cast<std::size_t>(N - 1), gr * kLanes + static_cast<std::size_t>(l));
+    J[l] = data + 6 * static_cast<Eigen::Index>(c) * stride;
+  }
+}
+
 }  // namespace
 
-// The gains of candidates [b, e) from their stored G_c (and Q_c), kLanes at a time.
-void GainState::gains_of(std::size_t b, std::size_t e) {
-  for (std::size_t c = b; c < e; c += kLanes) {
-    const double* g[kLanes];
-    const double* q[kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      // Past the end: the lane repeats the last candidate (its result is not stored).
-      const std::size_t cl = std::min(c + static_cast<std::size_t>(l), e - 1);
-      g[l] = &G_[36 * cl];
-      q[l] = W_ ? &Q_[36 * cl] : nullptr;
-    }
+// The gains of the candidates of groups [gb, ge) from their stored G_c (and Q_c).
+void GainState::gains_of(std::size_t gb, std::size_t ge) {
+  for (std::size_t gr = gb; gr < ge; ++gr) {
     double ld[kLanes], ig[kLanes];
-    gains_lanes(g, q, ld, ig);
-    for (int l = 0; l < kLanes && c + static_cast<std::size_t>(l) < e; ++l) {
-      ldgain_[c + l] = ld[l];
-      if (W_) igain_[c + l] = ig[l];
+    gains_lanes(g_of(gr), q_of(gr), ld, ig);
+    for (int l = 0; l < kLanes; ++l) {
+      const std::size_t c = gr * kLanes + static_cast<std::size_t>(l);
+      if (c >= static_cast<std::size_t>(N_)) break;
+      ldgain_[c] = ld[l];
+      if (W_) igain_[c] = ig[l];
     }
   }
 }
@@ -107,39 +118,53 @@ void GainState::fresh(const Eigen::MatrixXd& L) {
   const int nv = (p_ + 3) / 4;
   const BlockTimes times = block_times_for(nv);
   const std::vector<double> Rm = times ? padded_rows(R) : std::vector<double>{};
-  parallel_chunks(static_cast<std::size_t>(N_), threads_, [&](std::size_t b, std::size_t e, int) {
-    std::vector<double> X(static_cast<std::size_t>(24 * nv));
-    // G_c and Q_c from the 6 x p rows x (at stride ld) of candidate c.
-    auto store = [&](std::size_t c, const double* x, Eigen::Index ld) {
-      double* g = &G_[36 * c];
-      double* q = W_ ? &Q_[36 * c] : nullptr;
-      for (int a = 0; a < 6; ++a)
-        for (int bb = 0; bb <= a; ++bb) {
-          double vg = 0.0, vq = 0.0;
-          for (int t = 0; t < p_; ++t) {
-            const double xx = x[a * ld + t] * x[bb * ld + t];
-            vg += xx;
-            if (q) vq += mu(t) * xx;
-          }
-          g[a + 6 * bb] = g[bb + 6 * a] = (a == bb ? 1.0 : 0.0) + vg;
-          if (q) q[a + 6 * bb] = q[bb + 6 * a] = vq;
+  const Eigen::VectorXd mu0 = W_ ? mu : Eigen::VectorXd::Zero(p_);
+  parallel_chunks(static_cast<std::size_t>(groups_), threads_, [&](std::size_t gb, std::size_t ge, int) {
+    const Eigen::Index ld = 4 * nv;
+    std::vector<double> X(static_cast<std::size_t>(kLanes * 6 * ld));
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr;
+    std::vector<double> xv(static_cast<std::size_t>(kLanes * 6 * p_)), xm(W_ ? xv.size() : 0);
+    V4* Xv = reinterpret_cast<V4*>(xv.data());
+    V4* Xm = reinterpret_cast<V4*>(xm.data());
+    for (std::size_t gr = gb; gr < ge; ++gr) {
+      const double* J[kLanes];
+      group_blocks(blocks_.data(), blocks_.outerStride(), N_, gr, J);
+      for (int l = 0; l < kLanes; ++l) {
+        double* x = X.data() + l * 6 * ld;
+        if (times) {
+          times(J[l], blocks_.outerStride(), p_, Rm.data(), x);
+        } else {
+          const std::size_t c = std::min(static_cast<std::size_t>(N_ - 1), gr * kLanes + static_cast<std::size_t>(l));
+          Yr.noalias() = blocks_.middleRows(6 * static_cast<Eigen::Index>(c), 6) * R;
+          for (int a = 0; a < 6; ++a)
+            for (int t = 0; t < p_; ++t) x[a * ld + t] = Yr(a, t);
         }
-    };
-    for (std::size_t s = b; s < e; s += kChunk) {
-      const int len = static_cast<int>(std::min<std::size_t>(kChunk, e - s));
-      if (times) {
-        for (int t = 0; t < len; ++t) {
-          const std::size_t c = s + static_cast<std::size_t>(t);
-          times(blocks_.data() + 6 * static_cast<Eigen::Index>(c) * blocks_.outerStride(), blocks_.outerStride(), p_,
-                Rm.data(), X.data());
-          store(c, X.data(), 4 * nv);
-        }
-      } else {
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr =
-            blocks_.middleRows(6 * static_cast<Eigen::Index>(s), 6 * len) * R;
-        for (int t = 0; t < len; ++t) store(s + static_cast<std::size_t>(t), Yr.data() + 6 * t * Yr.cols(), Yr.cols());
       }
-      gains_of(s, s + static_cast<std::size_t>(len));
+      // X in the lanes layout (and scaled by mu for Q), then G_c = I + X X^T, Q_c = X diag(mu) X^T.
+      for (int a = 0; a < 6; ++a)
+        for (int t = 0; t < p_; ++t) {
+          const double* x = X.data() + a * ld + t;
+          const V4 v = {x[0], x[6 * ld], x[12 * ld], x[18 * ld]};
+          Xv[a * p_ + t] = v;
+          if (W_) Xm[a * p_ + t] = mu0(t) * v;
+        }
+      V4* g = g_of(gr);
+      V4* q = q_of(gr);
+      for (int a = 0; a < 6; ++a)
+        for (int b = 0; b <= a; ++b) {
+          const V4* xa = &Xv[a * p_];
+          const V4* xb = &Xv[b * p_];
+          V4 vg = {a == b ? 1.0 : 0.0, a == b ? 1.0 : 0.0, a == b ? 1.0 : 0.0, a == b ? 1.0 : 0.0};
+          for (int t = 0; t < p_; ++t) vg += xa[t] * xb[t];
+          g[tri(a, b)] = vg;
+          if (q) {
+            const V4* ma = &Xm[a * p_];
+            V4 vq = ma[0] * xb[0];
+            for (int t = 1; t < p_; ++t) vq += ma[t] * xb[t];
+            q[tri(a, b)] = vq;
+          }
+        }
+      gains_of(gr, gr + 1);
     }
   });
 }
@@ -176,21 +201,23 @@ bool GainState::update(const std::vector<int>& added, const std::vector<int>& re
     R.rightCols(r) = (BU - 0.5 * AU * (Hinv * E)) * T;
   }
   const std::vector<double> Rr = padded_rows(R);
-  using Kernel = void (*)(const double*, Eigen::Index, int, const double*, const double*, double*, double*);
+  using Kernel = void (*)(const double* const (&)[kLanes], Eigen::Index, int, const double*, const double*, V4*, V4*);
   // r = 6 per change, at most kMaxChanges changes.
-  static_assert(kMaxChanges <= 4, "update_one is instantiated for up to 4 changes");
-  static constexpr Kernel kG[4] = {update_one<6, false>, update_one<12, false>, update_one<18, false>,
-                                   update_one<24, false>};
-  static constexpr Kernel kGQ[4] = {update_one<6, true>, update_one<12, true>, update_one<18, true>,
-                                    update_one<24, true>};
+  static_assert(kMaxChanges <= 4, "update_group is instantiated for up to 4 changes");
+  static constexpr Kernel kG[4] = {update_group<6, false>, update_group<12, false>, update_group<18, false>,
+                                   update_group<24, false>};
+  static constexpr Kernel kGQ[4] = {update_group<6, true>, update_group<12, true>, update_group<18, true>,
+                                    update_group<24, true>};
   const Kernel kernel = (W_ ? kGQ : kG)[r / 6 - 1];
-  const double* J = blocks_.data();
   const Eigen::Index stride = blocks_.outerStride();
-  parallel_chunks(static_cast<std::size_t>(N_), threads_, [&](std::size_t b, std::size_t e, int) {
-    for (std::size_t c = b; c < e; ++c)
-      kernel(J + 6 * static_cast<Eigen::Index>(c) * stride, stride, p_, Rr.data(), s.data(), &G_[36 * c],
-             W_ ? &Q_[36 * c] : nullptr);
-    gains_of(b, e);
+  // Each group's gains right after its update, while its G_c and Q_c are in the cache.
+  parallel_chunks(static_cast<std::size_t>(groups_), threads_, [&](std::size_t gb, std::size_t ge, int) {
+    for (std::size_t gr = gb; gr < ge; ++gr) {
+      const double* J[kLanes];
+      group_blocks(blocks_.data(), stride, N_, gr, J);
+      kernel(J, stride, p_, Rr.data(), s.data(), g_of(gr), q_of(gr));
+      gains_of(gr, gr + 1);
+    }
   });
   return true;
 }

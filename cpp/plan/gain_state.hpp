@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "pdcal/planning.hpp"
+#include "plan/kernels.hpp"
 
 namespace pdcal::detail {
 
@@ -43,17 +44,22 @@ class GainState {
   void fresh(const Eigen::MatrixXd& L);
   // False (nothing changed) when the update would be ill-conditioned.
   bool update(const std::vector<int>& added, const std::vector<int>& removed);
-  void gains_of(std::size_t b, std::size_t e);
+  void gains_of(std::size_t gb, std::size_t ge);
 
   Eigen::Ref<const MatrixXdR> blocks_;  // a view (the caller keeps the blocks alive)
   const Eigen::MatrixXd* W_;             // the caller keeps the weight alive
   int threads_, N_, p_;
+  std::size_t groups_;  // of kLanes candidates (plan/kernels.hpp's lanes layout of G_ and Q_)
   std::vector<int> set_;
   bool valid_ = false;
   int updates_ = 0;
   Eigen::MatrixXd A_, B_;  // M^-1 and M^-1 W M^-1 of set_
   double logdet_ = 0.0, i_value_ = 0.0;
-  std::vector<double> G_, Q_, ldgain_, igain_;
+  // Per group: kTri vectors (V4) of 4 doubles, the packed lower triangles of its lanes.
+  std::vector<double> G_, Q_;
+  V4* g_of(std::size_t group) { return reinterpret_cast<V4*>(G_.data()) + kTri * group; }
+  V4* q_of(std::size_t group) { return W_ ? reinterpret_cast<V4*>(Q_.data()) + kTri * group : nullptr; }
+  std::vector<double> ldgain_, igain_;
 };
 
 }  // namespace pdcal::detail

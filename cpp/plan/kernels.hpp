@@ -4,6 +4,9 @@
 // the 6 x w result in vector registers.
 #pragma once
 #include <Eigen/Core>
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -73,63 +76,79 @@ inline void identity_plus_gram(const double* X, int nv, double* g) {
     }
 }
 
-// The gains of kLanes candidates at once on plain arrays, the lanes innermost: the Cholesky
-// factor G = L L^T (the lower triangle read; Eigen's LLT of a fixed 6 x 6 solves through its
-// general triangular kernels), log det G = 2 log prod L_jj, and trace(G^-1 Q) = trace(Y Q Y^T)
-// with Y = L^-1. The square roots and divisions of independent candidates overlap (and fill the
-// vector units) instead of forming one chain of latencies per candidate. g[l]: candidate l's G
-// (column-major), q[l] its Q (or all null: the log det only); NaN where G is not positive
-// definite.
+// The 6 x 6 symmetric matrices of kLanes candidates side by side: their lower triangles packed
+// row by row (entry (i, j), i >= j, at tri(i, j)), each entry one V4 of the kLanes candidates'
+// values (the lanes layout of GainState's G_c and Q_c).
 constexpr int kLanes = 4;
+constexpr int kTri = 21;
+constexpr int tri(int i, int j) { return i * (i + 1) / 2 + j; }
+// Q(a, b) of a packed symmetric matrix, either order.
+constexpr int tri_any(int a, int b) { return a >= b ? tri(a, b) : tri(b, a); }
 
-inline void gains_lanes(const double* const (&g)[kLanes], const double* const (&q)[kLanes], double (&ld)[kLanes],
-                        double (&ig)[kLanes]) {
-  double L[6][6][kLanes];
-  bool ok[kLanes];
-  for (int l = 0; l < kLanes; ++l) ok[l] = true;
+inline V4 sqrt4(V4 x) {
+#if defined(__AVX__)
+  return reinterpret_cast<V4>(__builtin_ia32_sqrtpd256(reinterpret_cast<__v4df>(x)));
+#else
+  return V4{std::sqrt(x[0]), std::sqrt(x[1]), std::sqrt(x[2]), std::sqrt(x[3])};
+#endif
+}
+
+// The gains of kLanes candidates at once, every operation on all lanes (one vector): the
+// Cholesky factor G = L L^T, log det G = 2 log prod L_jj, and trace(G^-1 Q) = trace(Y Q Y^T) with
+// Y = L^-1. The square roots and divisions of independent candidates overlap instead of forming
+// one chain of latencies per candidate. G, Q: kTri vectors each (Q null: the log det only); NaN
+// where G is not positive definite.
+inline void gains_lanes(const V4* G, const V4* Q, double (&ld)[kLanes], double (&ig)[kLanes]) {
+  const V4 one = {1.0, 1.0, 1.0, 1.0}, zero = {0.0, 0.0, 0.0, 0.0};
+  V4 L[kTri], inv[6];
+  bool ok[kLanes] = {true, true, true, true};
   for (int j = 0; j < 6; ++j) {
-    double d[kLanes], inv[kLanes];
-    for (int l = 0; l < kLanes; ++l) d[l] = g[l][7 * j];
-    for (int k = 0; k < j; ++k)
-      for (int l = 0; l < kLanes; ++l) d[l] -= L[j][k][l] * L[j][k][l];
-    for (int l = 0; l < kLanes; ++l) {
-      ok[l] = ok[l] && d[l] > 0.0;
-      L[j][j][l] = std::sqrt(d[l] > 0.0 ? d[l] : 1.0);
-      inv[l] = 1.0 / L[j][j][l];
-    }
+    V4 d = G[tri(j, j)];
+    for (int k = 0; k < j; ++k) d -= L[tri(j, k)] * L[tri(j, k)];
+    for (int l = 0; l < kLanes; ++l) ok[l] = ok[l] && d[l] > 0.0;
+    d = d > zero ? d : one;
+    L[tri(j, j)] = sqrt4(d);
+    inv[j] = one / L[tri(j, j)];
     for (int i = j + 1; i < 6; ++i) {
-      double x[kLanes];
-      for (int l = 0; l < kLanes; ++l) x[l] = g[l][6 * j + i];
-      for (int k = 0; k < j; ++k)
-        for (int l = 0; l < kLanes; ++l) x[l] -= L[i][k][l] * L[j][k][l];
-      for (int l = 0; l < kLanes; ++l) L[i][j][l] = x[l] * inv[l];
+      V4 x = G[tri(i, j)];
+      for (int k = 0; k < j; ++k) x -= L[tri(i, k)] * L[tri(j, k)];
+      L[tri(i, j)] = x * inv[j];
     }
   }
-  for (int l = 0; l < kLanes; ++l) {
-    double prod = 1.0;
-    for (int j = 0; j < 6; ++j) prod *= L[j][j][l];
-    ld[l] = ok[l] ? 2.0 * std::log(prod) : std::numeric_limits<double>::quiet_NaN();
-  }
-  if (!q[0]) return;
-  double Y[6][6][kLanes];
+  V4 prod = L[tri(0, 0)];
+  for (int j = 1; j < 6; ++j) prod *= L[tri(j, j)];
+  for (int l = 0; l < kLanes; ++l) ld[l] = ok[l] ? 2.0 * std::log(prod[l]) : std::numeric_limits<double>::quiet_NaN();
+  if (!Q) return;
+  V4 Y[kTri];  // Y = L^-1, lower triangular
   for (int i = 0; i < 6; ++i) {
-    for (int l = 0; l < kLanes; ++l) Y[i][i][l] = 1.0 / L[i][i][l];
+    Y[tri(i, i)] = inv[i];
     for (int j = 0; j < i; ++j) {
-      double x[kLanes] = {};
-      for (int k = j; k < i; ++k)
-        for (int l = 0; l < kLanes; ++l) x[l] -= L[i][k][l] * Y[k][j][l];
-      for (int l = 0; l < kLanes; ++l) Y[i][j][l] = x[l] * Y[i][i][l];
+      V4 x = zero;
+      for (int k = j; k < i; ++k) x -= L[tri(i, k)] * Y[tri(k, j)];
+      Y[tri(i, j)] = x * inv[i];
     }
   }
-  double t[kLanes] = {};
+  V4 t = zero;
   for (int i = 0; i < 6; ++i)
-    for (int b = 0; b <= i; ++b) {  // Y is lower triangular
-      double yq[kLanes] = {};
-      for (int a = 0; a <= i; ++a)
-        for (int l = 0; l < kLanes; ++l) yq[l] += Y[i][a][l] * q[l][6 * b + a];
-      for (int l = 0; l < kLanes; ++l) t[l] += yq[l] * Y[i][b][l];
+    for (int b = 0; b <= i; ++b) {
+      V4 yq = zero;
+      for (int a = 0; a <= i; ++a) yq += Y[tri(i, a)] * Q[tri_any(a, b)];
+      t += yq * Y[tri(i, b)];
     }
   for (int l = 0; l < kLanes; ++l) ig[l] = ok[l] ? t[l] : std::numeric_limits<double>::quiet_NaN();
+}
+
+// The same from kLanes column-major 6 x 6 matrices (both triangles held; the lower read):
+// g[l] candidate l's G, q[l] its Q (or all null: the log det only).
+inline void gains_lanes(const double* const (&g)[kLanes], const double* const (&q)[kLanes], double (&ld)[kLanes],
+                        double (&ig)[kLanes]) {
+  V4 G[kTri], Q[kTri];
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j <= i; ++j) {
+      G[tri(i, j)] = V4{g[0][6 * j + i], g[1][6 * j + i], g[2][6 * j + i], g[3][6 * j + i]};
+      if (q[0]) Q[tri(i, j)] = V4{q[0][6 * j + i], q[1][6 * j + i], q[2][6 * j + i], q[3][6 * j + i]};
+    }
+  gains_lanes(G, q[0] ? Q : nullptr, ld, ig);
 }
 
 }  // namespace pdcal::detail
