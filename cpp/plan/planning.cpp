@@ -63,6 +63,8 @@ constexpr int kInverseSteps = 6;
 constexpr int kScreenSteps = 3;
 // Power-iteration steps for lambda'_max in the fast search's screen.
 constexpr int kPowerSteps = 4;
+// ExactPass::quick_screen's relative margin on its threshold (its product's rounding).
+constexpr double kQuickMargin = 1e-6;
 
 using BlockMap = Eigen::Map<const MatrixXdR, 0, Eigen::OuterStride<>>;
 
@@ -279,13 +281,14 @@ struct PlanningInternals {
     return sv;
   }
 
-  // The exact singular values with candidate c, unless `screen` (given the compressed
+  // The exact singular values with candidate c, unless `screen` (first screen.quick(c), then given the compressed
   // C = diag(lt) + Bt^T Bt, at full rank diag(lambda) + B^T B, and B = J V) shows that it
   // cannot beat the best; then false. (The reference screens at full rank only.)
   // The exact values are computed exactly as singular_values_with() computes them.
   template <class Screen>
   static bool screened_singular_values_with(const IncrementalScorer& s, int c, const Screen& screen,
                                             Eigen::VectorXd& sv) {
+    if (!screen.quick(c)) return false;
     const BlocksView v = view(s);
     const Eigen::MatrixXd B = v.block(c) * s.V_;
     Eigen::MatrixXd Bt;
@@ -938,7 +941,9 @@ class ExactPass {
  public:
   ExactPass(const IncrementalScorer& sc, const BoundSetup& bs, ObservabilityIndex index, const SetScore* incumbent,
             int threads)
-      : sc_(sc), bs_(bs), index_(index), threads_(threads), scores_(kBatch), done_(kBatch, 1) {
+      : sc_(sc), bs_(bs), index_(index), threads_(threads), scores_(kBatch), done_(kBatch, 1),
+        vnv_((sc.columns() + 3) / 4), vtimes_(bs.fast_screen ? detail::block_times_for(vnv_) : nullptr),
+        Vm_(vtimes_ ? detail::padded_rows(sc.basis()) : std::vector<double>{}) {
     if (incumbent) {
       best_ = *incumbent;
       have_best_ = true;
@@ -955,6 +960,7 @@ class ExactPass {
  private:
   bool screen(const Eigen::MatrixXd& C, const Eigen::MatrixXd& B, const SetScore& best0, bool have_best0) const;
   bool fast_screen(const Eigen::MatrixXd& C, const SetScore& best0) const;
+  bool quick_screen(int c, const SetScore& best0) const;
   void take(const std::vector<int>& batch);
 
   const IncrementalScorer& sc_;
@@ -965,6 +971,9 @@ class ExactPass {
   bool have_best_ = false;
   std::vector<SetScore> scores_;
   std::vector<char> done_;
+  int vnv_;                       // quick_screen's product J_c V by the block kernel
+  detail::BlockTimes vtimes_;
+  std::vector<double> Vm_;
 };
 
 // The fast search's screen (any rank; C the compressed update, d = its size, the rank of the set
@@ -1015,6 +1024,102 @@ bool ExactPass::fast_screen(const Eigen::MatrixXd& C, const SetScore& best0) con
   return can_beat(eb.count, optimistic_index(index_, eb), best0, true, index_);
 }
 
+// fast_screen's definiteness test before the exact path forms anything, on B = J_c V by the block
+// kernel (k <= 48). C = diag(lt) + Bc^T Bc has for columns Bc M's range columns of B (lt = lambda)
+// and the new directions (lt = 0): below full rank, with nn = k - r <= 6 null columns, the first
+// `need` = best0.rank - r of U0 S0 from the SVD of B0 as compress() takes them (a candidate whose
+// (need + 1)-th singular value is not clearly below the rank threshold may reach a higher rank: not
+// screened); with nn > 6 and best0.rank = k, B0 itself (where the candidate fills every null
+// direction, U0 S0 = B0 W0 with W0 square, an orthogonal change of basis that leaves definiteness
+// and -mu I unchanged; where it does not, its rank is below k and it cannot beat best0). With mu as
+// in fast_screen (lmin_threshold from C's diagonal and leading 2 x 2 block), the columns split into
+// P (lt_j > 2 mu) and N (the rest: the few smallest eigenvalues of M and the new directions).
+// C - mu I is positive definite if and only if its Schur complement on N is, and by Woodbury that is
+//     S = diag(lt_N - mu) + W^T W,   W = L^-1 Bc_N,   L L^T = I_6 + Bc_P diag(lt_P - mu)^-1 Bc_P^T,
+// a 6 x 6 factor and an |N| x |N| test instead of the product, the d x d matrix and its
+// factorisation (lt_P - mu > lt_P / 2 keeps L's conditioning). The tests run against mu lowered by
+// kQuickMargin (this product's rounding differs from the exact path's). False: lambda'_min < mu, the
+// candidate cannot beat best0.
+bool ExactPass::quick_screen(int c, const SetScore& best0) const {
+  const int k = bs_.k, r = sc_.rank(), d = best0.rank, nn = k - r, need = d - r;
+  constexpr int kMaxCols = 4 * detail::kMaxBlockVectors;
+  if (!bs_.fast_screen || need < 0 || d > k || d == 0 || k > kMaxCols) return true;
+  const BlocksView v = PlanningInternals::view(sc_);
+  double X[6 * kMaxCols];
+  using Rows = Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>, 0, Eigen::OuterStride<>>;
+  Rows B(X, 6, k, Eigen::OuterStride<>(4 * vnv_));
+  if (vtimes_)
+    vtimes_(v.data + 6 * static_cast<Eigen::Index>(c) * v.stride, v.stride, v.k, Vm_.data(), X);
+  else
+    B = v.block(c) * sc_.basis();
+  const Eigen::VectorXd& lambda = sc_.lambda();
+  // The columns of C (or of a matrix with C's definiteness against mu): M's range, then the new
+  // directions.
+  double Y[6 * kMaxCols], lt[kMaxCols];
+  Rows Bc(Y, 6, k, Eigen::OuterStride<>(kMaxCols));
+  int cols = r;
+  Bc.leftCols(r) = B.leftCols(r);
+  for (int j = 0; j < r; ++j) lt[j] = lambda(j);
+  double mu_sv = kInf;  // the smallest counted new direction's sigma^2 (a diagonal entry of C)
+  if (nn > 0 && need > 0) {
+    if (nn <= 6) {
+      const Eigen::JacobiSVD<Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6>> svd(B.rightCols(nn), Eigen::ComputeThinU);
+      const auto& sv = svd.singularValues();
+      const double smax = std::sqrt(lambda(0) + sv(0) * sv(0));
+      const double tol = PlanningInternals::tol(sc_);
+      // rank r + rho, rho the singular values above tol smax (compress): where the (need+1)-th is
+      // clearly below, the rank is d at most, and C (rank d) has these columns; rank below d loses.
+      if (need > sv.size() || (need < sv.size() && !(sv(need) < 0.5 * tol * smax))) return true;
+      for (int j = 0; j < need; ++j) {
+        Bc.col(cols) = svd.matrixU().col(j) * sv(j);
+        lt[cols++] = 0.0;
+      }
+      mu_sv = sv(need - 1) * sv(need - 1);
+    } else if (d == k) {
+      // Every null direction filled: B0 itself is U0 S0 up to an orthogonal change of basis
+      // (W0 square), which leaves definiteness and -mu I unchanged; otherwise the rank is below k.
+      Bc.middleCols(cols, nn) = B.rightCols(nn);
+      for (int j = 0; j < nn; ++j) lt[cols++] = 0.0;
+    } else {
+      return true;
+    }
+  }
+  double lmax_lb = 0.0, lmin_ub = mu_sv;
+  for (int j = 0; j < cols; ++j) {
+    const double dj = lt[j] + Bc.col(j).squaredNorm();
+    lmax_lb = std::max(lmax_lb, dj);
+    lmin_ub = std::min(lmin_ub, dj);
+  }
+  if (r >= 2) {
+    const double a = lt[0] + Bc.col(0).squaredNorm(), cc = lt[1] + Bc.col(1).squaredNorm(),
+                 b = Bc.col(0).dot(Bc.col(1));
+    lmax_lb = std::max(lmax_lb, 0.5 * (a + cc) + std::sqrt(0.25 * (a - cc) * (a - cc) + b * b));
+  }
+  if (d == k) lmin_ub = std::min(lmin_ub, bs_.interlace);
+  const double mu0 = lmin_threshold(index_, best0, lmax_lb);
+  if (!(mu0 > -kInf)) return true;
+  const double mu = mu0 * (1.0 - kQuickMargin);
+  if (lmin_ub < mu) return false;
+  Eigen::Matrix<double, 6, 6> K = Eigen::Matrix<double, 6, 6>::Identity();
+  int rest[kMaxCols];
+  int m = 0;
+  for (int j = 0; j < cols; ++j) {
+    if (lt[j] > 2.0 * mu)
+      K.selfadjointView<Eigen::Lower>().rankUpdate(Bc.col(j), 1.0 / (lt[j] - mu));
+    else
+      rest[m++] = j;
+  }
+  if (m == 0) return true;  // C - mu I >= diag(lt - mu) > 0
+  const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(K);
+  if (llt.info() != Eigen::Success) return true;
+  Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxCols> W(6, m);
+  for (int t = 0; t < m; ++t) W.col(t) = Bc.col(rest[t]);
+  llt.matrixL().solveInPlace(W);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxCols, kMaxCols> S = W.transpose() * W;
+  for (int t = 0; t < m; ++t) S(t, t) += lt[rest[t]] - mu;
+  return Eigen::LLT<decltype(S)>(S).info() == Eigen::Success;
+}
+
 // Before an exact evaluation in the probe case: a Rayleigh bound on the full C (a few steps
 // of inverse iteration with its Cholesky factor, from the smallest direction of M) against
 // the best known when the batch started (so independent of the thread count).
@@ -1049,7 +1154,16 @@ void ExactPass::evaluate(const std::vector<int>& batch) {
     scores_.resize(batch.size());
     done_.resize(batch.size(), 1);
   }
-  auto screen = [&](const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) { return this->screen(C, B, best0, have_best0); };
+  struct Screen {
+    const ExactPass& pass;
+    const SetScore& best0;
+    bool have_best0;
+    bool quick(int c) const { return !have_best0 || pass.quick_screen(c, best0); }
+    bool operator()(const Eigen::MatrixXd& C, const Eigen::MatrixXd& B) const {
+      return pass.screen(C, B, best0, have_best0);
+    }
+  };
+  const Screen screen{*this, best0, have_best0};
   parallel_for(batch.size(), threads_, [&](std::size_t i) {
     if (bs_.probe || bs_.fast_screen) {
       Eigen::VectorXd sv;
