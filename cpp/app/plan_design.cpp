@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 
@@ -17,12 +18,12 @@ namespace {
 
 // The 9 x (6 + 44) point Jacobian of one configuration at the nominal machine, its rows
 // whitened by each reflector's noise (TrackerNoise::whitening at its place in the tracker frame).
-Eigen::Matrix<double, 9, 6 + kNumErrors> whitened_points(const Mechanism& m, const Vec5& pose, const Vec6& ik_row,
-                                                         const DesignModel& d) {
+Eigen::Matrix<double, 9, 6 + kNumErrors> whitened_points(const Mechanism& m, const SensitivityModel& sens,
+                                                         const Vec5& pose, const Vec6& ik_row, const DesignModel& d) {
   Vec6 X;
   X << pose, ik_row(0);
   const Vec5 q = ik_row.tail<5>();
-  const ExactSensitivity s = exact_sensitivity(m.nominal(), ErrorVector::Zero(), X, q, d.model);
+  const ExactSensitivity s = sens(X, q);
   const Eigen::Isometry3d bt = d.tracker_pose_in_base.inverse();
   Eigen::Matrix<double, 9, 6 + kNumErrors> J = detail::point_jacobian(s, m.nominal().reflectors, bt);
   for (int k = 0; k < 3; ++k) {
@@ -53,8 +54,9 @@ std::vector<int> design_errors(const Mechanism& m, const MatrixXdR& poses, const
     names.push_back(all[e]);
   }
   Eigen::MatrixXd H(9 * poses.rows(), static_cast<Eigen::Index>(order.size()));
+  const SensitivityModel sens(m.nominal(), ErrorVector::Zero(), d.model);
   for (Eigen::Index i = 0; i < poses.rows(); ++i) {
-    const auto J = whitened_points(m, poses.row(i).transpose(), ik.row(i).transpose(), d);
+    const auto J = whitened_points(m, sens, poses.row(i).transpose(), ik.row(i).transpose(), d);
     for (std::size_t c = 0; c < order.size(); ++c) H.block(9 * i, static_cast<Eigen::Index>(c), 9, 1) = J.col(order[c]);
   }
   IdentifiabilityOptions io;
@@ -81,14 +83,17 @@ MatrixXdR design_blocks(const Mechanism& m, const MatrixXdR& poses, const Matrix
   const int p = static_cast<int>(cols.size());
   const double root_repeats = std::sqrt(static_cast<double>(d.repeats));
   MatrixXdR blocks(6 * poses.rows(), p);
+  const SensitivityModel sens(m.nominal(), ErrorVector::Zero(), d.model);
   parallel_for(static_cast<std::size_t>(poses.rows()), d.threads, [&](std::size_t i) {
-    const auto Jall = whitened_points(m, poses.row(i).transpose(), ik.row(i).transpose(), d);
+    const auto Jall = whitened_points(m, sens, poses.row(i).transpose(), ik.row(i).transpose(), d);
     Eigen::Matrix<double, 9, Eigen::Dynamic> J9(9, p);
     for (int c = 0; c < p; ++c) J9.col(c) = Jall.col(cols[c]) * root_repeats;
-    // J9 has rank 6 (a rigid body): J6 = U6^T J9 with U6 the leading eigenvectors of J9 J9^T,
-    // so that J6^T J6 = J9^T J9.
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> es(J9 * J9.transpose());
-    blocks.middleRows(6 * static_cast<Eigen::Index>(i), 6) = es.eigenvectors().rightCols<6>().transpose() * J9;
+    // J9 has rank 6 (a rigid body), and its first 6 columns (the tracker pose: a rigid motion of
+    // the points) span its range: J9 = Q [R6; 0] (Householder QR, rows 7-9 of R zero to rounding),
+    // so J6 = R6 gives J6^T J6 = J9^T J9.
+    const Eigen::HouseholderQR<Eigen::Matrix<double, 9, Eigen::Dynamic>> qr(J9);
+    blocks.middleRows(6 * static_cast<Eigen::Index>(i), 6) =
+        qr.matrixQR().topRows<6>().triangularView<Eigen::Upper>();
   });
   return blocks;
 }
@@ -102,11 +107,12 @@ DesignWeights design_weights(const Mechanism& m, const std::vector<int>& errors,
   const int k = static_cast<int>(errors.size()), p = 6 + k;
   const Mat3 Rt = d.tracker_pose_in_base.linear();  // R_bt^T
   std::vector<Eigen::Matrix<double, 6, Eigen::Dynamic>> jt(n_ws);
+  const SensitivityModel sens(m.nominal(), ErrorVector::Zero(), d.model);
   parallel_for(static_cast<std::size_t>(n_ws), d.threads, [&](std::size_t i) {
     Vec6 X;
     X << poses.row(i).transpose(), ik(i, 0);
     const Vec5 q = ik.row(i).tail<5>().transpose();
-    const ExactSensitivity s = exact_sensitivity(m.nominal(), ErrorVector::Zero(), X, q, d.model);
+    const ExactSensitivity s = sens(X, q);
     Eigen::Matrix<double, 6, Eigen::Dynamic>& J = jt[i];
     J.setZero(6, p);
     J.block<3, 3>(0, 0) = -skew<double>(s.P) * Rt;

@@ -9,14 +9,34 @@
 
 namespace pdcal {
 
+namespace {
+constexpr int NX = 6, NJ = NX + kNumErrors;
+using Jet = ceres::Jet<double, NJ>;
+}  // namespace
+
+struct SensitivityModel::Impl {
+  GeometryT<Jet> g;
+  StructuralModel model;
+};
+
+SensitivityModel::SensitivityModel(const Nominal& n, const ErrorVector& e, StructuralModel model) {
+  Jet ej[kNumErrors];
+  for (int i = 0; i < kNumErrors; ++i) ej[i] = Jet(e[i], NX + i);
+  impl_ = std::make_unique<const Impl>(Impl{make_geometry_t<Jet>(n, ej), model});
+}
+SensitivityModel::~SensitivityModel() = default;
+SensitivityModel::SensitivityModel(SensitivityModel&&) noexcept = default;
+
 ExactSensitivity exact_sensitivity(const Nominal& n, const ErrorVector& e, const Vec6& X, const Vec5& q,
                                    StructuralModel model) {
-  constexpr int NX = 6, NJ = NX + kNumErrors;
-  using Jet = ceres::Jet<double, NJ>;
-  Jet Xj[6], ej[kNumErrors];
+  return SensitivityModel(n, e, model)(X, q);
+}
+
+ExactSensitivity SensitivityModel::operator()(const Vec6& X, const Vec5& q) const {
+  const GeometryT<Jet>& g = impl_->g;
+  const StructuralModel model = impl_->model;
+  Jet Xj[6];
   for (int i = 0; i < 6; ++i) Xj[i] = Jet(X[i], i);
-  for (int i = 0; i < kNumErrors; ++i) ej[i] = Jet(e[i], NX + i);
-  const GeometryT<Jet> g = make_geometry_t<Jet>(n, ej);
   Jet F[6];
   constraint_residuals(g, Xj, q.data(), model, F);
   Mat6 FX;
@@ -71,6 +91,8 @@ MatrixXdR identification_jacobians(const Mechanism& m, const MatrixXdR& poses, S
   const std::size_t N = poses.rows();
   MatrixXdR out(6 * N, cols.size());
   std::vector<KinStatus> status(N);
+  const std::unique_ptr<const SensitivityModel> sens =
+      method == JacobianMethod::Exact ? std::make_unique<const SensitivityModel>(n, ErrorVector::Zero(), model) : nullptr;
   parallel_for(N, threads, [&](std::size_t i) {
     IkSolution s;
     status[i] = ik_solve(g, poses.row(i).transpose(), model, &s);
@@ -79,7 +101,7 @@ MatrixXdR identification_jacobians(const Mechanism& m, const MatrixXdR& poses, S
     X << poses.row(i).transpose(), s.gamma;
     IdJacobian H = method == JacobianMethod::Paper
                        ? paper_identification_jacobian(g, X, s.q)
-                       : IdJacobian(exact_sensitivity(n, ErrorVector::Zero(), X, s.q, model).dtool);
+                       : IdJacobian((*sens)(X, s.q).dtool);
     for (std::size_t c = 0; c < cols.size(); ++c) out.block<6, 1>(6 * i, c) = H.col(cols[c]);
   });
   for (std::size_t i = 0; i < N; ++i)

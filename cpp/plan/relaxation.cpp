@@ -100,31 +100,58 @@ double target_of(const RelaxationOptions& opt, int p, double value) {
 }
 
 // The multiplicative algorithm on the active set until its own gap is a quarter of the
-// tolerance; drops candidates whose weight vanished. Returns the iterations made.
+// tolerance; drops candidates whose weight vanished. Returns the iterations made. On the active
+// set the candidates' information matrices G_c = J_c^T J_c are formed once, so that each
+// iteration is M = sum w_c G_c and d_c = <G_c, Phi> (D: Phi = M^-1; I: M^-1 W M^-1; the same
+// d_c = |J_c K|_F^2 as the pass over all candidates) on contiguous p x p arrays.
 int multiplicative(const Blocks& blocks, const RelaxationOptions& opt, std::vector<int>& idx, Eigen::VectorXd& w) {
   const int p = static_cast<int>(blocks.cols());
+  const Eigen::Index pp = static_cast<Eigen::Index>(p) * p;
+  Eigen::MatrixXd G(pp, static_cast<Eigen::Index>(idx.size()));  // column i: G of idx[i]
+  parallel_for(idx.size(), opt.threads, [&](std::size_t i) {
+    const auto J = blocks.middleRows(6 * static_cast<Eigen::Index>(idx[i]), 6);
+    Eigen::Map<Eigen::MatrixXd>(G.col(static_cast<Eigen::Index>(i)).data(), p, p).noalias() = J.transpose() * J;
+  });
   int it = 0;
+  Eigen::VectorXd d;
   for (; it < opt.max_iterations; ++it) {
-    const MeasureEval e = evaluate_measure(blocks, idx, w, opt);
-    const std::vector<double> d = derivatives(blocks, e.K, &idx, opt.threads);
-    const Eigen::Map<const Eigen::VectorXd> dv(d.data(), static_cast<Eigen::Index>(d.size()));
-    const double target = target_of(opt, p, e.value);
-    if (dv.maxCoeff() / target - 1.0 <= 0.25 * opt.tolerance) break;
+    const Eigen::Index n = static_cast<Eigen::Index>(idx.size());
+    const Eigen::VectorXd m = G.leftCols(n) * w;
+    const Eigen::Map<const Eigen::MatrixXd> M(m.data(), p, p);
+    const Eigen::LLT<Eigen::MatrixXd> llt(M);
+    if (llt.info() != Eigen::Success)
+      throw Error("relaxation: the information matrix of the design measure is singular (" +
+                  std::to_string(idx.size()) + " candidates with weight)");
+    const Eigen::MatrixXd A = llt.solve(Eigen::MatrixXd::Identity(p, p));
+    double value;
+    Eigen::MatrixXd Phi;
+    if (opt.criterion == DesignCriterion::D) {
+      value = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+      Phi = A;
+    } else {
+      value = (opt.weight * A).trace();
+      Phi = A * opt.weight * A;
+    }
+    d.noalias() = G.leftCols(n).transpose() * Eigen::Map<const Eigen::VectorXd>(Phi.data(), pp);
+    const double target = target_of(opt, p, value);
+    if (d.maxCoeff() / target - 1.0 <= 0.25 * opt.tolerance) break;
+    d = d.cwiseMax(0.0);  // (d_c >= 0; the inner product can round below)
     if (opt.criterion == DesignCriterion::D)
-      w = w.cwiseProduct(dv) / static_cast<double>(p);
+      w = w.cwiseProduct(d) / static_cast<double>(p);
     else
-      w = w.cwiseProduct(dv.cwiseSqrt());
+      w = w.cwiseProduct(d.cwiseSqrt());
     w /= w.sum();
     if ((it + 1) % kDropEvery != 0) continue;
-    std::vector<int> keep_idx;
-    std::vector<double> keep_w;
-    for (std::size_t i = 0; i < idx.size(); ++i)
-      if (w(static_cast<Eigen::Index>(i)) * static_cast<double>(idx.size()) >= kDropWeight) {
-        keep_idx.push_back(idx[i]);
-        keep_w.push_back(w(static_cast<Eigen::Index>(i)));
+    Eigen::Index kept = 0;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (w(i) * static_cast<double>(n) >= kDropWeight) {
+        idx[static_cast<std::size_t>(kept)] = idx[static_cast<std::size_t>(i)];
+        w(kept) = w(i);
+        if (kept != i) G.col(kept) = G.col(i);
+        ++kept;
       }
-    idx = keep_idx;
-    w = Eigen::Map<const Eigen::VectorXd>(keep_w.data(), static_cast<Eigen::Index>(keep_w.size()));
+    idx.resize(static_cast<std::size_t>(kept));
+    w.conservativeResize(kept);
     w /= w.sum();
   }
   return it;

@@ -10,6 +10,8 @@
 #include <string>
 
 #include "app/commands_plan.hpp"
+#include "app/plan_design.hpp"
+#include "calib/bundle.hpp"
 #include "pdcal/errormodel.hpp"
 #include "core/table.hpp"
 #include "test_util.hpp"
@@ -250,4 +252,44 @@ TEST(PlanCommand, RandomBaselineIsSeededAndScoredExactly) {
   PlanSetup p;
   p.n = 30;
   EXPECT_LT(plan_measurements(m, &cand, p).result.index_value * 2.5, a.result.index_value);
+}
+
+// The I index's blocks (app/plan_design.hpp): each configuration's 6 x p block carries the whole
+// information of its three whitened reflector points, J_c^T J_c = repeats J9^T J9 with J9 formed
+// here independently (exact_sensitivity per configuration, the bundle's point Jacobian, each
+// point whitened by the tracker's noise at its place), and the machine-wide SensitivityModel
+// equals exact_sensitivity configuration by configuration.
+TEST(PlanDesignBlocks, CarryTheWhitenedPointInformationOfEachConfiguration) {
+  const Mechanism m;
+  DesignModel d;
+  d.threads = 1;
+  const std::vector<int> errors = design_errors(m, random_grid_poses(m, 60, 1), d);
+  ASSERT_GT(errors.size(), 20u);
+  const MatrixXdR poses = random_grid_poses(m, 25, 9);
+  const MatrixXdR ik = Kinematics(m, ErrorVector::Zero()).ik_batch(poses);
+  const MatrixXdR blocks = design_blocks(m, poses, ik, errors, d);
+  const int p = 6 + static_cast<int>(errors.size());
+  ASSERT_EQ(blocks.cols(), p);
+  const SensitivityModel sens(m.nominal(), ErrorVector::Zero(), d.model);
+  const Eigen::Isometry3d bt = d.tracker_pose_in_base.inverse();
+  for (Eigen::Index i = 0; i < poses.rows(); ++i) {
+    Vec6 X;
+    X << poses.row(i).transpose(), ik(i, 0);
+    const Vec5 q = ik.row(i).tail<5>().transpose();
+    const ExactSensitivity s = exact_sensitivity(m.nominal(), ErrorVector::Zero(), X, q, d.model);
+    const ExactSensitivity s2 = sens(X, q);
+    EXPECT_EQ((s.dtool - s2.dtool).cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ((s.dTheta - s2.dTheta).cwiseAbs().maxCoeff(), 0.0);
+    const auto J = detail::point_jacobian(s, m.nominal().reflectors, bt);
+    Eigen::MatrixXd J9(9, p);
+    for (int c = 0; c < p; ++c) J9.col(c) = J.col(c < 6 ? c : 6 + errors[c - 6]);
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 xt = bt * (s.P + s.R * m.nominal().reflectors.col(k));
+      J9.middleRows<3>(3 * k) = d.noise.whitening(xt) * J9.middleRows<3>(3 * k);
+    }
+    const Eigen::MatrixXd want = d.repeats * J9.transpose() * J9;
+    const auto Jc = blocks.middleRows(6 * i, 6);
+    const Eigen::MatrixXd got = Jc.transpose() * Jc;
+    EXPECT_LT((got - want).norm(), 1e-10 * want.norm()) << "configuration " << i;
+  }
 }

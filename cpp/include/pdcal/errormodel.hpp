@@ -5,6 +5,7 @@
 //  - exact_sensitivity: implicit differentiation of the six constraint equations at the
 //    solved pose (Ceres Jets), for either structural model and any errors.
 #pragma once
+#include <memory>
 #include <vector>
 
 #include "pdcal/kinematics.hpp"
@@ -31,6 +32,21 @@ struct ExactSensitivity {
 };
 ExactSensitivity exact_sensitivity(const Nominal& n, const ErrorVector& e, const Vec6& X, const Vec5& q,
                                    StructuralModel model);
+
+// exact_sensitivity at many configurations of one machine: the geometry and its derivatives
+// with respect to the 44 errors (which do not depend on the configuration) formed once.
+// Thread-safe: the call is const.
+class SensitivityModel {
+ public:
+  SensitivityModel(const Nominal& n, const ErrorVector& e, StructuralModel model);
+  ~SensitivityModel();
+  SensitivityModel(SensitivityModel&&) noexcept;
+  ExactSensitivity operator()(const Vec6& X, const Vec5& q) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<const Impl> impl_;
+};
 
 enum class JacobianMethod { Paper, Exact };
 std::string to_string(JacobianMethod m);
