@@ -85,11 +85,12 @@ constexpr int tri(int i, int j) { return i * (i + 1) / 2 + j; }
 // Q(a, b) of a packed symmetric matrix, either order.
 constexpr int tri_any(int a, int b) { return a >= b ? tri(a, b) : tri(b, a); }
 
-inline V4 sqrt4(V4 x) {
+// x = sqrt(x) lane by lane (in place: a V4 passed by value changes the ABI without AVX).
+inline void sqrt4(V4& x) {
 #if defined(__AVX__)
-  return reinterpret_cast<V4>(__builtin_ia32_sqrtpd256(reinterpret_cast<__v4df>(x)));
+  x = reinterpret_cast<V4>(__builtin_ia32_sqrtpd256(reinterpret_cast<__v4df>(x)));
 #else
-  return V4{std::sqrt(x[0]), std::sqrt(x[1]), std::sqrt(x[2]), std::sqrt(x[3])};
+  for (int l = 0; l < 4; ++l) x[l] = std::sqrt(x[l]);
 #endif
 }
 
@@ -107,7 +108,8 @@ inline void gains_lanes(const V4* G, const V4* Q, double (&ld)[kLanes], double (
     for (int k = 0; k < j; ++k) d -= L[tri(j, k)] * L[tri(j, k)];
     for (int l = 0; l < kLanes; ++l) ok[l] = ok[l] && d[l] > 0.0;
     d = d > zero ? d : one;
-    L[tri(j, j)] = sqrt4(d);
+    sqrt4(d);
+    L[tri(j, j)] = d;
     inv[j] = one / L[tri(j, j)];
     for (int i = j + 1; i < 6; ++i) {
       V4 x = G[tri(i, j)];
