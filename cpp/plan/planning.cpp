@@ -1063,7 +1063,9 @@ bool ExactPass::quick_screen(int c, const SetScore& best0) const {
   double mu_sv = kInf;  // the smallest counted new direction's sigma^2 (a diagonal entry of C)
   if (nn > 0 && need > 0) {
     if (nn <= 6) {
-      const Eigen::JacobiSVD<Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6>> svd(B.rightCols(nn), Eigen::ComputeThinU);
+      // (Dynamic rows with at most 6: with 6 fixed rows the singular values would be a fixed 6-vector.)
+      using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+      const Eigen::JacobiSVD<Small> svd(Small(B.rightCols(nn)), Eigen::ComputeThinU);
       const auto& sv = svd.singularValues();
       const double smax = std::sqrt(lambda(0) + sv(0) * sv(0));
       const double tol = PlanningInternals::tol(sc_);
