@@ -208,23 +208,7 @@ std::string calibration_to_json(const Calibration& c) {
 }
 
 namespace {
-struct Reader {
-  std::string source;
-  [[noreturn]] void fail(const std::string& key, const std::string& why) const {
-    throw Error(source + ": key '" + key + "': " + why);
-  }
-  const json& at(const json& j, const std::string& name, const std::string& key) const {
-    if (!j.is_object()) fail(key, "expected an object");
-    auto it = j.find(name);
-    if (it == j.end()) fail(key.empty() ? name : key + "." + name, "missing");
-    return *it;
-  }
-  double num(const json& j, const std::string& key) const {
-    if (!j.is_number()) fail(key, "expected a number");
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(key, "not a finite number");
-    return v;
-  }
+struct Reader : JsonReader {
   Eigen::MatrixXd matrix(const json& j, const std::string& key, Eigen::Index rows = -1, Eigen::Index cols = -1) const {
     if (!j.is_array()) fail(key, "expected an array of rows");
     const Eigen::Index r = static_cast<Eigen::Index>(j.size());
@@ -246,10 +230,8 @@ struct Reader {
     return M;
   }
   Eigen::VectorXd vec(const json& j, const std::string& key) const {
-    if (!j.is_array()) fail(key, "expected an array of numbers");
-    Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-    for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = num(j[i], key + "[" + std::to_string(i) + "]");
-    return v;
+    const std::vector<double> v = numbers(j, key);
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
   }
   PoseErrors pose_errors(const json& j, const std::string& key) const {
     PoseErrors e;
@@ -529,7 +511,7 @@ void read_accuracy_keys(const Reader& rd, const json& j, Calibration* c) {
 
 Calibration calibration_from_json(const std::string& text, const std::string& source) {
   json j = parse_json(text, source);
-  Reader rd{source};
+  const Reader rd{{source}};
   if (!j.is_object()) throw Error(source + ": expected a JSON object (a pdcal calibration)");
   Calibration c;
   read_head(rd, j, &c);

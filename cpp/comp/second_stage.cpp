@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "core/json.hpp"
+
 namespace pdcal {
 
 using json = nlohmann::ordered_json;
@@ -123,40 +125,9 @@ std::string second_stage_to_json(const SecondStage& s) {
   return j.dump();
 }
 
-namespace {
-struct Rd {
-  std::string source;
-  [[noreturn]] void fail(const std::string& key, const std::string& why) const {
-    throw Error(source + ": key '" + key + "': " + why);
-  }
-  void only(const json& j, const std::string& key, const std::set<std::string>& allowed) const {
-    if (!j.is_object()) fail(key, "expected an object");
-    for (auto it = j.begin(); it != j.end(); ++it)
-      if (!allowed.count(it.key())) fail(key + "." + it.key(), "unknown key");
-  }
-  const json& at(const json& j, const std::string& name, const std::string& key) const {
-    auto it = j.find(name);
-    if (it == j.end()) fail(key + "." + name, "missing");
-    return *it;
-  }
-  double num(const json& j, const std::string& key) const {
-    if (!j.is_number()) fail(key, "expected a number");
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(key, "not a finite number");
-    return v;
-  }
-  std::vector<double> vec(const json& j, const std::string& key) const {
-    if (!j.is_array()) fail(key, "expected an array of numbers");
-    std::vector<double> v;
-    for (std::size_t i = 0; i < j.size(); ++i) v.push_back(num(j[i], key + "[" + std::to_string(i) + "]"));
-    return v;
-  }
-};
-}  // namespace
-
 SecondStage second_stage_from_json(const std::string& text, const std::string& source) {
-  const json j = json::parse(text);
-  Rd rd{source};
+  const json j = parse_json(text, source);
+  const JsonReader rd{source};
   const std::string K = "second_stage";
   rd.only(j, K, {"tables", "field", "fit"});
   SecondStage s;
@@ -175,8 +146,8 @@ SecondStage second_stage_from_json(const std::string& text, const std::string& s
       if (!a.is_string() || a.get<std::string>() != "g" + std::to_string(i + 1))
         rd.fail(k + ".actuator", "expected \"g" + std::to_string(i + 1) + "\"");
       ActuatorTable& at = s.tables[i];
-      at.position_mm = rd.vec(rd.at(t, "position_mm", k), k + ".position_mm");
-      at.error_mm = rd.vec(rd.at(t, "error_mm", k), k + ".error_mm");
+      at.position_mm = rd.numbers(rd.at(t, "position_mm", k), k + ".position_mm");
+      at.error_mm = rd.numbers(rd.at(t, "error_mm", k), k + ".error_mm");
       at.backlash_mm = t.contains("backlash_mm") ? rd.num(t["backlash_mm"], k + ".backlash_mm") : 0.0;
       if (at.error_mm.size() != at.position_mm.size())
         rd.fail(k + ".error_mm", "expected as many values as position_mm (" + std::to_string(at.position_mm.size()) + ")");
@@ -193,8 +164,8 @@ SecondStage second_stage_from_json(const std::string& text, const std::string& s
     if (!d.is_number_integer() || d.get<int>() < -1 || d.get<int>() > 6) rd.fail(k + ".degree", "expected an integer in -1..6");
     s.field.degree = d.get<int>();
     if (s.field.degree >= 0) {
-      const std::vector<double> c = rd.vec(rd.at(f, "center", k), k + ".center");
-      const std::vector<double> sc = rd.vec(rd.at(f, "scale", k), k + ".scale");
+      const std::vector<double> c = rd.numbers(rd.at(f, "center", k), k + ".center");
+      const std::vector<double> sc = rd.numbers(rd.at(f, "scale", k), k + ".scale");
       if (c.size() != 5) rd.fail(k + ".center", "expected 5 numbers");
       if (sc.size() != 5) rd.fail(k + ".scale", "expected 5 numbers");
       for (int i = 0; i < 5; ++i) {
@@ -209,8 +180,8 @@ SecondStage second_stage_from_json(const std::string& text, const std::string& s
       for (std::size_t t = 0; t < terms.size(); ++t) {
         const std::string kt = k + ".terms[" + std::to_string(t) + "]";
         rd.only(terms[t], kt, {"exponents", "coefficients"});
-        const std::vector<double> ex = rd.vec(rd.at(terms[t], "exponents", kt), kt + ".exponents");
-        const std::vector<double> co = rd.vec(rd.at(terms[t], "coefficients", kt), kt + ".coefficients");
+        const std::vector<double> ex = rd.numbers(rd.at(terms[t], "exponents", kt), kt + ".exponents");
+        const std::vector<double> co = rd.numbers(rd.at(terms[t], "coefficients", kt), kt + ".coefficients");
         if (ex.size() != 5) rd.fail(kt + ".exponents", "expected 5 integers");
         if (co.size() != 5) rd.fail(kt + ".coefficients", "expected 5 numbers");
         std::array<int, 5> e{};

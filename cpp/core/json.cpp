@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <cmath>
+
 #include "pdcal/common.hpp"
 
 namespace pdcal {
@@ -38,6 +40,48 @@ nlohmann::ordered_json parse_json(const std::string& text, const std::string& so
     throw Error(source + ": malformed JSON" + place_of(text, a < b ? m.substr(a + 1, b - a - 1) : "") +
                 ": a number out of the range of a double: " + m);
   }
+}
+
+void JsonReader::fail(const std::string& key, const std::string& why) const {
+  throw Error(source + ": key '" + key + "': " + why);
+}
+
+void JsonReader::only(const Json& j, const std::string& key, const std::set<std::string>& allowed) const {
+  if (!j.is_object()) fail(key, "expected an object");
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!allowed.count(it.key())) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      fail(child(key, it.key()), "unknown key (expected one of " + list + ")");
+    }
+}
+
+const JsonReader::Json& JsonReader::at(const Json& j, const std::string& name, const std::string& key) const {
+  if (!j.is_object()) fail(key, "expected an object");
+  auto it = j.find(name);
+  if (it == j.end()) fail(child(key, name), "missing");
+  return *it;
+}
+
+double JsonReader::num(const Json& j, const std::string& key) const {
+  if (!j.is_number()) fail(key, "expected a number");
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) fail(key, "not a finite number");
+  return v;
+}
+
+double JsonReader::num(const Json& j, const std::string& key, double lo, double hi) const {
+  const double v = num(j, key);
+  if (v < lo || v > hi) fail(key, format_double(v) + " is outside [" + format_double(lo) + ", " + format_double(hi) + "]");
+  return v;
+}
+
+std::vector<double> JsonReader::numbers(const Json& j, const std::string& key) const {
+  if (!j.is_array()) fail(key, "expected an array of numbers");
+  std::vector<double> v;
+  v.reserve(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) v.push_back(num(j[i], item(key, i)));
+  return v;
 }
 
 }  // namespace pdcal

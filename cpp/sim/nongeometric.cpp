@@ -33,29 +33,10 @@ const char* kPaperExperiment = R"json({
 }
 )json";
 
-struct Reader {
-  std::string source;
-  [[noreturn]] void fail(const std::string& key, const std::string& why) const {
-    throw Error(source + ": key '" + key + "': " + why);
-  }
-  void only(const json& j, const std::string& key, const std::set<std::string>& allowed) const {
-    if (!j.is_object()) fail(key, "expected an object");
-    for (auto it = j.begin(); it != j.end(); ++it)
-      if (!allowed.count(it.key())) {
-        std::string list;
-        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        fail(key.empty() ? it.key() : key + "." + it.key(), "unknown key (expected one of " + list + ")");
-      }
-  }
-  double num(const json& j, const std::string& key, double lo, double hi) const {
-    if (!j.is_number()) fail(key, "expected a number");
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(key, "not a finite number");
-    if (v < lo || v > hi) fail(key, format_double(v) + " is outside [" + format_double(lo) + ", " + format_double(hi) + "]");
-    return v;
-  }
+struct Reader : JsonReader {
+  using JsonReader::num;
   double num(const json& o, const std::string& name, const std::string& key, double lo, double hi, double dflt) const {
-    return o.contains(name) ? num(o[name], key + "." + name, lo, hi) : dflt;
+    return o.contains(name) ? num(o[name], child(key, name), lo, hi) : dflt;
   }
   // A number (for every actuator) or an array of 5 numbers.
   std::array<double, 5> per_actuator(const json& o, const std::string& name, const std::string& key, double lo,
@@ -92,7 +73,7 @@ json arr5(const std::array<double, 5>& a, double scale = 1) {
 
 NonGeometric nongeometric_from_json(const std::string& text, const std::string& source) {
   const json j = parse_json(text, source);
-  Reader rd{source};
+  const Reader rd{{source}};
   if (!j.is_object()) throw Error(source + ": expected a JSON object (pdcal-nongeometric)");
   rd.only(j, "", {"format", "version", "description", "geometric_error_scale", "minutes_per_configuration", "gravity",
                   "lead_screw", "backlash", "thermal", "quantisation"});
