@@ -3,6 +3,7 @@
 #include <ceres/jet.h>
 
 #include <Eigen/LU>
+#include <array>
 
 #include "core/parallel.hpp"
 #include "pdcal/errormodel.hpp"
@@ -10,19 +11,56 @@
 namespace pdcal {
 
 namespace {
-constexpr int NX = 6, NJ = NX + kNumErrors;
-using Jet = ceres::Jet<double, NJ>;
+// The derivatives in passes of small Jets, which live in vector registers (one Jet of all 50
+// derivatives spent its time in memory copies): one pass by X (6 of 8 lanes) with the geometry
+// constant, then passes by 12 errors each with X constant. The same formulas, the same derivatives.
+constexpr int NX = 6, kLanes = 12, kPasses = (kNumErrors + kLanes - 1) / kLanes;
+using JetX = ceres::Jet<double, 8>;
+using JetE = ceres::Jet<double, kLanes>;
+
+// F (the six constraints), the tool position P, orientation R and its Euler angles, on Jets.
+template <class J>
+struct Evaluation {
+  J F[6];
+  Eigen::Matrix<J, 3, 1> P, eul;
+  Eigen::Matrix<J, 3, 3> R;
+  // flatten: every Jet operation inlined (GCC otherwise calls a loop function for each one).
+  __attribute__((flatten)) Evaluation(const GeometryT<J>& g, const J* X, const double* q, StructuralModel model) {
+    constraint_residuals(g, X, q, model, F);
+    tool_pose_in_base(g, X, &P, &R);
+    eul = euler_xyz(R);
+  }
+  // Lane k of [F; P; eul] (12 rows) and of R (row-major 9).
+  void lane(int k, Eigen::Ref<Eigen::Matrix<double, 12, 1>> h, Eigen::Ref<Eigen::Matrix<double, 9, 1>> r) const {
+    for (int i = 0; i < 6; ++i) h[i] = F[i].v[k];
+    for (int i = 0; i < 3; ++i) {
+      h[6 + i] = P[i].v[k];
+      h[9 + i] = eul[i].v[k];
+      for (int c = 0; c < 3; ++c) r[3 * i + c] = R(i, c).v[k];
+    }
+  }
+};
 }  // namespace
 
 struct SensitivityModel::Impl {
-  GeometryT<Jet> g;
+  GeometryT<JetX> gx;                      // the geometry, constant
+  std::array<GeometryT<JetE>, kPasses> ge;  // pass p: d/d e[12 p .. 12 p + 11]
   StructuralModel model;
 };
 
 SensitivityModel::SensitivityModel(const Nominal& n, const ErrorVector& e, StructuralModel model) {
-  Jet ej[kNumErrors];
-  for (int i = 0; i < kNumErrors; ++i) ej[i] = Jet(e[i], NX + i);
-  impl_ = std::make_unique<const Impl>(Impl{make_geometry_t<Jet>(n, ej), model});
+  auto impl = std::make_unique<Impl>();
+  JetX ex[kNumErrors];
+  for (int i = 0; i < kNumErrors; ++i) ex[i] = JetX(e[i]);
+  impl->gx = make_geometry_t<JetX>(n, ex);
+  for (int p = 0; p < kPasses; ++p) {
+    JetE ej[kNumErrors];
+    for (int i = 0; i < kNumErrors; ++i)
+      ej[i] = i / kLanes == p ? JetE(e[i], i % kLanes) : JetE(e[i]);
+    impl->ge[p] = make_geometry_t<JetE>(n, ej);
+  }
+  impl->model = model;
+  impl_ = std::move(impl);
 }
 SensitivityModel::~SensitivityModel() = default;
 SensitivityModel::SensitivityModel(SensitivityModel&&) noexcept = default;
@@ -33,43 +71,39 @@ ExactSensitivity exact_sensitivity(const Nominal& n, const ErrorVector& e, const
 }
 
 ExactSensitivity SensitivityModel::operator()(const Vec6& X, const Vec5& q) const {
-  const GeometryT<Jet>& g = impl_->g;
   const StructuralModel model = impl_->model;
-  Jet Xj[6];
-  for (int i = 0; i < 6; ++i) Xj[i] = Jet(X[i], i);
-  Jet F[6];
-  constraint_residuals(g, Xj, q.data(), model, F);
-  Mat6 FX;
-  Eigen::Matrix<double, 6, kNumErrors> FW;
-  for (int r = 0; r < 6; ++r) {
-    FX.row(r) = F[r].v.head<NX>().transpose();
-    FW.row(r) = F[r].v.tail<kNumErrors>().transpose();
-  }
+  // Rows [F (6); P (3); Euler (3)] and R (row-major 9), by X and by the errors.
+  Eigen::Matrix<double, 12, NX> hX;
+  Eigen::Matrix<double, 9, NX> rX;
+  Eigen::Matrix<double, 12, kNumErrors> hE;
+  Eigen::Matrix<double, 9, kNumErrors> rE;
   ExactSensitivity s;
   s.X = X;
-  s.dX = -FX.partialPivLu().solve(FW);  // implicit function theorem
-  Eigen::Matrix<Jet, 3, 1> P;
-  Eigen::Matrix<Jet, 3, 3> R;
-  tool_pose_in_base(g, Xj, &P, &R);
-  const Eigen::Matrix<Jet, 3, 1> eul = euler_xyz(R);
-  Eigen::Matrix<double, 6, NJ> dh;
-  for (int k = 0; k < 3; ++k) {
-    s.P[k] = P[k].a;
-    s.tool[k] = P[k].a;
-    s.tool[3 + k] = eul[k].a;
-    dh.row(k) = P[k].v.transpose();
-    dh.row(3 + k) = eul[k].v.transpose();
-    for (int c = 0; c < 3; ++c) s.R(k, c) = R(k, c).a;
+  {
+    JetX Xj[6];
+    for (int i = 0; i < 6; ++i) Xj[i] = JetX(X[i], i);
+    const Evaluation<JetX> ev(impl_->gx, Xj, q.data(), model);
+    for (int k = 0; k < NX; ++k) ev.lane(k, hX.col(k), rX.col(k));
+    for (int i = 0; i < 3; ++i) {
+      s.P[i] = ev.P[i].a;
+      s.tool[i] = ev.P[i].a;
+      s.tool[3 + i] = ev.eul[i].a;
+      for (int c = 0; c < 3; ++c) s.R(i, c) = ev.R(i, c).a;
+    }
   }
-  s.dtool = dh.leftCols<NX>() * s.dX + dh.rightCols<kNumErrors>();
+  JetE Xc[6];
+  for (int i = 0; i < 6; ++i) Xc[i] = JetE(X[i]);
+  for (int p = 0; p < kPasses; ++p) {
+    const Evaluation<JetE> ev(impl_->ge[p], Xc, q.data(), model);
+    for (int k = 0; k < kLanes && kLanes * p + k < kNumErrors; ++k) ev.lane(k, hE.col(kLanes * p + k), rE.col(kLanes * p + k));
+  }
+  s.dX = -hX.topRows<6>().partialPivLu().solve(hE.topRows<6>());  // implicit function theorem
+  // Small fixed products, coefficient by coefficient (a GEMM would pack them first).
+  s.dtool = hX.bottomRows<6>().lazyProduct(s.dX) + hE.bottomRows<6>();
   // Rotation perturbation: dR = [dTheta]x R  ->  [dTheta]x = dR R^T.
+  const Eigen::Matrix<double, 9, kNumErrors> dRall = rX.lazyProduct(s.dX) + rE;
   for (int j = 0; j < kNumErrors; ++j) {
-    Mat3 dR;
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) {
-        const auto& v = R(a, b).v;
-        dR(a, b) = v.head<NX>().dot(s.dX.col(j)) + v[NX + j];
-      }
+    const Mat3 dR = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(dRall.col(j).data());
     const Mat3 W = dR * s.R.transpose();
     s.dTheta.col(j) = Vec3(0.5 * (W(2, 1) - W(1, 2)), 0.5 * (W(0, 2) - W(2, 0)), 0.5 * (W(1, 0) - W(0, 1)));
   }
