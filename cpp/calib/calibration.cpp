@@ -225,7 +225,7 @@ struct Reader : JsonReader {
       if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != c)
         fail(key, "row " + std::to_string(a) + ": expected " + std::to_string(c) + " numbers");
       for (Eigen::Index b = 0; b < c; ++b)
-        M(a, b) = num(row[static_cast<std::size_t>(b)], key + "[" + std::to_string(a) + "][" + std::to_string(b) + "]");
+        M(a, b) = num(row[static_cast<std::size_t>(b)], item(item(key, static_cast<std::size_t>(a)), static_cast<std::size_t>(b)));
     }
     return M;
   }

@@ -1,7 +1,6 @@
 #include "core/json.hpp"
 
 #include <algorithm>
-
 #include <cmath>
 
 #include "pdcal/common.hpp"

@@ -43,22 +43,23 @@ struct Reader : JsonReader {
                                      double hi, const std::array<double, 5>& dflt, double scale = 1) const {
     if (!o.contains(name)) return dflt;
     const json& j = o[name];
-    const std::string k = key + "." + name;
+    const std::string k = child(key, name);
     std::array<double, 5> v{};
     if (j.is_number()) {
       v.fill(num(j, k, lo, hi) * scale);
       return v;
     }
     if (!j.is_array() || j.size() != 5) fail(k, "expected a number or an array of 5 numbers (g1..g5)");
-    for (std::size_t i = 0; i < 5; ++i) v[i] = num(j[i], k + "[" + std::to_string(i) + "]", lo, hi) * scale;
+    for (std::size_t i = 0; i < 5; ++i) v[i] = num(j[i], item(k, i), lo, hi) * scale;
     return v;
   }
   Vec3 vec3(const json& o, const std::string& name, const std::string& key, const Vec3& dflt) const {
     if (!o.contains(name)) return dflt;
     const json& j = o[name];
-    if (!j.is_array() || j.size() != 3) fail(key + "." + name, "expected an array of 3 numbers");
+    const std::string k = child(key, name);
+    if (!j.is_array() || j.size() != 3) fail(k, "expected an array of 3 numbers");
     Vec3 v;
-    for (std::size_t i = 0; i < 3; ++i) v[static_cast<Eigen::Index>(i)] = num(j[i], key + "." + name + "[" + std::to_string(i) + "]", -1e6, 1e6);
+    for (std::size_t i = 0; i < 3; ++i) v[static_cast<Eigen::Index>(i)] = num(j[i], item(k, i), -1e6, 1e6);
     return v;
   }
 };
