@@ -8,6 +8,16 @@ else()
 endif()
 project(pdcal VERSION ${PDCAL_VERSION_STRING} LANGUAGES CXX)
 
+# ccache, when the machine has it and no launcher is set: a second clone or a rebuild compiles only
+# what changed (CCACHE_DISABLE=1 turns it off; the times of docs/benchmarks.md are cold).
+if(NOT CMAKE_CXX_COMPILER_LAUNCHER AND NOT DEFINED ENV{CMAKE_CXX_COMPILER_LAUNCHER})
+  find_program(PDCAL_CCACHE ccache)
+  if(PDCAL_CCACHE)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${PDCAL_CCACHE})
+    set(CMAKE_C_COMPILER_LAUNCHER ${PDCAL_CCACHE})
+  endif()
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -78,7 +88,7 @@ set(PDCAL_RUNTIME_SOURCES
   cpp/model/errormodel.cpp
   cpp/calib/calibration.cpp
   cpp/comp/compensation.cpp
-  cpp/comp/second_stage.cpp)
+  cpp/calib/second_stage.cpp)
 # pdcal (pdcal::pdcal): everything else, on Ceres.
 set(PDCAL_SOURCES
   cpp/core/table.cpp

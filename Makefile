@@ -11,6 +11,11 @@ FUZZ_SECONDS ?= 300
 FUZZ_TEST_SECONDS ?= 30
 
 SUDO := $(shell [ "$$(id -u)" -ne 0 ] && echo sudo)
+# Each step of `make test` through scripts/step.sh, which records its wall time.
+STEP := bash scripts/step.sh
+# pytest on both cores, a file to a worker (a file's module fixtures, such as the one headless
+# LinuxCNC run of test_linuxcnc.py, are made once).
+PYTEST_PARALLEL := -n 2 --dist loadfile
 
 .PHONY: demo test setup cpp test-cpp test-python typecheck bench clean linuxcnc-module
 .PHONY: asan test-asan test-asan-cpp test-asan-python fuzz-build fuzz test-fuzz test-ordinary test-sanitized
@@ -35,7 +40,7 @@ linuxcnc-module: cpp
 	@$(SUDO) cmake --install $(CPP_BUILD) --component linuxcnc
 
 test-python: setup linuxcnc-module
-	$(BIN)/python -m pytest -q tests/python
+	$(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python
 
 typecheck: setup
 	$(BIN)/python -m mypy
@@ -72,21 +77,31 @@ test-fuzz: fuzz-build
 	@bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS)
 
 # Every test, in two chains side by side once the package is built: the ordinary suites (ctest,
-# pytest, mypy: one core, often waiting on LinuxCNC or on subprocesses) beside the sanitized build
-# and its suites and the fuzzing (both cores). Each chain runs its steps in order; lines of output
-# come whole (--output-sync=line); the first failure fails `make test`. The builds' ninja is kept
-# off make's jobserver (MAKEFLAGS=): each uses its own parallelism.
-test: setup
-	@$(MAKE) --no-print-directory -j2 --output-sync=line test-ordinary test-sanitized
+# pytest, mypy: often waiting on LinuxCNC or on subprocesses) beside the sanitized build and its
+# suites and the fuzzing (both cores). Each chain runs its steps in order; lines of output come
+# whole (--output-sync=line); the first failure fails `make test`. The builds' ninja is kept off
+# make's jobserver (MAKEFLAGS=): each uses its own parallelism. At the end, passed or failed, the
+# wall time of every step (scripts/step.sh).
+test:
+	@mkdir -p build && rm -f build/test-times.tsv
+	@$(STEP) "set-up and the package build" bash scripts/setup.sh && \
+	  $(MAKE) --no-print-directory -j2 --output-sync=line test-ordinary test-sanitized; \
+	  rc=$$?; $(STEP) --report; exit $$rc
 
 test-ordinary:
-	@$(MAKE) --no-print-directory test-cpp && $(MAKE) --no-print-directory test-python && \
-	  $(MAKE) --no-print-directory typecheck
+	@$(STEP) "ordinary: tests' build (build/cpp)" $(MAKE) --no-print-directory cpp && \
+	  $(STEP) "ordinary: ctest" bash -c 'cd $(CPP_BUILD) && ctest --output-on-failure -j2' && \
+	  $(STEP) "ordinary: LinuxCNC module install" $(MAKE) --no-print-directory linuxcnc-module && \
+	  $(STEP) "ordinary: pytest (-n 2)" $(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python && \
+	  $(STEP) "ordinary: mypy" $(MAKE) --no-print-directory typecheck
 
 # After the sanitized C++ suite, its Python tests (one core) beside the fuzzing (30 s a target).
 test-sanitized:
-	@$(MAKE) --no-print-directory test-asan-cpp && $(MAKE) --no-print-directory fuzz-build && \
-	  { bash scripts/asan_pytest.sh & py=$$!; bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS); \
+	@$(STEP) "sanitized: build" $(MAKE) --no-print-directory asan && \
+	  $(STEP) "sanitized: ctest" bash -c 'cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package' && \
+	  $(STEP) "sanitized: fuzz targets' build" $(MAKE) --no-print-directory fuzz-build && \
+	  { $(STEP) "sanitized: pytest" bash scripts/asan_pytest.sh & py=$$!; \
+	    $(STEP) "sanitized: fuzzing ($(FUZZ_TEST_SECONDS) s a target)" bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS); \
 	    fz=$$?; wait $$py; pr=$$?; [ $$fz -eq 0 ] && [ $$pr -eq 0 ]; }
 
 bench: cpp

@@ -5,7 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 APT_PKGS=(build-essential cmake ninja-build pkg-config libeigen3-dev libceres-dev libgoogle-glog-dev
-          libgtest-dev libgmock-dev nlohmann-json3-dev libcli11-dev python3-dev python3-venv clang libclang-rt-14-dev)
+          libgtest-dev libgmock-dev nlohmann-json3-dev libcli11-dev python3-dev python3-venv clang libclang-rt-14-dev
+          ccache)
 missing=()
 for p in "${APT_PKGS[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -51,13 +52,26 @@ if [ ! -f "$stamp_deps" ] || [ pyproject.toml -nt "$stamp_deps" ]; then
   echo "setup: installing Python packages"
   $PY -m pip install -q --upgrade pip
   $PY -m pip install -q "scikit-build-core>=0.10" "pybind11>=3" "numpy>=1.22" "matplotlib>=3.5" "tqdm>=4.60" \
-      "pytest>=7" "scipy>=1.8" "mypy>=1.5" "hypothesis>=6"
+      "pytest>=7" "scipy>=1.8" "mypy>=1.5" "hypothesis>=6" \
+      "lizard>=1.17" "pytest-xdist>=3"
   touch "$stamp_deps"
 fi
 stamp=.venv/.pdcal-installed
 if [ ! -f "$stamp" ] || [ -n "$(find cpp bindings python CMakeLists.txt pyproject.toml cmake -newer "$stamp" -type f 2>/dev/null | head -1)" ]; then
   echo "setup: building and installing pdcal"
   # In build/cpp, the tree `make cpp` adds the tests to: the engine is compiled once for both.
-  $PY -m pip install -q --no-build-isolation --no-deps -C build-dir=build/cpp .
+  # The build's progress ([12/85] Building CXX object ...) shows line by line, so that it never
+  # looks hung; the whole log is build/package-build.log, and its end is shown if the build fails.
+  mkdir -p build
+  log=build/package-build.log
+  $PY -m pip install -v --no-build-isolation --no-deps -C build-dir=build/cpp . >"$log" 2>&1 &
+  pip_pid=$!
+  { tail -n +1 -f "$log" --pid=$pip_pid 2>/dev/null | grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] ' | \
+    sed -u -E 's/^ *(\[[0-9]+\/[0-9]+\]) (Building|Linking) [A-Z+]+ (object|static library|shared module|executable) /setup: \1 \2 /'; } || true
+  if ! wait $pip_pid; then
+    echo "setup: the package build failed; the end of $log:" >&2
+    tail -n 60 "$log" >&2
+    exit 1
+  fi
   touch "$stamp"
 fi

@@ -1,0 +1,96 @@
+"""The house rules of docs/architecture.md: the layering of the engine's folders, checked on every
+include, and the size limits (no source file over 800 lines, no function over 80) in cpp/,
+bindings/ and python/."""
+from __future__ import annotations
+
+import csv
+import importlib.util
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+
+ROOT = Path(__file__).resolve().parents[2]
+MAX_FILE_LINES = 800
+MAX_FUNCTION_LINES = 80
+# Generated from the built module by scripts/gen-stubs.sh (tests/python/test_stubs.py), not written.
+GENERATED = {"python/pdcal/_core.pyi"}
+
+
+def _checker():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location("check_layering", ROOT / "scripts" / "check_layering.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["check_layering"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_doc_gives_every_folder_its_rank_in_the_order_of_the_issue() -> None:
+    ranks, _ = _checker().read_layers()
+    order = ["core", "model", "calib", "plan", "comp", "sim", "app", "c", "bindings"]
+    assert sorted(ranks, key=lambda f: (ranks[f], order.index(f))) == order
+    assert ranks["core"] < ranks["model"] < ranks["calib"] <= ranks["plan"] == ranks["comp"] < ranks["sim"]
+    assert ranks["sim"] < ranks["app"] == ranks["c"] < ranks["bindings"]
+
+
+def test_no_include_runs_upward() -> None:
+    check = _checker()
+    ranks, headers = check.read_layers()
+    violations, problems = check.check(ranks, headers)
+    report = "\n".join([*problems, *map(str, violations)])
+    assert not problems and not violations, "\n" + report
+
+
+def test_an_upward_include_is_reported_with_its_file_and_line(tmp_path: Path) -> None:
+    check = _checker()
+    ranks, headers = check.read_layers()
+    (tmp_path / "cpp" / "include" / "pdcal").mkdir(parents=True)
+    (tmp_path / "cpp" / "core").mkdir()
+    (tmp_path / "cpp" / "include" / "pdcal" / "mechanism.hpp").write_text("#pragma once\n")
+    (tmp_path / "cpp" / "core" / "grid.hpp").write_text(
+        '#pragma once\n#include <vector>\n#include "pdcal/mechanism.hpp"\n')
+    only = {"mechanism.hpp": headers["mechanism.hpp"]}
+    violations, problems = check.check(ranks, only, root=tmp_path)
+    assert not problems
+    assert [str(v) for v in violations] == [
+        'cpp/core/grid.hpp:3: core includes model ("pdcal/mechanism.hpp"), against the layering '
+        "of docs/architecture.md"]
+    # a public header left out of the doc's table is a problem of its own
+    (tmp_path / "cpp" / "include" / "pdcal" / "new_thing.hpp").write_text("#pragma once\n")
+    _, problems = check.check(ranks, only, root=tmp_path)
+    assert problems == ["cpp/include/pdcal/new_thing.hpp: not in the table 'Public headers' of "
+                        "docs/architecture.md", "cpp/include/pdcal/new_thing.hpp: its folder ? has no "
+                        "rank in docs/architecture.md"]
+
+
+def _source_files() -> list[Path]:
+    files = []
+    for folder in ("cpp", "bindings", "python"):
+        for path in sorted((ROOT / folder).rglob("*")):
+            rel = path.relative_to(ROOT).as_posix()
+            if path.is_file() and path.suffix in (".cpp", ".hpp", ".c", ".h", ".py", ".pyi") \
+                    and rel not in GENERATED:
+                files.append(path)
+    return files
+
+
+def test_no_source_file_is_over_800_lines() -> None:
+    long = [f"{p.relative_to(ROOT)}: {n} lines" for p in _source_files()
+            if (n := len(p.read_text(encoding="utf-8", errors="replace").splitlines())) > MAX_FILE_LINES]
+    assert not long, "\n".join(long)
+
+
+def test_no_function_is_over_80_lines() -> None:
+    files = [str(p.relative_to(ROOT)) for p in _source_files() if p.suffix != ".pyi"]
+    out = subprocess.run([sys.executable, "-m", "lizard", "--csv", *files], cwd=ROOT,
+                         capture_output=True, text=True, check=False).stdout
+    long = []
+    for row in csv.reader(io.StringIO(out)):
+        # NLOC, CCN, tokens, parameters, length, location, file, name, long name, start, end
+        start, end = int(row[-2]), int(row[-1])
+        if end - start + 1 > MAX_FUNCTION_LINES:
+            long.append(f"{row[6]}:{start}: {row[7]} is {end - start + 1} lines")
+    assert len(out.splitlines()) > 500, "lizard measured too few functions: " + out[:300]
+    assert not long, "\n".join(long)
