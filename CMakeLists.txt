@@ -13,7 +13,9 @@ project(pdcal VERSION ${PDCAL_VERSION_STRING} LANGUAGES CXX)
 if(NOT CMAKE_CXX_COMPILER_LAUNCHER AND NOT DEFINED ENV{CMAKE_CXX_COMPILER_LAUNCHER})
   find_program(PDCAL_CCACHE ccache)
   if(PDCAL_CCACHE)
-    set(CMAKE_CXX_COMPILER_LAUNCHER ${PDCAL_CCACHE})
+    # the sloppiness lets ccache cache the sources compiled with the precompiled headers below
+    set(CMAKE_CXX_COMPILER_LAUNCHER env CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+        ${PDCAL_CCACHE})
     set(CMAKE_C_COMPILER_LAUNCHER ${PDCAL_CCACHE})
   endif()
 endif()
@@ -149,6 +151,24 @@ if(PDCAL_FUZZ)
   set_property(SOURCE ${PDCAL_FUZZ_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 endif()
 
+# Precompiled headers for the ordinary builds: Eigen, nlohmann's JSON (and pybind11, GoogleTest)
+# are parsed once per target instead of once per source, about a fifth of the package build's
+# compile time (docs/benchmarks.md); the code generated is the same. Not in the sanitized build,
+# whose sources are compiled with different options (-O0 bindings, -O2 planning, fuzzer coverage
+# on the readers), which a shared header would have to match.
+if(PDCAL_SANITIZE OR PDCAL_FUZZ)
+  set(_pdcal_pch_default OFF)
+else()
+  set(_pdcal_pch_default ON)
+endif()
+option(PDCAL_PCH "Precompiled headers (Eigen, JSON, pybind11, GoogleTest)" ${_pdcal_pch_default})
+set(PDCAL_PCH_HEADERS <algorithm> <cmath> <string> <vector> <sstream> <Eigen/Dense>)
+function(pdcal_precompile target)
+  if(PDCAL_PCH)
+    target_precompile_headers(${target} PRIVATE ${PDCAL_PCH_HEADERS} ${ARGN})
+  endif()
+endfunction()
+
 function(pdcal_engine_library name)
   add_library(${name} STATIC ${ARGN})
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -156,6 +176,7 @@ function(pdcal_engine_library name)
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
   target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
+  pdcal_precompile(${name} <nlohmann/json.hpp>)
 endfunction()
 
 pdcal_engine_library(pdcal_runtime ${PDCAL_RUNTIME_SOURCES})
@@ -227,6 +248,7 @@ if(PDCAL_BUILD_PYTHON)
     set_source_files_properties(${PDCAL_BINDING_SOURCES} PROPERTIES COMPILE_OPTIONS -O0)
   endif()
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
+  pdcal_precompile(_core <pybind11/pybind11.h> <pybind11/eigen.h> <pybind11/stl.h>)
   target_link_libraries(_core PRIVATE pdcal_internal pdcal_cli)
   install(TARGETS _core DESTINATION pdcal)
   install(TARGETS pdcal_cpp DESTINATION ${SKBUILD_SCRIPTS_DIR})
@@ -265,6 +287,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
+  pdcal_precompile(pdcal_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
     target_link_options(pdcal_tests PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
