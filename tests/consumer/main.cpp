@@ -1,13 +1,31 @@
 // Links the installed runtime library (pdcal::runtime) as a controller would: the closed-form
 // IK of the home pose, the per-move compensation call of a machine with known errors, and the
-// compensation of a calibration file read with pdcal::read_calibration (argv[1]).
+// compensation of a calibration file read with pdcal::read_calibration (argv[1]), through the
+// README's example.
+
+// README:begin (the README's C++ example, word for word: tests/python/test_readme.py)
 #include <pdcal/calibration.hpp>
 #include <pdcal/compensation.hpp>
+
+#include <string>
+
+// At start-up: the machine and its calibration (allocates; a bad file throws pdcal::Error).
+pdcal::Compensator make_compensator(const std::string& calibration_json) {
+  pdcal::Mechanism mech;  // the reference mechanism, or pdcal::Mechanism::from_file(...)
+  return pdcal::Compensator(mech, pdcal::read_calibration(calibration_json));
+}
+
+// Per move: no allocation, no exception, bounded iterations; 0 = ok, else a pdcal::KinCode.
+int move_to(const pdcal::Compensator& comp, const double tool_target[5], double q[5]) {
+  double gamma;  // the parasitic rotation that follows (not commanded)
+  return comp.compensate(tool_target, q, &gamma);  // tool x y z (mm), alpha beta (rad), base frame
+}
+// README:end
+
 #include <pdcal/kinematics.hpp>
 
 #include <cmath>
 #include <cstdio>
-#include <string>
 
 namespace {
 
@@ -31,10 +49,10 @@ int check_calibration_file(const pdcal::Mechanism& m, const std::string& path) {
   const pdcal::Calibration cal = pdcal::read_calibration(path);
   std::printf("calibration: %s, %zu identified errors\n", cal.method.c_str(), cal.identified_names().size());
   if (cal.identified_names().size() != 35) return 4;
-  pdcal::Compensator comp(m, cal);
+  const pdcal::Compensator comp = make_compensator(path);
   double target[5] = {-20, 560, 570, -0.03, 0.04};
-  double q[5], gamma;
-  if (comp.compensate(target, q, &gamma) != 0) return 5;
+  double q[5];
+  if (move_to(comp, target, q) != 0) return 5;
   const double err = tool_error(m, cal.errors, cal.model, q, target);
   std::printf("calibrated tool error %.3g mm\n", err);
   if (!(err < 1e-8)) return 6;
