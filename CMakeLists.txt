@@ -194,7 +194,23 @@ target_link_libraries(pdcal_internal INTERFACE pdcal nlohmann_json::nlohmann_jso
 target_compile_definitions(pdcal_internal INTERFACE PDCAL_VERSION="${PROJECT_VERSION}")
 
 # ---- the command line: one definition (cpp/app/cli.cpp) for pdcal_cpp and the Python pdcal ----
-add_library(pdcal_cli STATIC cpp/app/cli.cpp)
+# --version: the git commit of the source tree, taken at configure time ("unknown" outside a git
+# checkout, e.g. an sdist), into one generated source: a new commit recompiles that file only.
+set(PDCAL_GIT_COMMIT unknown)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/.git)
+  find_package(Git QUIET)
+  if(GIT_FOUND)
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=7 HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE _pdcal_commit OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+                    RESULT_VARIABLE _pdcal_git_rc)
+    if(_pdcal_git_rc EQUAL 0 AND _pdcal_commit MATCHES "^[0-9a-f]+$")
+      set(PDCAL_GIT_COMMIT ${_pdcal_commit})
+    endif()
+  endif()
+endif()
+message(STATUS "pdcal: version ${PROJECT_VERSION}, git ${PDCAL_GIT_COMMIT}")
+configure_file(cpp/app/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
+add_library(pdcal_cli STATIC cpp/app/cli.cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 set_target_properties(pdcal_cli PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(pdcal_cli PRIVATE ${PDCAL_WARNINGS})
 target_link_libraries(pdcal_cli PUBLIC pdcal_internal PRIVATE CLI11::CLI11)

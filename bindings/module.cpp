@@ -5,6 +5,7 @@
 #include <new>
 #include <string>
 
+#include "app/build_info.hpp"
 #include "pdcal/common.hpp"
 #include "registry.hpp"
 
@@ -37,6 +38,8 @@ void translate(std::exception_ptr p) {
 PYBIND11_MODULE(_core, m) {
   m.doc() = "pdcal engine: kinematic calibration of the PUU-2PR(RPRR)S parallel mechanism";
   m.attr("__version__") = PDCAL_VERSION;
+  // The git commit of the build (configure time; "unknown" outside a checkout): --version prints both.
+  m.attr("__git_commit__") = pdcal::git_commit();
   // pdcal::Error reaches Python as PdcalError, a subclass of ValueError.
   pdcal_error = py::register_exception<pdcal::Error>(m, "PdcalError", PyExc_ValueError).ptr();
   py::register_exception_translator(&translate);

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "app/build_info.hpp"
 #include "app/commands_campaign.hpp"
 #include "app/commands_identify.hpp"
 #include "app/commands_import.hpp"
@@ -322,6 +323,7 @@ void define(Cli& s, const std::string& prog) {
   s.app.name(prog);
   s.app.description("kinematic calibration of the 5-DOF PUU-2PR(RPRR)S parallel mechanism");
   s.app.require_subcommand(1);
+  s.app.set_version_flag("--version", prog + " " + version_string(), "print the version and the build's git commit");
   s.app.option_defaults()->always_capture_default();  // the help shows the option structs' defaults
   add_kinematics(s);
   add_model(s);

@@ -6,6 +6,7 @@ from _typeshed import Incomplete
 from typing import Any, ClassVar, overload
 
 NUM_ERRORS: int
+__git_commit__: str
 __version__: str
 
 class ActuatorTable:

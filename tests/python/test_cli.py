@@ -78,3 +78,27 @@ def test_plan_plots_come_after_the_engine_output(tmp_path: Path) -> None:
              str(tmp_path / "p2.csv"), "--plots", str(tmp_path / "plots2")])
     assert r.returncode == 0 and "no plots drawn here" in r.stderr and not (tmp_path / "plots2").exists()
     assert (tmp_path / "p2.csv").read_text() == out.read_text()
+
+
+def test_version_names_the_package_and_the_build_commit(cli: str) -> None:
+    """`pdcal --version` and `pdcal_cpp --version`: the package version and the git commit the
+    build was configured from, the same string in both (the module's __version__, __git_commit__)."""
+    from conftest import ROOT
+
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    m = re.search(r'^version = "([^"]+)"', pyproject, re.M)
+    assert m, "pyproject.toml has no version"
+    assert _core.__version__ == pdcal.__version__ == m.group(1)
+    commit = _core.__git_commit__
+    assert commit == "unknown" or re.fullmatch(r"[0-9a-f]{7,40}", commit), commit
+    if (ROOT / ".git").exists():  # built in this checkout: a commit of its history
+        import subprocess
+
+        assert commit != "unknown", "a build in a git checkout names its commit"
+        r = subprocess.run(["git", "-C", str(ROOT), "cat-file", "-e", f"{commit}^{{commit}}"], capture_output=True)
+        assert r.returncode == 0, f"{commit} is not a commit of {ROOT}"
+    prog = "pdcal" if Path(cli).name == "pdcal" else "pdcal_cpp"
+    r = run([cli, "--version"])
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.stdout == f"{prog} {m.group(1)} (git {commit})\n"
+    assert "--version" in run([cli, "--help"]).stdout
