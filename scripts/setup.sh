@@ -50,8 +50,10 @@ stamp_deps=.venv/.pdcal-deps
 if [ ! -f "$stamp_deps" ] || [ pyproject.toml -nt "$stamp_deps" ]; then
   echo "setup: installing Python packages"
   $PY -m pip install -q --upgrade pip
-  $PY -m pip install -q "scikit-build-core>=0.10" "pybind11>=3" "numpy>=1.22" "matplotlib>=3.5" "tqdm>=4.60" \
-      "pytest>=7" "scipy>=1.8" "mypy>=1.5" "hypothesis>=6"
+  # pybind11 (the module's signatures) and mypy (its stubgen) pinned: python/pdcal/_core.pyi is
+  # their output for the module, word for word (scripts/gen-stubs.sh, tests/python/test_stubs.py).
+  $PY -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "numpy>=1.22" "matplotlib>=3.5" "tqdm>=4.60" \
+      "pytest>=7" "scipy>=1.8" "mypy==2.5.0" "hypothesis>=6"
   touch "$stamp_deps"
 fi
 stamp=.venv/.pdcal-installed
