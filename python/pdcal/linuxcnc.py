@@ -25,6 +25,7 @@ import argparse
 import json
 import os
 import shutil
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Union
@@ -39,8 +40,15 @@ from .mechanism import Mechanism
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-#: Where rtapi_app loads modules from (Debian's linuxcnc-uspace).
+#: Where rtapi_app loads modules from (Debian's linuxcnc-uspace), unless LinuxCNC's
+#: Makefile.modinc says otherwise (see :func:`module_dir`).
 MODULE_DIR = Path("/usr/lib/linuxcnc/modules")
+#: Overrides the module directory :func:`module_dir` finds (e.g. a test's empty directory).
+MODULE_DIR_ENV = "PDCAL_LINUXCNC_MODULE_DIR"
+MODULE_NAME = "pdcalkins.so"
+#: The one command that builds pdcalkins and installs it into LinuxCNC's module directory.
+INSTALL_COMMAND = "make linuxcnc-module"
+_MODINC = (Path("/usr/share/linuxcnc/Makefile.modinc"), Path("/usr/local/share/linuxcnc/Makefile.modinc"))
 INI_NAME = "pdcal.ini"
 HAL_NAME = "pdcal.hal"
 TOUR_NAME = "workspace-tour.ngc"
@@ -65,6 +73,7 @@ class LinuxcncConfig:
     home_world: np.ndarray  # (5,): X Y Z (mm), A B (deg)
     home_joints: np.ndarray  # (5,): g1..g5 (mm)
     tour: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 5)))  # the tour's targets (mm, deg)
+    module_warning: Optional[str] = None  # set when pdcalkins is not where LinuxCNC loads it from
 
 
 def _workspace(mech: Mechanism) -> dict[str, list[float]]:
@@ -351,22 +360,48 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     for stale, keep in (("calibration.json", inp.cal_text), ("mechanism.json", inp.mech_text)):
         if keep is None and (d / stale).exists():
             (d / stale).unlink()  # left from an earlier configuration in the same directory
-    if not _module_installed():
-        import sys
-
-        print(f"pdcal: note: {MODULE_DIR / 'pdcalkins.so'} is not installed; build and install it with "
-              "`make linuxcnc-module` (LinuxCNC loads modules from that directory only)", file=sys.stderr)
     return LinuxcncConfig(directory=d, ini=d / INI_NAME, files=written, axis_limits=lim, joint_limits=jlim,
-                          home_world=home_world, home_joints=np.asarray(home_joints), tour=tour)
+                          home_world=home_world, home_joints=np.asarray(home_joints), tour=tour,
+                          module_warning=module_warning())
 
 
-def _module_installed() -> bool:
-    return (MODULE_DIR / "pdcalkins.so").is_file()
+def module_dir() -> Path:
+    """LinuxCNC's module directory, where rtapi_app loads ``loadrt`` modules from (by name only).
+
+    ``$PDCAL_LINUXCNC_MODULE_DIR`` when set; else the RTLIBDIR of LinuxCNC's Makefile.modinc
+    (the first existing literal directory, as CMake finds it for ``make linuxcnc-module``);
+    else Debian's /usr/lib/linuxcnc/modules."""
+    env = os.environ.get(MODULE_DIR_ENV)
+    if env:
+        return Path(env)
+    for modinc in _MODINC:
+        try:
+            lines = modinc.read_text(errors="replace").splitlines()
+        except OSError:
+            continue
+        for line in lines:
+            key, sep, value = line.partition("=")
+            value = value.strip()
+            if sep and key.rstrip(" :") == "RTLIBDIR" and "$" not in value and Path(value).is_dir():
+                return Path(value)
+    return MODULE_DIR
 
 
-def install_module(built: PathLike, module_dir: PathLike = MODULE_DIR) -> Path:
-    """Copies a built pdcalkins.so into LinuxCNC's module directory (whole: copy, then rename)."""
-    dst = Path(module_dir) / "pdcalkins.so"
+def module_warning() -> Optional[str]:
+    """None when pdcalkins is in LinuxCNC's module directory, else what to do about it: LinuxCNC
+    cannot start a configuration whose kinematics module it does not find there."""
+    d = module_dir()
+    if (d / MODULE_NAME).is_file():
+        return None
+    return (f"the kinematics module {MODULE_NAME} is not in LinuxCNC's module directory {d}, so LinuxCNC "
+            f"cannot start this configuration; install it with `{INSTALL_COMMAND}` in the pdcal source tree "
+            "(builds it and copies it there, with sudo when not root)")
+
+
+def install_module(built: PathLike, directory: Optional[PathLike] = None) -> Path:
+    """Copies a built pdcalkins.so into LinuxCNC's module directory (default: :func:`module_dir`;
+    whole: copy, then rename)."""
+    dst = Path(directory) / MODULE_NAME if directory is not None else module_dir() / MODULE_NAME
     with atomic_path(dst) as tmp:
         shutil.copyfile(built, tmp)
     return dst
@@ -382,7 +417,11 @@ def _command(a: argparse.Namespace) -> int:
     lim = cfg.axis_limits
     print("axis limits: " + ", ".join(f"{ax} [{_fmt(float(lim[i, 0]))}, {_fmt(float(lim[i, 1]))}]"
                                       for i, ax in enumerate(AXES)))
-    print(f"run it: linuxcnc {cfg.ini}")
+    if cfg.module_warning is not None:
+        print(f"pdcal: warning: {cfg.module_warning}", file=sys.stderr)
+        print(f"then run it: linuxcnc {cfg.ini}")
+    else:
+        print(f"run it: linuxcnc {cfg.ini}")
     return 0
 
 

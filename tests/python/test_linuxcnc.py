@@ -125,6 +125,51 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path: Path) -> None:
     assert r.returncode == 2 and "spaces" in r.stderr
 
 
+def _config_with_module_dir(tmp_path: Path, module_dir: Path) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, **{linuxcnc.MODULE_DIR_ENV: str(module_dir)})
+    out = tmp_path / "lcnc"
+    return subprocess.run([cli_path("pdcal"), "linuxcnc-config", "-o", str(out)], capture_output=True, text=True,
+                          env=env, timeout=300)
+
+
+def test_missing_module_is_a_warning_naming_the_install_command(tmp_path: Path) -> None:
+    empty = tmp_path / "modules"
+    empty.mkdir()
+    r = _config_with_module_dir(tmp_path, empty)
+    assert r.returncode == 0, r.stderr
+    warning = [line for line in r.stderr.splitlines() if line.startswith("pdcal: warning: ")]
+    assert len(warning) == 1, r.stderr
+    assert f"pdcalkins.so is not in LinuxCNC's module directory {empty}" in warning[0]
+    assert "install it with `make linuxcnc-module`" in warning[0]
+    # the configuration is still written whole, and the last line says to install first
+    assert (tmp_path / "lcnc" / "pdcal.ini").is_file() and (tmp_path / "lcnc" / "pdcal.hal").is_file()
+    assert r.stdout.splitlines()[-1] == f"then run it: linuxcnc {(tmp_path / 'lcnc' / 'pdcal.ini').resolve()}"
+
+
+def test_installed_module_gives_no_warning(tmp_path: Path) -> None:
+    modules = tmp_path / "modules"
+    modules.mkdir()
+    (modules / "pdcalkins.so").write_bytes(b"\x7fELF")
+    r = _config_with_module_dir(tmp_path, modules)
+    assert r.returncode == 0, r.stderr
+    assert "warning" not in r.stderr, r.stderr
+    assert r.stdout.splitlines()[-1] == f"run it: linuxcnc {(tmp_path / 'lcnc' / 'pdcal.ini').resolve()}"
+
+
+def test_module_dir_is_where_make_linuxcnc_module_installs(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(linuxcnc.MODULE_DIR_ENV, raising=False)
+    cache = ROOT / "build" / "cpp" / "CMakeCache.txt"
+    assert cache.is_file(), f"{cache} is missing: run `make setup`"
+    entries = [line.split("=", 1)[1] for line in cache.read_text().splitlines()
+               if line.startswith("PDCAL_LINUXCNC_MODULE_DIR:")]
+    # CMake's install directory of the component linuxcnc; without LinuxCNC's headers, Debian's default
+    expected = Path(entries[0]) if entries else linuxcnc.MODULE_DIR
+    assert linuxcnc.module_dir() == expected
+    monkeypatch.setenv(linuxcnc.MODULE_DIR_ENV, "/nowhere/modules")
+    assert linuxcnc.module_dir() == Path("/nowhere/modules")
+    assert linuxcnc.module_warning() is not None and "/nowhere/modules" in str(linuxcnc.module_warning())
+
+
 # ---- a simulated campaign and its calibration ----------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -159,9 +204,9 @@ def true_tool_positions(q: np.ndarray, sim: Any, cal: Any) -> np.ndarray:
 
 def _module_ready() -> None:
     assert shutil.which("linuxcnc"), "LinuxCNC is not installed (make test installs linuxcnc-uspace)"
-    installed = linuxcnc.MODULE_DIR / "pdcalkins.so"
+    installed = linuxcnc.module_dir() / linuxcnc.MODULE_NAME
     if BUILT_MODULE.exists() and (not installed.exists() or installed.read_bytes() != BUILT_MODULE.read_bytes()):
-        if os.access(linuxcnc.MODULE_DIR, os.W_OK):
+        if os.access(installed.parent, os.W_OK):
             linuxcnc.install_module(BUILT_MODULE)
     assert installed.exists(), f"{installed} is missing: run `make linuxcnc-module`"
     if BUILT_MODULE.exists():
