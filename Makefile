@@ -17,11 +17,15 @@ STEP := bash scripts/step.sh
 # LinuxCNC run of test_linuxcnc.py, are made once).
 PYTEST_PARALLEL := -n 2 --dist loadfile
 
-.PHONY: demo test setup cpp test-cpp test-python typecheck bench clean linuxcnc-module
+.PHONY: demo test setup setup-test cpp test-cpp test-python typecheck bench clean linuxcnc-module
 .PHONY: asan test-asan test-asan-cpp test-asan-python fuzz-build fuzz test-fuzz test-ordinary test-sanitized
 
 setup:
 	@bash scripts/setup.sh
+
+# The same, with the test tools (pytest, mypy, ...), which `make demo` does without.
+setup-test:
+	@bash scripts/setup.sh test
 
 demo: setup
 	$(BIN)/pdcal demo --out $(OUT)
@@ -39,10 +43,10 @@ test-cpp: cpp
 linuxcnc-module: cpp
 	@$(SUDO) cmake --install $(CPP_BUILD) --component linuxcnc
 
-test-python: setup linuxcnc-module
+test-python: setup-test linuxcnc-module
 	$(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python
 
-typecheck: setup
+typecheck: setup-test
 	$(BIN)/python -m mypy
 
 # The engine, pdcal_tests, pdcal_cpp, the C API, the module _core and the fuzz targets, one build.
@@ -61,7 +65,7 @@ test-asan: test-asan-cpp test-asan-python
 test-asan-cpp: asan
 	cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
 
-test-asan-python: asan
+test-asan-python: setup-test asan
 	@bash scripts/asan_pytest.sh
 
 # The fuzz targets of tests/fuzz alone (the same build directory and options).
@@ -84,7 +88,7 @@ test-fuzz: fuzz-build
 # wall time of every step (scripts/step.sh).
 test:
 	@mkdir -p build && rm -f build/test-times.tsv
-	@$(STEP) "set-up and the package build" bash scripts/setup.sh && \
+	@$(STEP) "set-up and the package build" bash scripts/setup.sh test && \
 	  $(MAKE) --no-print-directory -j2 --output-sync=line test-ordinary test-sanitized; \
 	  rc=$$?; $(STEP) --report; exit $$rc
 

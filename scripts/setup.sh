@@ -51,10 +51,17 @@ stamp_deps=.venv/.pdcal-deps
 if [ ! -f "$stamp_deps" ] || [ pyproject.toml -nt "$stamp_deps" ]; then
   echo "setup: installing Python packages"
   $PY -m pip install -q --upgrade pip
-  $PY -m pip install -q "scikit-build-core>=0.10" "pybind11>=3" "numpy>=1.22" "matplotlib>=3.5" "tqdm>=4.60" \
-      "pytest>=7" "scipy>=1.8" "mypy>=1.5" "hypothesis>=6" \
-      "lizard>=1.17" "pytest-xdist>=3"
+  # pybind11 (the module's signatures) and mypy (its stubgen) pinned: python/pdcal/_core.pyi is
+  # their output for the module, word for word (scripts/gen-stubs.sh, tests/python/test_stubs.py).
+  $PY -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "numpy>=1.22" "matplotlib>=3.5" "tqdm>=4.60"
   touch "$stamp_deps"
+fi
+# The test tools only for `make test` (scripts/setup.sh test): `make demo` does without them.
+stamp_test=.venv/.pdcal-test-deps
+if [ "${1:-}" = "test" ] && { [ ! -f "$stamp_test" ] || [ pyproject.toml -nt "$stamp_test" ]; }; then
+  echo "setup: installing the test tools"
+  $PY -m pip install -q "pytest>=7" "scipy>=1.8" "mypy==2.5.0" "hypothesis>=6" "lizard>=1.17" "pytest-xdist>=3"
+  touch "$stamp_test"
 fi
 stamp=.venv/.pdcal-installed
 if [ ! -f "$stamp" ] || [ -n "$(find cpp bindings python CMakeLists.txt pyproject.toml cmake -newer "$stamp" -type f 2>/dev/null | head -1)" ]; then
