@@ -9,6 +9,7 @@ and is reported with its file and line.
 
     python3 scripts/check_layering.py            # the violations, exit 1 if any
     python3 scripts/check_layering.py --counts   # each folder's lines, as the doc's table shows
+    python3 scripts/check_layering.py --write-doc  # and that table written into the doc
 """
 from __future__ import annotations
 
@@ -149,10 +150,19 @@ def line_counts(ranks: dict[str, int], headers: dict[str, str]) -> dict[str, int
 
 def main(argv: list[str]) -> int:
     ranks, headers = read_layers()
-    if "--counts" in argv:
+    if "--counts" in argv or "--write-doc" in argv:
         counts = line_counts(ranks, headers)
-        for folder in sorted(ranks, key=lambda f: (ranks[f], f)):
-            print(f"{ranks[folder]}  {folder:9s} {counts[folder]:6d}")
+        table = ["| rank | folder | lines |", "|---|---|---|"]
+        table += [f"| {ranks[f]} | `{f}/` | {counts[f]:,} |" for f in sorted(ranks, key=lambda f: (ranks[f], f))]
+        table.append(f"| | all | {sum(counts.values()):,} |")
+        if "--write-doc" in argv:  # the table under the LINE-COUNTS marker of the doc, anew
+            lines = DOC.read_text(encoding="utf-8").splitlines()
+            at = next(i for i, ln in enumerate(lines) if ln.startswith("<!-- LINE-COUNTS"))
+            end = at + 1
+            while end < len(lines) and lines[end].startswith("|"):
+                end += 1
+            DOC.write_text("\n".join(lines[:at + 1] + table + lines[end:]) + "\n", encoding="utf-8")
+        print("\n".join(table))
         return 0
     violations, problems = check(ranks, headers)
     for item in [*problems, *map(str, violations)]:
