@@ -165,6 +165,10 @@ void BindCalibration(py::module_& m) {
       .def_readonly("method", &C::method)
       .def_readonly("errors", &C::errors, "the 44 errors")
       .def_readonly("identified", &C::identified, "44 flags")
+      .def_property_readonly(
+          "fixed_source",
+          [](const C& c) { return std::vector<std::string>(c.fixed_source.begin(), c.fixed_source.end()); },
+          "44: where a fixed error's value comes from (registration, linear, nominal; '' if identified)")
       .def_readonly("stddev", &C::stddev, "44 standard deviations, 0 where fixed")
       .def_readonly("covariance", &C::covariance, "over the identified errors, index order")
       .def_readonly("correlation", &C::correlation)

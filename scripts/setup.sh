@@ -4,8 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# chromium: the report's test renders it in a headless browser (tests/python/test_report.py).
 APT_PKGS=(build-essential cmake ninja-build pkg-config libeigen3-dev libceres-dev libgoogle-glog-dev
-          libgtest-dev libgmock-dev nlohmann-json3-dev libcli11-dev python3-dev python3-venv clang libclang-rt-14-dev)
+          libgtest-dev libgmock-dev nlohmann-json3-dev libcli11-dev python3-dev python3-venv clang libclang-rt-14-dev
+          chromium)
 missing=()
 for p in "${APT_PKGS[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

@@ -70,8 +70,10 @@ std::string format_calibration_summary(const Calibration& c) {
       << f(u.z() * 1000, 2) << "), " << f(c.drift.max_displacement_mm * 1000, 2)
       << " um over the campaign; removed before identifying\n";
   }
-  s << "fixed:";
-  for (const auto& n : c.fixed_names()) s << " " << n;
+  s << "fixed (values held, not estimated):";
+  for (int i = 0; i < kNumErrors; ++i)
+    if (!c.identified[i])
+      s << " " << error_table()[i].name << (c.fixed_source[i].empty() ? "" : " (" + c.fixed_source[i] + ")");
   s << "\n";
   for (const auto& n : c.observations.notes) s << "observations: " << n << "\n";
   for (const auto& p : c.outliers)

@@ -135,6 +135,54 @@ void check_candidates(const MatrixXdR& cand, const PlanSetup& s) {
                 std::to_string(cand.rows()) + " in " + s.candidates_source + ")");
 }
 
+// ---- full rank (issue 25) ------------------------------------------------------------------
+// A plan must determine every unknown of its index (a set below full rank cannot be identified:
+// `pdcal identify` refuses it, and its predicted error does not exist). The fewest
+// configurations that do, as the greedy search (rank first) finds them over the candidates;
+// 0 when all the candidates together do not.
+int full_rank_size(const MatrixXdR& blocks, int threads) {
+  const int N = static_cast<int>(blocks.rows() / 6), p = static_cast<int>(blocks.cols());
+  PlanOptions po;
+  po.n = std::min(N, p);
+  po.index = ObservabilityIndex::O1;
+  po.method = PlanMethod::Greedy;
+  po.threads = threads;
+  const PlanResult g = plan_configurations(blocks, po);
+  std::vector<int> prefix;
+  for (int c : g.selected) {
+    prefix.push_back(c);
+    if (6 * static_cast<int>(prefix.size()) >= p && set_score_svd(blocks, prefix, po.index, po.rank_tol).rank == p)
+      return static_cast<int>(prefix.size());
+  }
+  return 0;
+}
+
+// The chosen set below full rank: an error in the user's terms (the equations, the unknowns,
+// how many configurations are needed).
+void check_full_rank(const MatrixXdR& blocks, const PlanSetup& s, const PlanRun& r) {
+  const int p = static_cast<int>(blocks.cols()), rank = r.result.rank;
+  if (rank >= p) return;
+  const int n = static_cast<int>(r.result.selected.size());
+  const std::string unknowns =
+      s.index == ObservabilityIndex::I
+          ? std::to_string(p) + " unknowns (" + std::to_string(p - 6) + " identifiable errors plus the 6 of the tracker pose)"
+          : std::to_string(p) + " identifiable errors (the " + r.index + " index's columns)";
+  std::string msg = "n: " + std::to_string(n) + " configurations give " + std::to_string(n) + " x 6 = " +
+                    std::to_string(6 * n) + " equations, which determine only " + std::to_string(rank) + " of the " +
+                    unknowns;
+  const std::string& src = s.candidates_source;
+  const std::string over = src == "workspace grid" ? "the workspace grid"
+                           : src == "candidates"   ? "the candidates"
+                                                   : "the candidates of " + src;
+  const int need = full_rank_size(blocks, s.threads);
+  if (need == 0)
+    msg += "; " + over + " together do not determine them: give more varied ones";
+  else
+    msg += "; at least " + std::to_string(std::max(need, n + 1)) + " configurations are needed (the fewest with " +
+           "which the greedy search over " + over + " determines them all)";
+  throw Error(msg);
+}
+
 // Step 1: the identifiable errors (columns, keys, redundant names) on seeded grid configurations.
 void identifiable_columns(const Mechanism& m, const PlanSetup& s, PlanRun* r) {
   ModelIdentifiabilityOptions mio;
@@ -344,7 +392,8 @@ void certify(const MatrixXdR& blocks, const PlanSetup& s, const DesignWeights& w
   if (!(s.target_error_mm > 0)) return;
   ro.weight = w.position;
   const Relaxation pos = relax_design(blocks, ro);
-  r->target_n_min = static_cast<int>(std::ceil(pos.bound / (s.target_error_mm * s.target_error_mm) - 1e-9));
+  const int by_count = static_cast<int>((blocks.cols() + 5) / 6);  // 6 equations per configuration
+  r->target_n_min = std::max(by_count, static_cast<int>(std::ceil(pos.bound / (s.target_error_mm * s.target_error_mm) - 1e-9)));
 }
 
 Kinematics nominal_kinematics(const Mechanism& m, const PlanSetup& s) {
@@ -396,6 +445,7 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
                     " configurations on " + r.index);
   t0 = Clock::now();
   r.result = search(blocks, s, w, r.n_candidates, progress);
+  check_full_rank(blocks, s, r);
   r.time_search_s = seconds_since(t0);
   r.index_value_unscaled = by_i ? r.result.index_value : unscaled_index(m, cand, s, jm, r);
   r.predicted = by_i ? predicted_error(blocks, w, r.result.selected)
@@ -512,6 +562,9 @@ void design_text(const PlanRun& r, std::ostringstream& o) {
                 "%d repeats, tracker noise %s, lever %g mm)\n",
                 r.predicted.position_mm, r.predicted.orientation_deg, r.repeats, describe_tracker_noise(r.noise).c_str(),
                 r.lever_mm);
+  if (!std::isfinite(r.predicted.position_mm))
+    std::snprintf(buf, sizeof buf, "  predicted mean error after calibration: none (the bundle, tracker pose free, "
+                                   "cannot determine every unknown from these configurations)\n");
   o << buf;
   const PlanCertificate& c = r.certificate;
   if (c.done) {

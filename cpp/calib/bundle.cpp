@@ -446,6 +446,7 @@ MethodResult identify_bundle(const Prepared& p) {
   // As the bundle's start, a looser stop: Ceres refines.
   const GaussNewton gn = gauss_newton(p, std::max(o.step_tolerance, 1e-4));
   MethodResult res = gn.r;
+  res.linear_free = gn.r.free;
   // Identifiability of the problem as posed: [tracker pose (6), 44 errors], point level
   // (decided at the nominal machine, where the structural dependencies are exact).
   // Decided on the rows as observed: refused (choose_free) when they no longer identify it.

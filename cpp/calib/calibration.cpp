@@ -18,6 +18,11 @@ std::vector<std::string> Calibration::identified_names() const {
     if (identified[i]) v.push_back(error_table()[i].name);
   return v;
 }
+const std::vector<std::string>& fixed_source_names() {
+  static const std::vector<std::string> names{"registration", "linear", "nominal"};
+  return names;
+}
+
 std::vector<std::string> Calibration::fixed_names() const {
   std::vector<std::string> v;
   for (int i = 0; i < kNumErrors; ++i)
@@ -162,6 +167,10 @@ std::string calibration_to_json(const Calibration& c) {
   }
   j["errors"] = errs;
   j["identified"] = ident;
+  json fixed = json::object();
+  for (int i = 0; i < kNumErrors; ++i)
+    if (!c.identified[i] && !c.fixed_source[i].empty()) fixed[error_key(i)] = c.fixed_source[i];
+  j["fixed"] = fixed;
   j["stddev"] = sd;
   std::vector<std::string> keys;
   Eigen::MatrixXd covf = c.covariance;
@@ -281,6 +290,23 @@ void read_head(const Reader& rd, const json& j, Calibration* c) {
   c->method = meth.get<std::string>();
 }
 
+// The optional key fixed: per fixed error, where its value comes from (fixed_source_names).
+void read_fixed(const Reader& rd, const json& fj, Calibration* c) {
+  if (!fj.is_object()) rd.fail("fixed", "expected an object keyed by error (b3x_mm, ...)");
+  const std::vector<std::string>& allowed = fixed_source_names();
+  for (auto it = fj.begin(); it != fj.end(); ++it) {
+    int idx = -1;
+    for (int i = 0; i < kNumErrors; ++i)
+      if (error_key(i) == it.key()) idx = i;
+    if (idx < 0) rd.fail("fixed." + it.key(), "not one of the 44 errors");
+    if (c->identified[idx]) rd.fail("fixed." + it.key(), "the error is identified, not fixed");
+    if (!it.value().is_string() ||
+        std::find(allowed.begin(), allowed.end(), it.value().get<std::string>()) == allowed.end())
+      rd.fail("fixed." + it.key(), "expected registration, linear or nominal");
+    c->fixed_source[idx] = it.value().get<std::string>();
+  }
+}
+
 // errors, identified, stddev: objects keyed by the 44 error keys.
 void read_errors(const Reader& rd, const json& j, Calibration* c) {
   const json& errs = rd.at(j, "errors", "");
@@ -310,6 +336,7 @@ void read_errors(const Reader& rd, const json& j, Calibration* c) {
     }
     if (c->identified[i]) c->identified_indices.push_back(i);
   }
+  if (j.contains("fixed")) read_fixed(rd, j["fixed"], c);
 }
 
 void read_tracker_to_base(const Reader& rd, const json& j, Calibration* c) {

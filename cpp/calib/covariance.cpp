@@ -26,11 +26,24 @@ Eigen::VectorXd least_squares(const Eigen::MatrixXd& J, const Eigen::VectorXd& r
   return x;
 }
 
+namespace {
+// Where each fixed error's value comes from (pdcal/calibration.hpp, fixed_source_names).
+void store_fixed_sources(const MethodResult& r, Calibration* cal) {
+  for (int i = 0; i < kNumErrors; ++i) {
+    if (cal->identified[i]) continue;
+    const bool base = i >= err::x0 && i <= err::c0;
+    const bool from_linear = std::binary_search(r.linear_free.begin(), r.linear_free.end(), i);
+    cal->fixed_source[i] = base ? "registration" : from_linear ? "linear" : "nominal";
+  }
+}
+}  // namespace
+
 void store_result(const MethodResult& r, Calibration* cal) {
   const Eigen::MatrixXd& cov = r.cov;
   cal->errors = r.e;
   cal->identified_indices = r.free;
   for (int i : r.free) cal->identified[i] = true;
+  store_fixed_sources(r, cal);
   cal->tracker_to_base = r.T;
   cal->scaled_rank = r.scaled_rank;
   if (!cal->errors.allFinite() || !r.T.matrix().allFinite())

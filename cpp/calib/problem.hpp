@@ -57,6 +57,7 @@ struct Prepared {
 struct MethodResult {
   ErrorVector e = ErrorVector::Zero();
   std::vector<int> free;  // identified error indices, sorted
+  std::vector<int> linear_free;  // bundle: the free set of its linear start (their values are taken over)
   Eigen::MatrixXd cov;    // over `free`
   SolverSummary summary;
   int rank = 0;

@@ -25,7 +25,7 @@ from ._files import write_text
 from .identification import METHODS, PoseErrors, calibration_from_json, identify_options
 from .mechanism import Mechanism
 from .planning import plan
-from .report import PAPER_FIGURES, ReportInputs, build_report
+from .report import ORIENTATION_COMMANDED, ORIENTATION_WITH_GAMMA, PAPER_FIGURES, ReportInputs, build_report
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -94,13 +94,16 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
     inputs.plan = p
     inputs.extra_tables.append((
         "Mean errors before and after calibration (measured on the machine after compensation)",
-        ["stage", "set", "|dp| mm", "|dOmega| deg", "alpha/beta deg"],
-        [[r[0], r[1], f"{r[2]:.4f}", f"{r[3]:.4f}", f"{r[4]:.5f}"] for r in rows]))
+        ["stage", "set", "|dp| mm", ORIENTATION_COMMANDED, ORIENTATION_WITH_GAMMA],
+        [[r[0], r[1], f"{r[2]:.4f}", f"{r[4]:.5f}", f"{r[3]:.4f}"] for r in rows]))
+    tn = _core.TrackerNoise()  # the simulation's point noise
     inputs.notes.append(
         f"Errors drawn uniformly in the paper's ranges (seed {seed}); {noise}-level tracker noise "
-        "(15 um + 0.5 um/m per coordinate for point noise); each configuration measured three times. "
-        "|dOmega| includes the parasitic rotation gamma, which is not commanded and cannot be compensated; "
-        "alpha/beta is the error over the commanded angles alone.")
+        f"(for point noise: across the line of sight {1000 * tn.transverse_a_mm:g} um + "
+        f"{1000 * tn.transverse_b_mm_per_m:g} um/m, along it {1000 * tn.radial_a_mm:g} um + "
+        f"{1000 * tn.radial_b_mm_per_m:g} um/m); each configuration measured three times. "
+        "The orientation error over alpha and beta is the one commanded; |dOmega| (the paper's) includes the "
+        "parasitic rotation gamma, which is not commanded and cannot be compensated.")
     report = build_report(cal, outdir, inputs=inputs, measurements=outdir / "measurements.csv")
     summary = {"rows": rows, "paper": PAPER_FIGURES, "report": str(report), "seconds": time.perf_counter() - t0,
                "plan_value": p.value_unscaled}
@@ -109,9 +112,14 @@ def run_demo(out: PathLike = "out/demo", *, seed: int = 7, n: int = 30, n_verify
 
 
 def format_table(rows: list[list[Any]]) -> str:
-    lines = [f"{'':44s} {'set':8s} {'|dp| mm':>9s} {'|dOmega| deg':>13s} {'alpha/beta deg':>15s}"]
+    """The demo's table: per stage and set the mean position error, the mean orientation error
+    over the commanded alpha, beta, and the paper's |dOmega| (which holds the parasitic gamma).
+    A row is [stage, set, |dp| mm, |dOmega| deg, alpha/beta deg] (demo_summary.json's order)."""
+    head = [("", "", "orientation deg", "|dOmega| deg, including"), ("set", "|dp| mm", "alpha, beta", "the parasitic gamma"),
+            ("", "", "(commanded)", "(not commanded)")]
+    lines = [f"{'':44s} {a:8s} {b:>9s} {c:>16s} {d:>24s}" for a, b, c, d in head]
     for r in rows:
-        lines.append(f"{r[0]:44s} {r[1]:8s} {r[2]:9.4f} {r[3]:13.4f} {r[4]:15.5f}")
+        lines.append(f"{r[0]:44s} {r[1]:8s} {r[2]:9.4f} {r[4]:16.5f} {r[3]:24.4f}")
     lines.append("")
     lines.append("the paper (mean position mm / orientation deg): "
                  + "; ".join(f"{case}: " + ", ".join(f"{k} {v[0]} / {v[1]}" for k, v in figs.items())

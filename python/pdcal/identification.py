@@ -106,6 +106,15 @@ class Calibration:
         return [n for n, f in zip(ERROR_NAMES, self.identified) if not f]
 
     @property
+    def fixed_source(self) -> dict[str, str]:
+        """Where each fixed error's value comes from, by bare name (file key ``fixed``):
+        "registration" (a base-frame error set by the registration), "linear" (the bundle's,
+        taken over from its linear start), "nominal" (held at 0); "" when the file does not say.
+        Not estimates of this calibration."""
+        src = list(self.native.fixed_source)
+        return {n: src[i] for i, n in enumerate(ERROR_NAMES) if not self.identified[i]}
+
+    @property
     def outliers(self) -> list[dict[str, Any]]:
         """Points rejected as gross outliers: config, repeat, reflector (1..3), line, sigmas."""
         return [{"config": o.config, "repeat": o.repeat, "reflector": o.reflector, "line": o.line, "sigmas": o.sigmas}

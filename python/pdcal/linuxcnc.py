@@ -6,9 +6,13 @@ the calibration at ``loadrt`` time. World coordinates X Y Z A B are the tool pos
 calibration's base frame (mm; A = alpha, B = beta in degrees); joints 0..4 are g1..g5 (mm).
 
 - Joint limits: the mechanism's actuator strokes.
-- Axis limits: the tool positions for which the platform stays inside the mechanism's
-  workspace box at every orientation of it (A, B: the workspace's alpha, beta ranges); every
-  corner of that box is checked to be reachable, within the strokes, by the machine.
+- Axis limits (``--axis-limits``, docs/linuxcnc.md): ``outer`` (the default), the box of the tool
+  positions of every configuration of the mechanism's workspace grid, so that LinuxCNC admits
+  every pose of the workspace and the kinematics module refuses what the machine cannot reach;
+  or ``inner``, the tool positions for which the platform stays inside the workspace box at
+  every orientation of it, every corner of which is checked to be reachable, within the
+  strokes, by the machine. A, B: the workspace's alpha, beta ranges. The command says how much
+  of the workspace grid the limits cut off.
 - Homing at the home pose without switches: HOME = HOME_OFFSET = the compensated commands of
   the home tool pose (the nominal tool pose at the mechanism's home), search and latch
   velocities 0.
@@ -54,6 +58,9 @@ ANGULAR_ACCELERATION = 200.0
 JOINT_VELOCITY = 100.0
 JOINT_ACCELERATION = 1000.0
 
+#: The choices of --axis-limits (docs/linuxcnc.md); the first is the default.
+AXIS_LIMITS = ("outer", "inner")
+
 
 @dataclass(frozen=True)
 class LinuxcncConfig:
@@ -65,14 +72,44 @@ class LinuxcncConfig:
     home_world: np.ndarray  # (5,): X Y Z (mm), A B (deg)
     home_joints: np.ndarray  # (5,): g1..g5 (mm)
     tour: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 5)))  # the tour's targets (mm, deg)
+    axis_limits_kind: str = AXIS_LIMITS[0]  # outer | inner
+    grid_size: int = 0  # configurations of the workspace grid
+    grid_cut_off: int = 0  # of them, those whose tool pose lies outside the axis limits
 
 
 def _workspace(mech: Mechanism) -> dict[str, list[float]]:
     return dict(json.loads(mech.to_json())["workspace"])
 
 
+def grid_tool_poses(mech: Mechanism) -> np.ndarray:
+    """The nominal tool pose of every workspace grid configuration (N x 5: mm, deg)."""
+    t = np.asarray(_core.nominal_tool_targets(mech, _core.StructuralModel.Paper, np.asarray(_core.workspace_grid(mech))))
+    out = t[:, :5].copy()
+    out[:, 3:] = np.degrees(out[:, 3:])
+    return out
+
+
+def outer_limits(mech: Mechanism, tool: Optional[np.ndarray] = None) -> np.ndarray:
+    """Axis limits (5 x 2) that hold the tool pose of every workspace grid configuration: the
+    extremes of its tool positions rounded outwards to 1 um (A, B: the workspace's ranges)."""
+    w = _workspace(mech)
+    t = grid_tool_poses(mech) if tool is None else tool
+    lim = np.zeros((5, 2))
+    lim[:3, 0] = np.floor(t[:, :3].min(axis=0) * 1000 + 1e-9) / 1000
+    lim[:3, 1] = np.ceil(t[:, :3].max(axis=0) * 1000 - 1e-9) / 1000
+    lim[3] = w["alpha_deg"][:2]
+    lim[4] = w["beta_deg"][:2]
+    return lim
+
+
+def outside_limits(tool: np.ndarray, lim: np.ndarray) -> np.ndarray:
+    """Which tool poses (N x 5: mm, deg) lie outside the axis limits (a boolean per pose)."""
+    t = np.asarray(tool, dtype=float).reshape(-1, 5)
+    return np.any((t < lim[:, 0] - 1e-9) | (t > lim[:, 1] + 1e-9), axis=1)
+
+
 def world_limits(mech: Mechanism) -> np.ndarray:
-    """Axis limits (5 x 2: X Y Z mm, A B deg) from the mechanism's workspace box of {O2}.
+    """The inner axis limits (5 x 2: X Y Z mm, A B deg) from the mechanism's workspace box of {O2}.
 
     The tool offset p_tool - p over the workspace's orientations (and its x, z extremes, on
     which the nominal gamma depends) shrinks the platform box to the tool positions that keep
@@ -151,13 +188,22 @@ def tour_program(targets: np.ndarray, feed_mm_min: float = 2400.0) -> str:
     return "\n".join(lines) + "\n"
 
 
+_LIMITS_NOTE = {
+    "outer": "# Axis limits (--axis-limits outer): the box of every workspace pose's tool position; a move the\n"
+             "# machine cannot reach inside it is refused by the kinematics module (pdcalkins).",
+    "inner": "# Axis limits (--axis-limits inner): tool positions reachable at every A, B of the workspace;\n"
+             "# they leave out part of the workspace (`pdcal linuxcnc-config` says how much).",
+}
+
+
 def _ini_text(*, name: str, display: str, kinematics: str, lim: np.ndarray, jlim: np.ndarray, home_world: np.ndarray,
-              home_joints: np.ndarray, description: str, comp_files: Optional[list[str]] = None) -> str:
+              home_joints: np.ndarray, description: str, comp_files: Optional[list[str]] = None,
+              limits_kind: str = AXIS_LIMITS[0]) -> str:
     lines = [
         f"# LinuxCNC 2.9 configuration written by `pdcal linuxcnc-config` ({description}).",
         "# Simulated joints: each joint's motor command is looped back to its feedback (pdcal.hal).",
         "# World X Y Z A B: the tool pose in the calibration's base frame (mm, degrees);",
-        "# joints 0..4: the actuators g1..g5 (mm).",
+        "# joints 0..4: the actuators g1..g5 (mm).", _LIMITS_NOTE[limits_kind],
         "[EMC]", "VERSION = 1.1", f"MACHINE = {name}", "DEBUG = 0", "",
         "[DISPLAY]", f"DISPLAY = {display}", "POSITION_OFFSET = RELATIVE", "POSITION_FEEDBACK = ACTUAL",
         "CYCLE_TIME = 0.100", "PROGRAM_PREFIX = .", f"OPEN_FILE = ./{TOUR_NAME}",
@@ -297,8 +343,13 @@ def _check_reach(inp: _Inputs, lim: np.ndarray, home_world: np.ndarray) -> tuple
 
 
 def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanism: Optional[PathLike] = None,
-                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S", joint_comp: bool = False) -> LinuxcncConfig:
+                 display: str = "axis", name: str = "pdcal PUU-2PR(RPRR)S", joint_comp: bool = False,
+                 axis_limits: str = AXIS_LIMITS[0]) -> LinuxcncConfig:
     """Writes a ready LinuxCNC configuration into ``out`` (see the module's docstring).
+
+    axis_limits: ``outer`` (every workspace pose admitted; the kinematics module refuses the
+    unreachable) or ``inner`` (every position reachable at every tilt; part of the workspace
+    refused). The workspace tour stays inside the inner box either way.
 
     Everything is computed and checked before the first file is written; each file is written
     whole (temporary file, then rename). Errors (a bad calibration or mechanism file, an
@@ -308,14 +359,19 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
     2) go to LinuxCNC's joint compensation files (g1.comp .. g5.comp, COMP_FILE_TYPE = 1, which
     LinuxCNC applies by the direction of travel, backlash included) and the module leaves
     them out (tables=0); without it the module applies their mean over both directions."""
+    if axis_limits not in AXIS_LIMITS:
+        raise _core.PdcalError(f"axis-limits: unknown value '{axis_limits}' (expected {' or '.join(AXIS_LIMITS)})")
     d = Path(out).resolve()
     _check_output_dir(d)
     inp = _load_inputs(calibration, mechanism)
     mech = inp.mech
-    lim = world_limits(mech)
+    inner = world_limits(mech)
+    grid_tool = grid_tool_poses(mech)
+    lim = outer_limits(mech, grid_tool) if axis_limits == "outer" else inner
+    cut_off = int(outside_limits(grid_tool, lim).sum())
     jlim = np.column_stack([np.asarray(mech.q_lo, dtype=float), np.asarray(mech.q_hi, dtype=float)])
     home_world = _home_world(mech)
-    home_joints, tour = _check_reach(inp, lim, home_world)
+    home_joints, tour = _check_reach(inp, inner, home_world)
 
     files: dict[str, str] = {}
     kin = "pdcalkins"
@@ -338,7 +394,8 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
             files[comp_files[j]] = joint_comp_text(stage.tables[j], float(jlim[j, 0]), float(jlim[j, 1]), j + 1)
         kin += " tables=0"
     files[INI_NAME] = _ini_text(name=name, display=display, kinematics=kin, lim=lim, jlim=jlim, home_world=home_world,
-                                home_joints=home_joints, description=desc, comp_files=comp_files)
+                                home_joints=home_joints, description=desc, comp_files=comp_files,
+                                limits_kind=axis_limits)
     files[HAL_NAME] = _hal_text()
     files["tool.tbl"] = "T1 P1 D0 Z0 ;pdcal: no tool offsets (the tool frame is the calibration's)\n"
     files[TOUR_NAME] = tour_program(tour)
@@ -357,7 +414,8 @@ def write_config(out: PathLike, calibration: Optional[PathLike] = None, mechanis
         print(f"pdcal: note: {MODULE_DIR / 'pdcalkins.so'} is not installed; build and install it with "
               "`make linuxcnc-module` (LinuxCNC loads modules from that directory only)", file=sys.stderr)
     return LinuxcncConfig(directory=d, ini=d / INI_NAME, files=written, axis_limits=lim, joint_limits=jlim,
-                          home_world=home_world, home_joints=np.asarray(home_joints), tour=tour)
+                          home_world=home_world, home_joints=np.asarray(home_joints), tour=tour,
+                          axis_limits_kind=axis_limits, grid_size=len(grid_tool), grid_cut_off=cut_off)
 
 
 def _module_installed() -> bool:
@@ -376,14 +434,28 @@ def install_module(built: PathLike, module_dir: PathLike = MODULE_DIR) -> Path:
 
 def _command(a: argparse.Namespace) -> int:
     cfg = write_config(a.output, a.calibration or None, a.mechanism or None, display=a.display,
-                       joint_comp=a.joint_comp)
+                       joint_comp=a.joint_comp, axis_limits=a.axis_limits)
     for p in cfg.files:
         print(f"wrote {p}")
-    lim = cfg.axis_limits
-    print("axis limits: " + ", ".join(f"{ax} [{_fmt(float(lim[i, 0]))}, {_fmt(float(lim[i, 1]))}]"
-                                      for i, ax in enumerate(AXES)))
+    print(limits_text(cfg))
     print(f"run it: linuxcnc {cfg.ini}")
     return 0
+
+
+def limits_text(cfg: LinuxcncConfig) -> str:
+    """The axis limits and how much of the workspace grid they cut off, as the command prints them."""
+    lim = cfg.axis_limits
+    text = (f"axis limits ({cfg.axis_limits_kind}): "
+            + ", ".join(f"{ax} [{_fmt(float(lim[i, 0]))}, {_fmt(float(lim[i, 1]))}]" for i, ax in enumerate(AXES)))
+    pct = 100.0 * cfg.grid_cut_off / max(cfg.grid_size, 1)
+    text += (f"\n  they cut off {cfg.grid_cut_off} of the {cfg.grid_size} workspace grid configurations "
+             f"({pct:.1f} %)")
+    if cfg.axis_limits_kind == "outer":
+        text += ("; a position in the box the machine cannot reach at the tilt asked for is refused by the kinematics "
+                 "module when LinuxCNC moves there")
+    else:
+        text += "; every position in the box is reachable at every A, B (--axis-limits outer admits the whole workspace)"
+    return text
 
 
 def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -394,6 +466,9 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--mechanism", default="", help="mechanism JSON file (default: the calibration's, or the embedded one)")
     p.add_argument("--display", default="axis", help="[DISPLAY]DISPLAY: axis, or a program (e.g. a Python UI)")
     p.add_argument("-o", "--output", required=True, help="configuration directory to write (one INI file)")
+    p.add_argument("--axis-limits", choices=AXIS_LIMITS, default=AXIS_LIMITS[0],
+                   help="outer: the box of the whole workspace (default; the kinematics module refuses what is "
+                        "unreachable); inner: positions reachable at every tilt (cuts off part of the workspace)")
     p.add_argument("--joint-comp", action="store_true",
                    help="write the calibration's actuator error tables as LinuxCNC joint compensation files")
     p.set_defaults(handler=_command)

@@ -12,7 +12,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 
@@ -23,6 +23,7 @@ from .paper import PAPER as PAPER_FIGURES
 from .planning import Plan, load_plan, plot_configurations, plot_history
 from ._plots import pyplot, save
 from . import report_second_stage
+from .report_summary import summary_parts, table as _table
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -85,11 +86,13 @@ def plot_errors_per_configuration(before: PoseErrors, after: PoseErrors, path: P
                                   title: str = "Errors per configuration", after_label: str = "after",
                                   alpha_beta: bool = False) -> str:
     """Position and orientation errors per configuration, before and after (paper Figs. 17, 18, 21);
-    with alpha_beta, a third panel over the commanded angles alone (gamma is not commanded)."""
+    with alpha_beta, the commanded angles alone come before the paper's |dOmega| (which holds
+    the parasitic gamma, not commanded)."""
     plt = pyplot()
-    panels = [("position_mm", "position |dp| (mm)"), ("orientation_deg", "orientation |dOmega| (deg)")]
+    panels = [("position_mm", "position |dp| (mm)")]
     if alpha_beta:
-        panels.append(("alpha_beta_deg", "alpha, beta alone (deg)"))
+        panels.append(("alpha_beta_deg", "orientation, alpha and\nbeta (commanded) (deg)"))
+    panels.append(("orientation_deg", "|dOmega| (deg), incl. the\nparasitic gamma\n(not commanded)"))
     fig, axes = plt.subplots(len(panels), 1, figsize=(10, 3.3 * len(panels)), sharex=True)
     n = len(before.position_mm)
     x = np.arange(1, n + 1)
@@ -168,21 +171,47 @@ def _drift_figures(cal: Calibration, out: Path) -> list[tuple[str, str]]:
     return [] if png is None else [(png, "Tracker drift against time (reference repeats at the home pose)")]
 
 
+#: How the report names a fixed error's value (Calibration.fixed_source): its marker, colour and label.
+FIXED_SOURCES: dict[str, tuple[str, str, str]] = {
+    "registration": ("D", "#dd8452", "fixed: set by the registration (base frame), not an estimate"),
+    "linear": ("s", "#8172b3", "fixed: taken over from the linear step (registered frame), not an estimate"),
+    "nominal": ("x", "0.5", "fixed at 0 (not identifiable, or held), not an estimate"),
+    "": ("x", "0.5", "fixed (redundant), not an estimate"),
+}
+
+FIXED_LABELS = {v[2] for v in FIXED_SOURCES.values()}
+
+
+def fixed_status(cal: Calibration, i: int) -> str:
+    """The errors table's status of error i: identified, or where its fixed value comes from."""
+    if cal.identified[i]:
+        return "identified"
+    src = cal.fixed_source.get(ERROR_NAMES[i], "")
+    return {"registration": "fixed: from the registration", "linear": "fixed: from the linear step",
+            "nominal": "fixed at 0"}.get(src, "fixed")
+
+
 def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.ndarray] = None) -> str:
-    """The identified errors with 2-sigma bars (file units), the fixed ones marked, the truth if known."""
+    """The identified errors with 2-sigma bars (file units); the fixed ones marked by where their
+    value comes from (they are not estimates); the truth if known."""
     plt = pyplot()
     scale = np.array([180 / np.pi if a else 1.0 for a in _IS_ANGLE])
     val = cal.errors * scale
     sd = cal.stddev * scale
     angle = np.array(_IS_ANGLE)
-    fig, axes = plt.subplots(2, 1, figsize=(11, 7), gridspec_kw={"height_ratios": [3, 1.3]})
+    src = cal.fixed_source
+    source = np.array([src.get(n, "") for n in ERROR_NAMES])
+    fig, (*axes, legend_ax) = plt.subplots(3, 1, figsize=(11, 8), gridspec_kw={"height_ratios": [3, 1.3, 0.35]})
     for ax, sel, unit in ((axes[0], ~angle, "mm"), (axes[1], angle, "deg")):
         idx = np.flatnonzero(sel)
         x = np.arange(len(idx))
         ident = cal.identified[idx]
         ax.errorbar(x[ident], val[idx][ident], yerr=2 * sd[idx][ident], fmt="o", color="#4c72b0", ms=4,
                     capsize=2, label="identified (2 sigma)")
-        ax.plot(x[~ident], val[idx][~ident], "x", color="0.5", label="fixed (redundant)")
+        for key, (marker, colour, label) in FIXED_SOURCES.items():
+            k = ~ident & (source[idx] == key)
+            if k.any():
+                ax.plot(x[k], val[idx][k], marker, color=colour, ms=6, mfc="none", mew=1.5, label=label)
         if truth is not None:
             ax.plot(x, truth[idx] * scale[idx], "_", color="#c44e52", ms=12, mew=2, label="truth")
         ax.set_xticks(x)
@@ -190,8 +219,13 @@ def plot_identified_errors(cal: Calibration, path: PathLike, truth: Optional[np.
         ax.set_ylabel(f"error ({unit})")
         ax.axhline(0, color="k", lw=0.5)
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=3)
-    axes[0].set_title("Identified geometric errors")
+    legend: dict[str, Any] = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(lab, h)
+    legend_ax.axis("off")  # the legend's row, below both panels
+    legend_ax.legend(list(legend.values()), list(legend), loc="center", ncol=3, fontsize=8, framealpha=0.9)
+    axes[0].set_title("Identified geometric errors (the fixed ones hold values, they are not estimated)")
     return save(fig, path, 110)
 
 
@@ -226,12 +260,6 @@ def plot_spectrum(sv: np.ndarray, tol: Optional[float], path: PathLike) -> str:
 
 
 # ---- HTML -------------------------------------------------------------------------------------
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    h = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
-
-
 def _img(path: str, caption: str) -> str:
     data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
     return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}"/>'
@@ -242,11 +270,17 @@ def _stats(e: PoseErrors, set_name: str) -> tuple[float, float, float, float]:
     if not e.mask(set_name).any():
         return (float("nan"),) * 4
     s = e.stats(set_name)
-    return (s["mean_position_mm"], s["max_position_mm"], s["mean_orientation_deg"], s["mean_alpha_beta_deg"])
+    return (s["mean_position_mm"], s["max_position_mm"], s["mean_alpha_beta_deg"], s["mean_orientation_deg"])
+
+
+#: The orientation columns: the commanded angles first, then the paper's |dOmega|, which holds gamma.
+ORIENTATION_COMMANDED = "mean orientation error (alpha, beta: commanded) deg"
+ORIENTATION_WITH_GAMMA = "mean |dOmega| deg, including the parasitic gamma (not commanded)"
 
 
 def summary_rows(cal: Calibration, compensated: Optional[PoseErrors] = None) -> list[list[str]]:
-    """Rows: what, set, mean |dp| mm, max |dp| mm, mean |dOmega| deg, mean alpha/beta deg."""
+    """Rows: what, set, mean |dp| mm, max |dp| mm, mean alpha/beta deg (commanded), mean |dOmega|
+    deg (including the parasitic gamma, which is not commanded)."""
     rows = []
     stages = [("measured vs target (registered frame)", cal.before), ("model residual after identification", cal.after)]
     if compensated is not None:
@@ -310,7 +344,7 @@ def _figures(inp: ReportInputs, cal: Calibration, out: Path) -> list[tuple[str, 
     figs: list[tuple[str, str]] = []
     figs.append((plot_errors_per_configuration(cal.before, cal.after, out / "errors_model.png",
                                                "Pose errors before calibration and model residuals after identification",
-                                               "model residual"),
+                                               "model residual", alpha_beta=True),
                  "Errors per configuration: before calibration and residual of the identified model (Figs. 17, 18)"))
     if inp.compensated is not None:
         cb = inp.compensated_before if inp.compensated_before is not None else cal.before
@@ -350,7 +384,7 @@ def _errors_table(cal: Calibration, truth: Optional[np.ndarray]) -> tuple[list[s
     err_rows = []
     for i, name in enumerate(ERROR_NAMES):
         unit = "deg" if _IS_ANGLE[i] else "mm"
-        row = [f"{i + 1}", name, unit, "identified" if cal.identified[i] else "fixed",
+        row = [f"{i + 1}", name, unit, fixed_status(cal, i),
                f"{cal.errors[i] * scale[i]:+.5f}", f"{cal.stddev[i] * scale[i]:.5f}" if cal.identified[i] else ""]
         if truth is not None:
             row.append(f"{truth[i] * scale[i]:+.5f}")
@@ -366,13 +400,14 @@ def _body(inp: ReportInputs, cal: Calibration, figs: list[tuple[str, str]]) -> l
     paper_rows = [[k, f"{v['before'][0]:.3f} / {v['before'][1]:.3f}" if "before" in v else "",
                    f"{v['after'][0]:.3f} / {v['after'][1]:.3f}"] for k, v in PAPER_FIGURES.items()]
     solver = cal.summary
-    parts = [
-        f"<h1>{html.escape(inp.title)}</h1>",
+    parts = [f"<h1>{html.escape(inp.title)}</h1>"]
+    parts += summary_parts(cal, inp.compensated, inp.compensated_before, inp.plan)
+    parts += [
         f"<p>Structural model <b>{html.escape(cal.model)}</b>, method <b>{html.escape(cal.method)}</b>, "
         f"{len(cal.identified_indices)} of 44 errors identified (rank {cal.rank}); "
         f"input sha256 <code>{html.escape(cal.input_sha256[:16])}…</code>.</p>",
-        "<h2>Errors before and after</h2>",
-        _table(["stage", "set", "mean |dp| mm", "max |dp| mm", "mean |dOmega| deg", "mean alpha/beta deg"],
+        "<h2>Errors before and after, in detail</h2>",
+        _table(["stage", "set", "mean |dp| mm", "max |dp| mm", ORIENTATION_COMMANDED, ORIENTATION_WITH_GAMMA],
                summary_rows(cal, inp.compensated)),
         "<p>The paper's figures (mean position mm / orientation deg):</p>",
         _table(["case", "before", "after"], paper_rows),

@@ -4,6 +4,7 @@
 
 #include <Eigen/SVD>
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <set>
@@ -228,6 +229,40 @@ TEST(PlanCommand, BadInputExitsTwoNamingIt) {
   // Nothing written on failure.
   std::ifstream f(out);
   EXPECT_FALSE(f.good());
+}
+
+// Below full rank (issue 25): every index refuses the set with the equations, the unknowns and
+// the n needed, which the greedy search then plans at full rank.
+static std::string plan_error(const MatrixXdR& cand, const PlanSetup& s) {  // "" when it plans
+  try {
+    plan_measurements(Mechanism(), &cand, s);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PlanCommand, BelowFullRankSaysHowManyConfigurationsAreNeeded) {
+  const Mechanism m;
+  const MatrixXdR cand = random_grid_poses(m, 300, 12);
+  for (ObservabilityIndex ix : {ObservabilityIndex::O1, ObservabilityIndex::I}) {
+    PlanSetup s;
+    s.index = ix;
+    s.n = 5;
+    const std::string msg = plan_error(cand, s);
+    ASSERT_NE(msg.find("n: 5 configurations give 5 x 6 = 30 equations, which determine only 30 of the 35"),
+              std::string::npos) << msg;
+    const std::size_t at = msg.find("at least ");
+    ASSERT_NE(at, std::string::npos) << msg;
+    s.n = std::stoi(msg.substr(at + 9));
+    EXPECT_GE(s.n, 6) << msg;  // the count: 35 unknowns, 6 equations per configuration
+    s.method = PlanMethod::Greedy;
+    const PlanRun r = plan_measurements(m, &cand, s);
+    EXPECT_EQ(r.result.rank, ix == ObservabilityIndex::I ? static_cast<int>(r.design_columns.size())
+                                                         : static_cast<int>(r.columns.size()));
+    EXPECT_TRUE(r.certificate.done);
+    EXPECT_TRUE(std::isfinite(r.predicted.position_mm));
+  }
 }
 
 TEST(PlanCommand, RandomBaselineIsSeededAndScoredExactly) {

@@ -68,13 +68,13 @@ def test_plan_plots_come_after_the_engine_output(tmp_path: Path) -> None:
     rows += [",".join(repr(float(v)) for v in [*p[:3], np.degrees(p[3]), np.degrees(p[4])]) for p in poses]
     cand.write_text("\n".join(rows) + "\n")
     out = tmp_path / "plan.csv"
-    r = run([cli_path("pdcal"), "plan", "-n", "6", "--method", "greedy", "--candidates", str(cand), "-o", str(out),
+    r = run([cli_path("pdcal"), "plan", "-n", "8", "--method", "greedy", "--candidates", str(cand), "-o", str(out),
              "--plots", str(tmp_path / "plots")])
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
-    assert lines[0].startswith("plan: 6 of 200 candidates") and lines[-1].startswith("wrote 2 plots")
+    assert lines[0].startswith("plan: 8 of 200 candidates") and lines[-1].startswith("wrote 2 plots")
     assert (tmp_path / "plots" / "plan_history.png").exists()
-    r = run([cli_path("pdcal_cpp"), "plan", "-n", "6", "--method", "greedy", "--candidates", str(cand), "-o",
+    r = run([cli_path("pdcal_cpp"), "plan", "-n", "8", "--method", "greedy", "--candidates", str(cand), "-o",
              str(tmp_path / "p2.csv"), "--plots", str(tmp_path / "plots2")])
     assert r.returncode == 0 and "no plots drawn here" in r.stderr and not (tmp_path / "plots2").exists()
     assert (tmp_path / "p2.csv").read_text() == out.read_text()

@@ -165,3 +165,57 @@ def test_both_clis_write_the_same_file(tmp_path: Path) -> None:
     x, y = a["residuals"].pop("predicted_sd"), b["residuals"].pop("predicted_sd")
     np.testing.assert_allclose(x["position_mm"], y["position_mm"], rtol=1e-6)
     assert a == b
+
+
+# ---- where the fixed errors' values come from (issue 25) ---------------------------------------
+
+BASE = ("x0", "y0", "z0", "a0", "b0", "c0")
+
+
+@pytest.mark.parametrize("method", ["bundle", "linear", "paper-linear"])
+def test_fixed_errors_say_where_their_values_come_from(cli: str, method: str, tmp_path: Path) -> None:
+    """Every error not identified has a source in the file and in the CLI's summary; the base
+    errors come from the registration, the bundle's other held errors from its linear start,
+    and those held at 0 are exactly 0."""
+    out = tmp_path / "cal.json"
+    r = run([cli, "identify", str(MEAS), "--method", method, "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    fixed = {k: v for k, v in d["identified"].items() if not v}
+    assert sorted(d["fixed"]) == sorted(fixed), (d["fixed"], fixed)
+    cal = pdcal.load_calibration(out)
+    src = cal.fixed_source
+    assert sorted(src) == sorted(cal.fixed_names) and all(src.values())
+    for name, how in src.items():
+        i = pdcal.ERROR_NAMES.index(name)
+        if name in BASE:
+            assert how == "registration"
+        elif how == "nominal":
+            assert cal.errors[i] == 0.0, name
+        else:
+            assert method == "bundle" and how == "linear" and cal.errors[i] != 0.0, (name, how)
+    if method == "bundle":
+        assert {"x0", "z0"} <= set(src) and "linear" in src.values()
+        lin = pdcal.identify(MEAS, method="linear")
+        for name, how in src.items():  # taken over: the linear start's value (the same options)
+            if how == "linear":
+                assert lin.identified[pdcal.ERROR_NAMES.index(name)], name
+    line = [s for s in r.stdout.splitlines() if s.startswith("fixed (values held, not estimated):")]
+    assert len(line) == 1, r.stdout
+    assert all(f"{n} ({h})" in line[0] for n, h in src.items())
+
+
+def test_fixed_key_is_checked_on_reading(tmp_path: Path) -> None:
+    cal = pdcal.identify(MEAS, method="bundle")
+    d = json.loads(cal.to_json())
+    for bad, needle in (({"g1_mm": "linear"}, "key 'fixed.g1_mm': the error is identified, not fixed"),
+                        ({"b1y_mm": "guess"}, "key 'fixed.b1y_mm': expected registration, linear or nominal"),
+                        ({"nope_mm": "nominal"}, "key 'fixed.nope_mm': not one of the 44 errors")):
+        e = dict(d, fixed=bad)
+        (tmp_path / "bad.json").write_text(json.dumps(e))
+        with pytest.raises(pdcal.PdcalError, match=needle):
+            pdcal.load_calibration(tmp_path / "bad.json")
+    old = {k: v for k, v in d.items() if k != "fixed"}  # a file written before the key: reads, sources unknown
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    c = pdcal.load_calibration(tmp_path / "old.json")
+    assert set(c.fixed_source.values()) == {""}

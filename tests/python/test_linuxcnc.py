@@ -69,14 +69,33 @@ def test_nominal_config_limits_home_and_files(tmp_path: Path) -> None:
     q_home = pdcal.ik(np.array([[0.0, 550.0, 500.0, 0.0, 0.0]])).q[0]
     assert [float(ini[f"JOINT_{j}"]["HOME"]) for j in range(5)] == pytest.approx(q_home, abs=1e-12)
     assert [float(v) for v in ini["TRAJ"]["HOME"].split()] == pytest.approx([0, 550, 580, 0, 0], abs=1e-9)
-    # axis limits: the platform box x [-100, 100], y [450, 650], z [420, 580] shrunk by the tool
-    # offset R e_z 80 mm over alpha, beta in [-5, 5] deg: 80 sin 5 deg in x, y, 80 cos^2 5 deg in z
+    # axis limits (default outer): the platform box x [-100, 100], y [450, 650], z [420, 580]
+    # grown by the tool offset R e_z 80 mm over alpha, beta in [-5, 5] deg (80 sin 5 deg in x, y;
+    # 80 cos^2 5 deg .. 80 in z; the parasitic gamma turns the offset a little), rounded outwards
     s5, c5 = np.sin(np.radians(5)), np.cos(np.radians(5))
-    want = [(-100 + 80 * s5, 100 - 80 * s5), (450 + 80 * s5, 650 - 80 * s5), (420 + 80, 580 + 80 * c5 * c5),
+    want = [(-100 - 80 * s5, 100 + 80 * s5), (450 - 80 * s5, 650 + 80 * s5), (420 + 80 * c5 * c5, 580 + 80),
             (-5, 5), (-5, 5)]
+    assert cfg.axis_limits_kind == "outer"
     for i, ax in enumerate("XYZAB"):
         lo, hi = float(ini[f"AXIS_{ax}"]["MIN_LIMIT"]), float(ini[f"AXIS_{ax}"]["MAX_LIMIT"])
+        assert (lo, hi) == tuple(cfg.axis_limits[i])
+        assert want[i][0] - 0.05 <= lo <= want[i][0] + 1e-9 and want[i][1] - 1e-9 <= hi <= want[i][1] + 0.05, (ax, lo, hi)
+    assert cfg.grid_size == len(pdcal.workspace_grid()) and cfg.grid_cut_off == 0
+    # inner: the platform box shrunk by the same offset: every position reachable at every A, B
+    inner = linuxcnc.write_config(tmp_path / "inner", axis_limits="inner")
+    want = [(-100 + 80 * s5, 100 - 80 * s5), (450 + 80 * s5, 650 - 80 * s5), (420 + 80, 580 + 80 * c5 * c5),
+            (-5, 5), (-5, 5)]
+    ini_in = read_ini(inner.ini)
+    for i, ax in enumerate("XYZAB"):
+        lo, hi = float(ini_in[f"AXIS_{ax}"]["MIN_LIMIT"]), float(ini_in[f"AXIS_{ax}"]["MAX_LIMIT"])
         assert want[i][0] <= lo < want[i][0] + 1e-3 and want[i][1] - 1e-3 < hi <= want[i][1], (ax, lo, hi)
+    # the inner box cuts off part of the grid, counted: the tool poses outside it
+    tool = linuxcnc.grid_tool_poses(pdcal.Mechanism())
+    assert inner.grid_cut_off == int(linuxcnc.outside_limits(tool, inner.axis_limits).sum())
+    assert 0.2 * inner.grid_size < inner.grid_cut_off < 0.6 * inner.grid_size
+    assert (inner.directory / "workspace-tour.ngc").read_text() == (d / "workspace-tour.ngc").read_text()
+    with pytest.raises(pdcal.PdcalError, match="axis-limits: unknown value 'middle'"):
+        linuxcnc.write_config(tmp_path / "bad", axis_limits="middle")
     hal = (d / "pdcal.hal").read_text()
     assert "loadrt [KINS]KINEMATICS" in hal and "loadusr" not in hal  # nothing that needs an X display
     assert hal.count("motor-pos-cmd =>") == 5
@@ -104,6 +123,37 @@ def test_calibrated_config_homes_at_the_compensated_commands(tmp_path: Path, cal
              "-o", str(out)])
     assert r.returncode == 0, r.stderr
     assert read_ini(out / "pdcal.ini")["DISPLAY"]["DISPLAY"] == "./ui.py"
+
+
+def test_outer_limits_admit_every_verification_target_the_inner_cut_some_off(tmp_path: Path,
+                                                                              campaign_sim: dict[str, Any]) -> None:
+    """The verification targets of a simulated campaign (drawn from the workspace grid), as
+    LinuxCNC world poses: all inside the default (outer) axis limits; the inner box leaves some
+    out. The command says which box it wrote and how much of the grid it cuts off."""
+    sim = campaign_sim["sim"]
+    verify = np.array([s == "verify" for s in sim.sets])
+    world = np.asarray(sim.target_tool)[verify, :5].copy()
+    world[:, 3:] = np.degrees(world[:, 3:])
+    assert len(world) == 20
+    outs = {}
+    for kind in linuxcnc.AXIS_LIMITS:
+        out = tmp_path / kind
+        r = run([cli_path("pdcal"), "linuxcnc-config", "--calibration", str(campaign_sim["path"]),
+                 "--axis-limits", kind, "-o", str(out)])
+        assert r.returncode == 0, r.stderr
+        ini = read_ini(out / "pdcal.ini")
+        lim = np.array([[float(ini[f"AXIS_{ax}"]["MIN_LIMIT"]), float(ini[f"AXIS_{ax}"]["MAX_LIMIT"])] for ax in "XYZAB"])
+        outs[kind] = (int(linuxcnc.outside_limits(world, lim).sum()), r.stdout)
+        assert f"axis limits ({kind}): X [{linuxcnc._fmt(lim[0, 0])}, {linuxcnc._fmt(lim[0, 1])}]" in r.stdout
+    print(f"verification targets outside the axis limits: outer {outs['outer'][0]}, inner {outs['inner'][0]} of 20")
+    assert outs["outer"][0] == 0
+    assert outs["inner"][0] >= 3
+    n_grid = len(pdcal.workspace_grid())
+    assert f"they cut off 0 of the {n_grid} workspace grid configurations (0.0 %)" in outs["outer"][1]
+    cut = int(outs["inner"][1].split("they cut off ")[1].split(" ")[0])
+    assert 0.2 * n_grid < cut < 0.6 * n_grid
+    r = run([cli_path("pdcal"), "linuxcnc-config", "--axis-limits", "middle", "-o", str(tmp_path / "bad")])
+    assert r.returncode == 2 and "middle" in r.stderr and not (tmp_path / "bad").exists()
 
 
 def test_bad_input_exits_2_and_writes_nothing(tmp_path: Path) -> None:
@@ -295,11 +345,22 @@ def headless(campaign_sim: dict[str, Any], tmp_path_factory: pytest.TempPathFact
     cal_cfg = linuxcnc.write_config(d / "calibrated", campaign_sim["path"])
     nom_cfg = linuxcnc.write_config(d / "nominal")
     assert np.allclose(cal_cfg.tour, nom_cfg.tour)
-    return {"cal_cfg": cal_cfg, "nom_cfg": nom_cfg, "cal": run_headless(cal_cfg.directory, cal_cfg.tour),
+    # the calibrated run also goes to the verification targets the inner axis limits refuse
+    sim = campaign_sim["sim"]
+    world = np.asarray(sim.target_tool)[np.array([s == "verify" for s in sim.sets]), :5].copy()
+    world[:, 3:] = np.degrees(world[:, 3:])
+    beyond = world[linuxcnc.outside_limits(world, linuxcnc.world_limits(pdcal.Mechanism()))]
+    assert len(beyond) >= 3
+    cal_targets = np.vstack([cal_cfg.tour, beyond])
+    return {"cal_cfg": cal_cfg, "nom_cfg": nom_cfg, "cal_targets": cal_targets,
+            "cal": run_headless(cal_cfg.directory, cal_targets),
             "nom": run_headless(nom_cfg.directory, nom_cfg.tour, wide_x=300)}
 
 
-def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) -> dict[str, float]:
+def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray,
+               targets: np.ndarray | None = None) -> dict[str, float]:
+    """The run's checks; `targets` (default: the tour's) are those the UI went to at rest."""
+    targets = tour if targets is None else targets
     samples = res["samples"]
     assert len(samples) > 200, f"only {len(samples)} samples of the tour"
     W = np.array([s["actual"] for s in samples])
@@ -337,10 +398,11 @@ def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) 
     # at rest on each target: the commanded world pose is the target, the joints its compensation,
     # and the module's forward kinematics of those joints returns the target
     rest = res["rest"]
-    assert len(rest) == len(tour)
+    assert len(rest) == len(targets)
     T = np.array([r["target"] for r in rest])
     Jr = np.array([r["joints"] for r in rest])
     Wr = np.array([r["actual"] for r in rest])
+    assert np.allclose(T, targets, atol=1e-9)
     assert np.allclose(np.array([r["commanded"] for r in rest]), T, atol=1e-9)
     qr = campaign.compensate(_engine(T), calibration).q
     djr = float(np.max(np.abs(qr - Jr)))
@@ -362,7 +424,7 @@ def _check_run(res: dict[str, Any], calibration: Path | None, tour: np.ndarray) 
 
 
 def test_headless_calibrated_run(headless: dict[str, Any], calibration: Path) -> None:
-    stats = _check_run(headless["cal"], calibration, headless["cal_cfg"].tour)
+    stats = _check_run(headless["cal"], calibration, headless["cal_cfg"].tour, headless["cal_targets"])
     print(f"calibrated run: {stats}")
 
 
@@ -397,7 +459,7 @@ def test_landing_on_the_true_machine(headless: dict[str, Any], campaign_sim: dic
     sim, cal = campaign_sim["sim"], campaign_sim["cal"]
     out = {}
     for key in ("cal", "nom"):
-        rest = headless[key]["rest"]
+        rest = headless[key]["rest"][:len(headless[f"{key}_cfg"].tour)]  # the tour's targets
         T = np.array([r["target"] for r in rest])
         q = np.array([r["joints"] for r in rest])
         in_cal = np.linalg.norm(true_tool_positions(q, sim, cal) - T[:, :3], axis=1)

@@ -299,3 +299,69 @@ def test_target_error_picks_the_smallest_n_that_reaches_it(tmp_path: Path) -> No
     r = run([cli_path("pdcal_cpp"), "plan", "--index", "O1", "--target-error", "0.006", "--candidates", str(cand),
              "-o", str(tmp_path / "bad.csv")])
     assert r.returncode == 2 and "target-error" in r.stderr
+
+
+# ---- below full rank (issue 25) ---------------------------------------------------------------
+
+def _needed(stderr: str) -> int:
+    """The n the message says is needed."""
+    tail = stderr.split("at least ")[1]
+    return int(tail.split(" ")[0])
+
+
+@pytest.mark.parametrize("index", ["OT", "O1", "O2", "O3", "O4", "O5", "I"])
+def test_every_index_below_full_rank_says_why_and_how_many(tmp_path: Path, cli: str, index: str) -> None:
+    """n = 5 cannot determine the unknowns of any index: exit 2 with the equations, the
+    unknowns and the n needed (nothing written); that n plans at full rank, with the
+    certificate for O1 and I."""
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 300, 12))
+    out = tmp_path / "plan.csv"
+    r = run([cli, "plan", "-n", "5", "--index", index, "--candidates", str(cand), "-o", str(out)])
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr and "relaxation" not in r.stderr, r.stderr
+    assert "n: 5 configurations give 5 x 6 = 30 equations, which determine only" in lines[0], lines[0]
+    assert ("plus the 6 of the tracker pose" if index == "I" else f"(the {index} index's columns)") in lines[0]
+    assert not out.exists() and not out.with_suffix(".json").exists()
+    need = _needed(lines[0])
+    assert 6 <= need <= 12, lines[0]
+    r = run([cli, "plan", "-n", str(need), "--index", index, "--method", "greedy", "--candidates", str(cand),
+             "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    js = json.loads(out.with_suffix(".json").read_text())
+    p = len(js["predicted_error"]["unknowns"]) if index == "I" else len(js["identifiable"])
+    assert js["rank"] == p and js["n"] == need
+    assert js["predicted_error"]["position_mm"] > 0
+    assert (js["certificate"] is not None) == (index in ("O1", "I"))
+    # one fewer than needed: the greedy set is below full rank, and the search too
+    r = run([cli, "plan", "-n", str(need - 1), "--index", index, "--method", "greedy", "--candidates", str(cand),
+             "-o", str(out)])
+    assert r.returncode == 2 and f"at least {need} configurations" in r.stderr, r.stderr
+
+
+def test_below_full_rank_from_the_api_and_degenerate_candidates(tmp_path: Path) -> None:
+    cand = _core.random_grid_poses(pdcal.Mechanism(), 300, 12)
+    with pytest.raises(pdcal.PdcalError, match=r"n: 5 configurations give 5 x 6 = 30 equations.*at least \d+"):
+        planning.plan(5, index="I", candidates=cand, show_progress=False)
+    # three distinct configurations, each four times: no set of them determines the errors
+    few = np.repeat(cand[:3], 4, axis=0)
+    with pytest.raises(pdcal.PdcalError, match="together do not determine them"):
+        planning.plan(10, index="O1", candidates=few, show_progress=False)
+    with pytest.raises(pdcal.PdcalError, match="together do not determine them"):
+        planning.plan(10, method="random", candidates=few, show_progress=False)
+
+
+def test_target_error_never_stops_below_full_rank(tmp_path: Path, cli: str) -> None:
+    """A target any full-rank design reaches: n is the first full-rank n of the search, and
+    the lower bound n_min is at least the count of equations (6 per configuration)."""
+    cand = tmp_path / "cand.csv"
+    _write_poses(cand, _core.random_grid_poses(pdcal.Mechanism(), 300, 12))
+    out = tmp_path / "t.csv"
+    r = run([cli, "plan", "-n", "5", "--index", "I", "--target-error", "5", "--candidates", str(cand), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    js = json.loads(out.with_suffix(".json").read_text())
+    p = len(js["predicted_error"]["unknowns"])
+    assert js["rank"] == p and js["predicted_error"]["position_mm"] <= 5
+    assert -(-p // 6) <= js["target_error"]["n_min"] <= js["n"]
+    assert "no design of fewer than" in r.stdout

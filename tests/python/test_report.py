@@ -1,8 +1,12 @@
 from __future__ import annotations
 
+import html
 import json
+import os
 import re
+import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -93,3 +97,94 @@ def test_report_cli_with_plan(tmp_path: Path) -> None:
     r = run([cli_path("pdcal"), "report", str(d / "calibration.json"), "--plan", str(d / "plan.csv"), "-o",
              str(tmp_path / "r3")])
     assert r.returncode == 2 and "missing key 'index'" in r.stderr
+
+
+# ---- the first screen: the summary, in a browser (issue 25) ----------------------------------
+
+def _chromium() -> str:
+    import shutil
+
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert exe, "chromium is not installed (scripts/setup.sh installs the Debian package)"
+    return exe
+
+
+def _browser(args: list[str], page: Path, tmp_path: Path) -> subprocess.CompletedProcess[str]:
+    """Headless Chromium on a local page (as root it needs --no-sandbox; its own profile)."""
+    cmd = [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+           f"--user-data-dir={tmp_path / 'chromium-profile'}", "--window-size=1280,900", *args, page.as_uri()]
+    env = dict(os.environ, HOME=str(tmp_path))
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=180, env=env)
+
+
+PROBE = """<script>
+const s = document.getElementById("summary").getBoundingClientRect();
+const h1 = document.querySelector("h1");
+document.body.setAttribute("data-probe", JSON.stringify({top: s.top, bottom: s.bottom, height: window.innerHeight,
+  after_title: h1.nextElementSibling.id, first: document.body.firstElementChild.tagName}));
+</script>"""
+
+
+def test_report_opens_with_the_summary_in_a_browser(calibration_file: Path, tmp_path: Path) -> None:
+    """Rendered by headless Chromium at 1280 x 900: the summary comes right after the title and
+    fits the first screen; it holds the verification set's mean and max errors before and after,
+    the predicted accuracy, the points used and rejected and the tracker's noise."""
+    out = report.build_report(calibration_file, tmp_path / "rep", measurements=DATA / "measurements.csv")
+    cal = pdcal.load_calibration(calibration_file)
+    probe = out.with_name("probe.html")
+    probe.write_text(out.read_text().replace("</body>", PROBE + "</body>"))
+    r = _browser(["--dump-dom"], probe, tmp_path)
+    assert r.returncode == 0 and "data-probe" in r.stdout, r.stderr[-2000:]
+    got = json.loads(html.unescape(re.search(r'data-probe="([^"]*)"', r.stdout).group(1)))
+    assert got["first"] == "H1" and got["after_title"] == "summary", got
+    assert 0 < got["top"] < got["bottom"] <= got["height"], got
+    # the summary's numbers, as the calibration has them
+    section = r.stdout.split('<section id="summary">')[1].split("</section>")[0]
+    b, a = cal.stats("before", "verify"), cal.stats("after", "verify")
+    pred = cal.predicted_mean.stats("verify")
+    for v in (b["mean_position_mm"], a["mean_position_mm"], b["max_position_mm"], a["max_position_mm"],
+              pred["mean_position_mm"]):
+        assert f"{v:.4f}" in section, v
+    for v in (b["mean_alpha_beta_deg"], a["mean_alpha_beta_deg"], pred["mean_alpha_beta_deg"]):
+        assert f"{v:.5f}" in section, v
+    ob = cal.observations
+    assert f"{ob.points_observed - len(cal.outliers)} reflector points used of {ob.points_expected}" in section
+    assert f"{len(cal.outliers)} rejected as gross outliers" in section
+    assert f"{1000 * cal.rms_point_residual_mm:.1f} um per coordinate" in section
+    # and a screenshot of the first screen (looked at by hand; here: drawn, not blank)
+    shot = tmp_path / "first-screen.png"
+    r = _browser([f"--screenshot={shot}"], out, tmp_path)
+    assert r.returncode == 0 and shot.exists(), r.stderr[-2000:]
+    img = __import__("matplotlib.image", fromlist=["imread"]).imread(shot)
+    assert img.shape[:2] == (900, 1280) and float(img[..., :3].std()) > 0.05
+
+
+def test_report_summary_after_compensation_and_the_fixed_errors_marked(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The demo's report: the summary's after is the measured after compensation; the fixed
+    errors of the identified-errors plot carry markers and labels of where their values come from."""
+    figs = []
+    real_save = report.save
+
+    def keep(fig: Any, path: Any, *a: Any) -> str:
+        if Path(path).name == "identified_errors.png":
+            figs.append({"legend": [t.get_text() for ax in fig.axes if ax.get_legend()
+                                    for t in ax.get_legend().get_texts()],
+                         "markers": sorted({ln.get_marker() for ax in fig.axes for ln in ax.get_lines()
+                                            if ln.get_label() in report.FIXED_LABELS})})
+        return real_save(fig, path, *a)
+
+    monkeypatch.setattr(report, "save", keep)
+    run_demo(tmp_path / "demo", candidates=1000, seed=5)
+    text = (tmp_path / "demo" / "report.html").read_text()
+    section = text.split('<section id="summary">')[1].split("</section>")[0]
+    assert "after compensation (measured on the machine)" in section
+    cal = pdcal.load_calibration(tmp_path / "demo" / "calibration.json")
+    src = cal.fixed_source
+    assert {"registration", "nominal"} <= set(src.values())
+    assert len(figs) == 1
+    for how in set(src.values()):
+        assert report.FIXED_SOURCES[how][2] in figs[0]["legend"], (how, figs[0]["legend"])
+    assert len(figs[0]["markers"]) == len(set(src.values()))  # one marker per source
+    assert "identified (2 sigma)" in figs[0]["legend"]
+    assert "fixed: from the registration" in text

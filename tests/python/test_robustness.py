@@ -74,7 +74,7 @@ def test_inputs_unchanged(tmp_path: Path) -> None:
     before = [_sha(p) for p in inputs]
     d = str(tmp_path)
     for args in (["identify", str(meas), "--mechanism", str(mech), "-o", d + "/cal.json"],
-                 ["plan", "-n", "6", "--method", "greedy", "--candidates", str(cand), "--mechanism", str(mech), "-o", d + "/p.csv"],
+                 ["plan", "-n", "8", "--method", "greedy", "--candidates", str(cand), "--mechanism", str(mech), "-o", d + "/p.csv"],
                  ["ik", "--poses", str(cand), "--mechanism", str(mech), "-o", d + "/q.csv"],
                  ["simulate", "--identify", str(cand), "--n-verify", "2", "--mechanism", str(mech), "-o", d + "/m2.csv"],
                  ["compensate", "--calibration", d + "/cal.json", "--targets", str(targets), "-o", d + "/c.csv"]):

@@ -98,8 +98,8 @@ def test_python_api_drift_simulate_identify_plan() -> None:
     with pytest.raises(pdcal.PdcalError, match="drift_mm_per_h"):
         campaign.simulate(n_identify=3, n_verify=0, drift_mm_per_h=[0.0, 1.0])
     grid = np.asarray(pdcal._core.workspace_grid(pdcal.Mechanism()))[::997][:60]
-    p = planning.plan(6, index="O1", candidates=grid, show_progress=False, certificate=False, drift_check_every=3)
+    p = planning.plan(9, index="O1", candidates=grid, show_progress=False, certificate=False, drift_check_every=3)
     lines = p.csv.strip().splitlines()
     head = lines[0].split(",")
     flags = [line.split(",")[head.index("drift_check")] for line in lines[1:]]
-    assert len(lines) - 1 == 6 + 3 and flags.count("1") == 3 and flags[0] == "1" and flags[-1] == "1"
+    assert len(lines) - 1 == 9 + 4 and flags.count("1") == 4 and flags[0] == "1" and flags[-1] == "1"

@@ -98,6 +98,9 @@ struct Calibration {
   std::string method;
   ErrorVector errors = ErrorVector::Zero();  // engine units
   std::array<bool, kNumErrors> identified{};
+  // Per fixed (not identified) error, where its value comes from; "" for an identified one
+  // (or a file that does not say): fixed_source_names(). Not an estimate of this calibration.
+  std::array<std::string, kNumErrors> fixed_source{};
   ErrorVector stddev = ErrorVector::Zero();  // engine units; 0 where fixed
   Eigen::MatrixXd covariance;                // over the identified errors, in index order
   Eigen::MatrixXd correlation;
@@ -145,6 +148,14 @@ struct Calibration {
   std::vector<std::string> identified_names() const;  // bare names ("c1x") of the identified errors
   std::vector<std::string> fixed_names() const;
 };
+
+// Where a fixed error's value comes from (Calibration::fixed_source, file key "fixed"):
+//   "registration": a base-frame error x0..c0, set by the registration that defines the base
+//     frame (Eq. 39; the bundle registers its identified model again): a frame convention;
+//   "linear": the bundle's, taken over from its linear start (which had the tracker pose fixed
+//     by the registration), because the bundle cannot tell it from the tracker pose;
+//   "nominal": held at 0 (not identifiable from the data, or held by --fit physical).
+const std::vector<std::string>& fixed_source_names();
 
 // The calibration file's text (JSON, format "pdcal-calibration", version 1; version 2 with a
 // second stage). The reader takes both versions.
