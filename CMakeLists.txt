@@ -9,7 +9,7 @@ endif()
 project(pdcal VERSION ${PDCAL_VERSION_STRING} LANGUAGES CXX)
 
 # ccache, when the machine has it and no launcher is set: a second clone or a rebuild compiles only
-# what changed (CCACHE_DISABLE=1 turns it off; the times of docs/benchmarks.md are cold).
+# what changed (CCACHE_DISABLE=1 turns it off, for a cold build).
 if(NOT CMAKE_CXX_COMPILER_LAUNCHER AND NOT DEFINED ENV{CMAKE_CXX_COMPILER_LAUNCHER})
   find_program(PDCAL_CCACHE ccache)
   if(PDCAL_CCACHE)

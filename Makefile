@@ -16,6 +16,10 @@ STEP := bash scripts/step.sh
 # pytest on both cores, a file to a worker (a file's module fixtures, such as the one headless
 # LinuxCNC run of test_linuxcnc.py, are made once).
 PYTEST_PARALLEL := -n 2 --dist loadfile
+# The suites' commands, for their own targets and for make test's chains alike.
+CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
+CTEST_SAN = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+PYTEST = $(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python
 
 .PHONY: demo test setup setup-test cpp test-cpp test-python typecheck bench clean linuxcnc-module
 .PHONY: asan test-asan test-asan-cpp test-asan-python fuzz-build fuzz test-fuzz test-ordinary test-sanitized
@@ -37,14 +41,14 @@ cpp: setup
 	@MAKEFLAGS= cmake --build $(CPP_BUILD)
 
 test-cpp: cpp
-	cd $(CPP_BUILD) && ctest --output-on-failure -j2
+	$(CTEST_CPP)
 
 # LinuxCNC loads kinematics modules from its own directory only: install pdcalkins.so there.
 linuxcnc-module: cpp
 	@$(SUDO) cmake --install $(CPP_BUILD) --component linuxcnc
 
 test-python: setup-test linuxcnc-module
-	$(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python
+	$(PYTEST)
 
 typecheck: setup-test
 	$(BIN)/python -m mypy
@@ -63,7 +67,7 @@ asan: setup
 test-asan: test-asan-cpp test-asan-python
 
 test-asan-cpp: asan
-	cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+	$(CTEST_SAN)
 
 test-asan-python: setup-test asan
 	@bash scripts/asan_pytest.sh
@@ -94,15 +98,15 @@ test:
 
 test-ordinary:
 	@$(STEP) "ordinary: tests' build (build/cpp)" $(MAKE) --no-print-directory cpp && \
-	  $(STEP) "ordinary: ctest" bash -c 'cd $(CPP_BUILD) && ctest --output-on-failure -j2' && \
+	  $(STEP) "ordinary: ctest" bash -c '$(CTEST_CPP)' && \
 	  $(STEP) "ordinary: LinuxCNC module install" $(MAKE) --no-print-directory linuxcnc-module && \
-	  $(STEP) "ordinary: pytest (-n 2)" $(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python && \
+	  $(STEP) "ordinary: pytest (-n 2)" $(PYTEST) && \
 	  $(STEP) "ordinary: mypy" $(MAKE) --no-print-directory typecheck
 
 # After the sanitized C++ suite, its Python tests (one core) beside the fuzzing (30 s a target).
 test-sanitized:
 	@$(STEP) "sanitized: build" $(MAKE) --no-print-directory asan && \
-	  $(STEP) "sanitized: ctest" bash -c 'cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package' && \
+	  $(STEP) "sanitized: ctest" bash -c '$(CTEST_SAN)' && \
 	  $(STEP) "sanitized: fuzz targets' build" $(MAKE) --no-print-directory fuzz-build && \
 	  { $(STEP) "sanitized: pytest" bash scripts/asan_pytest.sh & py=$$!; \
 	    $(STEP) "sanitized: fuzzing ($(FUZZ_TEST_SECONDS) s a target)" bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS); \

@@ -33,10 +33,12 @@ KNOWN_LONG_FUNCTIONS = {
 }
 
 
-def _ratchet(found: set, known: set, what: str) -> None:  # type: ignore[type-arg]
-    new = sorted(found - known)
-    paid = sorted(known - found)
-    assert not new, f"{what}:\n" + "\n".join(map(str, new))
+def _ratchet(found: dict, known: set, what: str) -> None:  # type: ignore[type-arg]
+    """`found` maps each violation's key to its message: fails on a key not in `known`, and on a
+    key of `known` that no longer occurs."""
+    new = [found[k] for k in sorted(found) if k not in known]
+    paid = sorted(known - set(found))
+    assert not new, f"{what}:\n" + "\n".join(new)
     assert not paid, f"paid off, remove from the known list of tests/python/test_layering.py: {paid}"
 
 
@@ -62,10 +64,7 @@ def test_no_include_runs_upward() -> None:
     ranks, headers = check.read_layers()
     violations, problems = check.check(ranks, headers)
     assert not problems, "\n".join(problems)
-    found = {(v.path, v.include) for v in violations}
-    new = [str(v) for v in violations if (v.path, v.include) not in KNOWN_UPWARD]
-    assert not new, "\n" + "\n".join(new)
-    _ratchet(found, KNOWN_UPWARD, "includes that run upward")
+    _ratchet({(v.path, v.include): str(v) for v in violations}, KNOWN_UPWARD, "includes that run upward")
 
 
 def test_an_upward_include_is_reported_with_its_file_and_line(tmp_path: Path) -> None:
@@ -102,9 +101,9 @@ def _source_files() -> list[Path]:
 
 
 def test_no_source_file_is_over_800_lines() -> None:
-    long = {p.relative_to(ROOT).as_posix(): n for p in _source_files()
+    long = {p.relative_to(ROOT).as_posix(): f"{p.relative_to(ROOT)}: {n} lines" for p in _source_files()
             if (n := len(p.read_text(encoding="utf-8", errors="replace").splitlines())) > MAX_FILE_LINES}
-    _ratchet(set(long), KNOWN_LONG_FILES, f"files over {MAX_FILE_LINES} lines ({long})")
+    _ratchet(long, KNOWN_LONG_FILES, f"files over {MAX_FILE_LINES} lines")
 
 
 def test_no_function_is_over_80_lines() -> None:
@@ -118,4 +117,4 @@ def test_no_function_is_over_80_lines() -> None:
         if end - start + 1 > MAX_FUNCTION_LINES:
             long[(row[6], row[7])] = f"{row[6]}:{start}: {row[7]} is {end - start + 1} lines"
     assert len(out.splitlines()) > 500, "lizard measured too few functions: " + out[:300]
-    _ratchet(set(long), KNOWN_LONG_FUNCTIONS, "functions over 80 lines: " + "; ".join(long.values()))
+    _ratchet(long, KNOWN_LONG_FUNCTIONS, f"functions over {MAX_FUNCTION_LINES} lines")
