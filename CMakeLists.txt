@@ -97,6 +97,7 @@ set(PDCAL_SOURCES
   cpp/core/sha256.cpp
   cpp/model/errormodel_exact.cpp
   cpp/model/validation.cpp
+  cpp/model/grid_sampling.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
@@ -113,10 +114,20 @@ set(PDCAL_SOURCES
   cpp/calib/tolerances.cpp
   cpp/calib/noise.cpp
   cpp/calib/identification.cpp
+  cpp/plan/indices.cpp
+  cpp/plan/incremental.cpp
+  cpp/plan/bounds.cpp
+  cpp/plan/exact_pass.cpp
+  cpp/plan/lazy_greedy.cpp
+  cpp/plan/search.cpp
   cpp/plan/planning.cpp
   cpp/plan/design.cpp
   cpp/plan/gain_state.cpp
   cpp/plan/relaxation.cpp
+  cpp/plan/design_model.cpp
+  cpp/plan/tour.cpp
+  cpp/plan/plan_measurements.cpp
+  cpp/plan/plan_files.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
   cpp/sim/nongeometric.cpp
@@ -129,7 +140,6 @@ set(PDCAL_SOURCES
   cpp/app/commands_import.cpp
   cpp/app/commands_identify.cpp
   cpp/app/commands_plan.cpp
-  cpp/app/plan_design.cpp
   cpp/app/commands_second_stage.cpp)
 
 # The planning searches are the suite's hot loops (millions of small Eigen products): at the
@@ -137,8 +147,9 @@ set(PDCAL_SOURCES
 # 20 times slower than the ordinary one; -O2 on these sources (asserts still on) keeps it
 # to minutes.
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
-  set_property(SOURCE cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/gain_state.cpp cpp/plan/relaxation.cpp
-    APPEND PROPERTY COMPILE_OPTIONS -O2)
+  set_property(SOURCE cpp/plan/indices.cpp cpp/plan/incremental.cpp cpp/plan/bounds.cpp cpp/plan/exact_pass.cpp
+    cpp/plan/lazy_greedy.cpp cpp/plan/search.cpp cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/gain_state.cpp
+    cpp/plan/relaxation.cpp APPEND PROPERTY COMPILE_OPTIONS -O2)
 endif()
 
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,

@@ -5,7 +5,7 @@
 // below full rank) in the same process (time ratio, same selection), and fast vs naive (a
 // full SVD per candidate; for I a Cholesky of M(S + c) per candidate) on a subset of real
 // candidates (same selection, speed ratio). Index I: the blocks and weight of
-// `pdcal plan --index I` (app/plan_design.hpp).
+// `pdcal plan --index I` (plan/design_model.hpp).
 //
 // usage: bench_plan_grid [n=30] [subset=2000] [threads=0] [index=OT] [method=SFFS] [subset_n=n] [reference=1]
 // Exits 1 when a selection differs.
@@ -19,7 +19,7 @@
 #include "pdcal/identifiability.hpp"
 #include "core/parallel.hpp"
 #include "pdcal/planning.hpp"
-#include "app/plan_design.hpp"
+#include "plan/design_model.hpp"
 
 namespace {
 using Clock = std::chrono::steady_clock;

@@ -89,7 +89,8 @@ void BindNonGeometric(py::module_& m) {
       .def_readwrite("apply_tables", &CompensationOptions::apply_tables, "apply the second stage's actuator tables");
 }
 
-void BindSecondStage(py::module_& m) {
+// The stage's parts (the actuator tables, the residual field) and the calibration's stage.
+void BindStageTypes(py::module_& m) {
   py::class_<ActuatorTable>(m, "ActuatorTable", "Error table of one actuator: e(q, dir) = table(q) - dir b / 2.")
       .def(py::init<>())
       .def_readwrite("position_mm", &ActuatorTable::position_mm)
@@ -130,7 +131,10 @@ void BindSecondStage(py::module_& m) {
              return o;
            },
            py::arg("stage"), "a copy with this second stage");
+}
 
+// The fit, its options and candidates, and the study's case.
+void BindStageFit(py::module_& m) {
   using O = SecondStageOptions;
   py::class_<O>(m, "SecondStageOptions", "Options of the second stage's fit (defaults: the engine's).")
       .def(py::init<>())
@@ -175,6 +179,11 @@ void BindSecondStage(py::module_& m) {
   m.def("second_stage_case", &run_second_stage_case, py::arg("mechanism"), py::arg("simulation"),
         py::arg("options") = IdentifyOptions(), py::arg("second_stage") = O(), py::call_guard<py::gil_scoped_release>(),
         "identify, fit the second stage, command the verification targets on the machine with its non-geometric errors");
+}
+
+void BindSecondStage(py::module_& m) {
+  BindStageTypes(m);
+  BindStageFit(m);
 }
 
 void BindSpaceFilling(py::module_& m) {

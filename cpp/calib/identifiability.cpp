@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/random.hpp"
+#include "model/grid_sampling.hpp"
 #include "pdcal/kinematics.hpp"
 #include "pdcal/mechanism.hpp"
 

@@ -13,6 +13,7 @@
 
 #include "core/table.hpp"
 #include "pdcal/mechanism.hpp"
+#include "pdcal/rotation.hpp"
 
 namespace pdcal {
 
@@ -648,6 +649,19 @@ Registration register_points(const Eigen::Matrix3Xd& tracker_points, const Eigen
   reg.rms_mm = std::sqrt(ss / static_cast<double>(n));
   reg.max_mm = reg.residuals_mm.maxCoeff();
   return reg;
+}
+
+Eigen::Isometry3d pose_from_xyzabc(const Vec6& v) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = rot_xyz(v[3], v[4], v[5]);
+  T.translation() = v.head<3>();
+  return T;
+}
+
+Eigen::Isometry3d default_tracker_pose() {
+  Vec6 v;
+  v << 2500, -1800, 900, 0.3, -0.2, 2.4;
+  return pose_from_xyzabc(v);
 }
 
 }  // namespace pdcal

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pdcal/kinematics.hpp"
-#include "pdcal/nongeometric.hpp"
+#include "pdcal/mechanism.hpp"
 
 namespace pdcal {
 
@@ -165,6 +165,169 @@ std::size_t one_se_choice(std::vector<CvCandidate>& c, const std::vector<Eigen::
 
 double rms(const MatrixXdR& R) { return R.rows() ? std::sqrt(R.squaredNorm() / (5.0 * R.rows())) : 0.0; }
 
+// Throws Error on options out of their ranges.
+void check_options(const SecondStageOptions& o) {
+  if (o.folds < 2 || o.folds > 20) throw Error("second stage: folds must be in 2..20, got " + std::to_string(o.folds));
+  if (!(o.angle_weight_mm > 0)) throw Error("second stage: angle_weight_mm must be > 0");
+  for (int K : o.table_nodes)
+    if (K < 2 || K > 64) throw Error("second stage: table node counts must be in 2..64, got " + std::to_string(K));
+  if (o.max_degree < 0 || o.max_degree > 4) throw Error("second stage: max_degree must be in 0..4");
+}
+
+// J = d tool / d q of the identified machine at each configuration (central differences of its
+// forward kinematics, from the pose reached there); `source` names the measurements in errors.
+std::vector<Eigen::Matrix<double, 5, 5>> tool_jacobians(const Kinematics& kin, const StageData& d,
+                                                        const std::string& source) {
+  const int n = static_cast<int>(d.q.rows());
+  std::vector<Eigen::Matrix<double, 5, 5>> J(static_cast<std::size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    Kinematics::FkResult f0;
+    f0.X = d.X.row(j).transpose();
+    const Vec5 q = d.q.row(j).transpose();
+    for (int i = 0; i < 5; ++i) {
+      const double h = 1e-3;
+      Vec5 qa = q, qb = q;
+      qa[i] += h;
+      qb[i] -= h;
+      Kinematics::FkResult fa, fb;
+      if (!kin.fk_solve(qa, &f0.X, &fa).ok() || !kin.fk_solve(qb, &f0.X, &fb).ok())
+        throw Error(source + ": second stage: forward kinematics failed near configuration " + std::to_string(j));
+      const Vec6 ta = kin.tool_pose(fa.X), tb = kin.tool_pose(fb.X);
+      Vec5 c;
+      c << (ta.head<3>() - tb.head<3>()) / (2 * h), wrap(ta[3] - tb[3]) / (2 * h), wrap(ta[4] - tb[4]) / (2 * h);
+      J[static_cast<std::size_t>(j)].col(i) = c;
+    }
+  }
+  return J;
+}
+
+// (a) The table model by cross-validation: node counts with and without a lost motion (with only
+// where both directions were measured), those with at most 2.5 parameters per training row; the
+// candidates appended to `candidates`.
+TableModel choose_tables(const TableDesign& D, const StageData& d, const SecondStageOptions& o,
+                         std::vector<CvCandidate>& candidates) {
+  const int n = static_cast<int>(d.residual.rows());
+  bool both = true;
+  for (int i = 0; i < 5; ++i) both = both && (d.approach.col(i).array() > 0).any() && (d.approach.col(i).array() < 0).any();
+  std::vector<TableModel> models{{0, false}};
+  if (both) models.push_back({0, true});
+  for (int K : o.table_nodes) {
+    models.push_back({K, false});
+    if (both) models.push_back({K, true});
+  }
+  std::vector<TableModel> ok;
+  const int n_train = n - (n + o.folds - 1) / o.folds;
+  for (const auto& mm : models)
+    if (mm.params() * 2 <= 5 * n_train) ok.push_back(mm);
+  std::sort(ok.begin(), ok.end(), [](const TableModel& a, const TableModel& b) {
+    return a.params() != b.params() ? a.params() < b.params() : a.K < b.K;
+  });
+  std::vector<CvCandidate> cands;
+  std::vector<Eigen::VectorXd> errs;
+  for (const auto& mm : ok) {
+    CvCandidate c;
+    c.form = "tables";
+    c.size = mm.K;
+    c.backlash = mm.backlash;
+    c.parameters = mm.params();
+    cands.push_back(c);
+    errs.push_back(cv_errors_tables(D, n, mm, o.folds));
+  }
+  const TableModel chosen = ok[one_se_choice(cands, errs)];
+  candidates.insert(candidates.end(), cands.begin(), cands.end());
+  return chosen;
+}
+
+// The chosen tables fitted on every configuration into stage.tables (nodes uniform over
+// [lo, hi]); returns what they leave of the weighted residuals Rw.
+MatrixXdR fit_tables(const TableDesign& D, const TableModel& chosen, const Vec5& lo, const Vec5& hi, const MatrixXdR& Rw,
+                     SecondStage& stage) {
+  const int n = static_cast<int>(Rw.rows());
+  MatrixXdR R2 = Rw;
+  Eigen::MatrixXd A(5 * n, chosen.params());
+  Eigen::VectorXd b(5 * n);
+  for (int j = 0; j < n; ++j) {
+    A.middleRows(5 * j, 5) = D.rows(j, chosen);
+    b.segment<5>(5 * j) = D.target(j);
+  }
+  const Eigen::VectorXd x = solve_ls(A, b);
+  for (int j = 0; j < n; ++j) R2.row(j) = (D.target(j) - D.rows(j, chosen) * x).transpose();
+  const int per = chosen.K + (chosen.backlash ? 1 : 0);
+  for (int i = 0; i < 5; ++i) {
+    ActuatorTable& tb = stage.tables[i];
+    for (int k = 0; k < chosen.K; ++k) {
+      tb.position_mm.push_back(lo[i] + (hi[i] - lo[i]) * k / (chosen.K - 1));
+      tb.error_mm.push_back(x[i * per + k]);
+    }
+    if (chosen.backlash) tb.backlash_mm = x[i * per + chosen.K];
+  }
+  return R2;
+}
+
+// (b) The field on what the tables leave (R2, weighted): its degree by cross-validation (the
+// candidates appended to out.candidates), fitted on every configuration into out.stage.field;
+// R2 becomes what it leaves. Returns the degree (-1: none).
+int fit_field(const StageData& d, const SecondStageOptions& o, MatrixXdR& R2, SecondStageFit& out) {
+  const int n = static_cast<int>(d.residual.rows());
+  const double w = o.angle_weight_mm;
+  Vec5 c, s;
+  for (int k = 0; k < 5; ++k) {
+    const double a = d.predicted.col(k).minCoeff(), b = d.predicted.col(k).maxCoeff();
+    c[k] = 0.5 * (a + b);
+    s[k] = b > a ? 0.5 * (b - a) : 1.0;
+  }
+  const int n_train = n - (n + o.folds - 1) / o.folds;
+  std::vector<CvCandidate> cands;
+  std::vector<Eigen::VectorXd> errs;
+  std::vector<int> degrees{-1};
+  for (int deg = 0; deg <= o.max_degree; ++deg)
+    if (2 * static_cast<int>(monomials(deg).size()) <= n_train) degrees.push_back(deg);
+  for (int deg : degrees) {
+    CvCandidate cc;
+    cc.form = "field";
+    cc.size = deg;
+    cc.parameters = deg < 0 ? 0 : 5 * static_cast<int>(monomials(deg).size());
+    cands.push_back(cc);
+    const auto mono = deg < 0 ? std::vector<std::array<int, 5>>{} : monomials(deg);
+    errs.push_back(cv_errors_field(field_design(d.predicted, c, s, mono), R2, deg, o.folds));
+  }
+  const int chosen_degree = degrees[one_se_choice(cands, errs)];
+  out.candidates.insert(out.candidates.end(), cands.begin(), cands.end());
+  if (chosen_degree < 0) return chosen_degree;
+  ResidualField& f = out.stage.field;
+  f.degree = chosen_degree;
+  f.center = c;
+  f.scale = s;
+  f.exponents = monomials(chosen_degree);
+  const Eigen::MatrixXd A = field_design(d.predicted, c, s, f.exponents);
+  Eigen::MatrixXd N = A.transpose() * A;
+  N.diagonal().array() += 1e-9 * std::max(N.trace() / std::max<Eigen::Index>(1, N.rows()), 1e-300);
+  const Eigen::MatrixXd Rm = R2;
+  Eigen::MatrixXd C = N.ldlt().solve(A.transpose() * Rm);
+  R2 = Rm - A * C;
+  C.rightCols<2>() /= w;  // back to rad
+  f.coefficients = C;
+  return chosen_degree;
+}
+
+// The fit's record in the calibration file: the rule, the residuals, the choice and every candidate.
+std::string fit_record(const SecondStageFit& out, const SecondStageOptions& o, const TableModel& chosen_table,
+                       int chosen_degree) {
+  nlohmann::ordered_json j;
+  j["n_configurations"] = out.n_configurations;
+  j["folds"] = o.folds;
+  j["angle_weight_mm"] = o.angle_weight_mm;
+  j["rule"] = "k-fold cross-validation, one standard error";
+  j["weighted_rms_mm"] = {{"geometric", out.rms_before}, {"after_tables", out.rms_after_tables}, {"after_both", out.rms_after}};
+  j["chosen"] = {{"table_nodes", chosen_table.K}, {"table_backlash", chosen_table.backlash}, {"field_degree", chosen_degree}};
+  nlohmann::ordered_json cj = nlohmann::ordered_json::array();
+  for (const auto& c : out.candidates)
+    cj.push_back({{"form", c.form}, {"size", c.size}, {"backlash", c.backlash}, {"parameters", c.parameters},
+                  {"cv_rms_mm", c.cv_rms}, {"cv_se_mm", c.cv_se}, {"chosen", c.chosen}});
+  j["candidates"] = cj;
+  return j.dump();
+}
+
 }  // namespace
 
 StageData second_stage_data(const Mechanism& m, const Calibration& cal, const MeasurementTable& t) {
@@ -229,21 +392,16 @@ StageData second_stage_data(const Mechanism& m, const Calibration& cal, const Me
 
 SecondStageFit fit_second_stage(const Mechanism& m, const Calibration& cal, const MeasurementTable& t,
                                 const SecondStageOptions& o) {
-  if (o.folds < 2 || o.folds > 20) throw Error("second stage: folds must be in 2..20, got " + std::to_string(o.folds));
-  if (!(o.angle_weight_mm > 0)) throw Error("second stage: angle_weight_mm must be > 0");
-  for (int K : o.table_nodes)
-    if (K < 2 || K > 64) throw Error("second stage: table node counts must be in 2..64, got " + std::to_string(K));
-  if (o.max_degree < 0 || o.max_degree > 4) throw Error("second stage: max_degree must be in 0..4");
+  check_options(o);
   const StageData d = second_stage_data(m, cal, t);
   const int n = static_cast<int>(d.residual.rows());
   if (n < 2 * o.folds)
     throw Error(t.source + ": the second stage needs at least " + std::to_string(2 * o.folds) +
                 " identification configurations, got " + std::to_string(n));
-  const double w = o.angle_weight_mm;
   SecondStageFit out;
   out.n_configurations = n;
   MatrixXdR Rw = d.residual;
-  Rw.rightCols<2>() *= w;
+  Rw.rightCols<2>() *= o.angle_weight_mm;
   out.rms_before = rms(Rw);
 
   // ---- (a) tables
@@ -251,140 +409,19 @@ SecondStageFit fit_second_stage(const Mechanism& m, const Calibration& cal, cons
   ko.model = cal.model;
   ko.check_limits = false;
   const Kinematics kin(m, cal.errors, ko);
-  std::vector<Eigen::Matrix<double, 5, 5>> J(static_cast<std::size_t>(n));
-  Vec5 lo = d.q.colwise().minCoeff().transpose(), hi = d.q.colwise().maxCoeff().transpose();
-  if (o.tables) {
-    for (int j = 0; j < n; ++j) {
-      Kinematics::FkResult f0;
-      f0.X = d.X.row(j).transpose();
-      const Vec5 q = d.q.row(j).transpose();
-      for (int i = 0; i < 5; ++i) {
-        const double h = 1e-3;
-        Vec5 qa = q, qb = q;
-        qa[i] += h;
-        qb[i] -= h;
-        Kinematics::FkResult fa, fb;
-        if (!kin.fk_solve(qa, &f0.X, &fa).ok() || !kin.fk_solve(qb, &f0.X, &fb).ok())
-          throw Error(t.source + ": second stage: forward kinematics failed near configuration " + std::to_string(j));
-        const Vec6 ta = kin.tool_pose(fa.X), tb = kin.tool_pose(fb.X);
-        Vec5 c;
-        c << (ta.head<3>() - tb.head<3>()) / (2 * h), wrap(ta[3] - tb[3]) / (2 * h), wrap(ta[4] - tb[4]) / (2 * h);
-        J[static_cast<std::size_t>(j)].col(i) = c;
-      }
-    }
-  }
-  const TableDesign D(d, J, lo, hi, w);
-  TableModel chosen_table;
-  if (o.tables) {
-    bool both = true;
-    for (int i = 0; i < 5; ++i) both = both && (d.approach.col(i).array() > 0).any() && (d.approach.col(i).array() < 0).any();
-    std::vector<TableModel> models{{0, false}};
-    if (both) models.push_back({0, true});
-    for (int K : o.table_nodes) {
-      models.push_back({K, false});
-      if (both) models.push_back({K, true});
-    }
-    std::vector<TableModel> ok;
-    const int n_train = n - (n + o.folds - 1) / o.folds;
-    for (const auto& mm : models)
-      if (mm.params() * 2 <= 5 * n_train) ok.push_back(mm);
-    std::sort(ok.begin(), ok.end(), [](const TableModel& a, const TableModel& b) {
-      return a.params() != b.params() ? a.params() < b.params() : a.K < b.K;
-    });
-    std::vector<CvCandidate> cands;
-    std::vector<Eigen::VectorXd> errs;
-    for (const auto& mm : ok) {
-      CvCandidate c;
-      c.form = "tables";
-      c.size = mm.K;
-      c.backlash = mm.backlash;
-      c.parameters = mm.params();
-      cands.push_back(c);
-      errs.push_back(cv_errors_tables(D, n, mm, o.folds));
-    }
-    chosen_table = ok[one_se_choice(cands, errs)];
-    out.candidates.insert(out.candidates.end(), cands.begin(), cands.end());
-  }
+  const std::vector<Eigen::Matrix<double, 5, 5>> J =
+      o.tables ? tool_jacobians(kin, d, t.source) : std::vector<Eigen::Matrix<double, 5, 5>>(static_cast<std::size_t>(n));
+  const Vec5 lo = d.q.colwise().minCoeff().transpose(), hi = d.q.colwise().maxCoeff().transpose();
+  const TableDesign D(d, J, lo, hi, o.angle_weight_mm);
+  const TableModel chosen_table = o.tables ? choose_tables(D, d, o, out.candidates) : TableModel{};
   // The chosen tables fitted on every configuration, and what they leave.
-  MatrixXdR R2 = Rw;
-  if (chosen_table.params() > 0) {
-    Eigen::MatrixXd A(5 * n, chosen_table.params());
-    Eigen::VectorXd b(5 * n);
-    for (int j = 0; j < n; ++j) {
-      A.middleRows(5 * j, 5) = D.rows(j, chosen_table);
-      b.segment<5>(5 * j) = D.target(j);
-    }
-    const Eigen::VectorXd x = solve_ls(A, b);
-    for (int j = 0; j < n; ++j) R2.row(j) = (D.target(j) - D.rows(j, chosen_table) * x).transpose();
-    const int per = chosen_table.K + (chosen_table.backlash ? 1 : 0);
-    for (int i = 0; i < 5; ++i) {
-      ActuatorTable& tb = out.stage.tables[i];
-      for (int k = 0; k < chosen_table.K; ++k) {
-        tb.position_mm.push_back(lo[i] + (hi[i] - lo[i]) * k / (chosen_table.K - 1));
-        tb.error_mm.push_back(x[i * per + k]);
-      }
-      if (chosen_table.backlash) tb.backlash_mm = x[i * per + chosen_table.K];
-    }
-  }
+  MatrixXdR R2 = chosen_table.params() > 0 ? fit_tables(D, chosen_table, lo, hi, Rw, out.stage) : Rw;
   out.rms_after_tables = rms(R2);
 
   // ---- (b) field, on what the tables leave
-  int chosen_degree = -1;
-  if (o.field) {
-    Vec5 c, s;
-    for (int k = 0; k < 5; ++k) {
-      const double a = d.predicted.col(k).minCoeff(), b = d.predicted.col(k).maxCoeff();
-      c[k] = 0.5 * (a + b);
-      s[k] = b > a ? 0.5 * (b - a) : 1.0;
-    }
-    const int n_train = n - (n + o.folds - 1) / o.folds;
-    std::vector<CvCandidate> cands;
-    std::vector<Eigen::VectorXd> errs;
-    std::vector<int> degrees{-1};
-    for (int deg = 0; deg <= o.max_degree; ++deg)
-      if (2 * static_cast<int>(monomials(deg).size()) <= n_train) degrees.push_back(deg);
-    for (int deg : degrees) {
-      CvCandidate cc;
-      cc.form = "field";
-      cc.size = deg;
-      cc.parameters = deg < 0 ? 0 : 5 * static_cast<int>(monomials(deg).size());
-      cands.push_back(cc);
-      const auto mono = deg < 0 ? std::vector<std::array<int, 5>>{} : monomials(deg);
-      errs.push_back(cv_errors_field(field_design(d.predicted, c, s, mono), R2, deg, o.folds));
-    }
-    chosen_degree = degrees[one_se_choice(cands, errs)];
-    out.candidates.insert(out.candidates.end(), cands.begin(), cands.end());
-    if (chosen_degree >= 0) {
-      ResidualField& f = out.stage.field;
-      f.degree = chosen_degree;
-      f.center = c;
-      f.scale = s;
-      f.exponents = monomials(chosen_degree);
-      const Eigen::MatrixXd A = field_design(d.predicted, c, s, f.exponents);
-      Eigen::MatrixXd N = A.transpose() * A;
-      N.diagonal().array() += 1e-9 * std::max(N.trace() / std::max<Eigen::Index>(1, N.rows()), 1e-300);
-      const Eigen::MatrixXd Rm = R2;
-      Eigen::MatrixXd C = N.ldlt().solve(A.transpose() * Rm);
-      R2 = Rm - A * C;
-      C.rightCols<2>() /= w;  // back to rad
-      f.coefficients = C;
-    }
-  }
+  const int chosen_degree = o.field ? fit_field(d, o, R2, out) : -1;
   out.rms_after = rms(R2);
-
-  nlohmann::ordered_json j;
-  j["n_configurations"] = n;
-  j["folds"] = o.folds;
-  j["angle_weight_mm"] = w;
-  j["rule"] = "k-fold cross-validation, one standard error";
-  j["weighted_rms_mm"] = {{"geometric", out.rms_before}, {"after_tables", out.rms_after_tables}, {"after_both", out.rms_after}};
-  j["chosen"] = {{"table_nodes", chosen_table.K}, {"table_backlash", chosen_table.backlash}, {"field_degree", chosen_degree}};
-  nlohmann::ordered_json cj = nlohmann::ordered_json::array();
-  for (const auto& c : out.candidates)
-    cj.push_back({{"form", c.form}, {"size", c.size}, {"backlash", c.backlash}, {"parameters", c.parameters},
-                  {"cv_rms_mm", c.cv_rms}, {"cv_se_mm", c.cv_se}, {"chosen", c.chosen}});
-  j["candidates"] = cj;
-  out.stage.fit_json = j.dump();
+  out.stage.fit_json = fit_record(out, o, chosen_table, chosen_degree);
   return out;
 }
 

@@ -1,13 +1,12 @@
-// Seeded random numbers and the one sampler of the workspace grid, the same on every
-// platform: std::mt19937_64 (fully specified by the standard) and variates made here from
-// its raw bits (no std distribution objects, whose output the standard leaves open).
+// Seeded random numbers, the same on every platform: std::mt19937_64 (fully specified by the
+// standard) and variates made here from its raw bits (no std distribution objects, whose output
+// the standard leaves open). The workspace grid's sampler is the model's (model/grid_sampling.hpp).
 #pragma once
-#include <array>
 #include <cstdint>
 #include <random>
 #include <vector>
 
-#include "pdcal/mechanism.hpp"
+#include "pdcal/common.hpp"
 
 namespace pdcal {
 
@@ -39,13 +38,5 @@ enum class IndexDraw { Exact, Modulo };
 
 // n distinct indices in [0, total) in draw order (a repeated draw is drawn again); n <= total.
 std::vector<std::uint64_t> distinct_indices(Rng& rng, int n, std::uint64_t total, IndexDraw draw);
-
-// Number of configurations of a workspace grid.
-std::uint64_t grid_size(const std::array<GridAxis, 5>& grid);
-
-// The one grid sampler: n distinct configurations of the mechanism's workspace grid drawn
-// from rng (N x 5, mm and rad; grid index i is row i of workspace_grid: x slowest, beta
-// fastest). Throws Error unless min_n <= n <= grid size.
-MatrixXdR sample_grid(const Mechanism& m, int n, Rng& rng, IndexDraw draw, int min_n = 0);
 
 }  // namespace pdcal

@@ -290,4 +290,8 @@ ErrorVector random_errors(unsigned seed, double length_mm, double angle_deg) {
   return e;
 }
 
+int approach_direction(double q, double last, int previous) noexcept {
+  return q > last ? 1 : q < last ? -1 : previous;
+}
+
 }  // namespace pdcal

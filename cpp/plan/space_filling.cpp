@@ -1,10 +1,11 @@
 // Space-filling plans (space_filling.hpp): greedy maximin over the candidates, the actuator
-// tour of commands_plan, both approach directions.
+// tour of plan/tour.hpp, both approach directions.
 #include "plan/space_filling.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <limits>
+
+#include "plan/tour.hpp"
 
 namespace pdcal {
 
@@ -105,25 +106,6 @@ std::string space_filling_to_csv(const SpaceFillingPlan& p) {
   set_table_columns(&t, qc, p.ik);
   set_table_columns(&t, {"approach"}, ap);
   return format_table(t);
-}
-
-std::string command_plan_space_filling(const CommonOptions& o, const PlanArgs& a) {
-  if (a.output.empty()) throw Error("plan: an output CSV is required (-o PLAN.csv)");
-  if (a.n <= 0) throw Error("n: must be positive, got " + std::to_string(a.n));
-  const Mechanism m = load_mechanism(o);
-  const MatrixXdR cand = a.candidates.empty() ? MatrixXdR() : read_plan_candidates(a.candidates);
-  const SpaceFillingPlan p =
-      plan_space_filling(m, a.candidates.empty() ? nullptr : &cand, a.n, a.both_directions, structural_model_from_string(o.model));
-  write_file_atomic(a.output, space_filling_to_csv(p));
-  char buf[400];
-  std::snprintf(buf, sizeof buf,
-                "plan: maximin, %d configurations%s (%d rows) of %s\n"
-                "  smallest distance between configurations: %.4f (coordinates scaled to [0, 1])\n"
-                "  actuator travel from home: %.1f mm in run order\n  wrote %s\n",
-                a.n, a.both_directions ? ", each approached from below and from above" : "",
-                static_cast<int>(p.poses.rows()), a.candidates.empty() ? "the workspace grid" : a.candidates.c_str(),
-                p.min_distance, p.travel_mm, a.output.c_str());
-  return buf;
 }
 
 std::vector<int> read_plan_approach(const Table& t) {

@@ -6,8 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "app/commands_plan.hpp"
 #include "core/table.hpp"
+#include "pdcal/kinematics.hpp"
+#include "pdcal/mechanism.hpp"
 
 namespace pdcal {
 
@@ -34,9 +35,6 @@ SpaceFillingPlan plan_space_filling(const Mechanism& m, const MatrixXdR* candida
                                     StructuralModel model);
 // The plan CSV: step, candidate, x_mm..beta_deg, gamma_deg, g1_mm..g5_mm, approach.
 std::string space_filling_to_csv(const SpaceFillingPlan& p);
-// `pdcal plan --method maximin [--both-directions]`: writes the plan and returns the summary text.
-std::string command_plan_space_filling(const CommonOptions& o, const PlanArgs& a);
-
 // The optional `approach` column of a targets table (a plan): -1, 0 or +1 per row; empty
 // when there is no such column. Throws Error naming the file and row of a bad value.
 std::vector<int> read_plan_approach(const Table& t);

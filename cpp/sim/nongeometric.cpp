@@ -216,10 +216,6 @@ double actuator_error_mm(const NonGeometric& n, int i, double q, int dir, double
   return e;
 }
 
-int approach_direction(double q, double last, int previous) noexcept {
-  return q > last ? 1 : q < last ? -1 : previous;
-}
-
 NonGeometricMachine::NonGeometricMachine(const Mechanism& m, const ErrorVector& e, StructuralModel model,
                                          const NonGeometric& n)
     : n_(n), kin_(m, e, [model] {

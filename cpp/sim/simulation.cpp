@@ -1,6 +1,6 @@
 #include "pdcal/simulation.hpp"
 
-#include "core/random.hpp"
+#include "model/grid_sampling.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -29,19 +29,6 @@ NoiseKind noise_kind_from_string(const std::string& s) {
   if (s == "pose") return NoiseKind::Pose;
   if (s == "point") return NoiseKind::Point;
   throw Error("noise: unknown kind '" + s + "' (expected none, pose or point)");
-}
-
-Eigen::Isometry3d pose_from_xyzabc(const Vec6& v) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = rot_xyz(v[3], v[4], v[5]);
-  T.translation() = v.head<3>();
-  return T;
-}
-
-Eigen::Isometry3d default_tracker_pose() {
-  Vec6 v;
-  v << 2500, -1800, 900, 0.3, -0.2, 2.4;
-  return pose_from_xyzabc(v);
 }
 
 Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string& what) {

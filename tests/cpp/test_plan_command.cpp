@@ -11,7 +11,7 @@
 #include <string>
 
 #include "app/commands_plan.hpp"
-#include "app/plan_design.hpp"
+#include "plan/design_model.hpp"
 #include "calib/bundle.hpp"
 #include "pdcal/errormodel.hpp"
 #include "core/table.hpp"
@@ -289,7 +289,7 @@ TEST(PlanCommand, RandomBaselineIsSeededAndScoredExactly) {
   EXPECT_LT(plan_measurements(m, &cand, p).result.index_value * 2.5, a.result.index_value);
 }
 
-// The I index's blocks (app/plan_design.hpp): each configuration's 6 x p block carries the whole
+// The I index's blocks (plan/design_model.hpp): each configuration's 6 x p block carries the whole
 // information of its three whitened reflector points, J_c^T J_c = repeats J9^T J9 with J9 formed
 // here independently (exact_sensitivity per configuration, the bundle's point Jacobian, each
 // point whitened by the tracker's noise at its place), and the machine-wide SensitivityModel

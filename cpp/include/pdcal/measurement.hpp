@@ -140,4 +140,17 @@ struct Registration {
 // than 3 points, non-finite input, and collinear (or coincident) points.
 Registration register_points(const Eigen::Matrix3Xd& tracker_points, const Eigen::Matrix3Xd& base_points);
 
+// ---- the campaign's defaults ----------------------------------------------------
+
+// Measurements per configuration unless a campaign says otherwise (the simulation's and the
+// plan's).
+constexpr int kDefaultRepeats = 3;
+
+// x_mm, y_mm, z_mm, a_deg, b_deg, c_deg (R = rot_xyz(a, b, c)) -> the pose (engine units in,
+// i.e. mm and rad).
+Eigen::Isometry3d pose_from_xyzabc(const Vec6& xyzabc_rad);
+// Where the tracker of data/tracker-sim-A stands: about 3.2 m from the base, translation
+// (2500, -1800, 900) mm, rotation rot_xyz(0.3, -0.2, 2.4) rad (data/tracker-sim-A/truth.json).
+Eigen::Isometry3d default_tracker_pose();
+
 }  // namespace pdcal

@@ -135,6 +135,10 @@ class Mechanism {
   Nominal nom_;
 };
 
+// The direction an actuator approaches command q from after standing at `last`: +1 from
+// below, -1 from above; `previous` (its last direction) when it does not move.
+int approach_direction(double q, double last, int previous) noexcept;
+
 // Errors file: {"errors": {"g1_mm": 0.1, "phi1_deg": 0.01, ...}}; names not given are zero.
 ErrorVector errors_from_json(const std::string& text, const std::string& source);
 ErrorVector read_errors(const std::string& path);

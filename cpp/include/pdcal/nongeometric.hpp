@@ -90,10 +90,6 @@ double thermal_rise_K(const NonGeometric& n, double t_s);
 // command to get the carriage's position. lo: the stroke's lower end (the reference).
 double actuator_error_mm(const NonGeometric& n, int i, double q, int dir, double t_s, double lo);
 
-// The direction an actuator approaches command q from after standing at `last`: +1 from
-// below, -1 from above; `previous` (its last direction) when it does not move.
-int approach_direction(double q, double last, int previous) noexcept;
-
 // A machine with geometric and non-geometric errors, commanded in sequence: it remembers the
 // last command of each actuator (the approach direction of the next move) and the clock.
 class NonGeometricMachine {

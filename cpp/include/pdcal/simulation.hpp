@@ -33,12 +33,7 @@ enum class NoiseKind { None, Pose, Point };
 std::string to_string(NoiseKind k);                      // "none" | "pose" | "point"
 NoiseKind noise_kind_from_string(const std::string& s);  // "none" | "pose" | "point"; throws Error otherwise
 
-// Where the tracker of data/tracker-sim-A stands: about 3.2 m from the base, translation
-// (2500, -1800, 900) mm, rotation rot_xyz(0.3, -0.2, 2.4) rad (data/tracker-sim-A/truth.json).
-Eigen::Isometry3d default_tracker_pose();
-// x_mm, y_mm, z_mm, a_deg, b_deg, c_deg (R = rot_xyz(a, b, c)) -> the pose (engine units in,
-// i.e. mm and rad) and back.
-Eigen::Isometry3d pose_from_xyzabc(const Vec6& xyzabc_rad);
+// The tracker's pose: default_tracker_pose() and pose_from_xyzabc() in measurement.hpp.
 // Parses "x,y,z,a,b,c" (mm, degrees); throws Error naming `what` on a bad string.
 Eigen::Isometry3d parse_tracker_pose(const std::string& text, const std::string& what = "--tracker-pose");
 
@@ -49,7 +44,7 @@ struct SimulationOptions {
   TrackerNoise tracker;              // point-level noise model (isotropic or radial/transverse)
   double pose_sigma_mm = 0.020;      // pose-level noise (the paper's)
   double pose_sigma_rad = 0.02 * kDeg;
-  int repeats = 3;
+  int repeats = kDefaultRepeats;
   std::uint64_t seed = 1;            // noise stream; reported in the truth file
   Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
   bool check_limits = true;          // commands must be within the strokes

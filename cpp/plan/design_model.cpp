@@ -1,4 +1,4 @@
-#include "app/plan_design.hpp"
+#include "plan/design_model.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -8,7 +8,7 @@
 
 #include "calib/bundle.hpp"
 #include "core/parallel.hpp"
-#include "core/random.hpp"
+#include "model/grid_sampling.hpp"
 #include "pdcal/design.hpp"
 #include "pdcal/identifiability.hpp"
 

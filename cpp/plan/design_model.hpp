@@ -11,7 +11,7 @@
 
 #include "pdcal/identification.hpp"
 #include "pdcal/kinematics.hpp"
-#include "pdcal/simulation.hpp"
+#include "pdcal/measurement.hpp"
 
 namespace pdcal {
 
@@ -19,7 +19,7 @@ namespace pdcal {
 struct DesignModel {
   StructuralModel model = StructuralModel::Paper;
   TrackerNoise noise;                      // sigma = a + b * distance, each coordinate
-  int repeats = SimulationOptions().repeats;  // measurements per configuration (divide the covariance)
+  int repeats = kDefaultRepeats;           // measurements per configuration (divide the covariance)
   Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
   double lever_mm = 100.0;                 // orientation weighted into mm by this lever
   int workspace_n = 2000;                  // grid configurations the error is averaged over
