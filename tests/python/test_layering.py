@@ -16,30 +16,11 @@ MAX_FILE_LINES = 800
 MAX_FUNCTION_LINES = 80
 # Generated from the built module by scripts/gen-stubs.sh (tests/python/test_stubs.py), not written.
 GENERATED = {"python/pdcal/_core.pyi"}
-# The debts of the house issue still open on main, each named (docs/architecture.md, "Open debts"):
-# a test fails on any other violation, and on an entry here that no longer occurs, so that the
-# list only shrinks. The planning split that pays them is under way on its own branch.
-KNOWN_UPWARD = {
-    ("cpp/calib/second_stage_fit.cpp", "pdcal/nongeometric.hpp"),
-    ("cpp/core/random.hpp", "pdcal/mechanism.hpp"),
-    ("cpp/plan/space_filling.hpp", "app/commands_plan.hpp"),
-}
-KNOWN_LONG_FILES = {"cpp/plan/planning.cpp"}
-KNOWN_LONG_FUNCTIONS = {
-    ("cpp/calib/second_stage_fit.cpp", "pdcal::fit_second_stage"),
-    ("cpp/plan/planning.cpp", "pdcal::LazyLogdet::addition"),
-    ("cpp/plan/planning.cpp", "pdcal::ExactPass::quick_screen"),
-    ("bindings/bind_second_stage.cpp", "BindSecondStage"),
-}
 
 
-def _ratchet(found: dict, known: set, what: str) -> None:  # type: ignore[type-arg]
-    """`found` maps each violation's key to its message: fails on a key not in `known`, and on a
-    key of `known` that no longer occurs."""
-    new = [found[k] for k in sorted(found) if k not in known]
-    paid = sorted(known - set(found))
-    assert not new, f"{what}:\n" + "\n".join(new)
-    assert not paid, f"paid off, remove from the known list of tests/python/test_layering.py: {paid}"
+def _none(found: dict, what: str) -> None:  # type: ignore[type-arg]
+    """`found` maps each violation's key to its message: fails on any, naming each."""
+    assert not found, f"{what}:\n" + "\n".join(found[k] for k in sorted(found))
 
 
 def _checker():  # type: ignore[no-untyped-def]
@@ -64,7 +45,7 @@ def test_no_include_runs_upward() -> None:
     ranks, headers = check.read_layers()
     violations, problems = check.check(ranks, headers)
     assert not problems, "\n".join(problems)
-    _ratchet({(v.path, v.include): str(v) for v in violations}, KNOWN_UPWARD, "includes that run upward")
+    _none({(v.path, v.include): str(v) for v in violations}, "includes that run upward")
 
 
 def test_an_upward_include_is_reported_with_its_file_and_line(tmp_path: Path) -> None:
@@ -103,7 +84,7 @@ def _source_files() -> list[Path]:
 def test_no_source_file_is_over_800_lines() -> None:
     long = {p.relative_to(ROOT).as_posix(): f"{p.relative_to(ROOT)}: {n} lines" for p in _source_files()
             if (n := len(p.read_text(encoding="utf-8", errors="replace").splitlines())) > MAX_FILE_LINES}
-    _ratchet(long, KNOWN_LONG_FILES, f"files over {MAX_FILE_LINES} lines")
+    _none(long, f"files over {MAX_FILE_LINES} lines")
 
 
 def test_no_function_is_over_80_lines() -> None:
@@ -117,4 +98,4 @@ def test_no_function_is_over_80_lines() -> None:
         if end - start + 1 > MAX_FUNCTION_LINES:
             long[(row[6], row[7])] = f"{row[6]}:{start}: {row[7]} is {end - start + 1} lines"
     assert len(out.splitlines()) > 500, "lizard measured too few functions: " + out[:300]
-    _ratchet(long, KNOWN_LONG_FUNCTIONS, f"functions over {MAX_FUNCTION_LINES} lines")
+    _none(long, f"functions over {MAX_FUNCTION_LINES} lines")
