@@ -107,9 +107,11 @@ set(PDCAL_SOURCES
   cpp/calib/paper_linear.cpp
   cpp/calib/linear.cpp
   cpp/calib/bundle.cpp
+  cpp/calib/variance.cpp
   cpp/calib/outliers.cpp
   cpp/calib/drift.cpp
   cpp/calib/import_points.cpp
+  cpp/calib/tracker_exports.cpp
   cpp/calib/prior.cpp
   cpp/calib/tolerances.cpp
   cpp/calib/noise.cpp
@@ -157,7 +159,7 @@ endif()
 # on the rest it would only slow the sanitized suite down.
 if(PDCAL_FUZZ)
   set(PDCAL_FUZZ_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
-      cpp/calib/import_points.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp cpp/sim/nongeometric.cpp
+      cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp cpp/sim/nongeometric.cpp
       cpp/sim/simulation.cpp cpp/app/cli.cpp)
   set_property(SOURCE ${PDCAL_FUZZ_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 endif()
@@ -312,7 +314,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp tests/cpp/test_design.cpp
     tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
-    tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp)
+    tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
+    tests/cpp/test_tracker_exports.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   pdcal_precompile(pdcal_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.

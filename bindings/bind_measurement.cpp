@@ -86,21 +86,32 @@ void BindMeasurementTable(py::module_& m) {
       .def_property_readonly("points", [](const T& t) {
         return table_column<9>(t, [](const R& r) { return Eigen::Map<const Eigen::Matrix<double, 1, 9>>(r.points.data()); });
       }, "N x 9 reflector centres M1 M2 M3 (tracker frame, mm)")
+      .def_readonly("notes", &T::notes, "what the reader noted (tracker imports)")
       .def("to_csv", &format_measurements, "the measurement CSV text");
   m.def("read_measurements", &read_measurements, py::arg("path"),
         "Reads a measurement CSV (errors name file, line and column).");
   m.def("parse_measurements", &parse_measurements, py::arg("text"), py::arg("source") = "<text>");
   m.def("import_points", [](const std::string& points, const std::string& plan, const std::string& pattern,
-                            const std::string& units, bool allow_missing, const Mat3& layout) {
+                            const std::string& units, bool allow_missing, const Mat3& layout, const std::string& order,
+                            int repeats) {
     ImportPointsOptions o;
     o.pattern = pattern;
     o.units = units;
     o.allow_missing = allow_missing;
     o.layout = layout;
+    o.order = order;
+    o.repeats = repeats;
     return read_import_points(points, plan, o);
   }, py::arg("points"), py::arg("plan"), py::arg("pattern") = ImportPointsOptions{}.pattern, py::arg("units") = "",
         py::arg("allow_missing") = false, py::arg("layout") = reference_reflector_layout(),
-        "A tracker's point list (name, x, y, z [, time [s]] [, sigma]) measured on a plan -> a measurement table.");
+        py::arg("order") = ImportPointsOptions{}.order, py::arg("repeats") = 0,
+        "A tracker's point list (name, x, y, z [, time [s]] [, sigma]; a Leica CSV export, a SpatialAnalyzer "
+        "export or a plain x,y,z list) measured on a plan -> a measurement table (its notes: what the reader noted).");
+  m.def("environment", [](const MeasurementTable& t) {
+    Eigen::MatrixXd v(static_cast<Eigen::Index>(t.rows.size()), 3);
+    for (std::size_t i = 0; i < t.rows.size(); ++i) v.row(static_cast<Eigen::Index>(i)) = t.rows[i].environment.transpose();
+    return v;
+  }, py::arg("table"), "N x 3: the rows' temperature (C), pressure (hPa), humidity (%); NaN: not recorded");
   m.def("time_s", [](const MeasurementTable& t) {
     std::vector<double> v;
     for (const auto& r : t.rows) v.push_back(r.time_s);

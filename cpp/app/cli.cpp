@@ -87,10 +87,18 @@ void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
 
 // The tracker's noise model (TrackerNoise): its kind, the isotropic a + b * distance (flag_a,
 // flag_b) and the anisotropic radial and transverse parts.
+// identify (estimated): the model may also be estimated (default) or fixed at the datasheet.
 void add_tracker_noise(CLI::App* c, const std::string& flag_a, const std::string& flag_b, const std::string& what,
-                       TrackerNoise* n, std::string* kind) {
-  c->add_option("--noise-model", *kind, what + ": anisotropic (radial/transverse, default) or isotropic")
-      ->check(CLI::IsMember({"isotropic", "anisotropic"}));
+                       TrackerNoise* n, std::string* kind, bool estimated = false) {
+  if (estimated)
+    c->add_option("--noise-model", *kind,
+                  what + ": estimated (default: the radial and transverse components estimated from the campaign, "
+                         "the anisotropic datasheet below as start and prior), fixed (the datasheet as given), "
+                         "anisotropic (= fixed) or isotropic (fixed)")
+        ->check(CLI::IsMember({"estimated", "fixed", "isotropic", "anisotropic"}));
+  else
+    c->add_option("--noise-model", *kind, what + ": anisotropic (radial/transverse, default) or isotropic")
+        ->check(CLI::IsMember({"isotropic", "anisotropic"}));
   c->add_option(flag_a, n->a_mm, what + ", isotropic: constant part (mm)");
   c->add_option(flag_b, n->b_mm_per_m, what + ", isotropic: part per metre of distance");
   c->add_option("--noise-transverse-a-mm", n->transverse_a_mm, what + ", anisotropic: transverse constant part (mm)");
@@ -213,7 +221,7 @@ void add_identify(Cli& s) {
   idfc->add_option("--robust-scale", c.robust_scale, "robust loss scale, in sigmas");
   idfc->add_flag("--drop-bad-triangles", c.drop_bad_triangles, "leave out repeats failing the triangle check");
   idfc->add_option("--triangle-tolerance-mm", c.triangle_tolerance_mm, "reflector triangle side tolerance (mm)");
-  add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise, &c.noise_model);
+  add_tracker_noise(idfc, "--noise-a-mm", "--noise-b-mm-per-m", "tracker noise", &c.noise, &c.noise_model, true);
   idfc->add_flag("--keep-outliers", c.keep_outliers, "bundle: do not reject gross outliers");
   idfc->add_option("--max-iterations", c.max_iterations, "iterations of the solver");
   idfc->add_flag("--no-covariance", c.no_covariance,
@@ -232,13 +240,20 @@ void add_import(Cli& s) {
   ImportPointsCommand& c = s.imp;
   auto* ic = s.add("import-points", "a tracker's point list and its plan -> a measurement CSV",
                    [&s] { std::cout << command_import_points(s.o, s.imp); });
-  ic->add_option("points", c.points, "point list CSV: name, x, y, z [, time [s]] [, sigma]")->required();
+  ic->add_option("points", c.points,
+                 "point list: name, x, y, z [, time [s]] [, sigma]; or a Leica CSV export, a SpatialAnalyzer "
+                 "export, a plain x,y,z list (docs/tracker-import.md)")->required();
   ic->add_option("--plan", c.plan, "the plan CSV the points were measured on")->required();
   ic->add_option("-o,--output", c.output, "measurement CSV to write")->required();
   ic->add_option("--pattern", c.options.pattern, "point names: {config} (plan row), {repeat}, {reflector} (1..3)");
   ic->add_option("--units", c.options.units, "units of x, y, z: mm, m or in (default: the header's, else mm)")
       ->check(CLI::IsMember({"mm", "m", "in"}));
   ic->add_flag("--allow-missing", c.options.allow_missing, "leave missing points empty instead of an error");
+  ic->add_option("--order", c.options.order,
+                 "how points map to the plan: names (--pattern), plan (measurement order: row, repeat, reflector) "
+                 "or auto (default: names when the export has them)")
+      ->check(CLI::IsMember({"auto", "names", "plan"}));
+  ic->add_option("--repeats", c.options.repeats, "plan order: repeats per plan row (default: from the point count)");
   add_mechanism(ic, &s.o);  // its reflector layout: the units check
 }
 
@@ -288,6 +303,9 @@ void add_plan(Cli& s) {
   plc->add_option("--repeats", a.design.repeats, "I index and prediction: measurements per configuration");
   add_tracker_noise(plc, "--noise-a-mm", "--noise-b-mm-per-m", "I index and prediction: tracker noise",
                     &a.design.noise, &a.noise_model);
+  plc->add_option("--noise-from", a.noise_from,
+                  "I index and prediction: the tracker noise of a calibration file (its noise_model: the noise "
+                  "estimated from that campaign), instead of the --noise-* flags");
   plc->add_option("--tracker-pose", a.tracker_pose,
                   "I index and prediction: tracker frame in the base frame x_mm,y_mm,z_mm,a_deg,b_deg,c_deg (default: "
                   "the simulation's)");

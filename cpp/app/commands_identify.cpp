@@ -25,7 +25,9 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.drop_bad_triangles = io.drop_bad_triangles;
   p.triangle_tolerance_mm = io.triangle_tolerance_mm;
   p.noise = io.noise;
-  p.noise.kind = noise_model_from_string(io.noise_model);
+  p.estimate_noise = io.noise_model == "estimated";
+  p.noise.kind = p.estimate_noise || io.noise_model == "fixed" ? NoiseModelKind::Anisotropic
+                                                                : noise_model_from_string(io.noise_model);
   p.reject_outliers = !io.keep_outliers;
   p.max_iterations = io.max_iterations;
   p.compute_covariance = !io.no_covariance;
@@ -69,6 +71,14 @@ std::string format_calibration_summary(const Calibration& c) {
       << "): " << f(u.norm() * 1000, 2) << " um/h (" << f(u.x() * 1000, 2) << ", " << f(u.y() * 1000, 2) << ", "
       << f(u.z() * 1000, 2) << "), " << f(c.drift.max_displacement_mm * 1000, 2)
       << " um over the campaign; removed before identifying\n";
+  }
+  if (c.noise.available) {
+    s << describe_noise_estimate(c.noise) << "
+";
+    if (c.noise.repeat_dof > 0)
+      s << "tracker repeatability (" << c.noise.repeat_dof << " repeat dof): radial " << f(c.noise.repeat_radial_mm * 1000, 1)
+        << " µm, transverse " << f(c.noise.repeat_transverse_mm * 1000, 1) << " µm
+";
   }
   s << "fixed (values held, not estimated):";
   for (int i = 0; i < kNumErrors; ++i)

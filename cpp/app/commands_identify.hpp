@@ -17,7 +17,7 @@ struct IdentifyCommandOptions {
   bool drop_bad_triangles = IdentifyOptions{}.drop_bad_triangles;
   double triangle_tolerance_mm = IdentifyOptions{}.triangle_tolerance_mm;
   TrackerNoise noise;                 // the tracker noise model (kind from noise_model)
-  std::string noise_model = to_string(TrackerNoise{}.kind);  // isotropic | anisotropic
+  std::string noise_model = "estimated";  // estimated | fixed (= anisotropic) | anisotropic | isotropic
   bool keep_outliers = false;         // bundle: no gross-outlier rejection
   int max_iterations = IdentifyOptions{}.max_iterations;
   bool no_covariance = false;  // skip the covariance: covariance null in the file

@@ -135,6 +135,7 @@ PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a) {
   }
   s.design = a.design;
   s.design.noise.kind = noise_model_from_string(a.noise_model);
+  if (!a.noise_from.empty()) s.design.noise = calibration_noise_model(read_calibration(a.noise_from), a.noise_from);
   if (!a.tracker_pose.empty()) s.design.tracker_pose_in_base = parse_tracker_pose(a.tracker_pose);
   s.target_error_mm = a.target_error_mm;
   if (a.target_error_mm < 0 || !std::isfinite(a.target_error_mm))

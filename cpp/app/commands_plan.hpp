@@ -32,6 +32,7 @@ struct PlanArgs {
   int drift_check_every = 0;       // the home pose (drift_check 1) every K configurations, first and last
   DesignModel design;              // noise, repeats, lever of the I index and the prediction
   std::string noise_model = to_string(TrackerNoise{}.kind);  // anisotropic | isotropic (design.noise.kind)
+  std::string noise_from;  // a calibration file: its noise model (the estimated one) replaces design.noise
   std::string tracker_pose;        // x,y,z,a,b,c (mm, deg); empty: default_tracker_pose()
   double target_error_mm = 0;      // > 0: choose n for this predicted mean position error
   bool certificate = true;         // O1 and I: the relaxation's efficiency

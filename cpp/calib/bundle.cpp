@@ -28,6 +28,7 @@
 #include "calib/gauge.hpp"
 #include "calib/methods.hpp"
 #include "calib/prior.hpp"
+#include "calib/variance.hpp"
 
 namespace pdcal {
 namespace detail {
@@ -461,7 +462,8 @@ MethodResult identify_bundle(const Prepared& p) {
     res.scaled_rank = scaled_rank(H, tolerance_sizes(o.prior));
   }
   BundleInput in = bundle_input(p, gn, res.free);
-  const BundleOutput out = o.reject_outliers ? run_bundle_rejecting(&in, &res.outliers) : run_bundle(in);
+  const BundleOutput out = run_bundle_estimating(&in, &res.outliers, &res.noise);
+  res.noise_used = in.options.noise;
   if (o.reject_outliers) res.outlier_threshold = outlier_threshold(o.outlier_p);
   res.e = out.e;
   res.cov = out.covariance;

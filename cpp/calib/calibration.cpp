@@ -148,6 +148,30 @@ static void observations_to_json(const Calibration& c, json* j) {
                    {"line", p.line}, {"residual_sigmas", p.sigmas}});
   (*j)["outliers"] = {{"threshold_sigmas", c.outlier_threshold_sigmas}, {"points", out}};
   if (!c.noise_model_json.empty()) (*j)["noise_model"] = json::parse(c.noise_model_json);
+  if (!c.noise.available) return;
+  const NoiseEstimate& n = c.noise;
+  json e;
+  e["estimated"] = n.estimated;
+  e["datasheet"] = json::parse(n.datasheet_json);
+  e["per_metre"] = n.per_metre;
+  e["iterations"] = n.iterations;
+  e["distance_mm"] = {n.min_distance_mm, n.mean_distance_mm, n.max_distance_mm};
+  e["radial_mm"] = n.radial_mm;
+  e["transverse_mm"] = n.transverse_mm;
+  e["datasheet_radial_mm"] = n.datasheet_radial_mm;
+  e["datasheet_transverse_mm"] = n.datasheet_transverse_mm;
+  e["redundancy_radial"] = n.redundancy_radial;
+  e["redundancy_transverse"] = n.redundancy_transverse;
+  e["repeatability"] = {{"radial_mm", n.repeat_radial_mm}, {"transverse_mm", n.repeat_transverse_mm}, {"dof", n.repeat_dof}};
+  e["datasheet_off"] = n.datasheet_off;
+  (*j)["noise_estimation"] = e;
+  (*j)["global_test"] = {{"omega", n.omega},
+                         {"redundancy", n.redundancy},
+                         {"variance_factor", n.variance_factor},
+                         {"chi2_95", {n.chi2_lower, n.chi2_upper}},
+                         {"passed", n.global_test_passed},
+                         {"datasheet_variance_factor", n.datasheet_variance_factor},
+                         {"datasheet_passed", n.datasheet_test_passed}};
 }
 
 std::string calibration_to_json(const Calibration& c) {
@@ -424,6 +448,62 @@ void read_mechanism(const Reader& rd, const json& mj, Calibration* c) {
   }
 }
 
+bool read_bool(const Reader& rd, const json& o, const std::string& name, const std::string& key) {
+  const json& v = rd.at(o, name, key);
+  if (!v.is_boolean()) rd.fail(JsonReader::child(key, name), "expected true or false");
+  return v.get<bool>();
+}
+
+// The optional keys noise_estimation and global_test (written together).
+void read_noise_estimate(const Reader& rd, const json& j, Calibration* c) {
+  NoiseEstimate& n = c->noise;
+  const json& e = j["noise_estimation"];
+  const std::string k = "noise_estimation";
+  n.available = true;
+  n.estimated = read_bool(rd, e, "estimated", k);
+  n.datasheet_json = rd.at(e, "datasheet", k).dump();
+  n.per_metre = read_bool(rd, e, "per_metre", k);
+  read_int(rd, e, "iterations", k + ".iterations", &n.iterations);
+  const std::vector<double> d = rd.numbers(rd.at(e, "distance_mm", k), k + ".distance_mm");
+  if (d.size() != 3) rd.fail(k + ".distance_mm", "expected 3 numbers (min, mean, max)");
+  n.min_distance_mm = d[0];
+  n.mean_distance_mm = d[1];
+  n.max_distance_mm = d[2];
+  const auto num = [&](const json& o, const std::string& key, const char* name) {
+    return rd.num(rd.at(o, name, key), JsonReader::child(key, name));
+  };
+  n.radial_mm = num(e, k, "radial_mm");
+  n.transverse_mm = num(e, k, "transverse_mm");
+  n.datasheet_radial_mm = num(e, k, "datasheet_radial_mm");
+  n.datasheet_transverse_mm = num(e, k, "datasheet_transverse_mm");
+  n.redundancy_radial = num(e, k, "redundancy_radial");
+  n.redundancy_transverse = num(e, k, "redundancy_transverse");
+  const json& rp = rd.at(e, "repeatability", k);
+  n.repeat_radial_mm = num(rp, k + ".repeatability", "radial_mm");
+  n.repeat_transverse_mm = num(rp, k + ".repeatability", "transverse_mm");
+  read_int(rd, rp, "dof", k + ".repeatability.dof", &n.repeat_dof);
+  n.datasheet_off = read_bool(rd, e, "datasheet_off", k);
+  const json& g = rd.at(j, "global_test", "");
+  n.omega = num(g, "global_test", "omega");
+  n.redundancy = num(g, "global_test", "redundancy");
+  n.variance_factor = num(g, "global_test", "variance_factor");
+  const std::vector<double> q = rd.numbers(rd.at(g, "chi2_95", "global_test"), "global_test.chi2_95");
+  if (q.size() != 2) rd.fail("global_test.chi2_95", "expected 2 numbers (lower, upper)");
+  n.chi2_lower = q[0];
+  n.chi2_upper = q[1];
+  n.global_test_passed = read_bool(rd, g, "passed", "global_test");
+  n.datasheet_variance_factor = num(g, "global_test", "datasheet_variance_factor");
+  n.datasheet_test_passed = read_bool(rd, g, "datasheet_passed", "global_test");
+  const json& m = rd.at(j, "noise_model", "");
+  const std::string model = "noise_model";
+  if (m.contains("radial_a_mm")) {
+    n.radial_a_mm = num(m, model, "radial_a_mm");
+    n.radial_b_mm_per_m = num(m, model, "radial_b_mm_per_m");
+    n.transverse_a_mm = num(m, model, "transverse_a_mm");
+    n.transverse_b_mm_per_m = num(m, model, "transverse_b_mm_per_m");
+  }
+}
+
 void read_observations(const Reader& rd, const json& j, Calibration* c) {
   if (j.contains("observations")) {
     const json& o = j["observations"];
@@ -452,6 +532,7 @@ void read_observations(const Reader& rd, const json& j, Calibration* c) {
       }
   }
   if (j.contains("noise_model")) c->noise_model_json = j["noise_model"].dump();
+  if (j.contains("noise_estimation")) read_noise_estimate(rd, j, c);
 }
 
 // The optional drift section.

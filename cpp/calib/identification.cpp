@@ -60,6 +60,7 @@ json options_to_json(const IdentifyOptions& o) {
   j["model"] = to_string(o.model);
   j["method"] = to_string(o.method);
   j["tracker_noise"] = json::parse(tracker_noise_json(o.noise));
+  j["noise_model"] = o.estimate_noise ? "estimated" : "fixed";
   j["reject_outliers"] = o.reject_outliers;
   j["outlier_p"] = o.outlier_p;
   j["fit"] = to_string(effective_fit(o.fit, o.method));
@@ -145,6 +146,26 @@ void note_left_out(const detail::Prepared& p, const detail::MethodResult& r, Obs
                         " sigmas)");
 }
 
+// The noise model of the solution, its estimate and global test, and what the user should know.
+void record_noise(const IdentifyOptions& o, const detail::MethodResult& r, Calibration* cal) {
+  if (o.method != IdentifyMethod::Bundle) {
+    if (o.estimate_noise)
+      cal->observations.notes.push_back(to_string(o.method) +
+                                        ": the tracker noise is estimated by the bundle only; used as given");
+    return;
+  }
+  cal->noise_model_json = tracker_noise_json(r.noise_used);
+  cal->noise = r.noise;
+  const NoiseEstimate& n = r.noise;
+  if (n.datasheet_off)
+    cal->warnings.push_back("the tracker's noise differs from its datasheet by more than 1.5x (" +
+                            describe_noise_estimate(n) + ")");
+  if (!n.global_test_passed)
+    cal->warnings.push_back("the global test failed: a posteriori variance factor " + format_double(n.variance_factor) +
+                            " on " + format_double(n.redundancy) + " degrees of freedom" +
+                            (n.estimated ? "" : " (the noise model is fixed: --noise-model estimated estimates it)"));
+}
+
 // The prior's provenance, the combinations and the tolerance check (calib/prior.hpp).
 void report_accuracy(const IdentifyOptions& o, Calibration* cal) {
   if (!o.prior.empty()) {
@@ -186,6 +207,7 @@ Calibration identify(const Mechanism& m, const MeasurementTable& table, const Id
   cal.rank = r.rank;
   detail::store_result(r, &cal);
   cal.outliers = r.outliers;
+  record_noise(o, r, &cal);
   cal.outlier_threshold_sigmas = r.outlier_threshold;
   note_left_out(p, r, &cal.observations);
   // After: prediction of the identified model against the measurement, both sets.

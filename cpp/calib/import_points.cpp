@@ -9,23 +9,20 @@
 #include <regex>
 #include <tuple>
 
+#include "calib/tracker_exports.hpp"
 #include "core/table.hpp"
 
 namespace pdcal {
 
 namespace {
 
+using detail::export_number;
+using detail::unit_scale;
+
 struct PointColumns {
   int name = -1, x = -1, y = -1, z = -1, time = -1, sigma = -1;
   std::string unit;  // of x, y, z as the header says ("" when it does not)
 };
-
-double unit_scale(const std::string& u, const std::string& where) {
-  if (u == "mm") return 1.0;
-  if (u == "m") return 1000.0;
-  if (u == "in") return 25.4;
-  throw Error(where + "unit '" + u + "': expected mm, m or in");
-}
 
 // "x [m]", "x (m)", "x_m", "x" -> base "x", unit "m".
 void split_name(const std::string& field, std::string* base, std::string* unit) {
@@ -95,16 +92,6 @@ std::regex pattern_regex(const std::string& p, std::vector<int>* order) {
   return std::regex(re);
 }
 
-double number(const std::string& s, const std::string& at) {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(s, &used);
-    if (used == s.size() && std::isfinite(v)) return v;
-  } catch (const std::exception&) {
-  }
-  throw Error(at + "'" + s + "' is not a finite number");
-}
-
 // The plan's rows: set, config, target (rad) and commands.
 struct PlanRows {
   std::vector<MeasurementRow> rows;
@@ -134,31 +121,57 @@ struct Point {
   int line;
   Vec3 x;
   double time;
+  Vec3 environment;
 };
 using Key = std::tuple<int, int, int>;  // plan row, repeat, reflector 0..2
 
-std::map<Key, Point> read_points(const std::string& text, const std::string& src, const ImportPointsOptions& o,
-                                 std::size_t n_plan, std::string* unit) {
-  const std::vector<CsvLine> lines = csv_lines(text);
-  if (lines.empty()) throw Error(src + ": empty file, expected a header (name, x, y, z)");
+// The engine's own point list (name, x, y, z, time, sigma) as export points.
+detail::ExportPoints read_pdcal_points(const std::vector<CsvLine>& lines, const std::string& src,
+                                       const ImportPointsOptions& o) {
   const PointColumns c = point_columns(lines[0], src);
   if (!o.units.empty() && !c.unit.empty() && o.units != c.unit)
     throw Error(src + ":" + std::to_string(lines[0].line) + ": the header says " + c.unit + ", --units says " + o.units);
-  *unit = !o.units.empty() ? o.units : !c.unit.empty() ? c.unit : "mm";
-  const double scale = unit_scale(*unit, "--units: ");
-  std::vector<int> order;
-  const std::regex re = pattern_regex(o.pattern, &order);
-  std::map<Key, Point> pts;
+  detail::ExportPoints ex;
+  ex.format = "pdcal";
+  ex.named = true;
+  ex.unit = !o.units.empty() ? o.units : !c.unit.empty() ? c.unit : "mm";
+  const double scale = unit_scale(ex.unit, "--units: ");
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const CsvLine& l = lines[i];
     const std::string at = src + ":" + std::to_string(l.line) + ": ";
     if (l.fields.size() != lines[0].fields.size())
       throw Error(at + "expected " + std::to_string(lines[0].fields.size()) + " fields, found " +
                   std::to_string(l.fields.size()));
-    const std::string& name = l.fields[static_cast<std::size_t>(c.name)];
+    detail::ExportPoint p;
+    p.line = l.line;
+    p.name = l.fields[static_cast<std::size_t>(c.name)];
+    const int xyz[3] = {c.x, c.y, c.z};
+    for (int k = 0; k < 3; ++k) p.x[k] = export_number(l.fields[static_cast<std::size_t>(xyz[k])], at + "column " + lines[0].fields[static_cast<std::size_t>(xyz[k])] + ": ") * scale;
+    if (c.time >= 0) p.time = export_number(l.fields[static_cast<std::size_t>(c.time)], at + "column time: ");
+    if (c.sigma >= 0) {
+      const double s = export_number(l.fields[static_cast<std::size_t>(c.sigma)], at + "column sigma: ");
+      if (!(s > 0)) throw Error(at + "column sigma: must be positive");
+      p.sigma = Vec3::Constant(s * scale);
+    }
+    ex.points.push_back(p);
+  }
+  if (ex.points.empty()) throw Error(src + ": no points after the header");
+  return ex;
+}
+
+// The points keyed by their names through the pattern.
+std::map<Key, Point> by_names(const detail::ExportPoints& ex, const std::string& src, const ImportPointsOptions& o,
+                              std::size_t n_plan) {
+  std::vector<int> order;
+  const std::regex re = pattern_regex(o.pattern, &order);
+  std::map<Key, Point> pts;
+  for (const detail::ExportPoint& ep : ex.points) {
+    const std::string at = src + ":" + std::to_string(ep.line) + ": ";
+    const std::string& name = ep.name;
     std::smatch mt;
     if (!std::regex_match(name, mt, re))
-      throw Error(at + "point '" + name + "' does not match the naming pattern " + o.pattern);
+      throw Error(at + "point '" + name + "' does not match the naming pattern " + o.pattern +
+                  " (--order plan maps the rows in measurement order instead)");
     int v[3];
     static const char* const kField[3] = {"configuration", "repeat", "reflector"};
     for (int k = 0; k < 3; ++k) {
@@ -172,18 +185,54 @@ std::map<Key, Point> read_points(const std::string& text, const std::string& src
       throw Error(at + "point '" + name + "' names configuration " + std::to_string(v[0]) + ", the plan has rows 0.." +
                   std::to_string(n_plan - 1));
     if (v[2] < 1 || v[2] > 3) throw Error(at + "point '" + name + "' names reflector " + std::to_string(v[2]) + ", expected 1..3");
-    Point p{l.line, Vec3::Zero(), MeasurementRow::kNoTime};
-    const int xyz[3] = {c.x, c.y, c.z};
-    for (int k = 0; k < 3; ++k) p.x[k] = number(l.fields[static_cast<std::size_t>(xyz[k])], at + "column " + lines[0].fields[static_cast<std::size_t>(xyz[k])] + ": ") * scale;
-    if (c.time >= 0) p.time = number(l.fields[static_cast<std::size_t>(c.time)], at + "column time: ");
-    if (c.sigma >= 0 && !(number(l.fields[static_cast<std::size_t>(c.sigma)], at + "column sigma: ") > 0))
-      throw Error(at + "column sigma: must be positive");
-    const Key key{v[0], v[1], v[2] - 1};
-    auto [it, fresh] = pts.emplace(key, p);
+    if (!ep.x.allFinite()) continue;  // not measured
+    auto [it, fresh] = pts.emplace(Key{v[0], v[1], v[2] - 1}, Point{ep.line, ep.x, ep.time, ep.environment});
     if (!fresh) throw Error(at + "point '" + name + "' duplicates line " + std::to_string(it->second.line));
   }
-  if (pts.empty()) throw Error(src + ": no points after the header");
   return pts;
+}
+
+// The points in measurement order: plan row, then repeat, then reflector 1..3.
+std::map<Key, Point> by_order(const detail::ExportPoints& ex, const std::string& src, const ImportPointsOptions& o,
+                              std::size_t n_plan) {
+  const std::size_t n = ex.points.size(), per_repeat = 3 * n_plan;
+  std::size_t repeats = static_cast<std::size_t>(std::max(0, o.repeats));
+  if (repeats == 0) {
+    if (n % per_repeat != 0)
+      throw Error(src + ": " + std::to_string(n) + " points in measurement order do not fill the plan's " +
+                  std::to_string(n_plan) + " rows x 3 reflectors a whole number of times (give --repeats, or name " +
+                  "the points and use --pattern)");
+    repeats = n / per_repeat;
+  }
+  if (n > repeats * per_repeat || (n < repeats * per_repeat && !o.allow_missing))
+    throw Error(src + ": " + std::to_string(n) + " points in measurement order, the plan's " + std::to_string(n_plan) +
+                " rows x " + std::to_string(repeats) + " repeats x 3 reflectors are " +
+                std::to_string(repeats * per_repeat) + (n < repeats * per_repeat ? " (--allow-missing leaves the last ones empty)" : ""));
+  std::map<Key, Point> pts;
+  for (std::size_t i = 0; i < n; ++i) {
+    const detail::ExportPoint& ep = ex.points[i];
+    const int row = static_cast<int>(i / (3 * repeats)), rep = static_cast<int>(i / 3 % repeats), k = static_cast<int>(i % 3);
+    if (!ep.x.allFinite()) continue;  // not measured
+    pts.emplace(Key{row, rep, k}, Point{ep.line, ep.x, ep.time, ep.environment});
+  }
+  return pts;
+}
+
+std::map<Key, Point> read_points(const std::string& text, const std::string& src, const ImportPointsOptions& o,
+                                 std::size_t n_plan, std::string* unit, std::vector<std::string>* notes) {
+  const std::vector<CsvLine> lines = csv_lines(text);
+  if (lines.empty()) throw Error(src + ": empty file, expected a header (name, x, y, z)");
+  if (o.order != "auto" && o.order != "names" && o.order != "plan")
+    throw Error("--order '" + o.order + "': expected auto, names or plan");
+  const std::string format = detail::export_format(lines[0]);
+  const detail::ExportPoints ex =
+      format == "pdcal" ? read_pdcal_points(lines, src, o) : detail::read_export(lines, format, src, o.units);
+  *unit = ex.unit;
+  *notes = ex.notes;
+  if (o.order == "names" && !ex.named)
+    throw Error(src + ": the " + format + " export has no point names: --order plan maps its rows in measurement order");
+  const bool names = ex.named && o.order != "plan";
+  return names ? by_names(ex, src, o, n_plan) : by_order(ex, src, o, n_plan);
 }
 
 // Wrong units: the mean side of the complete triangles against the layout's.
@@ -208,16 +257,20 @@ MeasurementTable import_points(const std::string& points, const std::string& poi
                                const std::string& plan_source, const ImportPointsOptions& o) {
   const PlanRows pr = plan_rows(plan, plan_source);
   std::string unit;
-  const std::map<Key, Point> pts = read_points(points, points_source, o, pr.rows.size(), &unit);
+  std::vector<std::string> notes;
+  const std::map<Key, Point> pts = read_points(points, points_source, o, pr.rows.size(), &unit, &notes);
   int max_repeat = 0;
   for (const auto& [k, p] : pts) max_repeat = std::max(max_repeat, std::get<1>(k));
   MeasurementTable t;
   t.source = points_source;
+  t.notes = notes;
   for (std::size_t i = 0; i < pr.rows.size(); ++i)
     for (int rep = 0; rep <= max_repeat; ++rep) {
       MeasurementRow r = pr.rows[i];
       r.repeat = rep;
       int found = 0;
+      Vec3 env = Vec3::Zero();
+      Eigen::Vector3i n_env = Eigen::Vector3i::Zero();
       for (int k = 0; k < 3; ++k) {
         auto it = pts.find(Key{static_cast<int>(i), rep, k});
         if (it == pts.end()) {
@@ -233,7 +286,14 @@ MeasurementTable import_points(const std::string& points, const std::string& poi
         if (it->second.time != MeasurementRow::kNoTime)
           r.time_s = r.time_s == MeasurementRow::kNoTime ? it->second.time : std::min(r.time_s, it->second.time);
         r.line = r.line ? r.line : it->second.line;
+        for (int e = 0; e < 3; ++e)
+          if (std::isfinite(it->second.environment[e])) {
+            env[e] += it->second.environment[e];
+            ++n_env[e];
+          }
       }
+      for (int e = 0; e < 3; ++e)
+        if (n_env[e] > 0) r.environment[e] = env[e] / n_env[e];  // the row's mean
       if (found > 0) t.rows.push_back(r);
     }
   check_scale(t, points_source, unit, o.layout);

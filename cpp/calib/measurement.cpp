@@ -220,6 +220,7 @@ struct Header {
   std::vector<int> field_of;  // per columns() entry
   int time_field = -1;        // the optional column time_s
   std::array<int, 5> approach_field{{-1, -1, -1, -1, -1}};  // optional approach_g1..approach_g5
+  std::array<int, 3> env_field{{-1, -1, -1}};               // optional environment_columns()
 };
 
 // The optional column approach_g<i>: its actuator index 0..4, else -1.
@@ -272,6 +273,13 @@ Header parse_header(const CsvLine& l, const std::string& source) {
     }
     if (name == "time_s" && h.time_field < 0) {
       h.time_field = static_cast<int>(f);
+      continue;
+    }
+    const auto env = std::find(environment_columns().begin(), environment_columns().end(), name);
+    if (env != environment_columns().end()) {
+      int& slot = h.env_field[static_cast<std::size_t>(env - environment_columns().begin())];
+      if (slot >= 0) errors.push_back("column " + name + ": appears twice");
+      slot = static_cast<int>(f);
       continue;
     }
     const int a = approach_column(name);
@@ -364,6 +372,13 @@ MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& s
         (row.time_s < 0 && (why = "negative, expected seconds since the campaign's start", true)))
       throw Error(where(source, l.line) + "column time_s: " + why);
   }
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (h.env_field[k] < 0) continue;
+    const std::string& f = l.fields[static_cast<std::size_t>(h.env_field[k])];
+    std::string why;
+    if (!f.empty() && !parse_number(f, row.environment[static_cast<Eigen::Index>(k)], why))
+      throw Error(where(source, l.line) + "column " + environment_columns()[k] + ": " + why);
+  }
   for (std::size_t a = 0; a < 5; ++a) {
     if (h.approach_field[a] < 0) continue;
     const std::string& f = l.fields[static_cast<std::size_t>(h.approach_field[a])];
@@ -409,6 +424,11 @@ MeasurementTable parse_measurements(const std::string& text, const std::string& 
   return table;
 }
 
+const std::array<std::string, 3>& environment_columns() {
+  static const std::array<std::string, 3> names = {"temperature_c", "pressure_hpa", "humidity_pct"};
+  return names;
+}
+
 MeasurementTable read_measurements(const std::string& path) { return parse_measurements(read_file(path), path); }
 
 std::string format_measurements(const MeasurementTable& table) {
@@ -419,9 +439,13 @@ std::string format_measurements(const MeasurementTable& table) {
   bool approach = false;
   for (const auto& r : table.rows)
     for (int a : r.approach) approach = approach || a != 0;
+  const bool env = std::any_of(table.rows.begin(), table.rows.end(),
+                               [](const MeasurementRow& r) { return r.environment.array().isFinite().any(); });
   std::string out = join(measurement_columns(), ",") + (timed ? ",time_s" : "");
   if (approach)
     for (int a = 1; a <= 5; ++a) out += ",approach_g" + std::to_string(a);
+  if (env)
+    for (const std::string& n : environment_columns()) out += "," + n;
   out += "\n";
   for (const auto& r : table.rows) {
     std::vector<std::string> f;
@@ -445,6 +469,9 @@ std::string format_measurements(const MeasurementTable& table) {
     if (timed) f.push_back(r.time_s == MeasurementRow::kNoTime ? std::string() : format_double(r.time_s));
     if (approach)
       for (int a : r.approach) f.push_back(std::to_string(a));
+    if (env)
+      for (int k = 0; k < 3; ++k)
+        f.push_back(std::isfinite(r.environment[k]) ? format_double(r.environment[k]) : std::string());
     out += join(f, ",") + "\n";
   }
   return out;

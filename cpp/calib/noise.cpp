@@ -3,6 +3,7 @@
 // covariance, square root and whitening at a point, its JSON and its checks. No Ceres: the
 // simulator and the readers use it too.
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "pdcal/identification.hpp"
@@ -70,6 +71,41 @@ std::string describe_tracker_noise(const TrackerNoise& n) {
     return "isotropic " + format_double(n.a_mm) + " mm + " + format_double(n.b_mm_per_m) + " mm/m";
   return "transverse " + format_double(n.transverse_a_mm) + " mm + " + format_double(n.transverse_b_mm_per_m) +
          " mm/m, radial " + format_double(n.radial_a_mm) + " mm + " + format_double(n.radial_b_mm_per_m) + " mm/m";
+}
+
+TrackerNoise calibration_noise_model(const Calibration& c, const std::string& source) {
+  if (c.noise_model_json.empty()) throw Error(source + ": the calibration has no noise_model (identify it again)");
+  const json j = json::parse(c.noise_model_json);
+  const auto num = [&](const char* k) {
+    if (!j.contains(k) || !j[k].is_number()) throw Error(source + ": key 'noise_model." + k + "': expected a number");
+    return j[k].get<double>();
+  };
+  TrackerNoise n;
+  if (!j.contains("kind") || !j["kind"].is_string()) throw Error(source + ": key 'noise_model.kind': expected a string");
+  n.kind = noise_model_from_string(j["kind"].get<std::string>());
+  if (n.kind == NoiseModelKind::Isotropic) {
+    n.a_mm = num("a_mm");
+    n.b_mm_per_m = num("b_mm_per_m");
+  } else {
+    n.transverse_a_mm = num("transverse_a_mm");
+    n.transverse_b_mm_per_m = num("transverse_b_mm_per_m");
+    n.radial_a_mm = num("radial_a_mm");
+    n.radial_b_mm_per_m = num("radial_b_mm_per_m");
+  }
+  validate_tracker_noise(n, source + ": noise_model");
+  return n;
+}
+
+std::string describe_noise_estimate(const NoiseEstimate& n) {
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "tracker noise%s: radial %.1f µm (datasheet %.1f), transverse %.1f µm (datasheet %.1f) at %.2f m; "
+                "global test %s (variance factor %.2f on %.0f dof%s)",
+                n.estimated ? "" : " (fixed)", 1000 * n.radial_mm, 1000 * n.datasheet_radial_mm, 1000 * n.transverse_mm,
+                1000 * n.datasheet_transverse_mm, n.mean_distance_mm / 1000, n.global_test_passed ? "passed" : "failed",
+                n.variance_factor, n.redundancy,
+                n.estimated ? (n.datasheet_test_passed ? "; the datasheet's: passed" : "; the datasheet's: failed") : "");
+  return buf;
 }
 
 void validate_tracker_noise(const TrackerNoise& n, const std::string& what) {

@@ -68,6 +68,8 @@ struct MethodResult {
   std::vector<OutlierPoint> outliers;  // bundle: points rejected as gross outliers
   double outlier_threshold = 0;        // their threshold (sigmas); 0: no rejection
   std::string covariance_failure;      // why the covariance could not be computed ("": it was; cov empty)
+  NoiseEstimate noise;                 // bundle: the noise estimated and the global test
+  TrackerNoise noise_used;             // the noise model of the solution (the options' for the pose-level methods)
 };
 
 // Checks the table, averages the repeats, solves the nominal machine at them, registers the

@@ -164,7 +164,7 @@ class Measurements:
     source: str = "<arrays>"
 
 
-NoiseModel = Union[str, Any]  # "anisotropic" | "isotropic" | a _core.TrackerNoise
+NoiseModel = Union[str, Any]  # "estimated" | "fixed" | "anisotropic" | "isotropic" | a _core.TrackerNoise
 
 
 def tracker_noise(kind: Optional[Choice] = None, *, a_mm: Optional[float] = None, b_mm_per_m: Optional[float] = None,
@@ -206,7 +206,9 @@ def identify_options(model: Optional[Choice] = None, method: Optional[Choice] = 
                 max_iterations=max_iterations, identify_only=None if identify_only is None else list(identify_only),
                 threads=threads, reject_outliers=None if keep_outliers is None else not keep_outliers,
                 compute_covariance=compute_covariance)
-    set_noise_model(o.noise, noise_model)
+    if noise_model is not None:  # the CLI's rule: estimated (the default), else the model as given
+        o.estimate_noise = isinstance(noise_model, str) and noise_model == "estimated"
+    set_noise_model(o.noise, "anisotropic" if noise_model in ("estimated", "fixed") else noise_model)
     options(o.noise, a_mm=noise_a_mm, b_mm_per_m=noise_b_mm_per_m)
     if prior is not None:
         o.prior = _core.read_tolerances(os.fspath(prior))
@@ -230,9 +232,12 @@ def identify(measurements: Union[PathLike, Measurements, Any], mechanism: Option
     ``measurements_csv`` attribute (a simulation result). method: paper-linear (one step of the
     paper's Eq. 36), linear (weighted, iterated Gauss-Newton on the exact model) or bundle
     (Ceres on the reflector points with the tracker pose free; the default). robust: none,
-    huber or cauchy (bundle), scale in sigmas. Tracker noise: noise_model "anisotropic" (the
-    default; radial and transverse parts) or "isotropic" (sigma = noise_a_mm + noise_b_mm_per_m
-    * distance), or a :func:`tracker_noise`. The bundle rejects gross outliers unless
+    huber or cauchy (bundle), scale in sigmas. Tracker noise: noise_model "estimated" (the
+    default: the bundle estimates the radial and transverse components from the campaign, the
+    anisotropic datasheet as start and prior; ``calibration.native.noise`` has them and the
+    global test), "fixed" or "anisotropic" (the datasheet's radial and transverse parts as given),
+    "isotropic" (sigma = noise_a_mm + noise_b_mm_per_m * distance), or a :func:`tracker_noise`
+    (fixed). The bundle rejects gross outliers unless
     keep_outliers. Reflector cells may be NaN (not observed). Arguments left None keep the
     engine's defaults (or those of ``options``, an IdentifyOptions). fit: physical (default) or
     paper (the paper's 35 errors under the paper model); prior: a tolerances file (bundle:

@@ -3,6 +3,7 @@ repeats averaged, and the SVD registration of the tracker frame (Eqs. 39-44). mm
 from __future__ import annotations
 
 import os
+import warnings
 from typing import Optional, Union
 
 import numpy as np
@@ -31,15 +32,22 @@ def read_measurements(path: PathLike) -> Measurements:
 
 def import_points(points: PathLike, plan: PathLike, output: Optional[PathLike] = None, *,
                   pattern: str = "C{config}_R{repeat}_P{reflector}", units: str = "",
-                  allow_missing: bool = False, mechanism: Optional[Mechanism] = None) -> Measurements:
-    """A tracker's point list (name, x, y, z [, time [s]] [, sigma]) measured on `plan` (a plan
+                  allow_missing: bool = False, mechanism: Optional[Mechanism] = None, order: str = "auto",
+                  repeats: int = 0) -> Measurements:
+    """A tracker's point list (name, x, y, z [, time [s]] [, sigma]), Leica CSV export,
+    SpatialAnalyzer export or plain x,y,z list (docs/tracker-import.md) measured on `plan` (a plan
     CSV; its drift_check rows are set drift): the measurements, written to `output` when given.
-    Point names follow `pattern` ({config}: the plan's row, {repeat}, {reflector} 1..3); units
-    mm, m or in ('' = the header's, else mm); the units are checked against the reflector layout
-    of ``mechanism`` (default: the reference). Errors name the file and line."""
+    Point names follow `pattern` ({config}: the plan's row, {repeat}, {reflector} 1..3); `order`
+    "plan" (or "auto" on an export without names) maps the rows in measurement order (plan row,
+    repeat, reflector; `repeats` per row, 0: from the count); units mm, m or in ('' = the
+    header's, else mm); the units are checked against the reflector layout of ``mechanism``
+    (default: the reference). Errors name the file and line; notes (rows flagged Delete, unused
+    columns, a flagged U(95)) are warnings (UserWarning)."""
     layout = (mechanism if mechanism is not None else Mechanism()).reflectors
     t = _core.import_points(os.fspath(points), os.fspath(plan), pattern, units, allow_missing,
-                            np.asarray(layout, dtype=float))
+                            np.asarray(layout, dtype=float), order, repeats)
+    for note in t.notes:
+        warnings.warn(f"import-points: {note}", UserWarning, stacklevel=2)
     if output is not None:
         write_text(output, t.to_csv())
     return Measurements(set=list(t.set), config=np.asarray(t.config), repeat=np.asarray(t.repeat),

@@ -10,6 +10,7 @@ import base64
 import html
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -22,7 +23,7 @@ from .mechanism import ERROR_NAMES, _IS_ANGLE
 from .paper import PAPER as PAPER_FIGURES
 from .planning import Plan, load_plan, plot_configurations, plot_history
 from ._plots import pyplot, save
-from . import report_second_stage
+from . import report_second_stage, report_tracker
 from .report_summary import summary_parts, table as _table
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -45,6 +46,7 @@ class ReportInputs:
     notes: list[str] = field(default_factory=list)
     extra_tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
     map_calibration: Optional[Calibration] = None  # the same data identified with a prior (--prior), shown beside
+    environment: Optional[dict[str, np.ndarray]] = None  # the measurement file's air columns (report_tracker)
 
 
 def _combination_rows(cal: Calibration, k: int) -> list[list[str]]:
@@ -332,6 +334,12 @@ def _fill_inputs(inp: ReportInputs, cal: Calibration, truth: Optional[PathLike],
         inp.singular_values = np.asarray(res.singular_values)
         inp.singular_tolerance = float(res.tolerance)
         inp.identifiable_names = list(res.identifiable)
+    if measurements is not None and inp.environment is None:
+        inp.environment = report_tracker.environment(measurements)
+        warn = None if inp.environment is None else report_tracker.temperature_warning(inp.environment)
+        if warn is not None:
+            inp.notes.append("Warning: " + warn)
+            warnings.warn(f"report: {warn}", RuntimeWarning, stacklevel=3)
     if plan is not None and inp.plan is None:
         inp.plan = load_plan(plan)
     if map_calibration is not None and inp.map_calibration is None:
@@ -357,6 +365,9 @@ def _figures(inp: ReportInputs, cal: Calibration, out: Path) -> list[tuple[str, 
     if len(cal.point_residuals_mm):
         figs.append((plot_point_residuals(cal, out / "residuals.png"), "Residuals per configuration and reflector"))
     figs += _drift_figures(cal, out)
+    if inp.environment is not None:
+        figs.append((report_tracker.plot_environment(inp.environment, out / "environment.png"),
+                     "Temperature, pressure and humidity at the tracker over the campaign"))
     if cal.correlation.size:
         figs.append((plot_correlation(cal, out / "correlation.png"), "Correlation matrix of the identified errors"))
     if inp.singular_values is not None:
@@ -413,6 +424,7 @@ def _body(inp: ReportInputs, cal: Calibration, figs: list[tuple[str, str]]) -> l
         _table(["case", "before", "after"], paper_rows),
     ]
     parts += observation_parts(cal)
+    parts += report_tracker.noise_parts(cal)
     for t, h, rows in list(inp.extra_tables) + report_second_stage.tables(cal):
         parts += [f"<h2>{html.escape(t)}</h2>", _table(h, rows)]
     parts += [

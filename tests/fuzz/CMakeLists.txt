@@ -1,7 +1,7 @@
 # libFuzzer targets, one per reader of outside data (docs/fuzzing.md). Built only with
 # PDCAL_FUZZ=ON and clang; the engine is then compiled with ASan, UBSan and fuzzer coverage
 # (top CMakeLists.txt), and each target links it with -fsanitize=fuzzer.
-set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli points tolerances
+set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli points exports tolerances
     nongeometric)
 
 # The targets link the engine of this build (top CMakeLists.txt), which PDCAL_FUZZ compiles with

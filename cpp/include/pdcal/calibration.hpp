@@ -50,6 +50,33 @@ struct DriftEstimate {
   bool warning = false;                      // max_displacement_mm > warning_mm
 };
 
+// The tracker's noise estimated from the campaign (variance component estimation, calib/variance.cpp;
+// docs/measurements.md) and the global test of the adjustment. Sigmas in mm at the campaign's
+// mean distance from the tracker unless said otherwise.
+struct NoiseEstimate {
+  bool available = false;  // false: not the bundle (nothing below is set)
+  bool estimated = false;  // the components were estimated (default); false: the model was fixed
+  std::string datasheet_json;  // the given model: the start and the prior (tracker_noise_json)
+  // The estimated model: s_r = radial_a + radial_b d, s_t = transverse_a + transverse_b d (d in m).
+  double radial_a_mm = 0, radial_b_mm_per_m = 0, transverse_a_mm = 0, transverse_b_mm_per_m = 0;
+  bool per_metre = false;  // constant and per-metre parts estimated apart (else one scale of the datasheet's shape)
+  int iterations = 0;      // bundle solves of the estimation
+  double min_distance_mm = 0, mean_distance_mm = 0, max_distance_mm = 0;
+  double radial_mm = 0, transverse_mm = 0;                      // the model used, at the mean distance
+  double datasheet_radial_mm = 0, datasheet_transverse_mm = 0;  // the datasheet's, at the mean distance
+  double redundancy_radial = 0, redundancy_transverse = 0;      // sums of the redundancy numbers
+  // Repeatability: the scatter of the repeats of each configuration about their mean (pooled).
+  double repeat_radial_mm = 0, repeat_transverse_mm = 0;
+  int repeat_dof = 0;  // degrees of freedom of the radial part (transverse: twice)
+  // The global test: Omega = sum of squared whitened residuals (prior terms included) against
+  // chi2(redundancy), two-sided at 5 %; variance factor Omega / redundancy.
+  double omega = 0, redundancy = 0, variance_factor = 0, chi2_lower = 0, chi2_upper = 0;
+  bool global_test_passed = false;
+  double datasheet_variance_factor = 0;  // the same with the datasheet model (its first solve)
+  bool datasheet_test_passed = false;
+  bool datasheet_off = false;  // the datasheet off by more than 1.5x in a component
+};
+
 // What the solver of an identification did.
 struct SolverSummary {
   std::string method;
@@ -131,6 +158,7 @@ struct Calibration {
   std::vector<OutlierPoint> outliers;
   double outlier_threshold_sigmas = 0;  // 0: no rejection (--keep-outliers or not the bundle)
   std::string noise_model_json;         // the tracker noise model used, as a JSON object
+  NoiseEstimate noise;                  // the noise estimated and the global test (file key noise_estimation)
   // Issue 11b: the tracker's drift, estimated and removed before identifying (optional in the file).
   DriftEstimate drift;
   // Prior, combinations, predicted accuracy and tolerance check (file keys prior, combinations,

@@ -92,7 +92,10 @@ struct IdentifyOptions {
   // The parameter set of linear and bundle (paper-linear, the paper's method, always fits the paper's).
   ParameterSet fit = ParameterSet::Auto;
   ErrorPrior prior;  // bundle: maximum a posteriori with this prior (empty: plain least squares)
-  TrackerNoise noise;
+  TrackerNoise noise;  // the datasheet: the model used when fixed, else the start and prior of the estimate
+  // The bundle estimates the noise's radial and transverse components from the campaign
+  // (Calibration::noise; docs/measurements.md); false: `noise` is used as given (--noise-model fixed).
+  bool estimate_noise = true;
   std::string robust_loss = "none";  // "none" | "huber" | "cauchy"
   double robust_scale = 3.0;         // in units of sigma
   // Gross outliers (bundle): points whose normalised residual exceeds the chi (3 dof) quantile
@@ -115,8 +118,15 @@ struct IdentifyOptions {
 std::string tracker_noise_json(const TrackerNoise& n);
 // One line for the terminal: "transverse 0.015 mm + 0.006 mm/m, radial ..." or "isotropic ...".
 std::string describe_tracker_noise(const TrackerNoise& n);
+// The tracker noise a calibration was identified with (its noise_model: the estimate, by
+// default); throws Error naming `source` when the file has none or it is malformed.
+TrackerNoise calibration_noise_model(const Calibration& c, const std::string& source);
 // Throws Error ("<what> <field>: ...") unless every part is finite, the constants > 0, the slopes >= 0.
 void validate_tracker_noise(const TrackerNoise& n, const std::string& what);
+
+// "tracker noise: radial 14.8 um (datasheet 6.2), transverse 15.3 um (datasheet 28.1); global
+// test passed (variance factor 1.00 on 780 dof)": the summary line of Calibration::noise.
+std::string describe_noise_estimate(const NoiseEstimate& n);
 
 // The outlier threshold in sigmas: sqrt of the chi-square (3 dof) quantile of 1 - p (5.54 for 1e-6).
 double outlier_threshold(double p);

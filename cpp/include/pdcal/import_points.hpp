@@ -1,5 +1,8 @@
-// Tracker exports: a point list (name, x, y, z, optional time stamp and uncertainty) turned into
-// a measurement table with the plan it was measured from (docs/tracker-import.md).
+// Tracker exports: a point list (the engine's name, x, y, z, optional time stamp and uncertainty;
+// Leica's CSV export; a SpatialAnalyzer point export; a plain x,y,z list) turned into a
+// measurement table with the plan it was measured from (docs/tracker-import.md). What the
+// reader noted (rows flagged Delete, unused vendor columns, a U(95) far above the others) is in
+// the table's notes.
 #pragma once
 #include <string>
 
@@ -14,6 +17,10 @@ struct ImportPointsOptions {
   std::string pattern = "C{config}_R{repeat}_P{reflector}";
   std::string units;           // mm, m or in; empty: from the header (x [m], x_m), else mm
   bool allow_missing = false;  // missing points: empty cells (else an error)
+  // How points map to the plan: "names" (the pattern), "plan" (measurement order: plan row, then
+  // repeat, then reflector 1..3) or "auto" (names when the export has them, else plan order).
+  std::string order = "auto";
+  int repeats = 0;  // plan order: repeats per row (0: the number of points / (3 x plan rows))
   Mat3 layout = reference_reflector_layout();  // reflectors in {O3}: the units check compares triangles with it
 };
 

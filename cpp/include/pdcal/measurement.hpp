@@ -7,6 +7,7 @@
 // (x_mm, alpha_deg, ...), and only those units are accepted.
 #pragma once
 #include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -30,12 +31,18 @@ struct MeasurementRow {
   int line = 0;                // 1-based line number in the source text (0: not from a file)
   double time_s = kNoTime;     // optional column time_s: seconds since the campaign's start
   static constexpr double kNoTime = -1;  // time_s of a row without a time stamp
+  // Optional columns temperature_c, pressure_hpa, humidity_pct: the air at the tracker (a
+  // tracker export's weather station; NaN: not recorded).
+  Vec3 environment = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
 };
+// The names of the optional environment columns, in MeasurementRow::environment's order.
+const std::array<std::string, 3>& environment_columns();
 
 // The rows of a measurement file.
 struct MeasurementTable {
   std::string source;  // file name (or any label) used in error messages
   std::vector<MeasurementRow> rows;  // in file order
+  std::vector<std::string> notes;    // what a reader noted but did not refuse (tracker imports: "FILE:LINE: ...")
 };
 
 // The columns of the file, in the order format_measurements writes them:
