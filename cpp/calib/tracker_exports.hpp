@@ -2,6 +2,7 @@
 // tracker_exports.cpp; docs/tracker-import.md): Leica's CSV export, a SpatialAnalyzer point
 // export and a plain x,y,z list, read into one list of points in file order.
 #pragma once
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,9 @@ std::string export_format(const CsvLine& first);
 // far above the others.
 ExportPoints read_export(const std::vector<CsvLine>& lines, const std::string& format, const std::string& src,
                          const std::string& units);
+
+// A finite number, the whole field; throws Error "<at>'<s>' is not a finite number".
+double export_number(const std::string& s, const std::string& at);
 
 // The unit's scale to mm (mm, m, in); throws Error prefixed by `where` otherwise.
 double unit_scale(const std::string& u, const std::string& where);

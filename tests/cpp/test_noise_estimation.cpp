@@ -167,7 +167,9 @@ TEST(NoiseEstimation, CalibrationFileCarriesTheEstimate) {
   EXPECT_EQ(r.noise_model_json, c.noise_model_json);
   EXPECT_EQ(calibration_to_json(r), calibration_to_json(c));
   // The model used is the estimate: the file's noise_model is anisotropic with the estimated parts.
-  EXPECT_NE(c.noise_model_json.find("\"radial_a_mm\":" + format_double(c.noise.radial_a_mm)), std::string::npos)
-      << c.noise_model_json;
+  const TrackerNoise used = calibration_noise_model(c, "cal.json");
+  EXPECT_EQ(used.kind, NoiseModelKind::Anisotropic);
+  EXPECT_EQ(used.radial_a_mm, c.noise.radial_a_mm);
+  EXPECT_EQ(used.transverse_b_mm_per_m, c.noise.transverse_b_mm_per_m);
   EXPECT_NE(format_calibration_summary(c).find("global test passed"), std::string::npos);
 }
