@@ -17,6 +17,42 @@ using namespace pdcal_py;
 
 namespace {
 
+void BindNoiseEstimate(py::module_& m) {
+  using NE = NoiseEstimate;
+  py::class_<NE>(m, "NoiseEstimate", "The tracker's noise estimated from the campaign and the global test.")
+      .def_readonly("available", &NE::available, "false: not the bundle")
+      .def_readonly("estimated", &NE::estimated, "false: the model was fixed")
+      .def_readonly("datasheet_json", &NE::datasheet_json)
+      .def_readonly("radial_a_mm", &NE::radial_a_mm)
+      .def_readonly("radial_b_mm_per_m", &NE::radial_b_mm_per_m)
+      .def_readonly("transverse_a_mm", &NE::transverse_a_mm)
+      .def_readonly("transverse_b_mm_per_m", &NE::transverse_b_mm_per_m)
+      .def_readonly("per_metre", &NE::per_metre, "constant and per-metre parts estimated apart")
+      .def_readonly("iterations", &NE::iterations, "bundle solves")
+      .def_readonly("min_distance_mm", &NE::min_distance_mm)
+      .def_readonly("mean_distance_mm", &NE::mean_distance_mm)
+      .def_readonly("max_distance_mm", &NE::max_distance_mm)
+      .def_readonly("radial_mm", &NE::radial_mm, "at the mean distance")
+      .def_readonly("transverse_mm", &NE::transverse_mm, "at the mean distance")
+      .def_readonly("datasheet_radial_mm", &NE::datasheet_radial_mm)
+      .def_readonly("datasheet_transverse_mm", &NE::datasheet_transverse_mm)
+      .def_readonly("redundancy_radial", &NE::redundancy_radial)
+      .def_readonly("redundancy_transverse", &NE::redundancy_transverse)
+      .def_readonly("repeat_radial_mm", &NE::repeat_radial_mm, "repeatability")
+      .def_readonly("repeat_transverse_mm", &NE::repeat_transverse_mm, "repeatability")
+      .def_readonly("repeat_dof", &NE::repeat_dof)
+      .def_readonly("omega", &NE::omega, "sum of squared whitened residuals")
+      .def_readonly("redundancy", &NE::redundancy)
+      .def_readonly("variance_factor", &NE::variance_factor, "a posteriori")
+      .def_readonly("chi2_lower", &NE::chi2_lower)
+      .def_readonly("chi2_upper", &NE::chi2_upper)
+      .def_readonly("global_test_passed", &NE::global_test_passed)
+      .def_readonly("datasheet_variance_factor", &NE::datasheet_variance_factor)
+      .def_readonly("datasheet_test_passed", &NE::datasheet_test_passed)
+      .def_readonly("datasheet_off", &NE::datasheet_off, "off by more than 1.5x in a component")
+      .def("describe", &describe_noise_estimate);
+}
+
 void BindIdentifyOptions(py::module_& m) {
   pdcal_py::bind_choice<IdentifyMethod>(
       m, "IdentifyMethod", "Identification method.",
@@ -67,39 +103,7 @@ void BindIdentifyOptions(py::module_& m) {
       .def_readonly("residual_mm", &DriftEstimate::residual_mm, "after the correction")
       .def_readonly("warning_mm", &DriftEstimate::warning_mm)
       .def_readonly("warning", &DriftEstimate::warning);
-  using NE = NoiseEstimate;
-  py::class_<NE>(m, "NoiseEstimate", "The tracker's noise estimated from the campaign and the global test.")
-      .def_readonly("available", &NE::available, "false: not the bundle")
-      .def_readonly("estimated", &NE::estimated, "false: the model was fixed")
-      .def_readonly("datasheet_json", &NE::datasheet_json)
-      .def_readonly("radial_a_mm", &NE::radial_a_mm)
-      .def_readonly("radial_b_mm_per_m", &NE::radial_b_mm_per_m)
-      .def_readonly("transverse_a_mm", &NE::transverse_a_mm)
-      .def_readonly("transverse_b_mm_per_m", &NE::transverse_b_mm_per_m)
-      .def_readonly("per_metre", &NE::per_metre, "constant and per-metre parts estimated apart")
-      .def_readonly("iterations", &NE::iterations, "bundle solves")
-      .def_readonly("min_distance_mm", &NE::min_distance_mm)
-      .def_readonly("mean_distance_mm", &NE::mean_distance_mm)
-      .def_readonly("max_distance_mm", &NE::max_distance_mm)
-      .def_readonly("radial_mm", &NE::radial_mm, "at the mean distance")
-      .def_readonly("transverse_mm", &NE::transverse_mm, "at the mean distance")
-      .def_readonly("datasheet_radial_mm", &NE::datasheet_radial_mm)
-      .def_readonly("datasheet_transverse_mm", &NE::datasheet_transverse_mm)
-      .def_readonly("redundancy_radial", &NE::redundancy_radial)
-      .def_readonly("redundancy_transverse", &NE::redundancy_transverse)
-      .def_readonly("repeat_radial_mm", &NE::repeat_radial_mm, "repeatability")
-      .def_readonly("repeat_transverse_mm", &NE::repeat_transverse_mm, "repeatability")
-      .def_readonly("repeat_dof", &NE::repeat_dof)
-      .def_readonly("omega", &NE::omega, "sum of squared whitened residuals")
-      .def_readonly("redundancy", &NE::redundancy)
-      .def_readonly("variance_factor", &NE::variance_factor, "a posteriori")
-      .def_readonly("chi2_lower", &NE::chi2_lower)
-      .def_readonly("chi2_upper", &NE::chi2_upper)
-      .def_readonly("global_test_passed", &NE::global_test_passed)
-      .def_readonly("datasheet_variance_factor", &NE::datasheet_variance_factor)
-      .def_readonly("datasheet_test_passed", &NE::datasheet_test_passed)
-      .def_readonly("datasheet_off", &NE::datasheet_off, "off by more than 1.5x in a component")
-      .def("describe", &describe_noise_estimate);
+  BindNoiseEstimate(m);
   using O = IdentifyOptions;
   py::class_<O>(m, "IdentifyOptions", "Options of the identification (defaults: the engine's).")
       .def(py::init<>())

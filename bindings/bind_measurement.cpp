@@ -86,6 +86,9 @@ void BindMeasurementTable(py::module_& m) {
       .def_property_readonly("points", [](const T& t) {
         return table_column<9>(t, [](const R& r) { return Eigen::Map<const Eigen::Matrix<double, 1, 9>>(r.points.data()); });
       }, "N x 9 reflector centres M1 M2 M3 (tracker frame, mm)")
+      .def_property_readonly("sigma", [](const T& t) {
+        return table_column<9>(t, [](const R& r) { return Eigen::Map<const Eigen::Matrix<double, 1, 9>>(r.sigma.data()); });
+      }, "N x 9 the points' own sigma per axis (m1x..m3z, mm; NaN: none given)")
       .def_readonly("notes", &T::notes, "what the reader noted (tracker imports)")
       .def("to_csv", &format_measurements, "the measurement CSV text");
   m.def("read_measurements", &read_measurements, py::arg("path"),

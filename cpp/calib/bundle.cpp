@@ -33,6 +33,14 @@
 namespace pdcal {
 namespace detail {
 
+Mat3 point_whitening(const TrackerNoise& n, const Vec3& x, const Vec3& own) {
+  if (!own.allFinite()) return n.whitening(x);
+  Mat3 C = n.covariance(x);
+  C.diagonal() += own.cwiseAbs2();
+  const Eigen::LLT<Mat3> llt(C);
+  return llt.matrixL().solve(Mat3::Identity());
+}
+
 Eigen::Matrix<double, 9, 6 + kNumErrors> point_jacobian(const ExactSensitivity& s, const Mat3& layout,
                                                         const Eigen::Isometry3d& base_to_tracker) {
   Eigen::Matrix<double, 9, 6 + kNumErrors> J;
@@ -230,10 +238,11 @@ void add_residuals(const BundleInput& in, BundleProblem* bp) {
   for (const BundleConfig& c : in.configs) {
     bp->caches.push_back(std::make_unique<ConfigCache>());
     bp->caches.back()->X = c.X0;
-    for (const Mat3& rep : c.repeats)
+    for (std::size_t r = 0; r < c.repeats.size(); ++r)
       for (int k = 0; k < 3; ++k) {
+        const Mat3& rep = c.repeats[r];
         if (!rep.col(k).allFinite()) continue;  // not observed (or rejected as an outlier)
-        const Mat3 W = o.noise.whitening(rep.col(k));
+        const Mat3 W = point_whitening(o.noise, rep.col(k), c.sigma(r, k));
         ceres::LossFunction* loss = nullptr;
         if (o.robust_loss == "huber") loss = new ceres::HuberLoss(o.robust_scale);
         if (o.robust_loss == "cauchy") loss = new ceres::CauchyLoss(o.robust_scale);
@@ -337,6 +346,18 @@ void solution_covariance(const BundleInput& in, BundleProblem* bp, int num_threa
 }
 
 // The bundle's input from the linear solution and the free set.
+// The points' own sigmas of a configuration's repeats (none: bc->sigmas stays empty).
+void attach_sigmas(const Prepared& p, BundleConfig* bc) {
+  if (p.point_sigma.empty()) return;
+  bool any = false;
+  for (int id : bc->repeat_ids) {
+    const auto it = p.point_sigma.find({bc->config, id});
+    any = any || it != p.point_sigma.end();
+    bc->sigmas.push_back(it != p.point_sigma.end() ? it->second : Mat3(Mat3::Constant(std::nan(""))));
+  }
+  if (!any) bc->sigmas.clear();
+}
+
 BundleInput bundle_input(const Prepared& p, const GaussNewton& gn, const std::vector<int>& free) {
   BundleInput in;
   in.mechanism = p.mechanism;
@@ -354,6 +375,7 @@ BundleInput bundle_input(const Prepared& p, const GaussNewton& gn, const std::ve
     bc.config = p.cm[p.id[j]].config;
     bc.repeat_ids = p.repeat_ids[p.id[j]];
     bc.lines = p.repeat_lines[p.id[j]];
+    attach_sigmas(p, &bc);
     in.configs.push_back(bc);
   }
   for (std::size_t j = 0; j < p.point_only.size(); ++j) {  // no complete triangle: points only
@@ -364,6 +386,7 @@ BundleInput bundle_input(const Prepared& p, const GaussNewton& gn, const std::ve
     bc.config = p.point_only[j].config;
     bc.repeat_ids = p.point_only_ids[j];
     bc.lines = p.point_only_lines[j];
+    attach_sigmas(p, &bc);
     in.configs.push_back(bc);
   }
   return in;

@@ -1,6 +1,7 @@
 // The bundle-style calibration on Ceres (internal to cpp/calib; bundle.cpp): the point-level
 // Jacobian of the problem as posed and the solver's input and output.
 #pragma once
+#include <cmath>
 #include <vector>
 
 #include "pdcal/identification.hpp"
@@ -22,7 +23,17 @@ struct BundleConfig {
   std::vector<Mat3> repeats;       // raw reflector points (tracker frame) of the used repeats; NaN column: not observed
   int config = 0;                  // the configuration's number (identify set)
   std::vector<int> repeat_ids, lines;  // per repeat: its number and file line
+  // Per repeat (empty: none in the configuration): each point's own per-axis sigma (mm, tracker
+  // frame; NaN column: none), added to the noise model's covariance (point_whitening).
+  std::vector<Mat3> sigmas;
+  Vec3 sigma(std::size_t repeat, int k) const {
+    return repeat < sigmas.size() ? Vec3(sigmas[repeat].col(k)) : Vec3::Constant(std::nan(""));
+  }
 };
+
+// The whitening L^-1 of a point: L L^T = the noise model's covariance at x plus diag(own^2)
+// when its own sigma is given (finite), else n.whitening(x).
+Mat3 point_whitening(const TrackerNoise& n, const Vec3& x, const Vec3& own);
 
 // The bundle's problem: machine, start, free errors and the configurations.
 struct BundleInput {

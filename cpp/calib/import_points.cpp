@@ -122,6 +122,7 @@ struct Point {
   Vec3 x;
   double time;
   Vec3 environment;
+  Vec3 sigma;  // per axis, mm (NaN: none)
 };
 using Key = std::tuple<int, int, int>;  // plan row, repeat, reflector 0..2
 
@@ -186,7 +187,7 @@ std::map<Key, Point> by_names(const detail::ExportPoints& ex, const std::string&
                   std::to_string(n_plan - 1));
     if (v[2] < 1 || v[2] > 3) throw Error(at + "point '" + name + "' names reflector " + std::to_string(v[2]) + ", expected 1..3");
     if (!ep.x.allFinite()) continue;  // not measured
-    auto [it, fresh] = pts.emplace(Key{v[0], v[1], v[2] - 1}, Point{ep.line, ep.x, ep.time, ep.environment});
+    auto [it, fresh] = pts.emplace(Key{v[0], v[1], v[2] - 1}, Point{ep.line, ep.x, ep.time, ep.environment, ep.sigma});
     if (!fresh) throw Error(at + "point '" + name + "' duplicates line " + std::to_string(it->second.line));
   }
   return pts;
@@ -213,7 +214,7 @@ std::map<Key, Point> by_order(const detail::ExportPoints& ex, const std::string&
     const detail::ExportPoint& ep = ex.points[i];
     const int row = static_cast<int>(i / (3 * repeats)), rep = static_cast<int>(i / 3 % repeats), k = static_cast<int>(i % 3);
     if (!ep.x.allFinite()) continue;  // not measured
-    pts.emplace(Key{row, rep, k}, Point{ep.line, ep.x, ep.time, ep.environment});
+    pts.emplace(Key{row, rep, k}, Point{ep.line, ep.x, ep.time, ep.environment, ep.sigma});
   }
   return pts;
 }
@@ -283,6 +284,7 @@ MeasurementTable import_points(const std::string& points, const std::string& poi
         }
         ++found;
         r.points.col(k) = it->second.x;
+        r.sigma.col(k) = it->second.sigma;
         if (it->second.time != MeasurementRow::kNoTime)
           r.time_s = r.time_s == MeasurementRow::kNoTime ? it->second.time : std::min(r.time_s, it->second.time);
         r.line = r.line ? r.line : it->second.line;

@@ -220,10 +220,26 @@ struct Header {
   std::vector<int> field_of;  // per columns() entry
   int time_field = -1;        // the optional column time_s
   std::array<int, 5> approach_field{{-1, -1, -1, -1, -1}};  // optional approach_g1..approach_g5
-  std::array<int, 3> env_field{{-1, -1, -1}};               // optional environment_columns()
+  std::array<int, 12> extra_field{{-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1}};  // optional extra_column(i)
 };
 
 // The optional column approach_g<i>: its actuator index 0..4, else -1.
+// The optional number columns: environment_columns() (0..2), then sigma_columns() (3..11).
+const std::string& extra_column(std::size_t i) { return i < 3 ? environment_columns()[i] : sigma_columns()[i - 3]; }
+int extra_index(const std::string& name) {
+  for (std::size_t i = 0; i < 12; ++i)
+    if (extra_column(i) == name) return static_cast<int>(i);
+  return -1;
+}
+double& extra_value(MeasurementRow& r, std::size_t i) {
+  return i < 3 ? r.environment[static_cast<Eigen::Index>(i)]
+               : r.sigma(static_cast<Eigen::Index>((i - 3) % 3), static_cast<Eigen::Index>((i - 3) / 3));
+}
+double extra_value(const MeasurementRow& r, std::size_t i) {
+  return i < 3 ? r.environment[static_cast<Eigen::Index>(i)]
+               : r.sigma(static_cast<Eigen::Index>((i - 3) % 3), static_cast<Eigen::Index>((i - 3) / 3));
+}
+
 int approach_column(const std::string& name) {
   for (int i = 0; i < 5; ++i)
     if (name == "approach_g" + std::to_string(i + 1)) return i;
@@ -275,9 +291,9 @@ Header parse_header(const CsvLine& l, const std::string& source) {
       h.time_field = static_cast<int>(f);
       continue;
     }
-    const auto env = std::find(environment_columns().begin(), environment_columns().end(), name);
-    if (env != environment_columns().end()) {
-      int& slot = h.env_field[static_cast<std::size_t>(env - environment_columns().begin())];
+    const int x = extra_index(name);
+    if (x >= 0) {
+      int& slot = h.extra_field[static_cast<std::size_t>(x)];
       if (slot >= 0) errors.push_back("column " + name + ": appears twice");
       slot = static_cast<int>(f);
       continue;
@@ -372,12 +388,15 @@ MeasurementRow parse_row(const CsvLine& l, const Header& h, const std::string& s
         (row.time_s < 0 && (why = "negative, expected seconds since the campaign's start", true)))
       throw Error(where(source, l.line) + "column time_s: " + why);
   }
-  for (std::size_t k = 0; k < 3; ++k) {
-    if (h.env_field[k] < 0) continue;
-    const std::string& f = l.fields[static_cast<std::size_t>(h.env_field[k])];
+  for (std::size_t k = 0; k < h.extra_field.size(); ++k) {
+    if (h.extra_field[k] < 0) continue;
+    const std::string& f = l.fields[static_cast<std::size_t>(h.extra_field[k])];
     std::string why;
-    if (!f.empty() && !parse_number(f, row.environment[static_cast<Eigen::Index>(k)], why))
-      throw Error(where(source, l.line) + "column " + environment_columns()[k] + ": " + why);
+    double v = 0;
+    if (f.empty()) continue;
+    if (!parse_number(f, v, why) || (k >= 3 && !(v > 0) && (why = "must be positive (mm)", true)))
+      throw Error(where(source, l.line) + "column " + extra_column(k) + ": " + why);
+    extra_value(row, k) = v;
   }
   for (std::size_t a = 0; a < 5; ++a) {
     if (h.approach_field[a] < 0) continue;
@@ -429,6 +448,13 @@ const std::array<std::string, 3>& environment_columns() {
   return names;
 }
 
+const std::array<std::string, 9>& sigma_columns() {
+  static const std::array<std::string, 9> names = {"m1x_sigma_mm", "m1y_sigma_mm", "m1z_sigma_mm",
+                                                   "m2x_sigma_mm", "m2y_sigma_mm", "m2z_sigma_mm",
+                                                   "m3x_sigma_mm", "m3y_sigma_mm", "m3z_sigma_mm"};
+  return names;
+}
+
 MeasurementTable read_measurements(const std::string& path) { return parse_measurements(read_file(path), path); }
 
 std::string format_measurements(const MeasurementTable& table) {
@@ -441,11 +467,15 @@ std::string format_measurements(const MeasurementTable& table) {
     for (int a : r.approach) approach = approach || a != 0;
   const bool env = std::any_of(table.rows.begin(), table.rows.end(),
                                [](const MeasurementRow& r) { return r.environment.array().isFinite().any(); });
+  const bool sig = std::any_of(table.rows.begin(), table.rows.end(),
+                               [](const MeasurementRow& r) { return r.sigma.array().isFinite().any(); });
   std::string out = join(measurement_columns(), ",") + (timed ? ",time_s" : "");
   if (approach)
     for (int a = 1; a <= 5; ++a) out += ",approach_g" + std::to_string(a);
   if (env)
     for (const std::string& n : environment_columns()) out += "," + n;
+  if (sig)
+    for (const std::string& n : sigma_columns()) out += "," + n;
   out += "\n";
   for (const auto& r : table.rows) {
     std::vector<std::string> f;
@@ -469,9 +499,11 @@ std::string format_measurements(const MeasurementTable& table) {
     if (timed) f.push_back(r.time_s == MeasurementRow::kNoTime ? std::string() : format_double(r.time_s));
     if (approach)
       for (int a : r.approach) f.push_back(std::to_string(a));
-    if (env)
-      for (int k = 0; k < 3; ++k)
-        f.push_back(std::isfinite(r.environment[k]) ? format_double(r.environment[k]) : std::string());
+    for (std::size_t k = 0; k < 12; ++k)
+      if (k < 3 ? env : sig) {
+        const double v = extra_value(r, k);
+        f.push_back(std::isfinite(v) ? format_double(v) : std::string());
+      }
     out += join(f, ",") + "\n";
   }
   return out;

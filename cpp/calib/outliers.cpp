@@ -23,12 +23,13 @@ std::vector<std::vector<Vec3>> normalised_residuals(const BundleInput& in, const
     Vec3 P;
     Mat3 R;
     tool_pose_in_base(kin.geometry(), fk.X.data(), &P, &R);
-    for (const Mat3& rep : c.repeats) {
+    for (std::size_t i = 0; i < c.repeats.size(); ++i) {
+      const Mat3& rep = c.repeats[i];
       Vec3 r = Vec3::Constant(std::nan(""));
       for (int k = 0; k < 3; ++k) {
         if (!rep.col(k).allFinite()) continue;
         const Vec3 pred = out.base_to_tracker * (P + R * in.layout.col(k));
-        r[k] = (in.options.noise.whitening(rep.col(k)) * (pred - rep.col(k))).norm();
+        r[k] = (point_whitening(in.options.noise, rep.col(k), c.sigma(i, k)) * (pred - rep.col(k))).norm();
       }
       res[j].push_back(r);
     }

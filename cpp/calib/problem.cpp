@@ -36,7 +36,10 @@ void check_table_finite(const MeasurementTable& t) {
 // keep_failed: also those (the bundle's outlier rejection judges their points one by one).
 void collect_repeats(const MeasurementTable& table, bool keep_failed, Prepared* p) {
   std::map<std::pair<std::string, int>, std::vector<const MeasurementRow*>> groups;
-  for (const auto& r : table.rows) groups[{r.set, r.config}].push_back(&r);
+  for (const auto& r : table.rows) {
+    groups[{r.set, r.config}].push_back(&r);
+    if (r.set == "identify" && r.sigma.array().isFinite().any()) p->point_sigma[{r.config, r.repeat}] = r.sigma;
+  }
   for (const ConfigMeasurement& c : p->cm) {
     auto rows = groups[{c.set, c.config}];
     std::stable_sort(rows.begin(), rows.end(),

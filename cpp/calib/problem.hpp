@@ -12,6 +12,7 @@
 // (1.7e-4 rad = 0.0097 deg for 16.5 um and the 138.6 mm side). Averaging n repeats divides
 // both by sqrt(n).
 #pragma once
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -50,6 +51,9 @@ struct Prepared {
   std::vector<std::vector<Mat3>> point_only_repeats;
   std::vector<std::vector<int>> point_only_ids, point_only_lines;
   Observations observations;
+  // The points' own uncertainties (MeasurementRow::sigma) of the identify rows that give some,
+  // by (configuration, repeat): the bundle adds them to the noise model's covariance.
+  std::map<std::pair<int, int>, Mat3> point_sigma;
   int nid() const { return static_cast<int>(id.size()); }
 };
 

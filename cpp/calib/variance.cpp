@@ -7,6 +7,8 @@
 #include <cmath>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 namespace pdcal {
 namespace detail {
 
@@ -17,6 +19,7 @@ struct PointRows {
   Eigen::MatrixXd Jw;  // 3 x (6 + nf)
   Vec3 v, u;           // residual (predicted - measured, mm), line of sight
   double d = 0;
+  double own_r = 0, own_t = 0;  // the point's own variance (its sigma column) along u and across (mean of two)
 };
 
 std::vector<PointRows> point_rows(const BundleInput& in, const BundleOutput& out) {
@@ -32,18 +35,24 @@ std::vector<PointRows> point_rows(const BundleInput& in, const BundleOutput& out
     if (!st.ok()) throw Error("identify config " + std::to_string(c.config) + ": forward kinematics failed: " + st.message());
     const ExactSensitivity s = exact_sensitivity(in.mechanism->nominal(), out.e, fk.X, c.q, in.model);
     const Eigen::Matrix<double, 9, 6 + kNumErrors> J = point_jacobian(s, in.layout, out.base_to_tracker);
-    for (const Mat3& rep : c.repeats)
+    for (std::size_t i = 0; i < c.repeats.size(); ++i)
       for (int k = 0; k < 3; ++k) {
+        const Mat3& rep = c.repeats[i];
         if (!rep.col(k).allFinite()) continue;
         PointRows pr;
         const Vec3 m = rep.col(k);
         Eigen::MatrixXd Jk(3, 6 + nf);
         Jk.leftCols<6>() = J.block<3, 6>(3 * k, 0);
         for (Eigen::Index f = 0; f < nf; ++f) Jk.col(6 + f) = J.block<3, 1>(3 * k, 6 + in.free[static_cast<std::size_t>(f)]);
-        pr.Jw = in.options.noise.whitening(m) * Jk;
+        const Vec3 own = c.sigma(i, k);
+        pr.Jw = point_whitening(in.options.noise, m, own) * Jk;
         pr.v = out.base_to_tracker * (s.P + s.R * in.layout.col(k)) - m;
         pr.d = m.norm();
         pr.u = m / pr.d;
+        if (own.allFinite()) {
+          pr.own_r = pr.u.dot(own.cwiseAbs2().asDiagonal() * pr.u);
+          pr.own_t = 0.5 * std::max(0.0, own.squaredNorm() - pr.own_r);
+        }
         rows.push_back(pr);
       }
   }
@@ -154,10 +163,12 @@ std::vector<PointPart> point_parts(const BundleInput& in, const BundleOutput& ou
     const double hr = r.u.dot(h * r.u);           // W is symmetric with eigenvector u: u is also radial there
     PointPart p;
     p.d = r.d;
-    p.yr = std::pow(r.u.dot(r.v), 2);
-    p.yt = std::max(0.0, r.v.squaredNorm() - p.yr);
+    const double yr = std::pow(r.u.dot(r.v), 2);
     p.rr = std::max(0.0, 1.0 - hr);
     p.rt = std::max(0.0, 2.0 - (h.trace() - hr));
+    // The components' share: less what the points' own uncertainties explain (E y = r (s^2 + own^2)).
+    p.yr = std::max(0.0, yr - p.rr * r.own_r);
+    p.yt = std::max(0.0, r.v.squaredNorm() - yr - p.rt * r.own_t);
     parts.push_back(p);
   }
   return parts;
@@ -334,7 +345,13 @@ BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* o
     }
     if (!est->estimated) break;
     bool per_metre = false;
-    const TrackerNoise next = helmert_step(point_parts(trial, out), current, datasheet, &per_metre);
+    const std::vector<PointPart> parts = point_parts(trial, out);
+    est->redundancy_radial = est->redundancy_transverse = 0;
+    for (const PointPart& p : parts) {
+      est->redundancy_radial += p.rr;
+      est->redundancy_transverse += p.rt;
+    }
+    const TrackerNoise next = helmert_step(parts, current, datasheet, &per_metre);
     est->per_metre = per_metre;
     if (model_change(current, next, *est) < 0.005) break;
     current = next;

@@ -31,9 +31,11 @@ SimulationResult campaign(std::uint64_t seed, int n_identify, const SimulationOp
   return simulate_campaign(m, random_errors(static_cast<unsigned>(seed)), all.topRows(n_identify), all.bottomRows(20), o);
 }
 
-double verification_error(const SimulationResult& sim, const IdentifyOptions& io, Calibration* cal) {
+// The verification set's mean position error on the true machine (model compensation); *deg: orientation.
+double verification_error(const SimulationResult& sim, const IdentifyOptions& io, Calibration* cal, double* deg = nullptr) {
   const StudyCaseResult r = run_study_case(Mechanism(), sim, io);
   *cal = r.calibration;
+  if (deg) *deg = error_stats(r.after_model, "verify").mean_orientation_deg;
   return error_stats(r.after_model, "verify").mean_position_mm;
 }
 
@@ -110,12 +112,14 @@ TEST(NoiseEstimation, DefaultMatchesTheTrueNoiseModel) {
     truth.estimate_noise = false;
     fixed.estimate_noise = false;  // today's behaviour: the datasheet
     Calibration ct, cf, cd;
-    const double et = verification_error(sim, truth, &ct);
-    const double ef = verification_error(sim, fixed, &cf);
-    const double ed = verification_error(sim, dflt, &cd);
-    std::printf("[ %s ] verification mean |dp|: true model %.5f, datasheet fixed %.5f (%zu rejected), estimated %.5f mm; "
-                "%s\n",
-                c.name, et, ef, cf.outliers.size(), ed, describe_noise_estimate(cd.noise).c_str());
+    double at = 0, af = 0, ad = 0;
+    const double et = verification_error(sim, truth, &ct, &at);
+    const double ef = verification_error(sim, fixed, &cf, &af);
+    const double ed = verification_error(sim, dflt, &cd, &ad);
+    std::printf("[ %s ] verification mean error, rejected: true model %.4f mm / %.4f deg, %zu; datasheet fixed "
+                "%.4f mm / %.4f deg, %zu; estimated %.4f mm / %.4f deg, %zu; %s\n",
+                c.name, et, at, ct.outliers.size(), ef, af, cf.outliers.size(), ed, ad, cd.outliers.size(),
+                describe_noise_estimate(cd.noise).c_str());
     EXPECT_LT(ed, 1.05 * et) << c.name;
     EXPECT_TRUE(cd.outliers.empty()) << c.name << ": " << cd.outliers.size();
     ASSERT_TRUE(cd.noise.available && cd.noise.estimated);
@@ -172,4 +176,43 @@ TEST(NoiseEstimation, CalibrationFileCarriesTheEstimate) {
   EXPECT_EQ(used.radial_a_mm, c.noise.radial_a_mm);
   EXPECT_EQ(used.transverse_b_mm_per_m, c.noise.transverse_b_mm_per_m);
   EXPECT_NE(format_calibration_summary(c).find("global test passed"), std::string::npos);
+}
+
+// A point's own uncertainty (the sigma columns, a tracker export's U(95)) is added to the
+// noise model's covariance at the point: a point off by 0.25 mm is a gross outlier against the
+// tracker's noise, and not when its own sigma says 0.2 mm; the columns survive the file.
+TEST(NoiseEstimation, PointSigmaWeighsThePointInTheBundle) {
+  const SimulationResult sim = campaign(64, 20, SimulationOptions());
+  MeasurementTable t = sim.table;
+  std::size_t row = 0;
+  while (t.rows[row].set != "identify") ++row;
+  row += 3;
+  t.rows[row].points(0, 1) += 0.25;
+  IdentifyOptions o;
+  o.compute_covariance = false;
+  const Calibration plain = identify(Mechanism(), t, o);
+  ASSERT_EQ(plain.outliers.size(), 1u);
+  EXPECT_EQ(plain.outliers[0].reflector, 2);
+  t.rows[row].sigma.col(1).setConstant(0.2);
+  const MeasurementTable back = parse_measurements(format_measurements(t), "meas.csv");
+  EXPECT_EQ(back.rows[row].sigma.col(1), t.rows[row].sigma.col(1));
+  EXPECT_FALSE(back.rows[row].sigma.col(0).allFinite());
+  EXPECT_FALSE(back.rows[0].sigma.allFinite());
+  const Calibration weighed = identify(Mechanism(), back, o);
+  EXPECT_TRUE(weighed.outliers.empty()) << weighed.outliers.size();
+  // The components are the tracker's still (the point's own variance is not theirs).
+  const double d = weighed.noise.mean_distance_mm;
+  const TrackerNoise sheet;
+  EXPECT_NEAR(weighed.noise.transverse_mm, sheet.transverse_sigma(d), 0.1 * sheet.transverse_sigma(d));
+  // A sigma that is not positive is an error naming its line and column.
+  std::string text = format_measurements(t);
+  const std::size_t at = text.find(",0.2,");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 5, ",-0.2,");
+  try {
+    parse_measurements(text, "meas.csv");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("column m2x_sigma_mm: must be positive"), std::string::npos) << e.what();
+  }
 }

@@ -87,7 +87,8 @@ def test_leica_export_of_sim_b_imports_as_it_comes(tmp_path: Path, name: str) ->
     assert "leica-export.csv:11: row flagged Delete = TRUE: skipped" in r.stderr
     assert "columns not used by pdcal (ignored): Tilt  [deg]" in r.stderr
     head = out.read_text().splitlines()[0].split(",")
-    assert head[-4:] == ["time_s", "temperature_c", "pressure_hpa", "humidity_pct"]
+    assert head[-13:-9] == ["time_s", "temperature_c", "pressure_hpa", "humidity_pct"]
+    assert head[-9:] == [f"m{k}{a}_sigma_mm" for k in (1, 2, 3) for a in "xyz"]  # U(95) / 1.96
     rows = [line.split(",") for line in out.read_text().splitlines()[1:]]
     assert len(rows) == 41 * 3
 
@@ -102,6 +103,7 @@ def test_leica_export_python_api_and_report(tmp_path: Path) -> None:
     np.testing.assert_array_equal(np.isnan(m.points), np.isnan(ref.points[keep]))
     ok = ~np.isnan(m.points)
     np.testing.assert_array_equal(m.points[ok], ref.points[keep][ok])
+    np.testing.assert_allclose(m.sigma[ok], 0.0139 / 1.959963984540054, rtol=1e-12)  # U(95) X/Y/Z
     calib = tmp_path / "cal.json"
     run([cli_path("pdcal"), "identify", str(out), "--no-covariance", "-o", str(calib)])
     with pytest.warns(RuntimeWarning, match="temperature at the tracker spans 1.3"):

@@ -34,9 +34,16 @@ struct MeasurementRow {
   // Optional columns temperature_c, pressure_hpa, humidity_pct: the air at the tracker (a
   // tracker export's weather station; NaN: not recorded).
   Vec3 environment = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  // Optional columns m1x_sigma_mm .. m3z_sigma_mm: each point's own standard uncertainty per
+  // axis of the tracker frame (a tracker export's U(95) / 1.96, or its sigma column); the bundle
+  // adds it to the tracker noise model's covariance at the point. NaN column: none given.
+  Mat3 sigma = Mat3::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 // The names of the optional environment columns, in MeasurementRow::environment's order.
 const std::array<std::string, 3>& environment_columns();
+// The names of the optional per-point uncertainty columns: m1x_sigma_mm, m1y_sigma_mm, ..., m3z_sigma_mm
+// (reflector k, axis a at 3 k + a).
+const std::array<std::string, 9>& sigma_columns();
 
 // The rows of a measurement file.
 struct MeasurementTable {
