@@ -186,7 +186,6 @@ std::map<Key, Point> by_names(const detail::ExportPoints& ex, const std::string&
       throw Error(at + "point '" + name + "' names configuration " + std::to_string(v[0]) + ", the plan has rows 0.." +
                   std::to_string(n_plan - 1));
     if (v[2] < 1 || v[2] > 3) throw Error(at + "point '" + name + "' names reflector " + std::to_string(v[2]) + ", expected 1..3");
-    if (!ep.x.allFinite()) continue;  // not measured
     auto [it, fresh] = pts.emplace(Key{v[0], v[1], v[2] - 1}, Point{ep.line, ep.x, ep.time, ep.environment, ep.sigma});
     if (!fresh) throw Error(at + "point '" + name + "' duplicates line " + std::to_string(it->second.line));
   }
@@ -213,7 +212,6 @@ std::map<Key, Point> by_order(const detail::ExportPoints& ex, const std::string&
   for (std::size_t i = 0; i < n; ++i) {
     const detail::ExportPoint& ep = ex.points[i];
     const int row = static_cast<int>(i / (3 * repeats)), rep = static_cast<int>(i / 3 % repeats), k = static_cast<int>(i % 3);
-    if (!ep.x.allFinite()) continue;  // not measured
     pts.emplace(Key{row, rep, k}, Point{ep.line, ep.x, ep.time, ep.environment, ep.sigma});
   }
   return pts;
@@ -274,7 +272,11 @@ MeasurementTable import_points(const std::string& points, const std::string& poi
       Eigen::Vector3i n_env = Eigen::Vector3i::Zero();
       for (int k = 0; k < 3; ++k) {
         auto it = pts.find(Key{static_cast<int>(i), rep, k});
-        if (it == pts.end()) {
+        // A point not measured (X, Y, Z empty in the export) still gives the row its time.
+        const bool listed = it != pts.end();
+        if (listed && it->second.time != MeasurementRow::kNoTime)
+          r.time_s = r.time_s == MeasurementRow::kNoTime ? it->second.time : std::min(r.time_s, it->second.time);
+        if (!listed || !it->second.x.allFinite()) {
           if (!o.allow_missing)
             throw Error(points_source + ": missing point of plan row " + std::to_string(i) + " (" + r.set + " config " +
                         std::to_string(r.config) + ") repeat " + std::to_string(rep) + " reflector " +
@@ -285,8 +287,6 @@ MeasurementTable import_points(const std::string& points, const std::string& poi
         ++found;
         r.points.col(k) = it->second.x;
         r.sigma.col(k) = it->second.sigma;
-        if (it->second.time != MeasurementRow::kNoTime)
-          r.time_s = r.time_s == MeasurementRow::kNoTime ? it->second.time : std::min(r.time_s, it->second.time);
         r.line = r.line ? r.line : it->second.line;
         for (int e = 0; e < 3; ++e)
           if (std::isfinite(it->second.environment[e])) {

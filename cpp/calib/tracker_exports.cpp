@@ -193,6 +193,12 @@ bool export_row(const CsvLine& l, const Columns& c, double scale, const std::str
   }
   p->line = l.line;
   if (c.field.count("name")) p->name = field("name");
+  if (c.field.count("time")) {  // also of a point not measured: its row's time
+    double t = 0;
+    if (!time_stamp(field("time"), &t))
+      throw Error(at + "column Time Stamp: '" + field("time") + "' is not a time stamp (dd.mm.yyyy hh:mm:ss.sss)");
+    p->time = t;
+  }
   const char* xyz[3] = {"x", "y", "z"};
   if (field("x").empty() && field("y").empty() && field("z").empty()) {  // a point not measured: its place kept
     p->x.setConstant(std::nan(""));
@@ -213,12 +219,6 @@ bool export_row(const CsvLine& l, const Columns& c, double scale, const std::str
   for (int k = 0; k < 3; ++k)
     if (c.field.count(env[k]) && !field(env[k]).empty())
       p->environment[k] = environment_value(env[k], c.unit.at(env[k]), export_number(field(env[k]), at + "column " + env[k] + ": "), at);
-  if (c.field.count("time")) {
-    double t = 0;
-    if (!time_stamp(field("time"), &t))
-      throw Error(at + "column Time Stamp: '" + field("time") + "' is not a time stamp (dd.mm.yyyy hh:mm:ss.sss)");
-    p->time = t;
-  }
   return true;
 }
 

@@ -132,12 +132,22 @@ TEST(TrackerExports, LeicaExportIdentifiesToTheSameCalibration) {
   IdentifyOptions o;
   o.compute_covariance = false;
   MeasurementTable ref = read_measurements(kSimB + "/measurements.csv");
+  const Calibration plain = identify(Mechanism(), ref, o);
+  // The export's U(95) X/Y/Z (0.0139 mm) are the points' own sigmas: the measurement file with
+  // the same sigmas gives the same calibration, to the last digits.
+  for (auto& r : ref.rows) r.sigma.setConstant(0.0139 / 1.959963984540054);
   const Calibration a = identify(Mechanism(), ref, o);
   const Calibration b = identify(Mechanism(), import_text(leica_text(), allow_missing()), o);
   EXPECT_LT((a.errors - b.errors).norm(), 1e-9);
   EXPECT_EQ(a.outliers.size(), b.outliers.size());
   EXPECT_NEAR(a.drift.translation_mm_per_h.norm(), b.drift.translation_mm_per_h.norm(), 1e-9);
   EXPECT_NEAR(a.noise.transverse_mm, b.noise.transverse_mm, 1e-9);
+  // Against the file without sigmas: the same calibration but for the weights (the estimated
+  // components take up the rest), its verification error within 3 % (the export has no verify set:
+  // the measurement file with the export's sigmas stands for it).
+  const double ep = error_stats(plain.after, "verify").mean_position_mm, eb = error_stats(a.after, "verify").mean_position_mm;
+  EXPECT_NEAR(eb, ep, 0.03 * ep);
+  EXPECT_EQ(plain.outliers.size(), b.outliers.size());
 }
 
 TEST(TrackerExports, SpatialAnalyzerAndPlainListsGiveTheSameTable) {
