@@ -71,7 +71,7 @@ def test_plan_takes_the_noise_of_a_calibration(tmp_path: Path) -> None:
     cand = tmp_path / "cand.csv"
     poses = pdcal._core.random_grid_poses(pdcal.Mechanism(), 60, 6)
     cand.write_text("x_mm,y_mm,z_mm,alpha_deg,beta_deg\n" + "".join(
-        f"{p[0]!r},{p[1]!r},{p[2]!r},{np.degrees(p[3])!r},{np.degrees(p[4])!r}\n" for p in np.asarray(poses)))
+        ",".join(repr(float(v)) for v in (p[0], p[1], p[2], np.degrees(p[3]), np.degrees(p[4]))) + "\n" for p in np.asarray(poses)))
     r = run([cli_path("pdcal_cpp"), "plan", "-n", "8", "--index", "I", "--candidates", str(cand), "--method", "greedy",
              "--noise-from", str(cal), "-o", str(out)])
     noise = json.loads(cal.read_text())["noise_model"]
@@ -95,15 +95,19 @@ def test_leica_export_of_sim_b_imports_as_it_comes(tmp_path: Path, name: str) ->
 
 def test_leica_export_python_api_and_report(tmp_path: Path) -> None:
     out = tmp_path / "meas.csv"
-    with pytest.warns(UserWarning, match="Delete = TRUE"):
+    with pytest.warns(UserWarning) as notes:
         m = measurement.import_points(SIMB / "leica-export.csv", SIMB / "plan.csv", out, allow_missing=True)
+    texts = [str(n.message) for n in notes]
+    assert any("leica-export.csv:11: row flagged Delete = TRUE" in t for t in texts), texts
+    assert sum("the point was not measured" in t for t in texts) == 3, texts
     assert len(m.set) == 123 and set(m.set) == {"identify", "drift"}
     ref = measurement.read_measurements(SIMB / "measurements.csv")
     keep = np.array([s != "verify" for s in ref.set])
     np.testing.assert_array_equal(np.isnan(m.points), np.isnan(ref.points[keep]))
     ok = ~np.isnan(m.points)
     np.testing.assert_array_equal(m.points[ok], ref.points[keep][ok])
-    np.testing.assert_allclose(m.sigma[ok], 0.0139 / 1.959963984540054, rtol=1e-12)  # U(95) X/Y/Z
+    sig = pdcal._core.read_measurements(str(out)).sigma  # U(95) X/Y/Z / 1.96
+    np.testing.assert_allclose(sig[ok], 0.0139 / 1.959963984540054, rtol=1e-12)
     calib = tmp_path / "cal.json"
     run([cli_path("pdcal"), "identify", str(out), "--no-covariance", "-o", str(calib)])
     with pytest.warns(RuntimeWarning, match="temperature at the tracker spans 1.3"):
