@@ -16,21 +16,12 @@ MAX_FILE_LINES = 800
 MAX_FUNCTION_LINES = 80
 # Generated from the built module by scripts/gen-stubs.sh (tests/python/test_stubs.py), not written.
 GENERATED = {"python/pdcal/_core.pyi"}
-# The debts of the house issue still open on main, each named (docs/architecture.md, "Open debts"):
-# a test fails on any other violation, and on an entry here that no longer occurs, so that the
-# list only shrinks. The planning split that pays them is under way on its own branch.
-KNOWN_UPWARD = {
-    ("cpp/calib/second_stage_fit.cpp", "pdcal/nongeometric.hpp"),
-    ("cpp/core/random.hpp", "pdcal/mechanism.hpp"),
-    ("cpp/plan/space_filling.hpp", "app/commands_plan.hpp"),
-}
-KNOWN_LONG_FILES = {"cpp/plan/planning.cpp"}
-KNOWN_LONG_FUNCTIONS = {
-    ("cpp/calib/second_stage_fit.cpp", "pdcal::fit_second_stage"),
-    ("cpp/plan/planning.cpp", "pdcal::LazyLogdet::addition"),
-    ("cpp/plan/planning.cpp", "pdcal::ExactPass::quick_screen"),
-    ("bindings/bind_second_stage.cpp", "BindSecondStage"),
-}
+# The debts of the house issue (docs/architecture.md): none left since the planning split (issue
+# 21). A test fails on any violation, and on an entry here that no longer occurs, so that a debt
+# taken on must be named here and the list only shrinks.
+KNOWN_UPWARD: set[tuple[str, str]] = set()
+KNOWN_LONG_FILES: set[str] = set()
+KNOWN_LONG_FUNCTIONS: set[tuple[str, str]] = set()
 
 
 def _ratchet(found: dict, known: set, what: str) -> None:  # type: ignore[type-arg]
