@@ -485,7 +485,7 @@ MethodResult identify_bundle(const Prepared& p) {
     res.scaled_rank = scaled_rank(H, tolerance_sizes(o.prior));
   }
   BundleInput in = bundle_input(p, gn, res.free);
-  const BundleOutput out = run_bundle_estimating(&in, &res.outliers, &res.noise);
+  const BundleOutput out = run_bundle_estimating(&in, &res.outliers, &res.noise, &res.kept_gross);
   res.noise_used = in.options.noise;
   if (o.reject_outliers) res.outlier_threshold = outlier_threshold(o.outlier_p);
   res.e = out.e;

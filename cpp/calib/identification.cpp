@@ -144,6 +144,10 @@ void note_left_out(const detail::Prepared& p, const detail::MethodResult& r, Obs
     ob->notes.push_back("bundle: rejected " + std::to_string(r.outliers.size()) +
                         " points as gross outliers (normalised residual above " + format_double(r.outlier_threshold) +
                         " sigmas)");
+  if (r.kept_gross > 0)
+    ob->notes.push_back("bundle: kept " + std::to_string(r.kept_gross) + " points beyond the outlier threshold " +
+                        format_double(outlier_threshold(p.options->outlier_p)) +
+                        " sigmas (--keep-outliers); left out of the noise estimate and the global test");
 }
 
 // The noise model of the solution, its estimate and global test, and what the user should know.

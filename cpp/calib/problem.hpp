@@ -71,6 +71,7 @@ struct MethodResult {
   Vec3 t_old = Vec3::Zero();  // bundle: the solved base-to-tracker translation (before the gauge fix)
   std::vector<OutlierPoint> outliers;  // bundle: points rejected as gross outliers
   double outlier_threshold = 0;        // their threshold (sigmas); 0: no rejection
+  int kept_gross = 0;                  // bundle, --keep-outliers: points beyond the threshold kept (not in the noise estimate)
   std::string covariance_failure;      // why the covariance could not be computed ("": it was; cov empty)
   NoiseEstimate noise;                 // bundle: the noise estimated and the global test
   TrackerNoise noise_used;             // the noise model of the solution (the options' for the pose-level methods)

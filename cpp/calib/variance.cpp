@@ -218,6 +218,57 @@ double chi2_quantile(double p, double dof) {
 
 namespace {
 
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
+  return v[m];
+}
+
+}  // namespace
+
+TrackerNoise robust_rescaled(const std::vector<PointPart>& parts, const TrackerNoise& n) {
+  const TrackerNoise a = as_anisotropic(n);
+  std::vector<double> qr, qt;
+  for (const PointPart& p : parts) {
+    const double sr = a.radial_sigma(p.d), st = a.transverse_sigma(p.d);
+    if (p.rr > 0.2) qr.push_back(p.yr / (p.rr * sr * sr));  // ~ chi2(1): median 0.4549
+    if (p.rt > 0.4) qt.push_back(p.yt / (p.rt * st * st));  // ~ chi2(2) / 2: median ln 2
+  }
+  TrackerNoise r = a;
+  const double fr = std::sqrt(median(qr) / 0.454936), ft = std::sqrt(median(qt) / std::log(2.0));
+  if (std::isfinite(fr) && fr > 0) {
+    r.radial_a_mm *= fr;
+    r.radial_b_mm_per_m *= fr;
+  }
+  if (std::isfinite(ft) && ft > 0) {
+    r.transverse_a_mm *= ft;
+    r.transverse_b_mm_per_m *= ft;
+  }
+  return r;
+}
+
+GrossPoints gross_points(const BundleInput& in, const BundleOutput& out, const TrackerNoise& scale, double thr) {
+  BundleInput scaled = in;
+  scaled.options.noise = scale;
+  const std::vector<std::vector<Vec3>> res = normalised_residuals(scaled, out);
+  const std::vector<std::vector<Vec3>> own = normalised_residuals(in, out);  // at the solution's model (its cost)
+  GrossPoints g;
+  for (std::size_t j = 0; j < res.size(); ++j)
+    for (std::size_t r = 0; r < res[j].size(); ++r)
+      for (int k = 0; k < 3; ++k) {
+        if (!std::isfinite(res[j][r][k])) continue;  // not observed: not a part
+        const bool gross = res[j][r][k] > thr;
+        g.is_gross.push_back(gross);
+        if (!gross) continue;
+        ++g.count;
+        g.omega += own[j][r][k] * own[j][r][k];
+      }
+  return g;
+}
+
+namespace {
+
 // The pooled scatter of the repeats of each configuration about their mean point.
 void repeatability(const BundleInput& in, NoiseEstimate* est) {
   double sr = 0, st = 0;
@@ -249,14 +300,17 @@ void repeatability(const BundleInput& in, NoiseEstimate* est) {
 }
 
 // Omega, the redundancy and the variance factor of a solution, and the 95 % two-sided test.
+// `left_out` (--keep-outliers: the points kept beyond the threshold): their squared whitened
+// residuals and their 3 dof each are not in the test.
 void global_test(const BundleInput& in, const BundleOutput& out, double* omega, double* redundancy, double* factor,
-                 double* lo, double* hi, bool* passed) {
+                 double* lo, double* hi, bool* passed, const GrossPoints& left_out = GrossPoints()) {
   int n_points = 0, n_prior = 0;
   for (const BundleConfig& c : in.configs)
     for (const Mat3& rep : c.repeats)
       for (int k = 0; k < 3; ++k) n_points += rep.col(k).allFinite() ? 1 : 0;
   for (int f : in.free) n_prior += in.options.prior.sigma[f] > 0 ? 1 : 0;
-  *omega = 2.0 * out.summary.final_cost;
+  *omega = std::max(0.0, 2.0 * out.summary.final_cost - left_out.omega);
+  n_points -= left_out.count;
   *redundancy = 3.0 * n_points + n_prior - (6.0 + static_cast<double>(in.free.size()));
   if (!(*redundancy > 0)) throw Error("bundle: no redundancy left for the global test");
   *factor = *omega / *redundancy;
@@ -294,7 +348,8 @@ double model_change(const TrackerNoise& a, const TrackerNoise& b, const NoiseEst
 }
 
 // The model and the datasheet at the mean distance, the 1.5x check, the global tests.
-void summarise(const BundleInput& in, const BundleOutput& out, const TrackerNoise& datasheet, NoiseEstimate* est) {
+void summarise(const BundleInput& in, const BundleOutput& out, const TrackerNoise& datasheet, const GrossPoints& kept,
+               NoiseEstimate* est) {
   const TrackerNoise& used = in.options.noise;
   const double d = est->mean_distance_mm;
   const TrackerNoise u = as_anisotropic(used);
@@ -309,16 +364,46 @@ void summarise(const BundleInput& in, const BundleOutput& out, const TrackerNois
   const double fr = est->radial_mm / est->datasheet_radial_mm, ft = est->transverse_mm / est->datasheet_transverse_mm;
   est->datasheet_off = est->estimated && (std::max(fr, 1 / fr) > 1.5 || std::max(ft, 1 / ft) > 1.5);
   global_test(in, out, &est->omega, &est->redundancy, &est->variance_factor, &est->chi2_lower, &est->chi2_upper,
-              &est->global_test_passed);
+              &est->global_test_passed, kept);
   repeatability(in, est);
 }
 
 }  // namespace
 
-BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* outliers, NoiseEstimate* est) {
+namespace {
+
+// One Helmert step at a solution, robust to gross outliers: the parts of every observed point
+// of the campaign (those rejected at this solve too), the components' robust scale from their
+// medians, the points beyond the threshold against that scale left out, the step on the rest.
+// The rejected points come back into the estimate when they fit it (and into the next solve).
+TrackerNoise robust_step(const BundleInput& original, const BundleOutput& out, const TrackerNoise& current,
+                         const TrackerNoise& datasheet, double thr, NoiseEstimate* est) {
+  BundleInput all = original;
+  all.options.noise = current;
+  const std::vector<PointPart> parts = point_parts(all, out);
+  const GrossPoints g = gross_points(all, out, robust_rescaled(parts, current), thr);
+  std::vector<PointPart> inliers;
+  est->redundancy_radial = est->redundancy_transverse = 0;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    if (i < g.is_gross.size() && g.is_gross[i]) continue;
+    inliers.push_back(parts[i]);
+    est->redundancy_radial += parts[i].rr;
+    est->redundancy_transverse += parts[i].rt;
+  }
+  bool per_metre = false;
+  const TrackerNoise next = helmert_step(inliers, current, datasheet, &per_metre);
+  est->per_metre = per_metre;
+  return next;
+}
+
+}  // namespace
+
+BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* outliers, NoiseEstimate* est,
+                                   int* kept_gross) {
   const BundleInput original = *in;
   const TrackerNoise datasheet = in->options.noise;
   const bool reject = in->options.reject_outliers;
+  const double thr = outlier_threshold(in->options.outlier_p);
   *est = NoiseEstimate();
   est->available = true;
   est->estimated = in->options.estimate_noise;
@@ -344,19 +429,16 @@ BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* o
       global_test(trial, out, &om, &red, &est->datasheet_variance_factor, &lo, &hi, &est->datasheet_test_passed);
     }
     if (!est->estimated) break;
-    bool per_metre = false;
-    const std::vector<PointPart> parts = point_parts(trial, out);
-    est->redundancy_radial = est->redundancy_transverse = 0;
-    for (const PointPart& p : parts) {
-      est->redundancy_radial += p.rr;
-      est->redundancy_transverse += p.rt;
-    }
-    const TrackerNoise next = helmert_step(parts, current, datasheet, &per_metre);
-    est->per_metre = per_metre;
+    const TrackerNoise next = robust_step(original, out, current, datasheet, thr, est);
     if (model_change(current, next, *est) < 0.005) break;
     current = next;
   }
-  summarise(*in, out, datasheet, est);
+  // --keep-outliers: the points beyond the threshold (against the robust scale) stay in the
+  // bundle, and out of the global test (they would fail it whatever the noise).
+  GrossPoints kept;
+  if (!reject) kept = gross_points(*in, out, robust_rescaled(point_parts(*in, out), in->options.noise), thr);
+  if (kept_gross) *kept_gross = kept.count;
+  summarise(*in, out, datasheet, kept, est);
   return out;
 }
 

@@ -35,11 +35,30 @@ TrackerNoise as_anisotropic(const TrackerNoise& n);
 // The chi-square quantile (Wilson-Hilferty; relative error below 1e-3 for dof >= 10).
 double chi2_quantile(double p, double dof);
 
+// The points of a solution beyond `thr` sigmas against the model `scale` (the robust one):
+// one flag per observed point (in the order of point_parts), their count, and their squared
+// whitened residuals at the solution's own model (in.options.noise).
+struct GrossPoints {
+  std::vector<bool> is_gross;
+  int count = 0;
+  double omega = 0;
+};
+GrossPoints gross_points(const BundleInput& in, const BundleOutput& out, const TrackerNoise& scale, double thr);
+
+// The model `n` with each component rescaled by the median of its points' normalised squared
+// residuals (a scale that gross outliers do not move; the datasheet's shape kept).
+TrackerNoise robust_rescaled(const std::vector<PointPart>& parts, const TrackerNoise& n);
+
 // The bundle with the noise estimated (IdentifyOptions::estimate_noise) or fixed, with outlier
 // rejection when the options ask: solved, the components re-estimated, solved again from the
 // restored points until they change by less than 0.5 %; fills *est (also for a fixed model: the
 // global test and the repeatability). in->options.noise is left at the model used.
-BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* outliers, NoiseEstimate* est);
+// The estimate is robust: each Helmert step leaves out the points beyond the outlier threshold
+// against the components' median scale (robust_rescaled), whether or not they are rejected;
+// with rejection off (--keep-outliers) they stay in the bundle but out of the estimate and of
+// the global test, and *kept_gross counts them.
+BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* outliers, NoiseEstimate* est,
+                                   int* kept_gross = nullptr);
 
 }  // namespace detail
 }  // namespace pdcal

@@ -156,6 +156,52 @@ TEST(NoiseEstimation, ThreeOneMillimetreOutliersAreFoundAgainstTheEstimatedNoise
   EXPECT_NEAR(c.noise.transverse_mm, so.tracker.transverse_sigma(d), 0.10 * so.tracker.transverse_sigma(d));
 }
 
+// Three 1 mm outliers among 10 % missing points (the datasheet's noise): the default finds the
+// three and estimates the datasheet's components; with --keep-outliers the three stay in the
+// bundle but not in the estimate (which they would inflate tenfold) nor in the global test.
+TEST(NoiseEstimation, OutliersAmongMissingPointsDoNotInflateTheEstimate) {
+  SimulationOptions so;
+  so.outliers = 3;
+  so.outlier_mm = 1.0;
+  so.missing_fraction = 0.1;
+  const SimulationResult sim = campaign(65, 30, so);
+  ASSERT_EQ(sim.outliers.size(), 3u);
+  IdentifyOptions o;
+  o.compute_covariance = false;
+  const Calibration c = identify(Mechanism(), sim.table, o);
+  ASSERT_GT(c.observations.rows_incomplete, 0);
+  ASSERT_EQ(c.outliers.size(), 3u);
+  for (const auto& p : c.outliers) {
+    bool truth = false;
+    for (const auto& t : sim.outliers)
+      truth = truth || (t.config == p.config && t.repeat == p.repeat && t.reflector == p.reflector);
+    EXPECT_TRUE(truth) << p.config << " " << p.repeat << " " << p.reflector;
+  }
+  const TrackerNoise sheet;
+  const double d = c.noise.mean_distance_mm;
+  EXPECT_NEAR(c.noise.radial_mm, sheet.radial_sigma(d), 0.15 * sheet.radial_sigma(d));
+  EXPECT_NEAR(c.noise.transverse_mm, sheet.transverse_sigma(d), 0.10 * sheet.transverse_sigma(d));
+  EXPECT_TRUE(c.noise.global_test_passed);
+  EXPECT_TRUE(c.warnings.empty()) << c.warnings.front();
+  IdentifyOptions keep = o;
+  keep.reject_outliers = false;
+  const Calibration k = identify(Mechanism(), sim.table, keep);
+  EXPECT_TRUE(k.outliers.empty());
+  std::printf("outliers and missing points: estimated radial %.1f um, transverse %.1f um (datasheet %.1f, %.1f); "
+              "--keep-outliers: %.1f um, %.1f um, variance factor %.3f\n",
+              c.noise.radial_mm * 1000, c.noise.transverse_mm * 1000, sheet.radial_sigma(d) * 1000,
+              sheet.transverse_sigma(d) * 1000, k.noise.radial_mm * 1000, k.noise.transverse_mm * 1000,
+              k.noise.variance_factor);
+  EXPECT_NEAR(k.noise.radial_mm, sheet.radial_sigma(d), 0.15 * sheet.radial_sigma(d));
+  EXPECT_NEAR(k.noise.transverse_mm, sheet.transverse_sigma(d), 0.10 * sheet.transverse_sigma(d));
+  EXPECT_FALSE(k.noise.datasheet_off);
+  EXPECT_TRUE(k.noise.global_test_passed) << k.noise.variance_factor;
+  EXPECT_TRUE(k.warnings.empty()) << k.warnings.front();
+  bool noted = false;
+  for (const auto& n : k.observations.notes) noted = noted || n.find("kept 3 points beyond the outlier threshold") != std::string::npos;
+  EXPECT_TRUE(noted);
+}
+
 TEST(NoiseEstimation, CalibrationFileCarriesTheEstimate) {
   SimulationOptions so;
   so.tracker = isotropic_15um();
