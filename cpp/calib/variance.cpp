@@ -252,7 +252,6 @@ GrossPoints gross_points(const BundleInput& in, const BundleOutput& out, const T
   BundleInput scaled = in;
   scaled.options.noise = scale;
   const std::vector<std::vector<Vec3>> res = normalised_residuals(scaled, out);
-  const std::vector<std::vector<Vec3>> own = normalised_residuals(in, out);  // at the solution's model (its cost)
   GrossPoints g;
   for (std::size_t j = 0; j < res.size(); ++j)
     for (std::size_t r = 0; r < res[j].size(); ++r)
@@ -260,9 +259,7 @@ GrossPoints gross_points(const BundleInput& in, const BundleOutput& out, const T
         if (!std::isfinite(res[j][r][k])) continue;  // not observed: not a part
         const bool gross = res[j][r][k] > thr;
         g.is_gross.push_back(gross);
-        if (!gross) continue;
-        ++g.count;
-        g.omega += own[j][r][k] * own[j][r][k];
+        g.count += gross ? 1 : 0;
       }
   return g;
 }
@@ -300,17 +297,14 @@ void repeatability(const BundleInput& in, NoiseEstimate* est) {
 }
 
 // Omega, the redundancy and the variance factor of a solution, and the 95 % two-sided test.
-// `left_out` (--keep-outliers: the points kept beyond the threshold): their squared whitened
-// residuals and their 3 dof each are not in the test.
 void global_test(const BundleInput& in, const BundleOutput& out, double* omega, double* redundancy, double* factor,
-                 double* lo, double* hi, bool* passed, const GrossPoints& left_out = GrossPoints()) {
+                 double* lo, double* hi, bool* passed) {
   int n_points = 0, n_prior = 0;
   for (const BundleConfig& c : in.configs)
     for (const Mat3& rep : c.repeats)
       for (int k = 0; k < 3; ++k) n_points += rep.col(k).allFinite() ? 1 : 0;
   for (int f : in.free) n_prior += in.options.prior.sigma[f] > 0 ? 1 : 0;
-  *omega = std::max(0.0, 2.0 * out.summary.final_cost - left_out.omega);
-  n_points -= left_out.count;
+  *omega = 2.0 * out.summary.final_cost;
   *redundancy = 3.0 * n_points + n_prior - (6.0 + static_cast<double>(in.free.size()));
   if (!(*redundancy > 0)) throw Error("bundle: no redundancy left for the global test");
   *factor = *omega / *redundancy;
@@ -348,8 +342,7 @@ double model_change(const TrackerNoise& a, const TrackerNoise& b, const NoiseEst
 }
 
 // The model and the datasheet at the mean distance, the 1.5x check, the global tests.
-void summarise(const BundleInput& in, const BundleOutput& out, const TrackerNoise& datasheet, const GrossPoints& kept,
-               NoiseEstimate* est) {
+void summarise(const BundleInput& in, const BundleOutput& out, const TrackerNoise& datasheet, NoiseEstimate* est) {
   const TrackerNoise& used = in.options.noise;
   const double d = est->mean_distance_mm;
   const TrackerNoise u = as_anisotropic(used);
@@ -364,13 +357,9 @@ void summarise(const BundleInput& in, const BundleOutput& out, const TrackerNois
   const double fr = est->radial_mm / est->datasheet_radial_mm, ft = est->transverse_mm / est->datasheet_transverse_mm;
   est->datasheet_off = est->estimated && (std::max(fr, 1 / fr) > 1.5 || std::max(ft, 1 / ft) > 1.5);
   global_test(in, out, &est->omega, &est->redundancy, &est->variance_factor, &est->chi2_lower, &est->chi2_upper,
-              &est->global_test_passed, kept);
+              &est->global_test_passed);
   repeatability(in, est);
 }
-
-}  // namespace
-
-namespace {
 
 // One Helmert step at a solution, robust to gross outliers: the parts of every observed point
 // of the campaign (those rejected at this solve too), the components' robust scale from their
@@ -398,11 +387,12 @@ TrackerNoise robust_step(const BundleInput& original, const BundleOutput& out, c
 
 }  // namespace
 
+// The estimate and its global test come from the solves with the outlier rejection, whether
+// it is asked or not: with --keep-outliers a last solve at the model estimated takes every point.
 BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* outliers, NoiseEstimate* est,
                                    int* kept_gross) {
   const BundleInput original = *in;
   const TrackerNoise datasheet = in->options.noise;
-  const bool reject = in->options.reject_outliers;
   const double thr = outlier_threshold(in->options.outlier_p);
   *est = NoiseEstimate();
   est->available = true;
@@ -420,7 +410,7 @@ BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* o
       trial.base_to_tracker0 = out.base_to_tracker;
     }
     std::vector<OutlierPoint> rejected;
-    out = reject ? run_bundle_rejecting(&trial, &rejected) : run_bundle(trial);
+    out = run_bundle_rejecting(&trial, &rejected);
     *in = trial;
     *outliers = rejected;
     est->iterations = it + 1;
@@ -433,13 +423,16 @@ BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* o
     if (model_change(current, next, *est) < 0.005) break;
     current = next;
   }
-  // --keep-outliers: the points beyond the threshold (against the robust scale) stay in the
-  // bundle, and out of the global test (they would fail it whatever the noise).
-  GrossPoints kept;
-  if (!reject) kept = gross_points(*in, out, robust_rescaled(point_parts(*in, out), in->options.noise), thr);
-  if (kept_gross) *kept_gross = kept.count;
-  summarise(*in, out, datasheet, kept, est);
-  return out;
+  summarise(*in, out, datasheet, est);
+  if (kept_gross) *kept_gross = 0;
+  if (original.options.reject_outliers) return out;
+  // --keep-outliers: the points beyond the threshold back in, at the model estimated without them.
+  if (kept_gross) *kept_gross = static_cast<int>(outliers->size());
+  BundleInput all = original;
+  all.options.noise = in->options.noise;  // from the original start: a fixed model solves as before
+  outliers->clear();
+  *in = all;
+  return run_bundle(all);
 }
 
 }  // namespace detail

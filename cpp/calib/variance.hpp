@@ -36,12 +36,10 @@ TrackerNoise as_anisotropic(const TrackerNoise& n);
 double chi2_quantile(double p, double dof);
 
 // The points of a solution beyond `thr` sigmas against the model `scale` (the robust one):
-// one flag per observed point (in the order of point_parts), their count, and their squared
-// whitened residuals at the solution's own model (in.options.noise).
+// one flag per observed point (in the order of point_parts) and their count.
 struct GrossPoints {
   std::vector<bool> is_gross;
   int count = 0;
-  double omega = 0;
 };
 GrossPoints gross_points(const BundleInput& in, const BundleOutput& out, const TrackerNoise& scale, double thr);
 
@@ -54,9 +52,10 @@ TrackerNoise robust_rescaled(const std::vector<PointPart>& parts, const TrackerN
 // restored points until they change by less than 0.5 %; fills *est (also for a fixed model: the
 // global test and the repeatability). in->options.noise is left at the model used.
 // The estimate is robust: each Helmert step leaves out the points beyond the outlier threshold
-// against the components' median scale (robust_rescaled), whether or not they are rejected;
-// with rejection off (--keep-outliers) they stay in the bundle but out of the estimate and of
-// the global test, and *kept_gross counts them.
+// against the components' median scale (robust_rescaled), whether or not they are rejected.
+// With rejection off (--keep-outliers) the estimate and its global test are still those of the
+// solves that reject (the outliers would swallow them); a last solve at the estimated model then
+// takes every point, and *kept_gross counts the points it took back.
 BundleOutput run_bundle_estimating(BundleInput* in, std::vector<OutlierPoint>* outliers, NoiseEstimate* est,
                                    int* kept_gross = nullptr);
 
