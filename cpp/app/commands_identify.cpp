@@ -73,12 +73,10 @@ std::string format_calibration_summary(const Calibration& c) {
       << " um over the campaign; removed before identifying\n";
   }
   if (c.noise.available) {
-    s << describe_noise_estimate(c.noise) << "
-";
+    s << describe_noise_estimate(c.noise) << "\n";
     if (c.noise.repeat_dof > 0)
       s << "tracker repeatability (" << c.noise.repeat_dof << " repeat dof): radial " << f(c.noise.repeat_radial_mm * 1000, 1)
-        << " µm, transverse " << f(c.noise.repeat_transverse_mm * 1000, 1) << " µm
-";
+        << " µm, transverse " << f(c.noise.repeat_transverse_mm * 1000, 1) << " µm\n";
   }
   s << "fixed (values held, not estimated):";
   for (int i = 0; i < kNumErrors; ++i)
