@@ -164,10 +164,23 @@ TEST(NoiseEstimation, OutliersAmongMissingPointsDoNotInflateTheEstimate) {
   so.outliers = 3;
   so.outlier_mm = 1.0;
   so.missing_fraction = 0.1;
-  const SimulationResult sim = campaign(65, 30, so);
-  ASSERT_EQ(sim.outliers.size(), 3u);
-  IdentifyOptions o;
-  o.compute_covariance = false;
+  // The first seed from 65 whose three outliers all fall on observed points (a missing point
+  // can also be one drawn as an outlier: nothing to find there).
+  auto observed_outliers = [](const SimulationResult& s) {
+    int n = 0;
+    for (const auto& t : s.outliers)
+      for (const auto& row : s.table.rows)
+        n += row.set == "identify" && row.config == t.config && row.repeat == t.repeat &&
+                     row.points.col(t.reflector - 1).allFinite()
+                 ? 1
+                 : 0;
+    return n;
+  };
+  std::uint64_t seed = 65;
+  SimulationResult sim = campaign(seed, 30, so);
+  while (observed_outliers(sim) < 3 && seed < 75) sim = campaign(++seed, 30, so);
+  ASSERT_EQ(observed_outliers(sim), 3) << "seed " << seed;
+  const IdentifyOptions o;
   const Calibration c = identify(Mechanism(), sim.table, o);
   ASSERT_GT(c.observations.rows_incomplete, 0);
   ASSERT_EQ(c.outliers.size(), 3u);
@@ -185,11 +198,12 @@ TEST(NoiseEstimation, OutliersAmongMissingPointsDoNotInflateTheEstimate) {
   EXPECT_TRUE(c.warnings.empty()) << c.warnings.front();
   IdentifyOptions keep = o;
   keep.reject_outliers = false;
+  keep.triangle_tolerance_mm = 5.0;  // the outliers' triangles are off by up to 1 mm: kept as asked
   const Calibration k = identify(Mechanism(), sim.table, keep);
   EXPECT_TRUE(k.outliers.empty());
-  std::printf("outliers and missing points: estimated radial %.1f um, transverse %.1f um (datasheet %.1f, %.1f); "
+  std::printf("outliers and missing points (seed %d): estimated radial %.1f um, transverse %.1f um (datasheet %.1f, %.1f); "
               "--keep-outliers: %.1f um, %.1f um, variance factor %.3f\n",
-              c.noise.radial_mm * 1000, c.noise.transverse_mm * 1000, sheet.radial_sigma(d) * 1000,
+              static_cast<int>(seed), c.noise.radial_mm * 1000, c.noise.transverse_mm * 1000, sheet.radial_sigma(d) * 1000,
               sheet.transverse_sigma(d) * 1000, k.noise.radial_mm * 1000, k.noise.transverse_mm * 1000,
               k.noise.variance_factor);
   EXPECT_NEAR(k.noise.radial_mm, sheet.radial_sigma(d), 0.15 * sheet.radial_sigma(d));
