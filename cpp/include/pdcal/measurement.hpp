@@ -7,6 +7,7 @@
 // (x_mm, alpha_deg, ...), and only those units are accepted.
 #pragma once
 #include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -30,12 +31,25 @@ struct MeasurementRow {
   int line = 0;                // 1-based line number in the source text (0: not from a file)
   double time_s = kNoTime;     // optional column time_s: seconds since the campaign's start
   static constexpr double kNoTime = -1;  // time_s of a row without a time stamp
+  // Optional columns temperature_c, pressure_hpa, humidity_pct: the air at the tracker (a
+  // tracker export's weather station; NaN: not recorded).
+  Vec3 environment = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  // Optional columns m1x_sigma_mm .. m3z_sigma_mm: each point's own standard uncertainty per
+  // axis of the tracker frame (a tracker export's U(95) / 1.96, or its sigma column); the bundle
+  // adds it to the tracker noise model's covariance at the point. NaN column: none given.
+  Mat3 sigma = Mat3::Constant(std::numeric_limits<double>::quiet_NaN());
 };
+// The names of the optional environment columns, in MeasurementRow::environment's order.
+const std::array<std::string, 3>& environment_columns();
+// The names of the optional per-point uncertainty columns: m1x_sigma_mm, m1y_sigma_mm, ..., m3z_sigma_mm
+// (reflector k, axis a at 3 k + a).
+const std::array<std::string, 9>& sigma_columns();
 
 // The rows of a measurement file.
 struct MeasurementTable {
   std::string source;  // file name (or any label) used in error messages
   std::vector<MeasurementRow> rows;  // in file order
+  std::vector<std::string> notes;    // what a reader noted but did not refuse (tracker imports: "FILE:LINE: ...")
 };
 
 // The columns of the file, in the order format_measurements writes them:
