@@ -57,6 +57,9 @@ find_package(Ceres REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+# The mechanism descriptions (docs/mechanisms.md): URDF through urdfdom, the closures through yaml-cpp.
+find_package(urdfdom REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 
@@ -98,6 +101,9 @@ set(PDCAL_SOURCES
   cpp/model/errormodel_exact.cpp
   cpp/model/validation.cpp
   cpp/model/grid_sampling.cpp
+  cpp/model/description.cpp
+  cpp/model/description_checks.cpp
+  cpp/model/described_kinematics.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
@@ -227,6 +233,10 @@ target_link_libraries(pdcal_runtime PUBLIC Eigen3::Eigen Threads::Threads PRIVAT
 pdcal_engine_library(pdcal ${PDCAL_SOURCES})
 add_library(pdcal::pdcal ALIAS pdcal)
 target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(pdcal PRIVATE urdfdom::urdfdom_model yaml-cpp)
+# shipped descriptions by short name (pdcal/description.hpp's resolve_mechanism)
+set_property(SOURCE cpp/model/description.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  PDCAL_MECHANISMS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/mechanisms")
 
 # The engine's internal headers (cpp/core, cpp/app: CSV tables, threads, the file commands)
 # for the CLI, the bindings, the tests and the benchmarks; not installed.

@@ -4,10 +4,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# liburdfdom-dev, libyaml-cpp-dev: the mechanism descriptions (URDF + the closures' YAML, docs/mechanisms.md).
 # chromium: the report's test renders it in a headless browser (tests/python/test_report.py).
 APT_PKGS=(build-essential cmake ninja-build pkg-config libeigen3-dev libceres-dev libgoogle-glog-dev
           libgtest-dev libgmock-dev nlohmann-json3-dev libcli11-dev python3-dev python3-venv clang libclang-rt-14-dev
-          ccache chromium)
+          ccache chromium liburdfdom-dev libyaml-cpp-dev)
 missing=()
 for p in "${APT_PKGS[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -62,6 +63,8 @@ stamp_test=.venv/.pdcal-test-deps
 if [ "${1:-}" = "test" ] && { [ ! -f "$stamp_test" ] || [ pyproject.toml -nt "$stamp_test" ]; }; then
   echo "setup: installing the test tools"
   $PY -m pip install -q "pytest>=7" "scipy>=1.8" "mypy==2.5.0" "hypothesis>=6" "lizard>=1.17" "pytest-xdist>=3"
+  # pin (Pinocchio): the oracle of the described mechanisms' kinematics (tests/python/test_mechanism_urdf.py)
+  $PY -m pip install -q "pin>=2.7"
   touch "$stamp_test"
 fi
 stamp=.venv/.pdcal-installed

@@ -1,0 +1,83 @@
+// Kinematics of a described mechanism (pdcal/description.hpp): the joint tree cut by its
+// closures. FK (actuators -> all joints and the tool pose) by Newton on the closures; IK
+// (commanded coordinates -> all joints, so the actuators) by Newton on the closures and the
+// commanded coordinates. The steps are least-norm least-squares steps by an eigen-decomposition
+// of J J^T with its rank revealed, so redundant closures (a planar loop closed by a 6d pair) and
+// redundant arms need no special case. Analytic (geometric) Jacobians. The solvers allocate
+// nothing after set-up: every work array is in DescribedData (Pinocchio's Model/Data habit).
+// Engine units: mm and rad; a pose is x y z (mm) and alpha beta gamma (rad), R = Rx Ry Rz.
+#pragma once
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+
+#include "pdcal/description.hpp"
+
+namespace pdcal {
+
+struct DescribedData {
+  std::vector<Eigen::Isometry3d> oMl;  // link placements
+  Eigen::Matrix3Xd axis, point;        // per velocity index: world axis and a point on it
+  Eigen::MatrixXd J;                   // closures then commanded coordinates, x nv
+  Eigen::VectorXd r, dq, q_try;
+  Eigen::MatrixXd Jsub, A;             // the active columns, and Jsub Jsub^T
+  Eigen::VectorXd y, dsub;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig;
+};
+
+struct DescribedSolve {
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0;  // max |closure or coordinate residual| (mm, or rad times 100 mm)
+};
+
+class DescribedModel {
+ public:
+  // Checks that the loops close from the home configuration and the mobility; Error otherwise.
+  explicit DescribedModel(Description description);
+
+  const Description& description() const { return d_; }
+  int nv() const { return d_.nv; }
+  int num_actuators() const { return static_cast<int>(d_.actuated.size()); }
+  int num_commanded() const { return static_cast<int>(d_.commanded.size()); }
+  int num_closure_equations() const { return m_; }
+  // The home configuration, assembled (all velocity indices).
+  const Eigen::VectorXd& home() const { return home_; }
+  DescribedData make_data() const;
+
+  // Placements and joint axes at q.
+  void placements(const Eigen::VectorXd& q, DescribedData& data) const;
+  // The tool pose x y z alpha beta gamma of the last placements().
+  Vec6 tool_pose(const DescribedData& data) const;
+  // The actuator values (mm, rad) contained in q.
+  Eigen::VectorXd actuators(const Eigen::VectorXd& q) const;
+
+  // FK: q holds the seed on entry and the solution on return, its actuated entries set to `actuators`.
+  DescribedSolve fk(const Eigen::VectorXd& actuators, Eigen::VectorXd& q, DescribedData& data) const;
+  // IK: the commanded coordinates (in the order of description().commanded) -> q, seeded.
+  DescribedSolve ik(const Eigen::VectorXd& commanded, Eigen::VectorXd& q, DescribedData& data) const;
+  // Closure residuals at the last placements() (m-vector: position mm, rotation rad x 100 mm).
+  void closure_residual(const DescribedData& data, Eigen::Ref<Eigen::VectorXd> r) const;
+
+ private:
+  void closure_jacobian(const DescribedData& data, Eigen::Ref<Eigen::MatrixXd> J) const;
+  void commanded_rows(const DescribedData& data, const Eigen::VectorXd& target, Eigen::Ref<Eigen::VectorXd> r,
+                      Eigen::Ref<Eigen::MatrixXd> J) const;
+  void point_jacobian(const DescribedData& data, int link, const Vec3& p, Eigen::Ref<Eigen::MatrixXd> J3,
+                      Eigen::Ref<Eigen::MatrixXd> W3, double sign) const;
+  void step(Eigen::VectorXd& q, const Eigen::VectorXd& dq) const;
+  // Least-norm least-squares solve of J(:, cols) d = -r into data.dq (zero elsewhere).
+  void least_norm_step(DescribedData& data, int rows, const std::vector<int>& cols) const;
+  DescribedSolve newton(Eigen::VectorXd& q, DescribedData& data, const Eigen::VectorXd* target,
+                        const std::vector<int>& cols) const;
+  void check_mobility(DescribedData& data) const;
+
+  Description d_;
+  int m_ = 0;                               // closure equations
+  std::vector<std::vector<int>> chain_;     // per link: the velocity indices moving it
+  std::vector<int> dof_joint_;              // per velocity index: its joint
+  std::vector<int> passive_, all_;          // velocity indices
+  Eigen::VectorXd home_;
+};
+
+}  // namespace pdcal
