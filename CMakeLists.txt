@@ -322,7 +322,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_compensation.cpp tests/cpp/test_simulation.cpp tests/cpp/test_planning.cpp tests/cpp/test_design.cpp
     tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
-    tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp)
+    tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_description.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   pdcal_precompile(pdcal_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
