@@ -265,4 +265,47 @@ void DescribedModel::check_mobility(DescribedData& data) const {
                 std::to_string(passive_.size()) + " passive joints)");
 }
 
+namespace {
+
+DescribedBatch batch(const DescribedModel& model, const Eigen::Ref<const MatrixXdR>& in, bool forward) {
+  const int k = forward ? model.num_actuators() : model.num_commanded();
+  if (in.size() && in.cols() != k)
+    throw Error(std::string(forward ? "actuators" : "poses") + ": expected N x " + std::to_string(k) + " values, got " +
+                std::to_string(in.rows()) + " x " + std::to_string(in.cols()));
+  const Eigen::Index n = in.size() ? in.rows() : 0;
+  DescribedBatch b;
+  b.poses.resize(n, model.num_commanded());
+  b.actuators.resize(n, model.num_actuators());
+  b.q.resize(n, model.nv());
+  b.converged.assign(n, 0);
+  DescribedData data = model.make_data();
+  Eigen::VectorXd q(model.nv()), x(k);
+  const auto& commanded = model.description().commanded;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    x = in.row(i).transpose();
+    q = model.home();
+    const DescribedSolve s = forward ? model.fk(x, q, data) : model.ik(x, q, data);
+    const Vec6 pose = model.tool_pose(data);
+    for (int c = 0; c < model.num_commanded(); ++c) b.poses(i, c) = pose[commanded[c]];
+    b.actuators.row(i) = model.actuators(q).transpose();
+    b.q.row(i) = q.transpose();
+    b.converged[i] = s.converged;
+  }
+  return b;
+}
+
+}  // namespace
+
+DescribedBatch described_fk(const DescribedModel& model, const Eigen::Ref<const MatrixXdR>& actuators) {
+  return batch(model, actuators, true);
+}
+
+DescribedBatch described_ik(const DescribedModel& model, const Eigen::Ref<const MatrixXdR>& poses) {
+  return batch(model, poses, false);
+}
+
+DescribedModel load_described(const std::string& name_or_path, const std::string& closures_path) {
+  return DescribedModel(read_description(resolve_mechanism(name_or_path), closures_path));
+}
+
 }  // namespace pdcal

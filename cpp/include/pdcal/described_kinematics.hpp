@@ -80,4 +80,17 @@ class DescribedModel {
   Eigen::VectorXd home_;
 };
 
+// FK or IK of N rows, each seeded at home: engine units (mm, rad), the poses in the commanded
+// coordinates only. A row whose solve fails has converged 0 and its values as Newton left them.
+struct DescribedBatch {
+  Eigen::MatrixXd poses;      // N x commanded
+  Eigen::MatrixXd actuators;  // N x actuators
+  Eigen::MatrixXd q;          // N x nv
+  std::vector<int> converged;
+};
+DescribedBatch described_fk(const DescribedModel& model, const Eigen::Ref<const MatrixXdR>& actuators);
+DescribedBatch described_ik(const DescribedModel& model, const Eigen::Ref<const MatrixXdR>& poses);
+// A description read and checked, by short name or path (Error as read_description).
+DescribedModel load_described(const std::string& name_or_path, const std::string& closures_path = "");
+
 }  // namespace pdcal
