@@ -9,6 +9,7 @@ from . import _core
 from ._core import PdcalError
 from .mechanism import (
     ERROR_NAMES,
+    DescribedMechanism,
     Mechanism,
     error_keys,
     errors_from_dict,
@@ -29,6 +30,7 @@ __all__ = [
     "planning",
     "analyze_identifiability", "identifiability", "validate_model",
     "Calibration", "Measurements", "identify", "load_calibration", "save_calibration", "tracker_noise",
+    "DescribedMechanism",
     "ERROR_NAMES",
     "FkResult",
     "IkResult",

@@ -10,6 +10,9 @@ import numpy as np
 from . import _core
 
 Mechanism = _core.Mechanism
+#: A mechanism described by a URDF file and its closures' YAML file (docs/mechanisms.md):
+#: ``DescribedMechanism.from_file("hexapod")`` or ``DescribedMechanism.from_file("x.urdf")``.
+DescribedMechanism = _core.DescribedMechanism
 
 #: The 44 geometric errors in the paper's order.
 ERROR_NAMES: list[str] = list(_core.error_names())
