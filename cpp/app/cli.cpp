@@ -73,12 +73,17 @@ struct Cli {
   }
 };
 
-void add_mechanism(CLI::App* c, CommonOptions* o) {
-  c->add_option("--mechanism", o->mechanism, "mechanism JSON file (default: the embedded reference mechanism)");
+void add_mechanism(CLI::App* c, CommonOptions* o, const char* help = nullptr) {
+  c->add_option("--mechanism", o->mechanism, help ? help : "mechanism JSON file (default: the embedded reference mechanism)");
 }
 
-void add_common(CLI::App* c, CommonOptions* o, bool errors = true) {
-  add_mechanism(c, o);
+// ik and fk also take a described mechanism (docs/mechanisms.md).
+constexpr const char* kDescribedHelp =
+    "mechanism JSON file, or a description: FILE.urdf (closures in FILE.yaml) or a shipped name (hexapod, ur5, "
+    "5bar_linkage); default: the embedded reference mechanism";
+
+void add_common(CLI::App* c, CommonOptions* o, bool errors = true, const char* mechanism_help = nullptr) {
+  add_mechanism(c, o, mechanism_help);
   if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
   c->add_option("--model", o->model, "structural model of the PUU limb: paper or joint-axes")
       ->check(CLI::IsMember({"paper", "joint-axes"}));
@@ -121,13 +126,13 @@ void add_kinematics(Cli& s) {
                    [&s] { command_ik(s.o, s.in, s.out); });
   ik->add_option("--poses", s.in, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg")->required();
   ik->add_option("-o,--output", s.out, "output CSV ('-' for stdout)")->required();
-  add_common(ik, &s.o);
+  add_common(ik, &s.o, true, kDescribedHelp);
 
   auto* fk = s.add("fk", "forward kinematics: actuator commands -> pose and tool pose",
                    [&s] { command_fk(s.o, s.in, s.out); });
   fk->add_option("--actuators", s.in, "CSV with g1_mm..g5_mm")->required();
   fk->add_option("-o,--output", s.out, "output CSV ('-' for stdout)")->required();
-  add_common(fk, &s.o);
+  add_common(fk, &s.o, true, kDescribedHelp);
 
   auto* ws = s.add("workspace", "check the candidate grid: reachability, limits, conditioning",
                    [&s] { run_workspace(s); });

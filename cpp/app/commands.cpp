@@ -1,9 +1,11 @@
 #include "app/commands.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
 #include "core/table.hpp"
+#include "pdcal/described_kinematics.hpp"
 
 namespace pdcal {
 
@@ -28,6 +30,7 @@ void rethrow_with_source(const std::string& source, const Error& e) {
 }  // namespace
 
 void command_ik(const CommonOptions& o, const std::string& in, const std::string& out) {
+  if (is_description(o.mechanism)) return command_described_ik(o.mechanism, o.errors, in, out);
   Kinematics k = load_kinematics(o);
   Table t = read_table(in);
   MatrixXdR poses = table_columns(t, pose5_columns());
@@ -44,6 +47,7 @@ void command_ik(const CommonOptions& o, const std::string& in, const std::string
 }
 
 void command_fk(const CommonOptions& o, const std::string& in, const std::string& out) {
+  if (is_description(o.mechanism)) return command_described_fk(o.mechanism, o.errors, in, out);
   Kinematics k = load_kinematics(o);
   Table t = read_table(in);
   MatrixXdR q = table_columns(t, q_columns());
@@ -97,6 +101,75 @@ std::string command_workspace(const CommonOptions& o, const std::string& out, co
     write_table(out, t);
   }
   return format_workspace_summary(wc.summary);
+}
+
+// ---- ik and fk on a described mechanism: CSV in, CSV out, file units (mm, degrees) ----
+
+namespace {
+
+DescribedModel load(const std::string& mechanism, const std::string& errors) {
+  if (!errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + mechanism + ")");
+  return load_described(mechanism);
+}
+
+std::vector<std::string> pose_columns(const DescribedModel& m) {
+  std::vector<std::string> v;
+  for (int c : m.description().commanded) v.push_back(pose_column(c));
+  return v;
+}
+
+std::vector<std::string> actuator_columns(const DescribedModel& m) {
+  std::vector<std::string> v;
+  for (int a = 0; a < m.num_actuators(); ++a) v.push_back(actuator_column(m.description(), a));
+  return v;
+}
+
+// File units <-> engine units, column by column: *_deg columns are degrees.
+void scale(MatrixXdR& x, const std::vector<std::string>& cols, bool to_engine) {
+  for (std::size_t c = 0; c < cols.size(); ++c)
+    if (cols[c].size() > 4 && cols[c].compare(cols[c].size() - 4, 4, "_deg") == 0)
+      x.col(c) *= to_engine ? kDeg : 1.0 / kDeg;
+}
+
+void check_converged(const DescribedBatch& b, const std::string& in, const char* what) {
+  for (std::size_t i = 0; i < b.converged.size(); ++i)
+    if (!b.converged[i])
+      throw Error(in + ": row " + std::to_string(i + 1) + ": " + what +
+                  " did not converge from home (out of reach, or past a singularity?)");
+}
+
+void run(const std::string& mechanism, const std::string& errors, const std::string& in, const std::string& out,
+         bool forward) {
+  const DescribedModel m = load(mechanism, errors);
+  Table t = read_table(in);
+  const auto in_cols = forward ? actuator_columns(m) : pose_columns(m);
+  const auto out_cols = forward ? pose_columns(m) : actuator_columns(m);
+  MatrixXdR x = table_columns(t, in_cols);
+  scale(x, in_cols, true);
+  const DescribedBatch b = forward ? described_fk(m, x) : described_ik(m, x);
+  check_converged(b, in, forward ? "FK" : "IK");
+  MatrixXdR y = forward ? MatrixXdR(b.poses) : MatrixXdR(b.actuators);
+  scale(y, out_cols, false);
+  set_table_columns(&t, out_cols, y);
+  write_table(out, t);
+}
+
+}  // namespace
+
+bool is_description(const std::string& mechanism) {
+  const auto names = shipped_mechanisms();
+  return (mechanism.size() > 5 && mechanism.compare(mechanism.size() - 5, 5, ".urdf") == 0) ||
+         std::find(names.begin(), names.end(), mechanism) != names.end();
+}
+
+void command_described_ik(const std::string& mechanism, const std::string& errors, const std::string& in,
+                          const std::string& out) {
+  run(mechanism, errors, in, out, false);
+}
+
+void command_described_fk(const std::string& mechanism, const std::string& errors, const std::string& in,
+                          const std::string& out) {
+  run(mechanism, errors, in, out, true);
 }
 
 }  // namespace pdcal

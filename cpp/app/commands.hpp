@@ -19,6 +19,16 @@ Mechanism load_mechanism(const CommonOptions& o);
 ErrorVector load_errors(const CommonOptions& o);
 Kinematics load_kinematics(const CommonOptions& o, bool check_limits = true);
 
+// True when --mechanism names a description (a .urdf path or a shipped short name), not a JSON file.
+bool is_description(const std::string& mechanism);
+// ik: the commanded coordinates' columns (x_mm ... gamma_deg, those commanded) -> adds the
+// actuator columns <joint>_mm / <joint>_deg.
+void command_described_ik(const std::string& mechanism, const std::string& errors, const std::string& in,
+                          const std::string& out);
+// fk: the actuator columns -> adds the commanded coordinates' columns.
+void command_described_fk(const std::string& mechanism, const std::string& errors, const std::string& in,
+                          const std::string& out);
+
 // ik: poses (x_mm..beta_deg) -> adds gamma_deg, g1_mm..g5_mm.
 void command_ik(const CommonOptions& o, const std::string& in, const std::string& out);
 // fk: actuators (g1_mm..g5_mm) -> adds x_mm..gamma_deg and tool_x_mm..tool_gamma_deg.

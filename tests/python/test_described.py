@@ -108,3 +108,25 @@ def test_described_mechanism_errors() -> None:
     mech = pdcal.DescribedMechanism.from_file("hexapod")
     with pytest.raises(pdcal.PdcalError, match="poses: expected N x 6"):
         mech.ik(np.zeros((2, 3)))
+
+
+def test_cli_ik_fk_on_a_description(cli: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Both CLIs: ik and fk take --mechanism by short name or URDF path; the columns are the
+    commanded coordinates and <joint>_mm / <joint>_deg; FK(IK(x)) = x through the files."""
+    from conftest import ROOT, run
+
+    poses = tmp_path / "poses.csv"
+    poses.write_text("x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg\n10,-5,800,1,-2,3\n-30,20,770,0,0,-4\n")
+    r = run([cli, "ik", "--mechanism", "hexapod", "--poses", str(poses), "-o", str(tmp_path / "legs.csv")])
+    assert r.returncode == 0, r.stderr
+    legs = (tmp_path / "legs.csv").read_text().splitlines()
+    assert legs[0].split(",")[-6:] == [f"leg{k}_mm" for k in range(1, 7)]
+    urdf = ROOT / "data" / "mechanisms" / "hexapod" / "hexapod.urdf"
+    r = run([cli, "fk", "--mechanism", str(urdf), "--actuators", str(tmp_path / "legs.csv"), "-o", str(tmp_path / "back.csv")])
+    assert r.returncode == 0, r.stderr
+    back = np.genfromtxt(tmp_path / "back.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(back["x_mm"], [10, -30], atol=1e-9)
+    np.testing.assert_allclose(back["gamma_deg"], [3, -4], atol=1e-9)
+    r = run([cli, "ik", "--mechanism", "tricept", "--poses", str(poses), "-o", str(tmp_path / "no.csv")])
+    assert r.returncode == 2 and "neither a file nor a shipped description" in r.stderr
+    assert not (tmp_path / "no.csv").exists()
