@@ -22,6 +22,9 @@ double max_abs(const Eigen::Ref<const Eigen::VectorXd>& v) { return v.size() ? v
 
 DescribedModel::DescribedModel(Description description) : d_(std::move(description)) {
   for (const auto& c : d_.closures) m_ += c.six_d ? 6 : 3;
+  if (m_ + num_commanded() > kDescribedMaxRows || d_.nv > kDescribedMaxRows)
+    throw Error(d_.yaml_path + ": " + std::to_string(m_) + " closure equations and " + std::to_string(d_.nv) +
+                " joint velocities: at most " + std::to_string(kDescribedMaxRows) + " of each are supported");
   chain_.assign(d_.links.size(), {});
   dof_joint_.assign(d_.nv, -1);
   for (std::size_t ji = 0; ji < d_.joints.size(); ++ji) {
@@ -66,8 +69,7 @@ DescribedData DescribedModel::make_data() const {
   data.Jsub.setZero(rows, d_.nv);
   data.A.setZero(rows, rows);
   data.y.setZero(rows);
-  data.dsub.setZero(rows);
-  data.eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(rows);
+  data.z.setZero(rows);
   return data;
 }
 
@@ -182,16 +184,18 @@ void DescribedModel::least_norm_step(DescribedData& data, int rows, const std::v
   const int n = static_cast<int>(cols.size());
   auto Js = data.Jsub.topLeftCorner(rows, n);
   for (int i = 0; i < n; ++i) Js.col(i) = data.J.col(cols[i]).head(rows);
-  auto A = data.A.topLeftCorner(rows, rows);
-  A.noalias() = Js * Js.transpose();
-  data.eig.compute(A);
+  data.A.resize(rows, rows);
+  data.A.noalias() = Js * Js.transpose();
+  data.eig.compute(data.A);
   const auto& lambda = data.eig.eigenvalues();
   const auto& U = data.eig.eigenvectors();
-  auto y = data.y.head(rows);
+  auto& y = data.y;
+  y.resize(rows);
   y.noalias() = U.transpose() * data.r.head(rows);
   const double tol = 1e-14 * std::max(lambda.cwiseAbs().maxCoeff(), 1e-300);
   for (int i = 0; i < rows; ++i) y[i] = lambda[i] > tol ? y[i] / lambda[i] : 0.0;
-  auto z = data.dsub.head(rows);
+  auto& z = data.z;
+  z.resize(rows);
   z.noalias() = U * y;
   data.dq.setZero();
   for (int i = 0; i < n; ++i) data.dq[cols[i]] = -Js.col(i).dot(z);

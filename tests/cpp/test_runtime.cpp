@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "pdcal/compensation.hpp"
+#include "pdcal/described_kinematics.hpp"
 #include "pdcal/simulation.hpp"
 
 namespace {
@@ -353,4 +354,32 @@ TEST(Runtime, CompensateWithASecondStageAllocatesNothing) {
   EXPECT_EQ(allocations, 0);
   EXPECT_EQ(ok, s.targets.rows());
   EXPECT_EQ(differ, s.targets.rows());
+}
+
+TEST(Runtime, DescribedFkAndIkAllocateNothing) {
+  // The generic kinematics of every shipped description, after set-up (docs/mechanisms.md).
+  for (const char* name : {"hexapod", "ur5", "5bar_linkage"}) {
+    const DescribedModel m = load_described(name);
+    DescribedData data = m.make_data();
+    Eigen::VectorXd q = m.home(), a = m.actuators(m.home()), x(m.num_commanded());
+    m.placements(q, data);
+    const Vec6 pose = m.tool_pose(data);
+    for (int i = 0; i < m.num_commanded(); ++i) x[i] = pose[m.description().commanded[i]] + (i < 3 ? 1.0 : 0.01);
+    a[0] += 1.0;
+    long long n = 0;
+    bool ok_fk = false, ok_ik = false;
+    {
+      CountAllocations c;
+      ok_fk = m.fk(a, q, data).converged;
+      q = m.home();
+      ok_ik = m.ik(x, q, data).converged;
+      n = c.count();
+    }
+    EXPECT_TRUE(ok_fk && ok_ik) << name;
+#ifdef PDCAL_TEST_WRAP_MALLOC
+    EXPECT_EQ(n, 0) << name;
+#else
+    (void)n;
+#endif
+  }
 }

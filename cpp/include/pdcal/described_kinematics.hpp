@@ -15,14 +15,21 @@
 
 namespace pdcal {
 
+// The solver's square systems are at most kDescribedMaxRows (closure equations plus commanded
+// coordinates): fixed-capacity matrices keep the eigen-decomposition's work arrays off the heap.
+constexpr int kDescribedMaxRows = 64;
+using DescribedSquare = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kDescribedMaxRows, kDescribedMaxRows>;
+using DescribedColumn = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kDescribedMaxRows, 1>;
+
 struct DescribedData {
   std::vector<Eigen::Isometry3d> oMl;  // link placements
   Eigen::Matrix3Xd axis, point;        // per velocity index: world axis and a point on it
   Eigen::MatrixXd J;                   // closures then commanded coordinates, x nv
   Eigen::VectorXd r, dq, q_try;
-  Eigen::MatrixXd Jsub, A;             // the active columns, and Jsub Jsub^T
-  Eigen::VectorXd y, dsub;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig;
+  Eigen::MatrixXd Jsub;                // the active columns
+  DescribedSquare A;                   // Jsub Jsub^T
+  DescribedColumn y, z;
+  Eigen::SelfAdjointEigenSolver<DescribedSquare> eig;
 };
 
 struct DescribedSolve {
