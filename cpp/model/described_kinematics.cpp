@@ -184,6 +184,22 @@ void DescribedModel::least_norm_step(DescribedData& data, int rows, const std::v
   const int n = static_cast<int>(cols.size());
   auto Js = data.Jsub.topLeftCorner(rows, n);
   for (int i = 0; i < n; ++i) Js.col(i) = data.J.col(cols[i]).head(rows);
+  data.dq.setZero();
+  if (n <= rows) {
+    // The columns have full rank where the mobility check holds (FK's passive joints): the normal
+    // equations' LDLT, kept only when its pivots show that rank (a rank-revealing solve otherwise).
+    data.A.resize(n, n);
+    data.A.noalias() = Js.transpose() * Js;
+    data.ldlt.compute(data.A);
+    const auto D = data.ldlt.vectorD();
+    if (data.ldlt.info() == Eigen::Success && D.minCoeff() > 1e-12 * std::max(D.maxCoeff(), 1e-300)) {
+      data.y.resize(n);
+      data.y.noalias() = Js.transpose() * data.r.head(rows);
+      data.ldlt.solveInPlace(data.y);
+      for (int i = 0; i < n; ++i) data.dq[cols[i]] = -data.y[i];
+      return;
+    }
+  }
   data.A.resize(rows, rows);
   data.A.noalias() = Js * Js.transpose();
   data.eig.compute(data.A);
@@ -197,7 +213,6 @@ void DescribedModel::least_norm_step(DescribedData& data, int rows, const std::v
   auto& z = data.z;
   z.resize(rows);
   z.noalias() = U * y;
-  data.dq.setZero();
   for (int i = 0; i < n; ++i) data.dq[cols[i]] = -Js.col(i).dot(z);
 }
 

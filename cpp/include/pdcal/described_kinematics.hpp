@@ -9,6 +9,7 @@
 #pragma once
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include "pdcal/description.hpp"
@@ -30,6 +31,7 @@ struct DescribedData {
   DescribedSquare A;                   // Jsub Jsub^T
   DescribedColumn y, z;
   Eigen::SelfAdjointEigenSolver<DescribedSquare> eig;
+  Eigen::LDLT<DescribedSquare> ldlt;   // FK's fast path: the passive columns have full rank
 };
 
 struct DescribedSolve {
