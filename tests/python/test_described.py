@@ -128,5 +128,6 @@ def test_cli_ik_fk_on_a_description(cli: str, tmp_path) -> None:  # type: ignore
     np.testing.assert_allclose(back["x_mm"], [10, -30], atol=1e-9)
     np.testing.assert_allclose(back["gamma_deg"], [3, -4], atol=1e-9)
     r = run([cli, "ik", "--mechanism", "tricept", "--poses", str(poses), "-o", str(tmp_path / "no.csv")])
-    assert r.returncode == 2 and "neither a file nor a shipped description" in r.stderr
+    # a name that is neither a shipped description nor a .urdf path is read as a mechanism JSON file
+    assert r.returncode == 2 and "cannot read tricept" in r.stderr
     assert not (tmp_path / "no.csv").exists()
