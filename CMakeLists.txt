@@ -57,6 +57,9 @@ find_package(Ceres REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+# The mechanism descriptions (docs/mechanisms.md): URDF through urdfdom, the closures through yaml-cpp.
+find_package(urdfdom REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 
@@ -98,6 +101,9 @@ set(PDCAL_SOURCES
   cpp/model/errormodel_exact.cpp
   cpp/model/validation.cpp
   cpp/model/grid_sampling.cpp
+  cpp/model/description.cpp
+  cpp/model/description_checks.cpp
+  cpp/model/described_kinematics.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
@@ -229,6 +235,10 @@ target_link_libraries(pdcal_runtime PUBLIC Eigen3::Eigen Threads::Threads PRIVAT
 pdcal_engine_library(pdcal ${PDCAL_SOURCES})
 add_library(pdcal::pdcal ALIAS pdcal)
 target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(pdcal PRIVATE urdfdom::urdfdom_model yaml-cpp)
+# shipped descriptions by short name (pdcal/description.hpp's resolve_mechanism)
+set_property(SOURCE cpp/model/description.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  PDCAL_MECHANISMS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/mechanisms")
 
 # The engine's internal headers (cpp/core, cpp/app: CSV tables, threads, the file commands)
 # for the CLI, the bindings, the tests and the benchmarks; not installed.
@@ -269,7 +279,7 @@ if(PDCAL_BUILD_PYTHON)
   set(PDCAL_BINDING_SOURCES
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
-    bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp)
+    bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
@@ -315,7 +325,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
-    tests/cpp/test_tracker_exports.cpp)
+    tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   pdcal_precompile(pdcal_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
@@ -340,7 +350,8 @@ if(PDCAL_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 if(PDCAL_BUILD_BENCH)
-  foreach(name bench_kinematics bench_jacobian bench_identification bench_compensation bench_planning bench_plan_grid)
+  foreach(name bench_kinematics bench_jacobian bench_identification bench_compensation bench_planning bench_plan_grid
+               bench_described)
     add_executable(${name} bench/${name}.cpp)
     target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
     target_link_libraries(${name} PRIVATE pdcal_internal)
