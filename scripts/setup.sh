@@ -63,7 +63,7 @@ stamp_test=.venv/.pdcal-test-deps
 if [ "${1:-}" = "test" ] && { [ ! -f "$stamp_test" ] || [ pyproject.toml -nt "$stamp_test" ]; }; then
   echo "setup: installing the test tools"
   $PY -m pip install -q "pytest>=7" "scipy>=1.8" "mypy==2.5.0" "hypothesis>=6" "lizard>=1.17" "pytest-xdist>=3"
-  # pin (Pinocchio): the oracle of the described mechanisms' kinematics (tests/python/test_mechanism_urdf.py)
+  # pin (Pinocchio): the oracle of the described mechanisms' kinematics (tests/python/test_described.py)
   $PY -m pip install -q "pin>=2.7"
   touch "$stamp_test"
 fi
