@@ -6,11 +6,10 @@ the loops) close."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin  # installed with the test tools (scripts/setup.sh test): a missing oracle fails
 import pytest
 
 import pdcal
-
-pin = pytest.importorskip("pinocchio")
 
 
 def _pin_model(mech: pdcal.DescribedMechanism):  # type: ignore[no-untyped-def]
