@@ -7,14 +7,6 @@
 #include "pdcal/import_points.hpp"
 #include "pdcal/measurement.hpp"
 
-namespace {
-const char* const kPlan =
-    "x_mm,y_mm,z_mm,alpha_deg,beta_deg,g1_mm,g2_mm,g3_mm,g4_mm,g5_mm,drift_check\n"
-    "0,0,700,0,0,200,460,460,237,237,1\n"
-    "10,-20,690,5,-5,201,455,462,236,238,0\n"
-    "-30,25,710,-8,6,199,465,457,238,236,0\n";
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace pdcal;
   const std::string text = pdcal_fuzz::text(data, size);
@@ -23,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       ImportPointsOptions o;
       o.allow_missing = true;
       o.order = order;
-      const MeasurementTable t = import_points(text, pdcal_fuzz::kSource, kPlan, "plan.csv", o);
+      const MeasurementTable t = import_points(text, pdcal_fuzz::kSource, pdcal_fuzz::kPlan, "plan.csv", o);
       for (const auto& r : t.rows) {
         for (int k = 0; k < 3; ++k)
           if (!r.points.col(k).allFinite() && !r.points.col(k).array().isNaN().all())

@@ -5,15 +5,6 @@
 #include "pdcal/import_points.hpp"
 #include "pdcal/measurement.hpp"
 
-namespace {
-// A plan of pdcal plan's columns: two configurations and a drift check before them.
-const char* const kPlan =
-    "x_mm,y_mm,z_mm,alpha_deg,beta_deg,g1_mm,g2_mm,g3_mm,g4_mm,g5_mm,drift_check\n"
-    "0,0,700,0,0,200,460,460,237,237,1\n"
-    "10,-20,690,5,-5,201,455,462,236,238,0\n"
-    "-30,25,710,-8,6,199,465,457,238,236,0\n";
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace pdcal;
   const std::string text = pdcal_fuzz::text(data, size);
@@ -21,7 +12,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     pdcal_fuzz::run([&] {
       ImportPointsOptions o;
       o.allow_missing = allow_missing;
-      const MeasurementTable t = import_points(text, pdcal_fuzz::kSource, kPlan, "plan.csv", o);
+      const MeasurementTable t = import_points(text, pdcal_fuzz::kSource, pdcal_fuzz::kPlan, "plan.csv", o);
       for (const auto& r : t.rows) {
         pdcal_fuzz::require_finite(r.target, "target");
         pdcal_fuzz::require_finite(r.q, "q");

@@ -15,6 +15,13 @@ namespace pdcal_fuzz {
 
 // The name the targets give their input; every error message must contain it.
 inline const std::string kSource = "fuzz-input";
+// A plan of pdcal plan's columns: two configurations and a drift check before them (the plan
+// the point-list readers map the fuzzed points onto).
+inline const char* const kPlan =
+    "x_mm,y_mm,z_mm,alpha_deg,beta_deg,g1_mm,g2_mm,g3_mm,g4_mm,g5_mm,drift_check\n"
+    "0,0,700,0,0,200,460,460,237,237,1\n"
+    "10,-20,690,5,-5,201,455,462,236,238,0\n"
+    "-30,25,710,-8,6,199,465,457,238,236,0\n";
 
 inline std::string text(const std::uint8_t* data, std::size_t size) {
   return std::string(reinterpret_cast<const char*>(data), size);
