@@ -97,20 +97,22 @@ def test_coincident_measured_reflectors(tmp_path: Path) -> None:
 def test_solve_that_does_not_converge(method: str, tmp_path: Path) -> None:
     """Written with solver.converged = false, and said: a warning line (CLI), a RuntimeWarning (Python)."""
     out = tmp_path / "cal.json"
-    r = run([CPP, "identify", str(DATA / "measurements.csv"), "--method", method, "--max-iterations", "1", "-o", str(out)])
+    # sim-A's tracker is isotropic: with its true noise model the one warning is the one under test.
+    r = run([CPP, "identify", str(DATA / "measurements.csv"), "--method", method, "--max-iterations", "1",
+             "--noise-model", "isotropic", "-o", str(out)])
     assert r.returncode == 0, r.stderr
     warn = [ln for ln in r.stderr.splitlines() if ln.startswith("warning:")]
     assert len(warn) == 1 and "did not converge" in warn[0] and "--max-iterations" in warn[0]
     assert json.loads(out.read_text())["solver"]["converged"] is False
     with pytest.warns(RuntimeWarning, match="did not converge"):
-        cal = pdcal.identify(str(DATA / "measurements.csv"), method=method, max_iterations=1)
+        cal = pdcal.identify(str(DATA / "measurements.csv"), method=method, max_iterations=1, noise_model="isotropic")
     assert not cal.native.summary.converged
 
 
 def test_converged_solve_is_silent() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        pdcal.identify(str(DATA / "measurements.csv"), method="bundle")
+        pdcal.identify(str(DATA / "measurements.csv"), method="bundle", noise_model="isotropic")
 
 
 @pytest.mark.parametrize("method", ["paper-linear", "linear", "bundle"])
@@ -119,7 +121,8 @@ def test_calibration_without_covariance(method: str, tmp_path: Path) -> None:
     identified errors, a warning line (both CLIs) or a RuntimeWarning (Python); it compensates."""
     for cli in (CPP, cli_path("pdcal")):
         out = tmp_path / f"cal-{Path(cli).name}.json"
-        r = run([cli, "identify", str(DATA / "measurements.csv"), "--method", method, "--no-covariance", "-o", str(out)])
+        r = run([cli, "identify", str(DATA / "measurements.csv"), "--method", method, "--no-covariance",
+                 "--noise-model", "isotropic", "-o", str(out)])
         assert r.returncode == 0, r.stderr
         warn = [ln for ln in r.stderr.splitlines() if ln.startswith("warning:")]
         assert len(warn) == 1 and "covariance null" in warn[0] and str(out) in warn[0], r.stderr
@@ -136,5 +139,6 @@ def test_calibration_without_covariance(method: str, tmp_path: Path) -> None:
         q = campaign.compensate(home, out).q
         assert np.all(np.isfinite(q))
     with pytest.warns(RuntimeWarning, match="covariance null"):
-        cal = pdcal.identify(str(DATA / "measurements.csv"), method=method, compute_covariance=False)
+        cal = pdcal.identify(str(DATA / "measurements.csv"), method=method, compute_covariance=False,
+                             noise_model="isotropic")
     assert not cal.native.covariance_available and np.all(np.isnan(np.asarray(cal.stddev)[cal.native.identified_indices]))

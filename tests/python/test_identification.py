@@ -206,7 +206,7 @@ def test_fixed_errors_say_where_their_values_come_from(cli: str, method: str, tm
 
 
 def test_fixed_key_is_checked_on_reading(tmp_path: Path) -> None:
-    cal = pdcal.identify(MEAS, method="bundle")
+    cal = pdcal.identify(MEAS, method="bundle", noise_model="isotropic")  # sim-A's tracker: no datasheet warning
     d = json.loads(cal.to_json())
     for bad, needle in (({"g1_mm": "linear"}, "key 'fixed.g1_mm': the error is identified, not fixed"),
                         ({"b1y_mm": "guess"}, "key 'fixed.b1y_mm': expected registration, linear or nominal"),

@@ -18,7 +18,9 @@ from conftest import DATA, cli_path, run
 
 @pytest.fixture(scope="module")
 def calibration_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    cal = pdcal.identify(DATA / "measurements.csv", method="bundle")
+    # The campaign's tracker is isotropic (15 um): the default estimate says the datasheet is off.
+    with pytest.warns(RuntimeWarning, match="differs from its datasheet by more than 1.5x"):
+        cal = pdcal.identify(DATA / "measurements.csv", method="bundle")
     p = tmp_path_factory.mktemp("cal") / "cal.json"
     pdcal.save_calibration(cal, p)
     return p
