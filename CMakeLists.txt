@@ -70,7 +70,11 @@ set(PDCAL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 option(PDCAL_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PDCAL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang)" OFF)
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
-  set(PDCAL_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # UBSan without its pointer-overflow and object-size checks: ASan checks every access against
+  # its object's bounds already, and these two made a quarter of the build's compile time
+  # (calib/covariance.cpp: 35.6 s with them, 26.4 s without, 19.6 s with ASan alone).
+  set(PDCAL_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize=pointer-overflow,object-size
+      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_compile_options(${PDCAL_SANITIZER_FLAGS} -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
@@ -153,11 +157,14 @@ set(PDCAL_SOURCES
 # The planning searches are the suite's hot loops (millions of small Eigen products): at the
 # sanitized build's -O1 (Eigen barely inlined, its asserts on) they made the sanitized C++ suite
 # 20 times slower than the ordinary one; -O2 on these sources (asserts still on) keeps it
-# to minutes.
+# to minutes. So for the bundle's cost function, the exact error model's Jets, the forward
+# kinematics and the space-filling planner: the second stage's tests spend most of their time
+# there (SecondStage.GravityIsTakenByTheField: 125 s at -O1, 93 s with these at -O2).
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
   set_property(SOURCE cpp/plan/indices.cpp cpp/plan/incremental.cpp cpp/plan/bounds.cpp cpp/plan/exact_pass.cpp
     cpp/plan/lazy_greedy.cpp cpp/plan/search.cpp cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/gain_state.cpp
-    cpp/plan/relaxation.cpp APPEND PROPERTY COMPILE_OPTIONS -O2)
+    cpp/plan/relaxation.cpp cpp/plan/space_filling.cpp cpp/calib/bundle.cpp cpp/model/errormodel_exact.cpp
+    cpp/model/kinematics.cpp APPEND PROPERTY COMPILE_OPTIONS -O2)
 endif()
 
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,

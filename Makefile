@@ -18,7 +18,12 @@ STEP := bash scripts/step.sh
 PYTEST_PARALLEL := -n 2 --dist loadfile
 # The suites' commands, for their own targets and for make test's chains alike.
 CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
-CTEST_SAN = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+# The sanitized C++ suite: all but the install test and SAN_HEAVY, the four longest tests of the
+# ordinary suite (each 40 to 125 s under the sanitizers, 2 to 7 s in ctest: larger campaigns and
+# searches over kernels that the rest of the sanitized suite runs on smaller ones).
+SAN_HEAVY := consumer_find_package|SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
+CTEST_SAN = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E "^($(SAN_HEAVY))$$"
+CTEST_SAN_ALL = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
 PYTEST = $(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python
 
 .PHONY: demo test setup setup-test cpp test-cpp test-python typecheck bench clean linuxcnc-module
@@ -67,7 +72,7 @@ asan: setup
 test-asan: test-asan-cpp test-asan-python
 
 test-asan-cpp: asan
-	$(CTEST_SAN)
+	$(CTEST_SAN_ALL)
 
 test-asan-python: setup-test asan
 	@bash scripts/asan_pytest.sh
@@ -84,30 +89,33 @@ fuzz: fuzz-build
 test-fuzz: fuzz-build
 	@bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS)
 
-# Every test, in two chains side by side once the package is built: the ordinary suites (ctest,
-# pytest, mypy: often waiting on LinuxCNC or on subprocesses) beside the sanitized build and its
-# suites and the fuzzing (both cores). Each chain runs its steps in order; lines of output come
-# whole (--output-sync=line); the first failure fails `make test`. The builds' ninja is kept off
-# make's jobserver (MAKEFLAGS=): each uses its own parallelism. At the end, passed or failed, the
-# wall time of every step (scripts/step.sh).
+# Every test, in two chains side by side once the Debian and Python packages are in: the
+# ordinary one (the package build, the tests' build, ctest, pytest, mypy: often waiting on
+# LinuxCNC or on subprocesses) beside the sanitized one (its build, its ctest, then its Python
+# tests beside the fuzzing). Each chain runs its steps in order; lines of output come whole
+# (--output-sync=line); the first failure fails `make test`. The builds' ninja is kept off make's
+# jobserver (MAKEFLAGS=): each uses its own parallelism. At the end, passed or failed, the wall
+# time of every step (scripts/step.sh).
 test:
 	@mkdir -p build && rm -f build/test-times.tsv
-	@$(STEP) "set-up and the package build" bash scripts/setup.sh test && \
+	@$(STEP) "set-up (Debian and Python packages)" bash scripts/setup.sh test --deps-only && \
 	  $(MAKE) --no-print-directory -j2 --output-sync=line test-ordinary test-sanitized; \
 	  rc=$$?; $(STEP) --report; exit $$rc
 
 test-ordinary:
-	@$(STEP) "ordinary: tests' build (build/cpp)" $(MAKE) --no-print-directory cpp && \
+	@$(STEP) "ordinary: the package build" bash scripts/setup.sh test && \
+	  $(STEP) "ordinary: tests' build (build/cpp)" $(MAKE) --no-print-directory cpp && \
 	  $(STEP) "ordinary: ctest" bash -c '$(CTEST_CPP)' && \
 	  $(STEP) "ordinary: LinuxCNC module install" $(MAKE) --no-print-directory linuxcnc-module && \
 	  $(STEP) "ordinary: pytest (-n 2)" $(PYTEST) && \
 	  $(STEP) "ordinary: mypy" $(MAKE) --no-print-directory typecheck
 
-# After the sanitized C++ suite, its Python tests (one core) beside the fuzzing (30 s a target).
+# The sanitized build needs the packages only (not the package build beside it): its configure
+# and build are called here without the setup prerequisite. After its C++ suite, its Python
+# tests (one core) beside the fuzzing ($(FUZZ_TEST_SECONDS) s a target).
 test-sanitized:
-	@$(STEP) "sanitized: build" $(MAKE) --no-print-directory asan && \
+	@$(STEP) "sanitized: build" bash -c '$(SAN_CONFIGURE) && MAKEFLAGS= cmake --build $(SAN_BUILD)' && \
 	  $(STEP) "sanitized: ctest" bash -c '$(CTEST_SAN)' && \
-	  $(STEP) "sanitized: fuzz targets' build" $(MAKE) --no-print-directory fuzz-build && \
 	  { $(STEP) "sanitized: pytest" bash scripts/asan_pytest.sh & py=$$!; \
 	    $(STEP) "sanitized: fuzzing ($(FUZZ_TEST_SECONDS) s a target)" bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS); \
 	    fz=$$?; wait $$py; pr=$$?; [ $$fz -eq 0 ] && [ $$pr -eq 0 ]; }

@@ -67,6 +67,9 @@ if [ "${1:-}" = "test" ] && { [ ! -f "$stamp_test" ] || [ pyproject.toml -nt "$s
   $PY -m pip install -q "pin>=2.7"
   touch "$stamp_test"
 fi
+# scripts/setup.sh test --deps-only: the packages alone, not the build (make test builds the package
+# beside the sanitized build).
+[ "${2:-}" = "--deps-only" ] && exit 0
 stamp=.venv/.pdcal-installed
 if [ ! -f "$stamp" ] || [ -n "$(find cpp bindings python CMakeLists.txt pyproject.toml cmake -newer "$stamp" -type f 2>/dev/null | head -1)" ]; then
   echo "setup: building and installing pdcal"

@@ -1,6 +1,8 @@
 #include "pdcal/common.hpp"
 
+#include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -84,10 +86,19 @@ std::string read_file(const std::string& path) {
 
 std::string format_double(double v) {
   if (v == 0.0) return "0";
+  // printf's %.{p}g for the least p >= 10 that reads back as v. std::to_chars gives the shortest
+  // round-trip digits (k of them) at once: no p < k reads back, so the search starts at
+  // max(10, k), and the check is kept for the rare value where p = k does not.
   char buf[40];
-  for (int prec = 10; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-    if (std::strtod(buf, nullptr) == v) break;
+  auto shortest = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
+  int digits = 0;
+  for (const char* c = buf; c < shortest.ptr && *c != 'e'; ++c) digits += (*c >= '0' && *c <= '9');
+  for (int prec = std::max(10, digits); prec <= 17; ++prec) {
+    const auto r = std::to_chars(buf, buf + sizeof buf - 1, v, std::chars_format::general, prec);
+    *r.ptr = '\0';
+    double back = 0.0;
+    std::from_chars(buf, r.ptr, back);
+    if (back == v) break;
   }
   return buf;
 }

@@ -13,6 +13,7 @@
 #include <numeric>
 
 #include "core/parallel.hpp"
+#include "plan/blocks.hpp"
 #include "plan/gain_state.hpp"
 #include "plan/search.hpp"
 
@@ -20,7 +21,7 @@ namespace pdcal {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using detail::kNaN;
 // Candidates whose incremental gain is within this fraction of I(S) of the best are re-scored
 // exactly (covers the rounding of the incremental values).
 constexpr double kShortlistSlack = 1e-9;

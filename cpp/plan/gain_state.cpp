@@ -9,13 +9,13 @@
 #include <limits>
 
 #include "core/parallel.hpp"
+#include "plan/blocks.hpp"
 #include "plan/kernels.hpp"
 
 namespace pdcal::detail {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Pending set changes applied as one low-rank update; more, or this many updates since the
 // last fresh computation, and the state is computed afresh.
 constexpr int kMaxChanges = 4;
