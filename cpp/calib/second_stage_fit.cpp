@@ -339,8 +339,10 @@ StageData second_stage_data(const Mechanism& m, const Calibration& cal, const Me
   const Mat3 layout = m.nominal().reflectors;
   std::vector<int> order;
   std::map<int, std::vector<const MeasurementRow*>> rows;
+  // Repeats with a missing reflector point (NaN in the file) give no tool pose: the others of
+  // their configuration stand for it, and a configuration without a whole repeat is left out.
   for (const auto& r : t.rows) {
-    if (r.set != "identify") continue;
+    if (r.set != "identify" || !r.points.allFinite()) continue;
     if (!rows.count(r.config)) order.push_back(r.config);
     rows[r.config].push_back(&r);
   }

@@ -227,6 +227,25 @@ TEST(SecondStage, FitNeedsEnoughConfigurations) {
   EXPECT_THROW(fit_second_stage(m, cal, sim.table, o), Error);
 }
 
+// A point the tracker missed (NaN in the file, as import-points writes it) takes its repeat out;
+// a configuration with no whole repeat is left out of the fit, not an error.
+TEST(SecondStage, MissingPointsTakeTheirRepeatOut) {
+  Mechanism m;
+  const SimulationResult sim = campaign(NonGeometric{}, 1, 30);
+  const Calibration cal = identify(m, sim.table, IdentifyOptions{});
+  MeasurementTable holes = sim.table;
+  for (auto& r : holes.rows) {
+    if (r.set != "identify") continue;
+    if (r.config == 5) r.points(0, 1) = std::nan("");                   // every repeat of config 5
+    if (r.config == 3 && r.repeat == 0) r.points(2, 2) = std::nan("");  // one repeat of config 3
+  }
+  const StageData whole = second_stage_data(m, cal, sim.table);
+  const StageData d = second_stage_data(m, cal, holes);
+  ASSERT_EQ(d.residual.rows(), whole.residual.rows() - 1);
+  EXPECT_TRUE(d.residual.allFinite());
+  EXPECT_NO_THROW(fit_second_stage(m, cal, holes));
+}
+
 TEST(SecondStage, CommandLine) {
   const std::string d = tmp_dir();
   std::string err;
