@@ -18,12 +18,14 @@ STEP := bash scripts/step.sh
 PYTEST_PARALLEL := -n 2 --dist loadfile
 # The suites' commands, for their own targets and for make test's chains alike.
 CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
-# The sanitized C++ suite: all but the install test and SAN_HEAVY, the four longest tests of the
-# ordinary suite (each 40 to 125 s under the sanitizers, 2 to 7 s in ctest: larger campaigns and
-# searches over kernels that the rest of the sanitized suite runs on smaller ones).
-SAN_HEAVY := consumer_find_package|SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
-CTEST_SAN = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E "^($(SAN_HEAVY))$$"
-CTEST_SAN_ALL = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E consumer_find_package
+# The sanitized C++ suite: all but the install test (CTEST_SAN_ALL, make test-asan); in make test
+# also without SAN_HEAVY, the four longest tests of the ordinary suite (each 40 to 125 s under the
+# sanitizers, 2 to 7 s in ctest: larger campaigns and searches over kernels that the rest of the
+# sanitized suite runs on smaller ones).
+SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
+CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
+CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
+CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
 PYTEST = $(BIN)/python -m pytest -q $(PYTEST_PARALLEL) tests/python
 
 .PHONY: demo test setup setup-test cpp test-cpp test-python typecheck bench clean linuxcnc-module
@@ -64,9 +66,11 @@ SAN_CONFIGURE = cmake -S . -B $(SAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -
   -DPDCAL_BUILD_TESTS=ON -DPDCAL_BUILD_BENCH=OFF -DPDCAL_BUILD_PYTHON=ON -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF \
   -DPython_EXECUTABLE=$(CURDIR)/$(BIN)/python -Dpybind11_DIR="$$($(BIN)/python -m pybind11 --cmakedir)" >/dev/null
 
+# Configure and build all of build/sanitize (make asan; make test calls it without the setup).
+SAN_BUILD_ALL = $(SAN_CONFIGURE) && MAKEFLAGS= cmake --build $(SAN_BUILD)
+
 asan: setup
-	@$(SAN_CONFIGURE)
-	@MAKEFLAGS= cmake --build $(SAN_BUILD)
+	@$(SAN_BUILD_ALL)
 
 # The C++ suite (but the install test) and the fast Python tests against the sanitized build.
 test-asan: test-asan-cpp test-asan-python
@@ -114,7 +118,7 @@ test-ordinary:
 # and build are called here without the setup prerequisite. After its C++ suite, its Python
 # tests (one core) beside the fuzzing ($(FUZZ_TEST_SECONDS) s a target).
 test-sanitized:
-	@$(STEP) "sanitized: build" bash -c '$(SAN_CONFIGURE) && MAKEFLAGS= cmake --build $(SAN_BUILD)' && \
+	@$(STEP) "sanitized: build" bash -c '$(SAN_BUILD_ALL)' && \
 	  $(STEP) "sanitized: ctest" bash -c '$(CTEST_SAN)' && \
 	  { $(STEP) "sanitized: pytest" bash scripts/asan_pytest.sh & py=$$!; \
 	    $(STEP) "sanitized: fuzzing ($(FUZZ_TEST_SECONDS) s a target)" bash scripts/fuzz.sh $(FUZZ_TEST_SECONDS); \
