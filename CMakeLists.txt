@@ -154,27 +154,44 @@ set(PDCAL_SOURCES
   cpp/app/commands_plan.cpp
   cpp/app/commands_second_stage.cpp)
 
-# The planning searches are the suite's hot loops (millions of small Eigen products): at the
-# sanitized build's -O1 (Eigen barely inlined, its asserts on) they made the sanitized C++ suite
-# 20 times slower than the ordinary one; -O2 on these sources (asserts still on) keeps it
-# to minutes. So for the bundle's cost function, the exact error model's Jets, the forward
-# kinematics and the space-filling planner: the second stage's tests spend most of their time
-# there (SecondStage.GravityIsTakenByTheField: 125 s at -O1, 93 s with these at -O2).
+# Optimisation in the sanitized build, by what its suites spend their time in (docs/fuzzing.md).
+# - Hot (-O2): the planning searches (millions of small Eigen products; at -O1, Eigen barely
+#   inlined and its asserts on, they made the sanitized C++ suite 20 times slower than the
+#   ordinary one), the bundle's cost function, the exact error model's Jets, the forward
+#   kinematics and the space-filling planner (SecondStage.GravityIsTakenByTheField: 125 s at -O1,
+#   93 s with these at -O2).
+# - The readers of outside data (-O1, the build's level): the fuzz targets run them, and their
+#   executions per second are what a fuzzing budget buys.
+# - The orchestration and the commands (-O0, still instrumented: PDCAL_SANITIZED_COLD_SOURCES):
+#   run once or a few times a test. At -O0 a source compiles in 0.6 of the time (calib/
+#   covariance.cpp 23.0 s -> 14.2 s); the numerical sources stay at -O1: at -O0 (tried) the
+#   planning and identifiability tests ran 3 to 10 times longer than the compile saved.
+# - The rest at the build's -O1.
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
-  set_property(SOURCE cpp/plan/indices.cpp cpp/plan/incremental.cpp cpp/plan/bounds.cpp cpp/plan/exact_pass.cpp
-    cpp/plan/lazy_greedy.cpp cpp/plan/search.cpp cpp/plan/planning.cpp cpp/plan/design.cpp cpp/plan/gain_state.cpp
-    cpp/plan/relaxation.cpp cpp/plan/space_filling.cpp cpp/calib/bundle.cpp cpp/model/errormodel_exact.cpp
-    cpp/model/kinematics.cpp APPEND PROPERTY COMPILE_OPTIONS -O2)
+  set(PDCAL_SANITIZED_HOT_SOURCES cpp/plan/indices.cpp cpp/plan/incremental.cpp cpp/plan/bounds.cpp
+    cpp/plan/exact_pass.cpp cpp/plan/lazy_greedy.cpp cpp/plan/search.cpp cpp/plan/planning.cpp cpp/plan/design.cpp
+    cpp/plan/gain_state.cpp cpp/plan/relaxation.cpp cpp/plan/space_filling.cpp cpp/calib/bundle.cpp
+    cpp/model/errormodel_exact.cpp cpp/model/kinematics.cpp)
+  set_property(SOURCE ${PDCAL_SANITIZED_HOT_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O2)
 endif()
 
+# The readers of outside data: the sources the fuzz targets reach.
+set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
+    cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
+    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp)
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
-# a call on every comparison) on the sources the targets reach, the readers of outside data, only:
-# on the rest it would only slow the sanitized suite down.
+# a call on every comparison) on the readers only: on the rest it would only slow the sanitized
+# suite down.
 if(PDCAL_FUZZ)
-  set(PDCAL_FUZZ_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
-      cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp cpp/sim/nongeometric.cpp
-      cpp/sim/simulation.cpp cpp/app/cli.cpp)
-  set_property(SOURCE ${PDCAL_FUZZ_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  set_property(SOURCE ${PDCAL_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+endif()
+if(PDCAL_SANITIZE OR PDCAL_FUZZ)
+  set(PDCAL_SANITIZED_COLD_SOURCES cpp/core/sha256.cpp cpp/model/description_checks.cpp
+    cpp/calib/paper_linear.cpp cpp/calib/linear.cpp cpp/calib/drift.cpp cpp/calib/prior.cpp cpp/calib/identification.cpp
+    cpp/plan/tour.cpp cpp/plan/plan_files.cpp cpp/sim/compensation_check.cpp cpp/app/commands.cpp
+    cpp/app/commands_model.cpp cpp/app/commands_campaign.cpp cpp/app/commands_import.cpp cpp/app/commands_identify.cpp
+    cpp/app/commands_plan.cpp cpp/app/commands_second_stage.cpp)
+  set_property(SOURCE ${PDCAL_SANITIZED_COLD_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O0)
 endif()
 
 # Precompiled headers for the ordinary builds: Eigen, nlohmann's JSON (and pybind11, GoogleTest)
@@ -334,6 +351,19 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
     tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
+  # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
+  # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,
+  # description and second-stage tests compute their references themselves and stay at -O1.
+  # Not in the ordinary build: there the tests compare the CLI's output (the engine at -O3) with
+  # the same computation inlined in the test, to the last digit (GCC contracts multiply-adds
+  # differently at -O1).
+  if(PDCAL_SANITIZE OR PDCAL_FUZZ)
+    set_property(SOURCE tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp tests/cpp/test_validation.cpp
+      tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp tests/cpp/test_compensation.cpp
+      tests/cpp/test_simulation.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp tests/cpp/test_readers.cpp
+      tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp tests/cpp/test_nongeometric.cpp
+      tests/cpp/test_tracker_exports.cpp APPEND PROPERTY COMPILE_OPTIONS -O0)
+  endif()
   pdcal_precompile(pdcal_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")

@@ -8,7 +8,7 @@ OUT ?= out/demo
 # the module _core and the fuzz targets: docs/fuzzing.md.
 SAN_BUILD := build/sanitize
 FUZZ_SECONDS ?= 300
-FUZZ_TEST_SECONDS ?= 30
+FUZZ_TEST_SECONDS ?= 20
 
 SUDO := $(shell [ "$$(id -u)" -ne 0 ] && echo sudo)
 # Each step of `make test` through scripts/step.sh, which records its wall time.
@@ -19,10 +19,13 @@ PYTEST_PARALLEL := -n 2 --dist loadfile
 # The suites' commands, for their own targets and for make test's chains alike.
 CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
 # The sanitized C++ suite: all but the install test (CTEST_SAN_ALL, make test-asan); in make test
-# also without SAN_HEAVY, the four longest tests of the ordinary suite (each 40 to 125 s under the
-# sanitizers, 2 to 7 s in ctest: larger campaigns and searches over kernels that the rest of the
-# sanitized suite runs on smaller ones).
+# also without SAN_HEAVY, the tests of the ordinary suite that take over 20 s each under the
+# sanitizers (2 to 7 s in ctest: larger campaigns and searches over kernels that the rest of the
+# sanitized suite runs on smaller ones). They run in make test's ordinary ctest and in make test-asan.
 SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
+SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks|DesignSearch.IncrementalMatchesNaive|Planning/PlanningMatchesNaive.SameSelection/O5_SFFS
+SAN_HEAVY := $(SAN_HEAVY)|SecondStage.PurelyGeometricMachinePicksNothingAndChangesNothing|Kinematics.WorkspaceCheckOfTheReferenceGrid
+SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|c_api_calibration_second_stage
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
@@ -86,7 +89,7 @@ fuzz-build: setup
 	@$(SAN_CONFIGURE)
 	@MAKEFLAGS= cmake --build $(SAN_BUILD) --target pdcal_fuzz
 
-# Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (30 s) each.
+# Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (20 s) each.
 fuzz: fuzz-build
 	@bash scripts/fuzz.sh $(FUZZ_SECONDS)
 
