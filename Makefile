@@ -22,10 +22,11 @@ CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
 # also without SAN_HEAVY, the tests of the ordinary suite that take over 20 s each under the
 # sanitizers (2 to 7 s in ctest: larger campaigns and searches over kernels that the rest of the
 # sanitized suite runs on smaller ones). They run in make test's ordinary ctest and in make test-asan.
+# (Not c_api_calibration_second_stage, 24 s: the fixture of the c_api test.)
 SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks|DesignSearch.IncrementalMatchesNaive|Planning/PlanningMatchesNaive.SameSelection/O5_SFFS
 SAN_HEAVY := $(SAN_HEAVY)|SecondStage.PurelyGeometricMachinePicksNothingAndChangesNothing|Kinematics.WorkspaceCheckOfTheReferenceGrid
-SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|c_api_calibration_second_stage
+SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
