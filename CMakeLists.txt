@@ -154,6 +154,17 @@ set(PDCAL_SOURCES
   cpp/app/commands_plan.cpp
   cpp/app/commands_second_stage.cpp)
 
+# The readers of outside data: the sources the fuzz targets reach.
+set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
+    cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
+    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp)
+# The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
+# a call on every comparison) on the readers only: on the rest it would only slow the sanitized
+# suite down.
+if(PDCAL_FUZZ)
+  set_property(SOURCE ${PDCAL_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+endif()
+
 # Optimisation in the sanitized build, by what its suites spend their time in (docs/fuzzing.md).
 # - Hot (-O2): the planning searches (millions of small Eigen products; at -O1, Eigen barely
 #   inlined and its asserts on, they made the sanitized C++ suite 20 times slower than the
@@ -173,19 +184,6 @@ if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     cpp/plan/gain_state.cpp cpp/plan/relaxation.cpp cpp/plan/space_filling.cpp cpp/calib/bundle.cpp
     cpp/model/errormodel_exact.cpp cpp/model/kinematics.cpp)
   set_property(SOURCE ${PDCAL_SANITIZED_HOT_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O2)
-endif()
-
-# The readers of outside data: the sources the fuzz targets reach.
-set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
-    cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
-    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp)
-# The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
-# a call on every comparison) on the readers only: on the rest it would only slow the sanitized
-# suite down.
-if(PDCAL_FUZZ)
-  set_property(SOURCE ${PDCAL_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
-endif()
-if(PDCAL_SANITIZE OR PDCAL_FUZZ)
   set(PDCAL_SANITIZED_COLD_SOURCES cpp/core/sha256.cpp cpp/model/description_checks.cpp
     cpp/calib/paper_linear.cpp cpp/calib/linear.cpp cpp/calib/drift.cpp cpp/calib/prior.cpp cpp/calib/identification.cpp
     cpp/plan/tour.cpp cpp/plan/plan_files.cpp cpp/sim/compensation_check.cpp cpp/app/commands.cpp
