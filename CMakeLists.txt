@@ -101,6 +101,7 @@ set(PDCAL_RUNTIME_SOURCES
 # pdcal (pdcal::pdcal): everything else, on Ceres.
 set(PDCAL_SOURCES
   cpp/core/table.cpp
+  cpp/core/decompositions.cpp
   cpp/core/sha256.cpp
   cpp/model/errormodel_exact.cpp
   cpp/model/validation.cpp
@@ -182,7 +183,7 @@ if(PDCAL_SANITIZE OR PDCAL_FUZZ)
   set(PDCAL_SANITIZED_HOT_SOURCES cpp/plan/indices.cpp cpp/plan/incremental.cpp cpp/plan/bounds.cpp
     cpp/plan/exact_pass.cpp cpp/plan/lazy_greedy.cpp cpp/plan/search.cpp cpp/plan/planning.cpp cpp/plan/design.cpp
     cpp/plan/gain_state.cpp cpp/plan/relaxation.cpp cpp/plan/space_filling.cpp cpp/calib/bundle.cpp
-    cpp/model/errormodel_exact.cpp cpp/model/kinematics.cpp)
+    cpp/model/errormodel_exact.cpp cpp/model/kinematics.cpp cpp/core/decompositions.cpp)
   set_property(SOURCE ${PDCAL_SANITIZED_HOT_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O2)
   set(PDCAL_SANITIZED_COLD_SOURCES cpp/core/sha256.cpp cpp/model/description_checks.cpp
     cpp/calib/paper_linear.cpp cpp/calib/linear.cpp cpp/calib/drift.cpp cpp/calib/prior.cpp cpp/calib/identification.cpp

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/decompositions.hpp"
+
 namespace pdcal {
 namespace detail {
 

@@ -3,6 +3,7 @@
 #include "pdcal/drift.hpp"
 
 #include "pdcal/identification.hpp"
+#include "core/decompositions.hpp"
 
 #include <Eigen/QR>
 #include <algorithm>

@@ -14,6 +14,7 @@
 #include "model/grid_sampling.hpp"
 #include "pdcal/kinematics.hpp"
 #include "pdcal/mechanism.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 

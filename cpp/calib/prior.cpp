@@ -12,6 +12,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/decompositions.hpp"
+
 namespace pdcal {
 
 namespace detail {

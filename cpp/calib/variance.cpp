@@ -9,6 +9,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "core/decompositions.hpp"
+
 namespace pdcal {
 namespace detail {
 

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "pdcal/rotation.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 

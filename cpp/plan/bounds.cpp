@@ -13,6 +13,7 @@
 #include "plan/incremental.hpp"
 #include "plan/kernels.hpp"
 #include "plan/ritz.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal::detail {
 

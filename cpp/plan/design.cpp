@@ -16,6 +16,7 @@
 #include "plan/blocks.hpp"
 #include "plan/gain_state.hpp"
 #include "plan/search.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 

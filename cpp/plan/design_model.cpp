@@ -11,6 +11,7 @@
 #include "model/grid_sampling.hpp"
 #include "pdcal/design.hpp"
 #include "pdcal/identifiability.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 

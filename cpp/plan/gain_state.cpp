@@ -11,6 +11,7 @@
 #include "core/parallel.hpp"
 #include "plan/blocks.hpp"
 #include "plan/kernels.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal::detail {
 
@@ -111,7 +112,7 @@ void GainState::fresh(const Eigen::MatrixXd& L) {
   Eigen::VectorXd mu;
   if (W_) {
     const Eigen::MatrixXd C = Linv * (*W_) * Linv.transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (C + C.transpose()));
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Eigen::MatrixXd(0.5 * (C + C.transpose())));
     R = R * es.eigenvectors();
     mu = es.eigenvalues();
   }
@@ -185,7 +186,7 @@ bool GainState::update(const std::vector<int>& added, const std::vector<int>& re
   const Eigen::MatrixXd AU = A_ * U;
   Eigen::MatrixXd H = U.transpose() * AU;
   H.diagonal() += sign;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H + H.transpose()));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Eigen::MatrixXd(0.5 * (H + H.transpose())));
   const Eigen::VectorXd& h = es.eigenvalues();
   // A removal that leaves M nearly singular in some direction gives an h near 0, and the update
   // (scaled by |h|^-1/2) would amplify the rounding by 1/|h|: computed afresh instead.

@@ -1,6 +1,8 @@
 // The exact incremental evaluator (incremental.hpp).
 #include "plan/incremental.hpp"
 
+#include "core/decompositions.hpp"
+
 namespace pdcal {
 
 IncrementalScorer::IncrementalScorer(const Eigen::Ref<const MatrixXdR>& blocks, const std::vector<int>& set,

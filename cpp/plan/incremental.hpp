@@ -16,6 +16,7 @@
 
 #include "pdcal/planning.hpp"
 #include "plan/blocks.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 

@@ -10,6 +10,7 @@
 #include "core/parallel.hpp"
 #include "plan/incremental.hpp"
 #include "plan/kernels.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal::detail {
 

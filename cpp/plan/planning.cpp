@@ -14,6 +14,7 @@
 #include "plan/incremental.hpp"
 #include "plan/lazy_greedy.hpp"
 #include "plan/search.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 

@@ -9,6 +9,7 @@
 
 #include "core/parallel.hpp"
 #include "pdcal/design.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal {
 
@@ -36,7 +37,7 @@ Eigen::MatrixXd measure_information(const Blocks& blocks, const std::vector<int>
 
 // K with K K^T = S for a positive semi-definite S (eigenvectors of the positive eigenvalues).
 Eigen::MatrixXd psd_factor(const Eigen::MatrixXd& S) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (S + S.transpose()));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Eigen::MatrixXd(0.5 * (S + S.transpose())));
   const Eigen::VectorXd& ev = es.eigenvalues();
   const double tiny = 1e-14 * std::max(ev.cwiseAbs().maxCoeff(), 1e-300);
   std::vector<int> keep;

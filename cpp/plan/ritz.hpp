@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "plan/blocks.hpp"
+#include "core/decompositions.hpp"
 
 namespace pdcal::detail {
 

@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -10,6 +9,7 @@
 #include <set>
 #include <string>
 
+#include "core/decompositions.hpp"
 #include "app/commands_plan.hpp"
 #include "plan/design_model.hpp"
 #include "calib/bundle.hpp"

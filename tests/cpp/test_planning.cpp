@@ -3,8 +3,6 @@
 
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -12,6 +10,7 @@
 #include <thread>
 
 #include "plan/search.hpp"
+#include "core/decompositions.hpp"
 
 namespace {
 
