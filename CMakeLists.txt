@@ -109,6 +109,7 @@ set(PDCAL_SOURCES
   cpp/model/description.cpp
   cpp/model/description_checks.cpp
   cpp/model/described_kinematics.cpp
+  cpp/model/described_workspace.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
@@ -158,7 +159,8 @@ set(PDCAL_SOURCES
 # The readers of outside data: the sources the fuzz targets reach.
 set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
     cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
-    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp)
+    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp cpp/model/description.cpp
+    cpp/model/description_checks.cpp)
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
 # a call on every comparison) on the readers only: on the rest it would only slow the sanitized
 # suite down.

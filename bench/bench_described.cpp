@@ -25,5 +25,20 @@ int main() {
       for (int t = 0; t < n; ++t) { q = m.home(); auto s = m.fk(acts[t], q, data); iters += s.iterations; ok += s.converged; }
     double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::cout << name << ": FK from home " << 5 * n / dt << " solves/s, mean " << double(iters) / (5 * n) << " Newton iterations, converged " << ok << "/" << 5 * n << "\n";
+    // A controller's case: FK every servo cycle along a path, seeded with the previous cycle's
+    // solution. The path: straight lines between the random poses above, 200 cycles each.
+    std::vector<Eigen::VectorXd> path;
+    for (int t = 0; t + 1 < 40; ++t)
+      for (int k = 0; k < 200; ++k) path.push_back(acts[t] + (acts[t + 1] - acts[t]) * (k / 200.0));
+    q = m.home();
+    m.fk(path[0], q, data);
+    iters = ok = 0;
+    t0 = std::chrono::steady_clock::now();
+    for (int rep = 0; rep < 5; ++rep)
+      for (const auto& a : path) { auto s = m.fk(a, q, data); iters += s.iterations; ok += s.converged; }
+    dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double nw = 5.0 * path.size();
+    std::cout << name << ": FK seeded with the previous cycle's solution " << nw / dt << " solves/s, mean "
+              << iters / nw << " Newton iterations, converged " << ok << "/" << nw << "\n";
   }
 }

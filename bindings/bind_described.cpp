@@ -75,7 +75,34 @@ void BindDescribed(py::module_& m) {
            "N x actuators (mm, rad) -> (poses N x commanded, actuators, q N x nv, converged), seeded at home.")
       .def("ik", [](const DescribedModel& d, const pdcal_py::RowsRef& x) { return result(described_ik(d, x)); },
            py::arg("poses"),
-           "N x commanded (mm, rad) -> (poses reached, actuators N x actuators, q N x nv, converged), seeded at home.");
+           "N x commanded (mm, rad) -> (poses reached, actuators N x actuators, q N x nv, converged), seeded at home.")
+      .def_property_readonly("actuator_limits", [](const DescribedModel& d) {
+        Eigen::MatrixXd l(d.num_actuators(), 2);
+        for (int a = 0; a < d.num_actuators(); ++a)
+          l.row(a) << d.description().actuator_limits[a][0], d.description().actuator_limits[a][1];
+        return l;
+      }, "actuators x 2: [min, max] (mm, rad); 0, 0 where no limit was given.")
+      .def("workspace_grid", &described_workspace_grid,
+           "The pdcal.workspace grid: N x commanded (mm, rad), the last coordinate varying fastest.")
+      .def("check_workspace", [](const DescribedModel& d) {
+        const DescribedWorkspaceCheck w = check_described_workspace(d);
+        py::dict out;
+        out["n"] = w.n;
+        out["reachable"] = w.reachable;
+        out["within_limits"] = w.within_limits;
+        out["failed"] = w.failed;
+        out["singular"] = w.singular;
+        out["actuator_min"] = w.actuator_min;
+        out["actuator_max"] = w.actuator_max;
+        out["cond_min"] = w.cond_min;
+        out["cond_median"] = w.cond_median;
+        out["cond_max"] = w.cond_max;
+        out["first_failure"] = w.first_failure;
+        out["table"] = w.table;
+        return out;
+      }, "Every grid configuration by IK from home: a dict of the counts, the actuator ranges, the condition "
+         "numbers and the table (N x commanded + actuators + 2: pose, actuators, condition, status 0 ok, 1 "
+         "outside the limits, 2 unreachable, 3 singular; mm, rad).");
 }
 
 pdcal_py::Register reg(12, &BindDescribed);

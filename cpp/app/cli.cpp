@@ -82,6 +82,12 @@ constexpr const char* kDescribedHelp =
     "mechanism JSON file, or a description: FILE.urdf (closures in FILE.yaml) or a shipped name (hexapod, ur5, "
     "5bar_linkage); default: the embedded reference mechanism";
 
+// A described mechanism's closures file, when it is not the YAML file beside the URDF.
+void add_closures(CLI::App* c, CommonOptions* o) {
+  c->add_option("--closures", o->closures,
+                "a described mechanism's closures YAML file (default: FILE.yaml beside --mechanism FILE.urdf)");
+}
+
 void add_common(CLI::App* c, CommonOptions* o, bool errors = true, const char* mechanism_help = nullptr) {
   add_mechanism(c, o, mechanism_help);
   if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
@@ -135,17 +141,20 @@ void add_kinematics(Cli& s) {
   ik->add_option("--poses", s.in, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg")->required();
   ik->add_option("-o,--output", s.out, "output CSV ('-' for stdout)")->required();
   add_common(ik, &s.o, true, kDescribedHelp);
+  add_closures(ik, &s.o);
 
   auto* fk = s.add("fk", "forward kinematics: actuator commands -> pose and tool pose",
                    [&s] { command_fk(s.o, s.in, s.out); });
   fk->add_option("--actuators", s.in, "CSV with g1_mm..g5_mm")->required();
   fk->add_option("-o,--output", s.out, "output CSV ('-' for stdout)")->required();
   add_common(fk, &s.o, true, kDescribedHelp);
+  add_closures(fk, &s.o);
 
   auto* ws = s.add("workspace", "check the candidate grid: reachability, limits, conditioning",
                    [&s] { run_workspace(s); });
   ws->add_option("-o,--output", s.out, "write the grid with its checks to this CSV");
-  add_common(ws, &s.o, false);
+  add_common(ws, &s.o, false, kDescribedHelp);
+  add_closures(ws, &s.o);
 }
 
 void add_model(Cli& s) {

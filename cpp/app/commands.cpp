@@ -10,6 +10,9 @@
 namespace pdcal {
 
 Mechanism load_mechanism(const CommonOptions& o) {
+  if (!o.closures.empty())
+    throw Error("--closures " + o.closures + ": closures belong to a described mechanism (--mechanism FILE.urdf or a " +
+                "shipped name), not to " + (o.mechanism.empty() ? "the embedded reference mechanism" : o.mechanism));
   return o.mechanism.empty() ? Mechanism::reference() : Mechanism::from_file(o.mechanism);
 }
 ErrorVector load_errors(const CommonOptions& o) { return o.errors.empty() ? ErrorVector::Zero() : read_errors(o.errors); }
@@ -30,7 +33,7 @@ void rethrow_with_source(const std::string& source, const Error& e) {
 }  // namespace
 
 void command_ik(const CommonOptions& o, const std::string& in, const std::string& out) {
-  if (is_description(o.mechanism)) return command_described_ik(o.mechanism, o.errors, in, out);
+  if (is_description(o.mechanism)) return command_described_ik(o, in, out);
   Kinematics k = load_kinematics(o);
   Table t = read_table(in);
   MatrixXdR poses = table_columns(t, pose5_columns());
@@ -47,7 +50,7 @@ void command_ik(const CommonOptions& o, const std::string& in, const std::string
 }
 
 void command_fk(const CommonOptions& o, const std::string& in, const std::string& out) {
-  if (is_description(o.mechanism)) return command_described_fk(o.mechanism, o.errors, in, out);
+  if (is_description(o.mechanism)) return command_described_fk(o, in, out);
   Kinematics k = load_kinematics(o);
   Table t = read_table(in);
   MatrixXdR q = table_columns(t, q_columns());
@@ -88,6 +91,7 @@ std::string format_workspace_summary(const WorkspaceSummary& s) {
 }
 
 std::string command_workspace(const CommonOptions& o, const std::string& out, const std::function<void(double)>& progress) {
+  if (is_description(o.mechanism)) return command_described_workspace(o, out);
   Mechanism m = load_mechanism(o);
   WorkspaceCheck wc = check_workspace(m, structural_model_from_string(o.model), o.threads, progress);
   if (!out.empty()) {
@@ -107,9 +111,9 @@ std::string command_workspace(const CommonOptions& o, const std::string& out, co
 
 namespace {
 
-DescribedModel load(const std::string& mechanism, const std::string& errors) {
-  if (!errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + mechanism + ")");
-  return load_described(mechanism);
+DescribedModel load(const CommonOptions& o) {
+  if (!o.errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + o.mechanism + ")");
+  return load_described(o.mechanism, o.closures);
 }
 
 std::vector<std::string> pose_columns(const DescribedModel& m) {
@@ -124,13 +128,6 @@ std::vector<std::string> actuator_columns(const DescribedModel& m) {
   return v;
 }
 
-// File units <-> engine units, column by column: *_deg columns are degrees.
-void scale(MatrixXdR& x, const std::vector<std::string>& cols, bool to_engine) {
-  for (std::size_t c = 0; c < cols.size(); ++c)
-    if (cols[c].size() > 4 && cols[c].compare(cols[c].size() - 4, 4, "_deg") == 0)
-      x.col(c) *= to_engine ? kDeg : 1.0 / kDeg;
-}
-
 void check_converged(const DescribedBatch& b, const std::string& in, const char* what) {
   for (std::size_t i = 0; i < b.converged.size(); ++i)
     if (!b.converged[i])
@@ -138,19 +135,16 @@ void check_converged(const DescribedBatch& b, const std::string& in, const char*
                   " did not converge from home (out of reach, or past a singularity?)");
 }
 
-void run(const std::string& mechanism, const std::string& errors, const std::string& in, const std::string& out,
-         bool forward) {
-  const DescribedModel m = load(mechanism, errors);
+void run(const CommonOptions& o, const std::string& in, const std::string& out, bool forward) {
+  const DescribedModel m = load(o);
   Table t = read_table(in);
   const auto in_cols = forward ? actuator_columns(m) : pose_columns(m);
   const auto out_cols = forward ? pose_columns(m) : actuator_columns(m);
-  MatrixXdR x = table_columns(t, in_cols);
-  scale(x, in_cols, true);
+  // table_columns and set_table_columns convert the *_deg columns (degrees in the file, radians here)
+  const MatrixXdR x = table_columns(t, in_cols);
   const DescribedBatch b = forward ? described_fk(m, x) : described_ik(m, x);
   check_converged(b, in, forward ? "FK" : "IK");
-  MatrixXdR y = forward ? MatrixXdR(b.poses) : MatrixXdR(b.actuators);
-  scale(y, out_cols, false);
-  set_table_columns(&t, out_cols, y);
+  set_table_columns(&t, out_cols, forward ? MatrixXdR(b.poses) : MatrixXdR(b.actuators));
   write_table(out, t);
 }
 
@@ -162,14 +156,46 @@ bool is_description(const std::string& mechanism) {
          std::find(names.begin(), names.end(), mechanism) != names.end();
 }
 
-void command_described_ik(const std::string& mechanism, const std::string& errors, const std::string& in,
-                          const std::string& out) {
-  run(mechanism, errors, in, out, false);
+std::string command_described_workspace(const CommonOptions& o, const std::string& out) {
+  const DescribedModel m = load(o);
+  const DescribedWorkspaceCheck w = check_described_workspace(m);
+  const auto pose_cols = pose_columns(m), act_cols = actuator_columns(m);
+  if (!out.empty()) {
+    std::vector<std::string> cols = pose_cols;
+    cols.insert(cols.end(), act_cols.begin(), act_cols.end());
+    cols.push_back("condition");
+    cols.push_back("status");
+    Table t;
+    t.source = out;
+    set_table_columns(&t, cols, w.table);  // *_deg columns in degrees
+    write_table(out, t);
+  }
+  std::ostringstream s;
+  char buf[256];
+  s << "workspace grid of " << m.description().name << ": " << w.n << " configurations\n";
+  s << "  reachable: " << w.reachable << ", within the actuator limits: " << w.within_limits
+    << ", failing: " << w.failed << ", singular: " << w.singular << "\n";
+  for (int a = 0; a < m.num_actuators(); ++a) {
+    const bool deg = act_cols[a].compare(act_cols[a].size() - 4, 4, "_deg") == 0;
+    const double f = deg ? 1.0 / kDeg : 1.0;
+    std::snprintf(buf, sizeof buf, "  %s in [%.3f, %.3f] %s\n", act_cols[a].substr(0, act_cols[a].size() - (deg ? 4 : 3)).c_str(),
+                  f * w.actuator_min[a], f * w.actuator_max[a], deg ? "deg" : "mm");
+    s << buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "  condition number of IK's system (closures and commanded coordinates): min %.1f, median %.1f, max %.1f\n",
+                w.cond_min, w.cond_median, w.cond_max);
+  s << buf;
+  if (!w.first_failure.empty()) s << "  first failure: " << w.first_failure << "\n";
+  return s.str();
 }
 
-void command_described_fk(const std::string& mechanism, const std::string& errors, const std::string& in,
-                          const std::string& out) {
-  run(mechanism, errors, in, out, true);
+void command_described_ik(const CommonOptions& o, const std::string& in, const std::string& out) {
+  run(o, in, out, false);
+}
+
+void command_described_fk(const CommonOptions& o, const std::string& in, const std::string& out) {
+  run(o, in, out, true);
 }
 
 }  // namespace pdcal

@@ -11,6 +11,7 @@ namespace pdcal {
 
 struct CommonOptions {
   std::string mechanism;  // mechanism JSON; empty: the embedded reference
+  std::string closures;   // a description's closures YAML (--closures); empty: the URDF's stem beside it
   std::string errors;     // errors JSON; empty: none
   std::string model = "paper";
   int threads = 0;
@@ -23,11 +24,15 @@ Kinematics load_kinematics(const CommonOptions& o, bool check_limits = true);
 bool is_description(const std::string& mechanism);
 // ik: the commanded coordinates' columns (x_mm ... gamma_deg, those commanded) -> adds the
 // actuator columns <joint>_mm / <joint>_deg.
-void command_described_ik(const std::string& mechanism, const std::string& errors, const std::string& in,
-                          const std::string& out);
+// The description is --mechanism's URDF with --closures' YAML (o.closures; empty: the one beside it).
+void command_described_ik(const CommonOptions& o, const std::string& in, const std::string& out);
 // fk: the actuator columns -> adds the commanded coordinates' columns.
-void command_described_fk(const std::string& mechanism, const std::string& errors, const std::string& in,
-                          const std::string& out);
+void command_described_fk(const CommonOptions& o, const std::string& in, const std::string& out);
+
+// workspace on a described mechanism: its pdcal.workspace grid checked (check_described_workspace),
+// the summary returned, the grid written to `out` when set (the commanded coordinates, the
+// actuators, condition, status).
+std::string command_described_workspace(const CommonOptions& o, const std::string& out);
 
 // ik: poses (x_mm..beta_deg) -> adds gamma_deg, g1_mm..g5_mm.
 void command_ik(const CommonOptions& o, const std::string& in, const std::string& out);

@@ -3,6 +3,7 @@
 
 #include <Eigen/SVD>
 #include <cmath>
+#include <limits>
 
 #include "pdcal/rotation.hpp"
 #include "core/decompositions.hpp"
@@ -256,6 +257,22 @@ DescribedSolve DescribedModel::fk(const Eigen::VectorXd& actuators, Eigen::Vecto
 
 DescribedSolve DescribedModel::ik(const Eigen::VectorXd& commanded, Eigen::VectorXd& q, DescribedData& data) const {
   return newton(q, data, &commanded, all_);
+}
+
+double DescribedModel::ik_condition(const Eigen::VectorXd& q, DescribedData& data) const {
+  const int rows = m_ + num_commanded();
+  placements(q, data);
+  closure_jacobian(data, data.J.topRows(m_));
+  Vec6 x = tool_pose(data);
+  Eigen::VectorXd target(num_commanded());
+  for (int i = 0; i < num_commanded(); ++i) target[i] = x[d_.commanded[i]];
+  commanded_rows(data, target, data.r.segment(m_, num_commanded()), data.J.middleRows(m_, num_commanded()));
+  if (rows < d_.nv) return std::numeric_limits<double>::infinity();
+  const Eigen::MatrixXd J = data.J.topRows(rows);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
+  const auto& s = svd.singularValues();
+  const double smin = s[d_.nv - 1];
+  return smin > 1e-12 * std::max(s[0], 1e-300) ? s[0] / smin : std::numeric_limits<double>::infinity();
 }
 
 void DescribedModel::check_mobility(DescribedData& data) const {

@@ -245,7 +245,8 @@ Description read_description(const std::string& urdf_path, const std::string& cl
   std::string yaml_text;
   try {
     yaml_text = read_file(yaml_path);
-  } catch (const Error&) {
+  } catch (const Error& e) {
+    if (!closures_path.empty()) throw Error("closures of " + urdf_path + ": " + e.what());
     throw Error(urdf_path + ": no closures file " + yaml_path + " beside it (or give one with --closures)");
   }
   return parse_description(urdf_text, yaml_text, urdf_path, yaml_path);

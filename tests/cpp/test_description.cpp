@@ -185,3 +185,77 @@ TEST(Description, RoundTripsOnTheShippedDescriptions) {
     std::cout << name << ": FK(IK(x)) - x worst " << worst << " mm over 300 poses\n";
   }
 }
+
+// The workspace grid of a description: its size and order; every reachable row's actuators
+// give the row's pose back by FK; the status agrees with the actuator limits; the conditioning is
+// finite and at least 1.
+TEST(DescribedWorkspace, TheArmsGridChecked) {
+  // the 2R arm of 0.3 m links, x in [0.2, 0.4] (3), y in [0.1, 0.3] (3), j2 limited to [-3, 1.8] rad
+  std::string urdf = arm_urdf();
+  const std::string limit = "lower=\"-3\" upper=\"3\"";
+  const auto at = urdf.find(limit, urdf.find("name=\"j2\""));
+  ASSERT_NE(at, std::string::npos);
+  urdf.replace(at, limit.size(), "lower=\"-3\" upper=\"1.8\"");
+  DescribedModel m(parse_description(urdf, arm_yaml(), "arm.urdf", "arm.yaml"));
+  const Eigen::MatrixXd grid = described_workspace_grid(m);
+  ASSERT_EQ(grid.rows(), 9);
+  EXPECT_DOUBLE_EQ(grid(0, 0), 200.0);
+  EXPECT_DOUBLE_EQ(grid(0, 1), 100.0);
+  EXPECT_DOUBLE_EQ(grid(1, 1), 200.0);  // the last coordinate varies fastest
+  EXPECT_DOUBLE_EQ(grid(3, 0), 300.0);
+  const DescribedWorkspaceCheck w = check_described_workspace(m);
+  EXPECT_EQ(w.n, 9);
+  EXPECT_EQ(w.reachable + w.failed, 9);
+  EXPECT_EQ(w.failed, 0);  // all within the 0.6 m reach
+  DescribedData data = m.make_data();
+  long long within = 0;
+  for (int r = 0; r < 9; ++r) {
+    const Eigen::VectorXd act = w.table.row(r).segment(2, 2).transpose();
+    Eigen::VectorXd q = m.home();
+    ASSERT_TRUE(m.fk(act, q, data).converged);
+    const Vec6 pose = m.tool_pose(data);
+    EXPECT_NEAR(pose[0], grid(r, 0), 1e-9);
+    EXPECT_NEAR(pose[1], grid(r, 1), 1e-9);
+    const bool ok = act[1] >= -3 && act[1] <= 1.8 && act[0] >= -3 && act[0] <= 3;
+    within += ok;
+    EXPECT_EQ(w.table(r, 5), ok ? 0.0 : 1.0) << "row " << r;
+    EXPECT_GE(w.table(r, 4), 1.0);
+  }
+  EXPECT_EQ(w.within_limits, within);
+  EXPECT_GT(within, 0);
+  EXPECT_LT(within, 9);  // the 1.8 rad limit cuts off the nearest corner (x 0.2, y 0.1: j2 = 2.4 rad)
+  EXPECT_GE(w.cond_min, 1.0);
+  EXPECT_LE(w.cond_min, w.cond_median);
+  EXPECT_LE(w.cond_median, w.cond_max);
+  EXPECT_TRUE(w.first_failure.empty());
+}
+
+TEST(DescribedWorkspace, UnreachableRowsAreCountedAndNamed) {
+  // x = 0.25 m, then 0.9 m: beyond the arm's 0.6 m reach
+  std::string far = arm_yaml();
+  const std::string axis = "x: [0.2, 0.4, 3]";
+  ASSERT_NE(far.find(axis), std::string::npos);
+  far.replace(far.find(axis), axis.size(), "x: [0.25, 0.9, 2]");
+  DescribedModel m(parse_description(arm_urdf(), far, "arm.urdf", "arm.yaml"));
+  const DescribedWorkspaceCheck w = check_described_workspace(m);
+  EXPECT_EQ(w.n, 6);
+  EXPECT_EQ(w.failed, 3);  // x = 0.9 m at every y
+  EXPECT_EQ(w.reachable, 3);
+  EXPECT_NE(w.first_failure.find("row 4 (x 900 mm, y 100 mm)"), std::string::npos) << w.first_failure;
+  for (int r = 3; r < 6; ++r) {
+    EXPECT_EQ(w.table(r, 5), 2.0);
+    EXPECT_EQ(w.table(r, 4), 0.0);
+    EXPECT_TRUE(w.table.row(r).allFinite());
+  }
+}
+
+TEST(DescribedWorkspace, TheHexapodsGrid) {
+  DescribedModel hex(read_description(resolve_mechanism("hexapod")));
+  const DescribedWorkspaceCheck w = check_described_workspace(hex);
+  EXPECT_EQ(w.n, 5 * 5 * 5 * 3 * 3 * 3);
+  EXPECT_EQ(w.failed, 0);
+  EXPECT_EQ(w.singular, 0);
+  EXPECT_TRUE(w.table.allFinite());
+  EXPECT_TRUE(w.actuator_min.allFinite());
+  EXPECT_GT(w.cond_min, 1.0);
+}

@@ -2,7 +2,7 @@
 # PDCAL_FUZZ=ON and clang; the engine is then compiled with ASan, UBSan and fuzzer coverage
 # (top CMakeLists.txt), and each target links it with -fsanitize=fuzzer.
 set(PDCAL_FUZZ_TARGETS measurements poses actuators targets plan mechanism errors calibration cli points exports tolerances
-    nongeometric)
+    nongeometric description)
 
 # The targets link the engine of this build (top CMakeLists.txt), which PDCAL_FUZZ compiles with
 # ASan + UBSan, and the readers among its sources with the fuzzer's coverage: the same objects

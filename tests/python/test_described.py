@@ -120,6 +120,14 @@ def test_cli_ik_fk_on_a_description(cli: str, tmp_path) -> None:  # type: ignore
     assert r.returncode == 0, r.stderr
     legs = (tmp_path / "legs.csv").read_text().splitlines()
     assert legs[0].split(",")[-6:] == [f"leg{k}_mm" for k in range(1, 7)]
+    # the file's degrees are the API's radians: the CLI's legs are the API's at the same poses
+    x = np.array([[10, -5, 800, 1, -2, 3], [-30, 20, 770, 0, 0, -4]], dtype=float)
+    x[:, 3:] = np.radians(x[:, 3:])
+    _, api_legs, _, ok = pdcal.DescribedMechanism.from_file("hexapod").ik(x)
+    assert ok.all()
+    cli_legs = np.genfromtxt(tmp_path / "legs.csv", delimiter=",", names=True)
+    for k in range(6):
+        np.testing.assert_allclose(cli_legs[f"leg{k + 1}_mm"], api_legs[:, k], rtol=0, atol=1e-9)
     urdf = ROOT / "data" / "mechanisms" / "hexapod" / "hexapod.urdf"
     r = run([cli, "fk", "--mechanism", str(urdf), "--actuators", str(tmp_path / "legs.csv"), "-o", str(tmp_path / "back.csv")])
     assert r.returncode == 0, r.stderr
@@ -130,3 +138,132 @@ def test_cli_ik_fk_on_a_description(cli: str, tmp_path) -> None:  # type: ignore
     # a name that is neither a shipped description nor a .urdf path is read as a mechanism JSON file
     assert r.returncode == 2 and "cannot read tricept" in r.stderr
     assert not (tmp_path / "no.csv").exists()
+
+
+def test_cli_closures_file_elsewhere(cli: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """--closures FILE: the description's YAML from another place than beside the URDF (a URDF
+    copied alone); the same numbers as with the YAML beside it; a missing closures file, or
+    --closures with a mechanism that is not a description, is exit 2 naming it, nothing written."""
+    import shutil
+
+    from conftest import ROOT, run
+
+    src = ROOT / "data" / "mechanisms" / "hexapod"
+    alone = tmp_path / "urdf-only"
+    alone.mkdir()
+    shutil.copy(src / "hexapod.urdf", alone / "machine.urdf")
+    shutil.copy(src / "hexapod.yaml", tmp_path / "closures-v2.yaml")
+    poses = tmp_path / "poses.csv"
+    poses.write_text("x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg\n10,-5,800,1,-2,3\n-30,20,770,0,0,-4\n")
+
+    def ik(out: str, *extra: str):  # type: ignore[no-untyped-def]
+        return run([cli, "ik", "--poses", str(poses), "-o", str(tmp_path / out), *extra])
+
+    r = ik("beside.csv", "--mechanism", "hexapod")
+    assert r.returncode == 0, r.stderr
+    r = ik("no-yaml.csv", "--mechanism", str(alone / "machine.urdf"))
+    assert r.returncode == 2 and "machine.yaml" in r.stderr, r.stderr
+    assert not (tmp_path / "no-yaml.csv").exists()
+    r = ik("elsewhere.csv", "--mechanism", str(alone / "machine.urdf"), "--closures", str(tmp_path / "closures-v2.yaml"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "elsewhere.csv").read_text() == (tmp_path / "beside.csv").read_text()
+    r = run([cli, "fk", "--mechanism", str(alone / "machine.urdf"), "--closures", str(tmp_path / "closures-v2.yaml"),
+             "--actuators", str(tmp_path / "elsewhere.csv"), "-o", str(tmp_path / "back.csv")])
+    assert r.returncode == 0, r.stderr
+    back = np.genfromtxt(tmp_path / "back.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(back["z_mm"], [800, 770], atol=1e-9)
+
+    r = ik("missing.csv", "--mechanism", str(alone / "machine.urdf"), "--closures", str(tmp_path / "nope.yaml"))
+    assert r.returncode == 2 and "nope.yaml" in r.stderr, r.stderr
+    r = ik("json.csv", "--closures", str(tmp_path / "closures-v2.yaml"))
+    assert r.returncode == 2 and "--closures" in r.stderr and "embedded reference mechanism" in r.stderr, r.stderr
+    for name in ("missing.csv", "json.csv"):
+        assert not (tmp_path / name).exists()
+
+
+def test_python_closures_file_elsewhere(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """DescribedMechanism.from_file(path, closures=...): the same machine as with the YAML beside it."""
+    import shutil
+
+    from conftest import ROOT
+
+    src = ROOT / "data" / "mechanisms" / "hexapod"
+    shutil.copy(src / "hexapod.urdf", tmp_path / "machine.urdf")
+    shutil.copy(src / "hexapod.yaml", tmp_path / "other.yaml")
+    x = np.array([[10.0, -5.0, 800.0, np.radians(1), np.radians(-2), np.radians(3)]])
+    _, ref, _, ok = pdcal.DescribedMechanism.from_file("hexapod").ik(x)
+    moved = pdcal.DescribedMechanism.from_file(str(tmp_path / "machine.urdf"), closures=str(tmp_path / "other.yaml"))
+    _, act, _, ok2 = moved.ik(x)
+    assert ok.all() and ok2.all()
+    np.testing.assert_array_equal(act, ref)
+    with pytest.raises(pdcal.PdcalError, match="machine.yaml"):
+        pdcal.DescribedMechanism.from_file(str(tmp_path / "machine.urdf"))
+
+
+def test_cli_workspace_on_a_description(cli: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """workspace --mechanism: the description's pdcal.workspace grid checked by both CLIs; the
+    summary's counts are the Python API's; the CSV is its table in file units (mm, degrees); the
+    actuators of reachable rows give their poses back through fk."""
+    from conftest import run
+
+    out = tmp_path / "grid.csv"
+    r = run([cli, "workspace", "--mechanism", "hexapod", "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    mech = pdcal.DescribedMechanism.from_file("hexapod")
+    w = mech.check_workspace()
+    assert w["n"] == 5 * 5 * 5 * 3 * 3 * 3 and w["failed"] == 0
+    assert f"workspace grid of hexapod: {w['n']} configurations" in r.stdout
+    assert f"reachable: {w['reachable']}, within the actuator limits: {w['within_limits']}" in r.stdout
+    cols = mech.pose_columns + mech.actuator_columns + ["condition", "status"]
+    grid = np.genfromtxt(out, delimiter=",", names=True)
+    assert list(grid.dtype.names) == cols
+    assert len(grid) == w["n"]
+    table = np.array(w["table"], copy=True)
+    for k, c in enumerate(cols):
+        if c.endswith("_deg"):
+            table[:, k] = np.degrees(table[:, k])
+        np.testing.assert_allclose(grid[c], table[:, k], rtol=1e-12, atol=1e-12, err_msg=c)
+    np.testing.assert_allclose(mech.workspace_grid(), w["table"][:, :6], rtol=0, atol=0)
+    assert set(np.unique(grid["status"])) <= {0.0, 1.0}
+    lim = mech.actuator_limits
+    act = w["table"][:, 6:12]
+    inside = np.all((act >= lim[:, 0]) & (act <= lim[:, 1]) | (lim[:, 0] == lim[:, 1]), axis=1)
+    np.testing.assert_array_equal(grid["status"] == 0, inside)
+    # fk of 25 rows' actuators: their poses
+    rows = np.arange(0, w["n"], w["n"] // 25)[:25]
+    acts = tmp_path / "legs.csv"
+    header = ",".join(mech.actuator_columns)
+    np.savetxt(acts, np.column_stack([grid[c][rows] for c in mech.actuator_columns]), delimiter=",",
+               header=header, comments="", fmt="%.17g")
+    r = run([cli, "fk", "--mechanism", "hexapod", "--actuators", str(acts), "-o", str(tmp_path / "back.csv")])
+    assert r.returncode == 0, r.stderr
+    back = np.genfromtxt(tmp_path / "back.csv", delimiter=",", names=True)
+    for c in mech.pose_columns:
+        np.testing.assert_allclose(back[c], grid[c][rows], atol=1e-8, err_msg=c)
+
+
+def test_cli_workspace_of_an_arm_out_of_reach(cli: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A workspace axis beyond the UR5's reach: those rows unreachable (status 2, zeros), the
+    first named in the summary, exit 0 (the check is the answer); --closures selects the YAML."""
+    import shutil
+
+    from conftest import ROOT, run
+
+    src = ROOT / "data" / "mechanisms" / "ur5"
+    text = (src / "ur5_robot.yaml").read_text()
+    assert "x: [0.38, 0.48, 5]" in text
+    (tmp_path / "far.yaml").write_text(text.replace("x: [0.38, 0.48, 5]", "x: [0.43, 2.0, 2]"))
+    shutil.copy(src / "ur5_robot.urdf", tmp_path / "ur5_robot.urdf")
+    out = tmp_path / "grid.csv"
+    r = run([cli, "workspace", "--mechanism", str(tmp_path / "ur5_robot.urdf"), "--closures",
+             str(tmp_path / "far.yaml"), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    grid = np.genfromtxt(out, delimiter=",", names=True)
+    n = 2 * 5 * 5 * 3 * 3 * 3
+    assert len(grid) == n
+    far = grid["x_mm"] == 2000.0
+    assert far.sum() == n // 2
+    assert np.all(grid["status"][far] == 2) and np.all(grid["condition"][far] == 0)
+    assert np.all(grid["status"][~far] != 2)
+    assert f"failing: {n // 2}" in r.stdout
+    assert "first failure: row " in r.stdout and "x 2000 mm" in r.stdout

@@ -67,6 +67,10 @@ class DescribedModel {
   DescribedSolve ik(const Eigen::VectorXd& commanded, Eigen::VectorXd& q, DescribedData& data) const;
   // Closure residuals at the last placements() (m-vector: position mm, rotation rad x 100 mm).
   void closure_residual(const DescribedData& data, Eigen::Ref<Eigen::VectorXd> r) const;
+  // The condition number of IK's system at a solution q: the Jacobian of the closures and the
+  // commanded coordinates (rotation rows weighed as 100 mm lever arms) in all joint velocities,
+  // its largest over its nv-th singular value; infinite at a singularity (the rank below nv).
+  double ik_condition(const Eigen::VectorXd& q, DescribedData& data) const;
 
  private:
   void closure_jacobian(const DescribedData& data, Eigen::Ref<Eigen::MatrixXd> J) const;
@@ -101,5 +105,24 @@ DescribedBatch described_fk(const DescribedModel& model, const Eigen::Ref<const 
 DescribedBatch described_ik(const DescribedModel& model, const Eigen::Ref<const MatrixXdR>& poses);
 // A description read and checked, by short name or path (Error as read_description).
 DescribedModel load_described(const std::string& name_or_path, const std::string& closures_path = "");
+
+// The description's workspace grid (pdcal.workspace): N x commanded, engine units (mm, rad), the
+// commanded coordinates in description().commanded's order, the first varying slowest; a commanded
+// coordinate without a workspace axis keeps its value at home.
+Eigen::MatrixXd described_workspace_grid(const DescribedModel& model);
+
+// Every grid configuration checked: IK from home, the actuator limits, the conditioning.
+struct DescribedWorkspaceCheck {
+  long long n = 0, reachable = 0, within_limits = 0, failed = 0;
+  long long singular = 0;                      // reachable, but IK's system rank-deficient there
+  Eigen::VectorXd actuator_min, actuator_max;  // over the reachable configurations (mm, rad)
+  double cond_min = 0, cond_median = 0, cond_max = 0;  // ik_condition over the reachable, regular ones
+  std::string first_failure;                   // the first unreachable configuration, if any
+  // N x (commanded + actuators + 2): the pose, the actuators, the condition number and a status
+  // (0 reachable within the limits, 1 reachable outside them, 2 unreachable, 3 singular); engine
+  // units; the actuators 0 where unreachable, the condition number 0 where unreachable or singular.
+  Eigen::MatrixXd table;
+};
+DescribedWorkspaceCheck check_described_workspace(const DescribedModel& model);
 
 }  // namespace pdcal
