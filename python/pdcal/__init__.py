@@ -22,12 +22,14 @@ from .identification import Calibration, Measurements, identify, load_calibratio
 from .model import analyze_identifiability, identifiability, validate_model
 from . import campaign  # simulate, compensate, study
 from . import planning  # plan, plot_plan
+from . import measurement  # import_points (a tracker's point list)
 
 __version__ = _core.__version__
 
 __all__ = [
     "campaign",
     "planning",
+    "measurement",
     "analyze_identifiability", "identifiability", "validate_model",
     "Calibration", "Measurements", "identify", "load_calibration", "save_calibration", "tracker_noise",
     "DescribedMechanism",

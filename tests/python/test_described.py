@@ -124,7 +124,7 @@ def test_cli_ik_fk_on_a_description(cli: str, tmp_path) -> None:  # type: ignore
     x = np.array([[10, -5, 800, 1, -2, 3], [-30, 20, 770, 0, 0, -4]], dtype=float)
     x[:, 3:] = np.radians(x[:, 3:])
     _, api_legs, _, ok = pdcal.DescribedMechanism.from_file("hexapod").ik(x)
-    assert ok.all()
+    assert all(ok)
     cli_legs = np.genfromtxt(tmp_path / "legs.csv", delimiter=",", names=True)
     for k in range(6):
         np.testing.assert_allclose(cli_legs[f"leg{k + 1}_mm"], api_legs[:, k], rtol=0, atol=1e-9)
@@ -194,7 +194,7 @@ def test_python_closures_file_elsewhere(tmp_path) -> None:  # type: ignore[no-un
     _, ref, _, ok = pdcal.DescribedMechanism.from_file("hexapod").ik(x)
     moved = pdcal.DescribedMechanism.from_file(str(tmp_path / "machine.urdf"), closures=str(tmp_path / "other.yaml"))
     _, act, _, ok2 = moved.ik(x)
-    assert ok.all() and ok2.all()
+    assert all(ok) and all(ok2)
     np.testing.assert_array_equal(act, ref)
     with pytest.raises(pdcal.PdcalError, match="machine.yaml"):
         pdcal.DescribedMechanism.from_file(str(tmp_path / "machine.urdf"))
