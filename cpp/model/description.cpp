@@ -27,7 +27,26 @@ class Capture : public console_bridge::OutputHandler {
   std::string first;
 };
 
+// The first byte that is not part of valid UTF-8 (or a NUL), npos when there is none. TinyXML,
+// urdfdom's XML reader, skips a lead byte's whole sequence without looking: a lead byte at the end
+// of the text made it read past the text's end (a heap overflow the fuzz target found).
+std::size_t invalid_utf8_at(const std::string& s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    const std::size_t n = c == 0 ? 0 : c < 0x80 ? 1 : (c >= 0xc2 && c <= 0xdf) ? 2 : (c >= 0xe0 && c <= 0xef) ? 3
+                                     : (c >= 0xf0 && c <= 0xf4) ? 4 : 0;
+    if (n == 0 || i + n > s.size()) return i;
+    for (std::size_t k = 1; k < n; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) & 0xc0) != 0x80) return i;
+    i += n;
+  }
+  return std::string::npos;
+}
+
 urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& text, const std::string& file) {
+  const std::size_t bad = invalid_utf8_at(text);
+  if (bad != std::string::npos)
+    throw Error(file + ": not a valid URDF: byte " + std::to_string(bad + 1) + " is not UTF-8 text");
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
   Capture capture;
@@ -210,6 +229,8 @@ Description parse_description(const std::string& urdf_text, const std::string& y
   auto model = parse_urdf(urdf_text, urdf_name);
   check_single_parents(*model, urdf_name);
   YAML::Node y;
+  if (const std::size_t bad = invalid_utf8_at(yaml_text); bad != std::string::npos)
+    throw Error(yaml_name + ": not valid YAML: byte " + std::to_string(bad + 1) + " is not UTF-8 text");
   try {
     y = YAML::Load(yaml_text);
   } catch (const YAML::Exception& e) {

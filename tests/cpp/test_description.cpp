@@ -107,6 +107,11 @@ TEST(Description, BadUrdfs) {
   EXPECT_ERROR(arm_urdf("screw"), arm_yaml(), "arm.urdf: not a valid URDF");
   EXPECT_ERROR(arm_urdf("floating"), arm_yaml(), "joint 'j2': type floating is not supported");
   EXPECT_ERROR(arm_urdf("revolute", "0 0 0"), arm_yaml(), "joint 'j2': axis is zero or not a number");
+  // bytes that are not UTF-8 (a lead byte at the very end made urdfdom's XML reader read past the
+  // text: the fuzz target's finding), in either file
+  EXPECT_ERROR(arm_urdf() + "\xfe-\xe0", arm_yaml(), "arm.urdf: not a valid URDF: byte ");
+  EXPECT_ERROR(arm_urdf() + std::string(1, '\0'), arm_yaml(), "is not UTF-8 text");
+  EXPECT_ERROR(arm_urdf(), arm_yaml() + "# \xc3", "arm.yaml: not valid YAML: byte ");
 }
 
 TEST(Description, BadClosuresAndPdcalMaps) {
