@@ -26,7 +26,7 @@ CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
 SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks|DesignSearch.IncrementalMatchesNaive|Planning/PlanningMatchesNaive.SameSelection/O5_SFFS
 SAN_HEAVY := $(SAN_HEAVY)|SecondStage.PurelyGeometricMachinePicksNothingAndChangesNothing|Kinematics.WorkspaceCheckOfTheReferenceGrid
-SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult
+SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|DescribedWorkspace.TheHexapodsGrid
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
