@@ -1,5 +1,6 @@
 // FK of the described mechanisms (docs/mechanisms.md): solves per second from home, on one thread,
 // and the mean number of Newton iterations, over IK solutions of random workspace poses.
+#include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <random>
@@ -30,15 +31,19 @@ int main() {
     std::vector<Eigen::VectorXd> path;
     for (int t = 0; t + 1 < 40; ++t)
       for (int k = 0; k < 200; ++k) path.push_back(acts[t] + (acts[t + 1] - acts[t]) * (k / 200.0));
-    q = m.home();
-    m.fk(path[0], q, data);
+    // This machine's clock varies from run to run (up to 1.6x here): the best of 9 passes.
     iters = ok = 0;
-    t0 = std::chrono::steady_clock::now();
-    for (int rep = 0; rep < 5; ++rep)
+    double best = 0;
+    for (int rep = 0; rep < 9; ++rep) {
+      q = m.home();
+      m.fk(path[0], q, data);
+      t0 = std::chrono::steady_clock::now();
       for (const auto& a : path) { auto s = m.fk(a, q, data); iters += s.iterations; ok += s.converged; }
-    dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double nw = 5.0 * path.size();
-    std::cout << name << ": FK seeded with the previous cycle's solution " << nw / dt << " solves/s, mean "
+      dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      best = std::max(best, path.size() / dt);
+    }
+    const double nw = 9.0 * path.size();
+    std::cout << name << ": FK seeded with the previous cycle's solution " << best << " solves/s (best of 9 passes), mean "
               << iters / nw << " Newton iterations, converged " << ok << "/" << nw << "\n";
   }
 }

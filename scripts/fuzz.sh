@@ -13,6 +13,8 @@ if [ ${#targets[@]} -eq 0 ]; then
   for f in tests/fuzz/fuzz_*.cpp; do t=${f#tests/fuzz/fuzz_}; targets+=("${t%.cpp}"); done
 fi
 mkdir -p "$build/logs" "$build/findings"
+# Leaks inside libraries pdcal cannot fix (urdfdom's, on a file it rejects): tests/fuzz/lsan.supp.
+export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 failed=()
 # Two targets at a time (the machine's two cores), then the table in the targets' order.
 jobs=${FUZZ_JOBS:-2}

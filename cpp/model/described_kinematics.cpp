@@ -244,7 +244,7 @@ DescribedSolve DescribedModel::newton(Eigen::VectorXd& q, DescribedData& data, c
     q = data.q_try;
     err = trial;
   }
-  residual(q);  // leave the placements (and commanded rows) of the solution in data
+  // data holds the placements (and commanded rows) of the solution: the last residual() was at q
   s.residual = err;
   s.converged = err <= kTolerance * 10;
   return s;
