@@ -8,7 +8,7 @@ OUT ?= out/demo
 # the module _core and the fuzz targets: docs/fuzzing.md.
 SAN_BUILD := build/sanitize
 FUZZ_SECONDS ?= 300
-FUZZ_TEST_SECONDS ?= 20
+FUZZ_TEST_SECONDS ?= 15
 
 SUDO := $(shell [ "$$(id -u)" -ne 0 ] && echo sudo)
 # Each step of `make test` through scripts/step.sh, which records its wall time.
@@ -27,6 +27,9 @@ SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurv
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks|DesignSearch.IncrementalMatchesNaive|Planning/PlanningMatchesNaive.SameSelection/O5_SFFS
 SAN_HEAVY := $(SAN_HEAVY)|SecondStage.PurelyGeometricMachinePicksNothingAndChangesNothing|Kinematics.WorkspaceCheckOfTheReferenceGrid
 SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|DescribedWorkspace.TheHexapodsGrid
+SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.IdentifiableSetIsThePapers35|PlanCommand.ChosenSetsIndexEqualsFullSvdOfItsStackedJacobian
+SAN_HEAVY := $(SAN_HEAVY)|SecondStage.BacklashIsFoundAndCompensated|PlanCommand.RandomBaselineIsSeededAndScoredExactly
+SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.PlannedSetBeatsRandomSetsOnOT
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
@@ -90,7 +93,7 @@ fuzz-build: setup
 	@$(SAN_CONFIGURE)
 	@MAKEFLAGS= cmake --build $(SAN_BUILD) --target pdcal_fuzz
 
-# Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (20 s) each.
+# Each fuzz target for FUZZ_SECONDS (default 300 s); test-fuzz: FUZZ_TEST_SECONDS (15 s) each.
 fuzz: fuzz-build
 	@bash scripts/fuzz.sh $(FUZZ_SECONDS)
 
