@@ -110,7 +110,9 @@ set(PDCAL_SOURCES
   cpp/model/description_checks.cpp
   cpp/model/described_kinematics.cpp
   cpp/model/described_workspace.cpp
+  cpp/model/described_errors.cpp
   cpp/calib/identifiability.cpp
+  cpp/calib/described_identifiability.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
   cpp/calib/gauge.cpp
@@ -160,7 +162,7 @@ set(PDCAL_SOURCES
 set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
     cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
     cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp cpp/model/description.cpp
-    cpp/model/description_checks.cpp)
+    cpp/model/description_checks.cpp cpp/model/described_errors.cpp)
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
 # a call on every comparison) on the readers only: on the rest it would only slow the sanitized
 # suite down.
@@ -304,7 +306,8 @@ if(PDCAL_BUILD_PYTHON)
   set(PDCAL_BINDING_SOURCES
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
-    bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp)
+    bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp
+    bindings/bind_described_errors.cpp)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
@@ -350,7 +353,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_plan_command.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
-    tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp)
+    tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp
+    tests/cpp/test_described_errors.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
   # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,

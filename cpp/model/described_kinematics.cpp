@@ -12,7 +12,7 @@ namespace pdcal {
 
 namespace {
 
-constexpr double kRotScale = 100.0;  // mm per rad: rotation rows weigh as 100 mm lever arms
+constexpr double kRotScale = kDescribedRotScale;  // mm per rad: rotation rows weigh as 100 mm lever arms
 constexpr double kTolerance = 1e-11;  // mm
 constexpr int kMaxIterations = 60;
 

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "pdcal/described_errors.hpp"
+
 namespace pdcal {
 
 namespace {
@@ -107,6 +109,24 @@ void read_limits_and_home(Description& d, const YAML::Node& p, const std::string
   }
 }
 
+// pdcal.error_sets: {name: [entries]}, each entry an error name or a joint's group
+// (pdcal/described_errors.hpp), checked here so that a typo is an error at reading.
+void read_error_sets(Description& d, const YAML::Node& p, const std::string& file) {
+  const YAML::Node s = p["error_sets"];
+  if (!s) return;
+  if (!s.IsMap()) throw Error(file + ": pdcal.error_sets: expected a map {name: [error names or <joint>.translation ...]}");
+  for (const auto& kv : s) {
+    DescribedErrorSet set;
+    set.name = kv.first.as<std::string>();
+    const std::string what = file + ": pdcal.error_sets." + set.name;
+    if (set.name == "full") throw Error(what + ": 'full' is reserved (every error)");
+    if (!kv.second.IsSequence() || kv.second.size() == 0) throw Error(what + ": expected a non-empty list");
+    for (const auto& e : kv.second) set.entries.push_back(e.as<std::string>());
+    expand_error_entries(d, set.entries, what);
+    d.error_sets.push_back(set);
+  }
+}
+
 }  // namespace
 
 int frame_link(const Description& d, const std::string& name) {
@@ -162,6 +182,7 @@ void read_pdcal_map(Description& d, const YAML::Node& y, const std::string& file
   read_reflectors(d, p, file);
   read_workspace(d, p, file);
   read_limits_and_home(d, p, file);
+  read_error_sets(d, p, file);
 }
 
 void check_description(const Description& d) {

@@ -19,6 +19,8 @@ namespace pdcal {
 // The solver's square systems are at most kDescribedMaxRows (closure equations plus commanded
 // coordinates): fixed-capacity matrices keep the eigen-decomposition's work arrays off the heap.
 constexpr int kDescribedMaxRows = 64;
+// Rotation rows (closures' and commanded angles') weigh as lever arms of this length (mm per rad).
+constexpr double kDescribedRotScale = 100.0;
 using DescribedSquare = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kDescribedMaxRows, kDescribedMaxRows>;
 using DescribedColumn = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kDescribedMaxRows, 1>;
 
@@ -67,17 +69,23 @@ class DescribedModel {
   DescribedSolve ik(const Eigen::VectorXd& commanded, Eigen::VectorXd& q, DescribedData& data) const;
   // Closure residuals at the last placements() (m-vector: position mm, rotation rad x 100 mm).
   void closure_residual(const DescribedData& data, Eigen::Ref<Eigen::VectorXd> r) const;
+  // The closures' geometric Jacobian at the last placements() (m x nv, rotation rows times
+  // kDescribedRotScale): both frames' points taken at their own origins (they coincide on a solution).
+  void closure_jacobian(const DescribedData& data, Eigen::Ref<Eigen::MatrixXd> J) const;
+  // Adds sign times the Jacobian of the world point p, fixed to `link`, in the joint velocities to
+  // J3 (3 x nv), and of the link's angular velocity to W3 (3 x nv; 0 rows: not wanted).
+  void point_jacobian(const DescribedData& data, int link, const Vec3& p, Eigen::Ref<Eigen::MatrixXd> J3,
+                      Eigen::Ref<Eigen::MatrixXd> W3, double sign) const;
+  // The velocity indices of the passive (not actuated) joints, ascending.
+  const std::vector<int>& passive_dofs() const { return passive_; }
   // The condition number of IK's system at a solution q: the Jacobian of the closures and the
   // commanded coordinates (rotation rows weighed as 100 mm lever arms) in all joint velocities,
   // its largest over its nv-th singular value; infinite at a singularity (the rank below nv).
   double ik_condition(const Eigen::VectorXd& q, DescribedData& data) const;
 
  private:
-  void closure_jacobian(const DescribedData& data, Eigen::Ref<Eigen::MatrixXd> J) const;
   void commanded_rows(const DescribedData& data, const Eigen::VectorXd& target, Eigen::Ref<Eigen::VectorXd> r,
                       Eigen::Ref<Eigen::MatrixXd> J) const;
-  void point_jacobian(const DescribedData& data, int link, const Vec3& p, Eigen::Ref<Eigen::MatrixXd> J3,
-                      Eigen::Ref<Eigen::MatrixXd> W3, double sign) const;
   void step(Eigen::VectorXd& q, const Eigen::VectorXd& dq) const;
   // Least-norm least-squares solve of J(:, cols) d = -r into data.dq (zero elsewhere).
   void least_norm_step(DescribedData& data, int rows, const std::vector<int>& cols) const;

@@ -43,6 +43,13 @@ struct DescribedAxis {
   int count = 1;
 };
 
+// A named subset of the generic errors (pdcal.error_sets, pdcal/described_errors.hpp): its entries as
+// written (error names or a joint's group), checked when the description is read.
+struct DescribedErrorSet {
+  std::string name;
+  std::vector<std::string> entries;
+};
+
 struct Description {
   std::string name;           // the file's stem
   std::string urdf_path, yaml_path;
@@ -57,6 +64,7 @@ struct Description {
   std::vector<DescribedAxis> workspace;
   std::vector<std::array<double, 2>> actuator_limits;  // per actuator; {0, 0}: no limit
   Eigen::VectorXd home;                // per velocity index (a spherical joint: rotation vector)
+  std::vector<DescribedErrorSet> error_sets;  // pdcal.error_sets, in the file's order
   int nv = 0;                          // velocity dimension of the tree
 };
 

@@ -19,3 +19,13 @@ pdcal:
     alpha: [-0.0873, 0.0873, 3]
     beta: [-0.0873, 0.0873, 3]
     gamma: [-0.0873, 0.0873, 3]
+  # The classic error set of a Gough-Stewart platform (docs/mechanisms.md): the base joint centres
+  # (u{k}_x's origins), the platform joint centres (anchor{k}'s origins; leg 1's is the origin of
+  # platform_joint, which carries the platform from leg 1's spherical joint), the leg offsets. 42
+  # errors, 36 identifiable: the tracker's pose takes the base frame's 6. `pdcal identifiability
+  # --mechanism hexapod --error-set classic`; without --error-set, every generic error (full).
+  error_sets:
+    classic: [u1_x.translation, u2_x.translation, u3_x.translation, u4_x.translation, u5_x.translation,
+              u6_x.translation, platform_joint.translation, anchor2.translation, anchor3.translation,
+              anchor4.translation, anchor5.translation, anchor6.translation,
+              leg1.offset, leg2.offset, leg3.offset, leg4.offset, leg5.offset, leg6.offset]

@@ -1,0 +1,82 @@
+// The generic error model of described mechanisms (pdcal/described_errors.hpp) and its
+// identifiability (pdcal/described_identifiability.hpp): methods added to DescribedMechanism.
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "pdcal/described_identifiability.hpp"
+#include "convert.hpp"
+#include "registry.hpp"
+
+namespace py = pybind11;
+using namespace pdcal;
+
+namespace {
+
+std::vector<std::string> set_names(const DescribedModel& d, const std::string& set) {
+  const auto all = described_error_names(d.description());
+  std::vector<std::string> v;
+  for (int i : described_error_set(d.description(), set)) v.push_back(all[i]);
+  return v;
+}
+
+py::dict jacobian_dict(const DescribedModel& d, const Eigen::VectorXd& actuators) {
+  const DescribedErrorJacobian J = described_error_jacobian_at(d, actuators);
+  const auto names = described_error_names(d.description());
+  std::vector<std::string> breaks;
+  for (int i : J.breaks_closure) breaks.push_back(names[i]);
+  using namespace pybind11::literals;
+  return py::dict("names"_a = names, "tool"_a = J.tool, "points"_a = J.points, "closure_gap"_a = J.closure_gap,
+                  "breaks_closure"_a = breaks);
+}
+
+py::dict identifiability_dict(const DescribedModel& d, const std::string& set, int n, unsigned seed,
+                              const std::string& scaling, double rtol) {
+  DescribedIdentifiabilityOptions o;
+  o.error_set = set;
+  o.n = n;
+  o.seed = seed;
+  o.analysis.scaling = column_scaling_from_string(scaling);
+  o.analysis.relative_tolerance = rtol;
+  const DescribedIdentifiability r = described_identifiability(d, o);
+  using namespace pybind11::literals;
+  py::list redundant;
+  for (const auto& red : r.redundant) {
+    py::list deps;
+    for (const auto& dep : red.depends_on) deps.append(py::make_tuple(dep.name, dep.weight));
+    redundant.append(py::dict("name"_a = red.name, "reason"_a = red.reason(), "zero_column"_a = red.zero_column,
+                              "classic"_a = red.classic, "depends_on"_a = deps));
+  }
+  return py::dict("mechanism"_a = r.mechanism, "error_set"_a = r.error_set, "n_configurations"_a = r.n_configurations,
+                  "errors"_a = r.errors, "identifiable"_a = r.identifiable, "redundant"_a = redundant,
+                  "breaks_closure"_a = r.breaks_closure, "configurations"_a = r.configurations, "rank"_a = r.result.rank,
+                  "singular_values"_a = r.result.singular_values, "summary"_a = described_identifiability_summary(r));
+}
+
+void BindDescribedErrors(py::module_& m) {
+  auto cls = py::reinterpret_borrow<py::class_<DescribedModel>>(m.attr("DescribedMechanism"));
+  cls.def("error_names", &set_names, py::arg("error_set") = "full",
+          "The generic errors' names (docs/mechanisms.md): 'full' (every joint origin's 6, then the actuators' "
+          "offsets) or one of the description's pdcal.error_sets.")
+      .def_property_readonly("error_sets", [](const DescribedModel& d) {
+        std::vector<std::string> v{"full"};
+        for (const auto& s : d.description().error_sets) v.push_back(s.name);
+        return v;
+      }, "The error sets: full, then the description's pdcal.error_sets.")
+      .def("error_jacobian", &jacobian_dict, py::arg("actuators"),
+           "At actuator readings (mm, rad; FK from home): a dict of names, tool (6 x n: d(x y z alpha beta gamma)/"
+           "d(errors)), points (3K x n: the reflectors' base-frame positions), closure_gap (n) and breaks_closure "
+           "(the errors the loops cannot take up); mm and rad.")
+      .def("with_errors", [](const DescribedModel& d, const Eigen::VectorXd& values) {
+        return DescribedModel(apply_described_errors(d.description(), values));
+      }, py::arg("values"),
+           "The true machine: every error of error_names() given (mm, rad), folded into the joint origins.")
+      .def("identifiability", &identifiability_dict, py::arg("error_set") = "full", py::arg("n") = 60,
+           py::arg("seed") = 1, py::arg("scaling") = "none", py::arg("relative_tolerance") = 0.0,
+           "The generic errors' identifiability from the reflector points over n reachable workspace-grid "
+           "configurations, the tracker's pose first: a dict of mechanism, error_set, n_configurations, errors, "
+           "identifiable, redundant (dicts of name, reason, zero_column, classic, depends_on), breaks_closure, "
+           "configurations, rank, singular_values and summary (the CLI's text).");
+}
+
+pdcal_py::Register reg(13, &BindDescribedErrors);
+}  // namespace
