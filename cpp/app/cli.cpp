@@ -168,7 +168,11 @@ void add_model(Cli& s) {
   idc->add_option("--method", s.ida.method, "Jacobian: auto (paper for --model paper, exact otherwise), paper, exact");
   idc->add_option("--rtol", s.ida.relative_tolerance, "relative tolerance of the rank decisions (0: 1e-9)");
   idc->add_option("-o,--output", s.ida.output, "JSON file to write");
-  add_common(idc, &s.o, false);
+  idc->add_option("--error-set", s.ida.error_set,
+                  "a described mechanism's errors: full (default: every joint origin's 6 and the actuators' offsets) "
+                  "or a set of its pdcal.error_sets (the hexapod's classic)");
+  add_common(idc, &s.o, false, kDescribedHelp);
+  add_closures(idc, &s.o);
 
   auto* vmc = s.add("validate-model", "linear error model vs the exact perturbed kinematics (Figs. 10-12)",
                     [&s] { std::cout << command_validate_model(s.o, s.vseed, s.vout); });

@@ -25,6 +25,9 @@ std::vector<std::string> parse_name_list(const std::string& s, const std::string
 }
 
 ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
+  if (!a.error_set.empty())
+    throw Error("--error-set " + a.error_set + ": error sets belong to a described mechanism (--mechanism FILE.urdf or " +
+                "a shipped name); the reference mechanism has its 44 errors");
   const Mechanism m = load_mechanism(o);
   ModelIdentifiabilityOptions mo;
   mo.model = structural_model_from_string(o.model);
@@ -57,7 +60,39 @@ ModelIdentifiability run_identifiability(const CommonOptions& o, const Identifia
   }
 }
 
+DescribedIdentifiability run_described_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
+  if (a.method != "auto") throw Error("--method " + a.method + ": the reference mechanism's (a description has one Jacobian)");
+  const DescribedModel m = load_described(o.mechanism, o.closures);
+  DescribedIdentifiabilityOptions d;
+  d.error_set = a.error_set.empty() ? "full" : a.error_set;
+  d.n = a.n;
+  d.seed = a.seed;
+  d.order = parse_name_list(a.order, "order");
+  d.analysis.scaling = column_scaling_from_string(a.scaling);
+  if (a.relative_tolerance < 0) throw Error("tolerance: must be >= 0");
+  d.analysis.relative_tolerance = a.relative_tolerance;
+  if (!a.configurations.empty()) {
+    std::vector<std::string> cols;
+    for (int c : m.description().commanded) cols.push_back(pose_column(c));
+    const Table t = read_table(a.configurations);
+    d.poses = table_columns(t, cols);  // *_deg columns in radians
+    if (d.poses.rows() < 1) throw Error(a.configurations + ": no configurations");
+    if (!d.poses.allFinite()) throw Error(a.configurations + ": non-finite value");
+  }
+  try {
+    return described_identifiability(m, d);
+  } catch (const Error& e) {
+    if (a.configurations.empty() || std::string(e.what()).rfind("configurations:", 0) != 0) throw;
+    throw Error(a.configurations + ": " + e.what());
+  }
+}
+
 std::string command_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
+  if (is_description(o.mechanism)) {
+    const DescribedIdentifiability r = run_described_identifiability(o, a);
+    if (!a.output.empty()) write_file_atomic(a.output, described_identifiability_to_json(r));
+    return described_identifiability_summary(r);
+  }
   const ModelIdentifiability r = run_identifiability(o, a);
   std::ostringstream out;
   out << "identifiability: model " << r.model << ", " << r.method << " Jacobian, " << r.n_configurations

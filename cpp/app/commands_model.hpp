@@ -4,6 +4,7 @@
 #include <string>
 
 #include "app/commands.hpp"
+#include "pdcal/described_identifiability.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/validation.hpp"
 
@@ -18,11 +19,16 @@ struct IdentifiabilityArgs {
   std::string method = "auto";  // auto | paper | exact
   double relative_tolerance = 0;
   std::string output;           // JSON file; empty: none
+  std::string error_set;        // a described mechanism's: full (empty) or one of its pdcal.error_sets
 };
 // Parses "b1y,b2y, l2" into names (spaces trimmed); throws Error on an empty name.
 std::vector<std::string> parse_name_list(const std::string& s, const std::string& what);
 // Runs the analysis; returns the terminal text; writes the JSON when args.output is set.
 ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
+// On a described mechanism (--mechanism FILE.urdf or a shipped name): its generic errors
+// (described_identifiability), the configurations drawn from its workspace grid or read from
+// --configurations (its commanded coordinates' columns).
+DescribedIdentifiability run_described_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
 std::string command_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
 
 // validate-model: runs validate_model and returns the terminal table; with out_dir writes
