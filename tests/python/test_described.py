@@ -267,3 +267,66 @@ def test_cli_workspace_of_an_arm_out_of_reach(cli: str, tmp_path) -> None:  # ty
     assert np.all(grid["status"][~far] != 2)
     assert f"failing: {n // 2}" in r.stdout
     assert "first failure: row " in r.stdout and "x 2000 mm" in r.stdout
+
+
+def test_generic_errors_python() -> None:
+    """DescribedMechanism's generic errors: names and sets, the identification Jacobian (its
+    reflector rows the first-order change of FK on the true machine), identifiability."""
+    mech = pdcal.DescribedMechanism.from_file("hexapod")
+    names = mech.error_names()
+    assert len(names) == 6 * 28 + 6 and names[0] == "u1_x.dx_mm" and names[-1] == "leg6.offset_mm"
+    assert mech.error_sets == ["full", "classic"] and len(mech.error_names("classic")) == 42
+    legs = np.array([5.0, -3.0, 2.0, 0.0, 4.0, -1.0])
+    J = mech.error_jacobian(legs)
+    assert J["tool"].shape == (6, len(names)) and J["points"].shape == (9, len(names)) and not J["breaks_closure"]
+    p = np.zeros(len(names))
+    p[names.index("anchor3.dy_mm")] = 1e-3
+    p[names.index("u2_x.dry_deg")] = 1e-6  # rad: the names carry the file units, the values the engine's
+    p[names.index("leg4.offset_mm")] = -2e-3
+    true = mech.with_errors(p)
+    poses0, _, _, ok0 = mech.fk(legs[None, :])
+    poses1, _, _, ok1 = true.fk(legs[None, :])
+    assert ok0[0] and ok1[0]
+    np.testing.assert_allclose(poses1[0] - poses0[0], J["tool"] @ p, rtol=1e-3, atol=1e-9)
+    r = mech.identifiability("classic")
+    assert len(r["identifiable"]) == 36 and len(r["redundant"]) == 6
+    assert all("tracker." in red["reason"] for red in r["redundant"])
+    with pytest.raises(pdcal.PdcalError, match="error set 'nope': not defined for hexapod"):
+        mech.identifiability("nope")
+
+
+# The measured counts (docs/mechanisms.md, "The generic error model"): the hexapod's classic set
+# gives the textbook 36; the UR5 is seen through its one reflector; the five-bar's out-of-plane
+# errors break its 6d closure and are left out.
+@pytest.mark.parametrize("name,error_set,n_errors,identifiable,breaks", [
+    ("hexapod", "classic", 42, 36, 0),
+    ("hexapod", "full", 174, 45, 0),
+    ("ur5", "full", 66, 19, 0),
+    ("5bar_linkage", "full", 44, 9, 18),
+])
+def test_cli_identifiability_on_a_description(cli: str, tmp_path, name: str, error_set: str, n_errors: int,  # type: ignore[no-untyped-def]
+                                              identifiable: int, breaks: int) -> None:
+    """identifiability --mechanism: both CLIs print the counts and the redundant errors with
+    their reasons, and -o writes them; the numbers are the Python API's."""
+    import json
+
+    from conftest import run
+
+    out = tmp_path / "ident.json"
+    args = [cli, "identifiability", "--mechanism", name, "-o", str(out)]
+    r = run(args + (["--error-set", error_set] if error_set != "full" else []))
+    assert r.returncode == 0, r.stderr
+    mech = pdcal.DescribedMechanism.from_file(name)
+    assert f"identifiability of {mech.name}, error set {error_set}: {n_errors} errors" in r.stdout
+    assert f"identifiable: {identifiable} of {n_errors}" in r.stdout
+    j = json.loads(out.read_text())
+    assert j["mechanism"] == mech.name and j["error_set"] == error_set
+    assert j["n_errors"] == n_errors and j["n_identifiable"] == identifiable and len(j["breaks_closure"]) == breaks
+    assert j["n_columns"] == 6 + n_errors - breaks and j["order"][:6] == [f"tracker.{c}" for c in
+                                                                           ("x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg")]
+    api = mech.identifiability(error_set)
+    assert j["identifiable_errors"] == api["identifiable"]
+    assert [e["name"] for e in j["redundant_errors"]] == [e["name"] for e in api["redundant"]]
+    for e in j["redundant_errors"]:
+        assert f"    {e['name']}: {e['reason']}" in r.stdout
+    assert j["breaks_closure"] == api["breaks_closure"]
