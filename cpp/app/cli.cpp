@@ -163,7 +163,9 @@ void add_model(Cli& s) {
   idc->add_option("--n", s.ida.n, "configurations drawn from the workspace grid");
   idc->add_option("--seed", s.ida.seed, "seed of the drawn configurations");
   idc->add_option("--configurations", s.ida.configurations, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg instead");
-  idc->add_option("--order", s.ida.order, "column order: comma-separated error names (the rest follow), or paper-reordered");
+  idc->add_option("--order", s.ida.order,
+                  "column order: comma-separated error names (the rest follow), or paper-reordered; a description's "
+                  "names or groups (u1_x.translation)");
   idc->add_option("--scaling", s.ida.scaling, "column scaling: none (mm, rad), unit (unit column norm) or expected");
   idc->add_option("--method", s.ida.method, "Jacobian: auto (paper for --model paper, exact otherwise), paper, exact");
   idc->add_option("--rtol", s.ida.relative_tolerance, "relative tolerance of the rank decisions (0: 1e-9)");

@@ -155,8 +155,11 @@ DescribedIdentifiability described_identifiability(const DescribedModel& model, 
   std::vector<int> set = described_error_set(d, o.error_set);
   std::vector<std::string> set_names;
   for (int e : set) set_names.push_back(errors[e].name);
+  std::vector<std::string> order;  // the entries as error sets read them: names or a joint's group
+  for (const std::string& entry : o.order)
+    for (int e : expand_error_entries(d, {entry}, "order")) order.push_back(errors[e].name);
   std::vector<int> cols;
-  for (int i : column_order_from_names(o.order, set_names)) cols.push_back(set[i]);
+  for (int i : column_order_from_names(order, set_names)) cols.push_back(set[i]);
   DescribedIdentifiability out;
   out.mechanism = d.name;
   out.error_set = o.error_set.empty() ? "full" : o.error_set;

@@ -193,4 +193,10 @@ TEST(DescribedIdentifiability, HexapodClassicIs36) {
     EXPECT_NE(red.reason().find("tracker."), std::string::npos) << red.reason();  // the base frame's motion
   }
   EXPECT_TRUE(r.breaks_closure.empty());
+  // --order by names or groups: u6_x's centre first, so it is kept and others fall redundant
+  o.order = {"u6_x.translation"};
+  const DescribedIdentifiability r6 = described_identifiability(m, o);
+  EXPECT_EQ(r6.errors[0], "u6_x.dx_mm");
+  EXPECT_EQ(r6.identifiable.size(), 36u);
+  EXPECT_NE(std::find(r6.identifiable.begin(), r6.identifiable.end(), "u6_x.dz_mm"), r6.identifiable.end());
 }

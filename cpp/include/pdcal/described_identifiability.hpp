@@ -27,7 +27,9 @@ struct DescribedIdentifiabilityOptions {
   unsigned seed = 1;
   // N x commanded configurations (engine units) instead of the grid; empty: the grid.
   Eigen::MatrixXd poses;
-  std::vector<std::string> order;  // the errors' column order by names (the rest follow); empty: the set's
+  // The errors' column order: names or a joint's group as in an error set (the rest follow in the
+  // set's order); empty: the set's order.
+  std::vector<std::string> order;
   IdentifiabilityOptions analysis;
 };
 
