@@ -70,7 +70,8 @@ struct DescribedErrorJacobian {
   Eigen::VectorXd closure_gap;
   std::vector<int> breaks_closure;  // the errors whose gap is above the tolerance
 };
-// q: a configuration on which the loops close (a solution of FK or IK of `model`).
+// q: a configuration on which the loops close (a solution of FK or IK of `model`). It allocates
+// its matrices (an identification-time computation, not a controller's loop).
 DescribedErrorJacobian described_error_jacobian(const DescribedModel& model, const Eigen::VectorXd& q,
                                                 DescribedData& data);
 // The same at actuator readings (mm, rad): FK from home first; Error if it does not converge.
