@@ -1,12 +1,35 @@
 // FK of the described mechanisms (docs/mechanisms.md): solves per second from home, on one thread,
-// and the mean number of Newton iterations, over IK solutions of random workspace poses.
+// and the mean number of Newton iterations, over IK solutions of random workspace poses; each
+// also as a ratio against the built-in FK of the reference mechanism run in the same process
+// (this machine's clock varies from run to run; the ratio much less).
 #include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <random>
 #include "pdcal/described_kinematics.hpp"
+#include "pdcal/kinematics.hpp"
 using namespace pdcal;
+
+// The baseline: the built-in FK of the reference mechanism (nominal, one thread), solves/s.
+static double builtin_fk_rate() {
+  Mechanism m;
+  KinematicsOptions o;
+  o.threads = 1;
+  Kinematics k(m, ErrorVector::Zero(), o);
+  const MatrixXdR grid = workspace_grid(m);
+  const MatrixXdR q = k.ik_batch(grid.topRows(std::min<Eigen::Index>(grid.rows(), 20000))).rightCols(5);
+  double best = 0;
+  for (int rep = 0; rep < 5; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const MatrixXdR X = k.fk_batch(q);
+    best = std::max(best, q.rows() / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
 int main() {
+  const double base = builtin_fk_rate();
+  std::cout << "baseline: the reference mechanism's built-in FK " << base << " solves/s (best of 5 passes)\n";
   for (const char* name : {"hexapod", "ur5", "5bar_linkage"}) {
     DescribedModel m = load_described(name);
     const Description& d = m.description();
@@ -25,7 +48,8 @@ int main() {
     for (int rep = 0; rep < 5; ++rep)
       for (int t = 0; t < n; ++t) { q = m.home(); auto s = m.fk(acts[t], q, data); iters += s.iterations; ok += s.converged; }
     double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::cout << name << ": FK from home " << 5 * n / dt << " solves/s, mean " << double(iters) / (5 * n) << " Newton iterations, converged " << ok << "/" << 5 * n << "\n";
+    std::cout << name << ": FK from home " << 5 * n / dt << " solves/s (" << 5 * n / dt / base << " x the baseline), mean "
+              << double(iters) / (5 * n) << " Newton iterations, converged " << ok << "/" << 5 * n << "\n";
     // A controller's case: FK every servo cycle along a path, seeded with the previous cycle's
     // solution. The path: straight lines between the random poses above, 200 cycles each.
     std::vector<Eigen::VectorXd> path;
@@ -43,7 +67,8 @@ int main() {
       best = std::max(best, path.size() / dt);
     }
     const double nw = 9.0 * path.size();
-    std::cout << name << ": FK seeded with the previous cycle's solution " << best << " solves/s (best of 9 passes), mean "
+    std::cout << name << ": FK seeded with the previous cycle's solution " << best << " solves/s (best of 9 passes; "
+              << best / base << " x the baseline), mean "
               << iters / nw << " Newton iterations, converged " << ok << "/" << nw << "\n";
   }
 }

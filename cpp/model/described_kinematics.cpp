@@ -37,6 +37,12 @@ DescribedModel::DescribedModel(Description description) : d_(std::move(descripti
       dof_joint_[j.dof + k] = static_cast<int>(ji);
     }
   }
+  for (const DescribedJoint& j : d_.joints) {
+    int k = -1;
+    for (int i = 0; i < 3; ++i)
+      if (j.axis == Vec3::Unit(i)) k = i;
+    unit_axis_.push_back(k);
+  }
   std::vector<bool> actuated(d_.nv, false);
   for (int ji : d_.actuated) actuated[d_.joints[ji].dof] = true;
   for (int k = 0; k < d_.nv; ++k) {
@@ -77,11 +83,19 @@ DescribedData DescribedModel::make_data() const {
 
 void DescribedModel::placements(const Eigen::VectorXd& q, DescribedData& data) const {
   data.oMl[0].setIdentity();
-  for (const DescribedJoint& j : d_.joints) {
+  for (std::size_t ji = 0; ji < d_.joints.size(); ++ji) {
+    const DescribedJoint& j = d_.joints[ji];
     const Eigen::Isometry3d Tj = data.oMl[j.parent] * j.origin;
     Eigen::Isometry3d& Tc = data.oMl[j.child];
     Tc = Tj;
-    if (j.type == JointType::Revolute) {
+    if (j.type == JointType::Revolute && unit_axis_[ji] >= 0) {
+      // about e_k: the other two columns turn in their plane (R Rk(t), without the 3 x 3 product)
+      const int k = unit_axis_[ji], a = (k + 1) % 3, b = (k + 2) % 3;
+      const double c = std::cos(q[j.dof]), s = std::sin(q[j.dof]);
+      const Vec3 ca = Tj.linear().col(a), cb = Tj.linear().col(b);
+      Tc.linear().col(a) = c * ca + s * cb;
+      Tc.linear().col(b) = c * cb - s * ca;
+    } else if (j.type == JointType::Revolute) {
       Tc.rotate(Eigen::AngleAxisd(q[j.dof], j.axis));
     } else if (j.type == JointType::Prismatic) {
       Tc.translate(j.axis * q[j.dof]);
@@ -187,7 +201,17 @@ void DescribedModel::least_norm_step(DescribedData& data, int rows, const std::v
   auto Js = data.Jsub.topLeftCorner(rows, n);
   for (int i = 0; i < n; ++i) Js.col(i) = data.J.col(cols[i]).head(rows);
   data.dq.setZero();
-  if (n <= rows) {
+  if (n == rows) {
+    // Square (as many passive joints as closure equations: a hexapod's FK): Newton's step by LU,
+    // kept where its pivots show full rank (the rank-revealing solve below otherwise).
+    data.lu.compute(DescribedSquare(Js));
+    const auto U = data.lu.matrixLU().diagonal().cwiseAbs();
+    if (U.minCoeff() > 1e-9 * std::max(U.maxCoeff(), 1e-300)) {
+      data.y.noalias() = data.lu.solve(data.r.head(rows));
+      for (int i = 0; i < n; ++i) data.dq[cols[i]] = -data.y[i];
+      return;
+    }
+  } else if (n < rows) {
     // The columns have full rank where the mobility check holds (FK's passive joints): the normal
     // equations' LDLT, kept only when its pivots show that rank (a rank-revealing solve otherwise).
     data.A.resize(n, n);

@@ -11,6 +11,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 #include "pdcal/description.hpp"
 
@@ -32,6 +33,7 @@ struct DescribedData {
   DescribedColumn y, z;
   Eigen::SelfAdjointEigenSolver<DescribedSquare> eig;
   Eigen::LDLT<DescribedSquare> ldlt;   // FK's fast path: the passive columns have full rank
+  Eigen::PartialPivLU<DescribedSquare> lu;  // ... and as many as the closure equations (a hexapod)
 };
 
 struct DescribedSolve {
@@ -90,6 +92,9 @@ class DescribedModel {
   std::vector<std::vector<int>> chain_;     // per link: the velocity indices moving it
   std::vector<int> dof_joint_;              // per velocity index: its joint
   std::vector<int> passive_, all_;          // velocity indices
+  // per joint: k where its axis is the unit vector e_k of its frame (revolute: a rotation of two
+  // columns), -1 otherwise (Eigen's angle-axis rotation)
+  std::vector<int> unit_axis_;
   Eigen::VectorXd home_;
 };
 
