@@ -92,7 +92,8 @@ void add_common(CLI::App* c, CommonOptions* o, bool errors = true, const char* m
   add_mechanism(c, o, mechanism_help);
   if (errors) c->add_option("--errors", o->errors, "geometric errors JSON file ({\"errors\": {\"g1_mm\": ...}})");
   c->add_option("--model", o->model, "structural model of the PUU limb: paper or joint-axes")
-      ->check(CLI::IsMember({"paper", "joint-axes"}));
+      ->check(CLI::IsMember({"paper", "joint-axes"}))
+      ->each([o](const std::string&) { o->model_given = true; });
   c->add_option("--threads", o->threads, "threads for batch work (0: all cores)")->check(CLI::Range(0, 4096));
 }
 

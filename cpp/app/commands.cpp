@@ -113,6 +113,9 @@ namespace {
 
 DescribedModel load(const CommonOptions& o) {
   if (!o.errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + o.mechanism + ")");
+  if (o.model_given)
+    throw Error("--model " + o.model + ": the structural model of the reference mechanism's PUU limb; a described "
+                "mechanism (" + o.mechanism + ") has its joints from its URDF");
   return load_described(o.mechanism, o.closures);
 }
 

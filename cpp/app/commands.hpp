@@ -14,6 +14,7 @@ struct CommonOptions {
   std::string closures;   // a description's closures YAML (--closures); empty: the URDF's stem beside it
   std::string errors;     // errors JSON; empty: none
   std::string model = "paper";
+  bool model_given = false;  // --model on the command line (the reference mechanism's option only)
   int threads = 0;
 };
 Mechanism load_mechanism(const CommonOptions& o);
