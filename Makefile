@@ -30,6 +30,9 @@ SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|Descr
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.IdentifiableSetIsThePapers35|PlanCommand.ChosenSetsIndexEqualsFullSvdOfItsStackedJacobian
 SAN_HEAVY := $(SAN_HEAVY)|SecondStage.BacklashIsFoundAndCompensated|PlanCommand.RandomBaselineIsSeededAndScoredExactly
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.PlannedSetBeatsRandomSetsOnOT
+# The greedy variants of PlanningMatchesNaive (11 to 14 s each there): SFFS on the same blocks makes
+# the same forward steps through the same kernels (and deletions besides), and stays.
+SAN_HEAVY := $(SAN_HEAVY)|Planning/PlanningMatchesNaive.SameSelection/O[T1-5]_Greedy
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
