@@ -109,15 +109,15 @@ std::string command_workspace(const CommonOptions& o, const std::string& out, co
 
 // ---- ik and fk on a described mechanism: CSV in, CSV out, file units (mm, degrees) ----
 
-namespace {
-
-DescribedModel load(const CommonOptions& o) {
+DescribedModel load_described_mechanism(const CommonOptions& o) {
   if (!o.errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + o.mechanism + ")");
   if (o.model_given)
     throw Error("--model " + o.model + ": the structural model of the reference mechanism's PUU limb; a described "
                 "mechanism (" + o.mechanism + ") has its joints from its URDF");
   return load_described(o.mechanism, o.closures);
 }
+
+namespace {
 
 std::vector<std::string> pose_columns(const DescribedModel& m) {
   std::vector<std::string> v;
@@ -139,7 +139,7 @@ void check_converged(const DescribedBatch& b, const std::string& in, const char*
 }
 
 void run(const CommonOptions& o, const std::string& in, const std::string& out, bool forward) {
-  const DescribedModel m = load(o);
+  const DescribedModel m = load_described_mechanism(o);
   Table t = read_table(in);
   const auto in_cols = forward ? actuator_columns(m) : pose_columns(m);
   const auto out_cols = forward ? pose_columns(m) : actuator_columns(m);
@@ -160,7 +160,7 @@ bool is_description(const std::string& mechanism) {
 }
 
 std::string command_described_workspace(const CommonOptions& o, const std::string& out) {
-  const DescribedModel m = load(o);
+  const DescribedModel m = load_described_mechanism(o);
   const DescribedWorkspaceCheck w = check_described_workspace(m);
   const auto pose_cols = pose_columns(m), act_cols = actuator_columns(m);
   if (!out.empty()) {

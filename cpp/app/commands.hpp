@@ -5,6 +5,7 @@
 #include <functional>
 #include <string>
 
+#include "pdcal/described_kinematics.hpp"
 #include "pdcal/kinematics.hpp"
 
 namespace pdcal {
@@ -21,6 +22,9 @@ Mechanism load_mechanism(const CommonOptions& o);
 ErrorVector load_errors(const CommonOptions& o);
 Kinematics load_kinematics(const CommonOptions& o, bool check_limits = true);
 
+// --mechanism's description with --closures' YAML; Error on the reference mechanism's options
+// (--errors, --model) given with it.
+DescribedModel load_described_mechanism(const CommonOptions& o);
 // True when --mechanism names a description (a .urdf path or a shipped short name), not a JSON file.
 bool is_description(const std::string& mechanism);
 // ik: the commanded coordinates' columns (x_mm ... gamma_deg, those commanded) -> adds the

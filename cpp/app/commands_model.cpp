@@ -62,7 +62,7 @@ ModelIdentifiability run_identifiability(const CommonOptions& o, const Identifia
 
 DescribedIdentifiability run_described_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
   if (a.method != "auto") throw Error("--method " + a.method + ": the reference mechanism's (a description has one Jacobian)");
-  const DescribedModel m = load_described(o.mechanism, o.closures);
+  const DescribedModel m = load_described_mechanism(o);
   DescribedIdentifiabilityOptions d;
   d.error_set = a.error_set.empty() ? "full" : a.error_set;
   d.n = a.n;
