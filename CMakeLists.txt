@@ -110,6 +110,7 @@ set(PDCAL_SOURCES
   cpp/model/description_checks.cpp
   cpp/model/described_kinematics.cpp
   cpp/model/described_workspace.cpp
+  cpp/model/described_validation.cpp
   cpp/model/described_errors.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/described_identifiability.cpp

@@ -25,7 +25,8 @@ py::dict run_dict(int code, const CliRun& r) {
   using namespace pybind11::literals;
   return py::dict("code"_a = code, "command"_a = r.command, "mechanism"_a = r.common.mechanism,
                   "model"_a = r.common.model, "threads"_a = r.common.threads, "plots"_a = r.plots,
-                  "plan_csv"_a = r.plan_csv, "plan_json"_a = r.plan_json, "out_dir"_a = r.out_dir, "seed"_a = r.seed);
+                  "plan_csv"_a = r.plan_csv, "plan_json"_a = r.plan_json, "out_dir"_a = r.out_dir, "seed"_a = r.seed,
+                  "described"_a = r.described);
 }
 
 void BindCli(py::module_& m) {
@@ -48,7 +49,7 @@ void BindCli(py::module_& m) {
         py::arg("draws_plots") = false,
         "Runs an engine command as pdcal_cpp does (output on the process' stdout and stderr). Returns a dict: "
         "code (0 ok, 2 bad input, 3 internal error), command (empty for --help), mechanism, model, threads, "
-        "plots, plan_csv, plan_json (plan), out_dir, seed (validate-model).");
+        "plots, plan_csv, plan_json (plan), out_dir, seed (validate-model), described (--mechanism named a description).");
   m.def("cli_common_options", [] {
         std::vector<std::tuple<std::string, std::string, std::string>> out;
         for (const CliOptionDoc& d : common_option_docs()) out.emplace_back(d.flag, d.help, d.default_value);

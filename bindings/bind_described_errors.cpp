@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "pdcal/described_identifiability.hpp"
+#include "pdcal/described_validation.hpp"
 #include "convert.hpp"
 #include "registry.hpp"
 
@@ -52,6 +53,26 @@ py::dict identifiability_dict(const DescribedModel& d, const std::string& set, i
                   "singular_values"_a = r.result.singular_values, "summary"_a = described_identifiability_summary(r));
 }
 
+py::dict validation_dict(const DescribedModel& d, const std::string& set, int n, unsigned seed) {
+  DescribedValidationOptions o;
+  o.error_set = set;
+  o.n = n;
+  o.seed = seed;
+  const DescribedValidation v = validate_described_model(d, o);
+  Eigen::MatrixXd exact(v.rows.size(), 6), linear(v.rows.size(), 6);
+  for (std::size_t i = 0; i < v.rows.size(); ++i) {
+    exact.row(i) = v.rows[i].exact.transpose();
+    linear.row(i) = v.rows[i].linear.transpose();
+  }
+  using namespace pybind11::literals;
+  return py::dict("mechanism"_a = v.mechanism, "error_set"_a = v.error_set, "error_names"_a = v.error_names,
+                  "errors"_a = v.errors, "not_drawn"_a = v.left_out, "poses"_a = v.poses, "exact"_a = exact,
+                  "linear"_a = linear, "max_dp_percent"_a = v.max_dp_percent, "max_dOmega_percent"_a = v.max_dOmega_percent,
+                  "max_dp_vector_deviation_mm"_a = v.max_dp_vector_deviation,
+                  "max_dOmega_vector_deviation_rad"_a = v.max_dOmega_vector_deviation,
+                  "summary"_a = described_validation_summary(v));
+}
+
 void BindDescribedErrors(py::module_& m) {
   auto cls = py::reinterpret_borrow<py::class_<DescribedModel>>(m.attr("DescribedMechanism"));
   cls.def("error_names", &set_names, py::arg("error_set") = "full",
@@ -75,7 +96,12 @@ void BindDescribedErrors(py::module_& m) {
            "The generic errors' identifiability from the reflector points over n reachable workspace-grid "
            "configurations, the tracker's pose first: a dict of mechanism, error_set, n_configurations, errors, "
            "identifiable, redundant (dicts of name, reason, zero_column, classic, depends_on), breaks_closure, "
-           "configurations, rank, singular_values and summary (the CLI's text).");
+           "configurations, rank, singular_values and summary (the CLI's text).")
+      .def("validate_model", &validation_dict, py::arg("error_set") = "full", py::arg("n") = 60, py::arg("seed") = 1,
+           "The generic error model against the exact perturbed kinematics: errors of the set drawn in +-0.2 mm / "
+           "+-0.02 deg (seed), over n reachable workspace-grid configurations; a dict of mechanism, error_set, "
+           "error_names, errors, not_drawn (those the loops cannot take up), poses, exact and linear (N x 6 tool-pose "
+           "errors, mm and rad), max_dp_percent, max_dOmega_percent, the vector deviations and summary.");
 }
 
 pdcal_py::Register reg(13, &BindDescribedErrors);

@@ -58,8 +58,7 @@ struct Cli {
   CompensateCommand comp;
   IdentifiabilityArgs ida;
   IdentifyCommandOptions idf;
-  unsigned vseed = ValidationOptions{}.seed;
-  std::string vout;
+  ValidateModelArgs va;
   PlanArgs pla;
   ImportPointsCommand imp;
   SecondStageCommand ss;
@@ -178,10 +177,14 @@ void add_model(Cli& s) {
   add_closures(idc, &s.o);
 
   auto* vmc = s.add("validate-model", "linear error model vs the exact perturbed kinematics (Figs. 10-12)",
-                    [&s] { std::cout << command_validate_model(s.o, s.vseed, s.vout); });
-  vmc->add_option("--seed", s.vseed, "seed of the random errors (the paper's ranges)");
-  vmc->add_option("--out", s.vout, "directory for validation.json and the CSV files (pdcal also draws the PNG plots)");
-  add_common(vmc, &s.o, false);
+                    [&s] { std::cout << command_validate_model(s.o, s.va); });
+  vmc->add_option("--seed", s.va.seed, "seed of the random errors (the paper's ranges; a description's configurations too)");
+  vmc->add_option("--out", s.va.out, "directory for validation.json and the CSV files (pdcal also draws the PNG plots)");
+  vmc->add_option("--error-set", s.va.error_set,
+                  "a described mechanism's errors drawn: full (default) or a set of its pdcal.error_sets");
+  vmc->add_option("--n", s.va.n, "a described mechanism's configurations drawn from its workspace grid");
+  add_common(vmc, &s.o, false, kDescribedHelp);
+  add_closures(vmc, &s.o);
 }
 
 void add_simulate(Cli& s) {
@@ -382,8 +385,9 @@ void record(const Cli& s, CliRun* run) {
   run->plots = s.plots;
   run->plan_csv = s.pla.output;
   run->plan_json = plan_summary_path(s.pla);
-  run->out_dir = s.vout;
-  run->seed = s.vseed;
+  run->out_dir = s.va.out;
+  run->seed = s.va.seed;
+  run->described = is_description(s.o.mechanism);
 }
 
 // Parses; returns -1 to go on, else the exit code (help, or a one-line error).

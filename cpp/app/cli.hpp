@@ -33,6 +33,7 @@ struct CliRun {
   std::string plan_json;       // the plan's summary JSON (empty when none was written)
   std::string out_dir;         // validate-model --out
   unsigned seed = 1;           // validate-model --seed
+  bool described = false;      // --mechanism named a description (URDF), not the reference or its JSON
 };
 
 // The options the engine commands share (--mechanism, --errors, --model, --threads): flag,

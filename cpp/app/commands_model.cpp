@@ -24,10 +24,19 @@ std::vector<std::string> parse_name_list(const std::string& s, const std::string
   return names;
 }
 
-ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
-  if (!a.error_set.empty())
-    throw Error("--error-set " + a.error_set + ": error sets belong to a described mechanism (--mechanism FILE.urdf or " +
+namespace {
+
+// --error-set names a description's error set: an Error with the reference mechanism.
+void refuse_error_set(const std::string& set) {
+  if (!set.empty())
+    throw Error("--error-set " + set + ": error sets belong to a described mechanism (--mechanism FILE.urdf or " +
                 "a shipped name); the reference mechanism has its 44 errors");
+}
+
+}  // namespace
+
+ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
+  refuse_error_set(a.error_set);
   const Mechanism m = load_mechanism(o);
   ModelIdentifiabilityOptions mo;
   mo.model = structural_model_from_string(o.model);
@@ -110,14 +119,40 @@ ValidationResult run_validate_model(const CommonOptions& o, unsigned seed) {
   return validate_model(load_mechanism(o), vo);
 }
 
-std::string command_validate_model(const CommonOptions& o, unsigned seed, const std::string& out_dir) {
-  const ValidationResult r = run_validate_model(o, seed);
+namespace {
+
+std::filesystem::path output_directory(const std::string& out_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw Error(out_dir + ": cannot create the directory (" + ec.message() + ")");
+  return std::filesystem::path(out_dir);
+}
+
+std::string command_described_validate_model(const CommonOptions& o, const ValidateModelArgs& a) {
+  DescribedValidationOptions vo;
+  vo.seed = a.seed;
+  vo.n = a.n;
+  if (!a.error_set.empty()) vo.error_set = a.error_set;
+  const DescribedValidation v = validate_described_model(load_described_mechanism(o), vo);
+  std::string text = described_validation_summary(v);
+  if (!a.out.empty()) {
+    const std::filesystem::path dir = output_directory(a.out);
+    write_file_atomic((dir / "validation.json").string(), described_validation_to_json(v));
+    write_file_atomic((dir / "validation_described.csv").string(), described_validation_csv(v));
+    text += "wrote " + (dir / "validation.json").string() + " and validation_described.csv\n";
+  }
+  return text;
+}
+
+}  // namespace
+
+std::string command_validate_model(const CommonOptions& o, const ValidateModelArgs& a) {
+  if (is_description(o.mechanism)) return command_described_validate_model(o, a);
+  refuse_error_set(a.error_set);
+  const ValidationResult r = run_validate_model(o, a.seed);
   std::string text = r.summary();
-  if (!out_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(out_dir, ec);
-    if (ec) throw Error(out_dir + ": cannot create the directory (" + ec.message() + ")");
-    const std::filesystem::path dir(out_dir);
+  if (!a.out.empty()) {
+    const std::filesystem::path dir = output_directory(a.out);
     write_file_atomic((dir / "validation.json").string(), validation_to_json(r));
     for (const auto& c : r.cases) write_file_atomic((dir / ("validation_" + c.name + ".csv")).string(), validation_case_csv(c));
     text += "wrote " + (dir / "validation.json").string() + " and validation_<case>.csv\n";

@@ -5,6 +5,7 @@
 
 #include "app/commands.hpp"
 #include "pdcal/described_identifiability.hpp"
+#include "pdcal/described_validation.hpp"
 #include "pdcal/identifiability.hpp"
 #include "pdcal/validation.hpp"
 
@@ -31,10 +32,17 @@ ModelIdentifiability run_identifiability(const CommonOptions& o, const Identifia
 DescribedIdentifiability run_described_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
 std::string command_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a);
 
+struct ValidateModelArgs {
+  unsigned seed = ValidationOptions{}.seed;
+  std::string out;                // directory; empty: none
+  std::string error_set;          // a described mechanism's: full (empty) or one of its pdcal.error_sets
+  int n = DescribedValidationOptions{}.n;
+};
 // validate-model: runs validate_model and returns the terminal table; with out_dir writes
 // validation.json and one CSV per case (validation_<case>.csv) there (the directory is
-// created). The Python CLI adds the PNG plots.
+// created). The Python CLI adds the PNG plots. On a described mechanism: validate_described_model
+// (its generic errors over its workspace grid), validation.json and validation_described.csv.
 ValidationResult run_validate_model(const CommonOptions& o, unsigned seed);
-std::string command_validate_model(const CommonOptions& o, unsigned seed, const std::string& out_dir);
+std::string command_validate_model(const CommonOptions& o, const ValidateModelArgs& a);
 
 }  // namespace pdcal

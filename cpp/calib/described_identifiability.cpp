@@ -10,7 +10,6 @@
 #include <nlohmann/json.hpp>
 
 #include "core/decompositions.hpp"
-#include "core/random.hpp"
 
 namespace pdcal {
 
@@ -23,41 +22,6 @@ constexpr double kZeroColumnMm = 1e-9;
 constexpr double kSignificantWeight = 0.05;
 
 bool is_angle(const std::string& name) { return name.size() > 4 && name.compare(name.size() - 4, 4, "_deg") == 0; }
-
-// The configurations analysed: the given poses, or up to n reachable grid poses in a seeded random
-// order (all of them when the grid has fewer); IK from home, the unreachable ones skipped.
-std::vector<Eigen::VectorXd> configurations(const DescribedModel& model, const DescribedIdentifiabilityOptions& o,
-                                            Eigen::MatrixXd* poses_used) {
-  const bool given = o.poses.size() > 0;
-  const Eigen::MatrixXd grid = given ? o.poses : described_workspace_grid(model);
-  if (grid.cols() != model.num_commanded())
-    throw Error("configurations: expected N x " + std::to_string(model.num_commanded()) + " commanded coordinates");
-  if (!given && o.n < 1) throw Error("n: at least one configuration is needed");
-  std::vector<Eigen::Index> order(grid.rows());
-  for (Eigen::Index i = 0; i < grid.rows(); ++i) order[i] = i;
-  if (!given) {
-    Rng rng = Rng::unmixed(o.seed);
-    for (std::size_t i = 0; i + 1 < order.size(); ++i) std::swap(order[i], order[i + rng.below(order.size() - i)]);
-  }
-  const std::size_t want = given ? order.size() : static_cast<std::size_t>(o.n);
-  DescribedData data = model.make_data();
-  std::vector<Eigen::VectorXd> qs;
-  std::vector<Eigen::Index> used;
-  for (std::size_t k = 0; k < order.size() && qs.size() < want; ++k) {
-    Eigen::VectorXd q = model.home();
-    const DescribedSolve s = model.ik(grid.row(order[k]).transpose(), q, data);
-    if (!s.converged) {
-      if (given) throw Error("configurations: row " + std::to_string(order[k] + 1) + ": IK did not converge from home");
-      continue;
-    }
-    qs.push_back(q);
-    used.push_back(order[k]);
-  }
-  if (qs.empty()) throw Error(model.description().name + ": no reachable configuration in the workspace grid");
-  poses_used->resize(used.size(), grid.cols());
-  for (std::size_t i = 0; i < used.size(); ++i) poses_used->row(i) = grid.row(used[i]);
-  return qs;
-}
 
 // A rotation of a joint's origin about the joint's own axis, or a translation along a prismatic
 // joint's axis, is the joint's own motion.
@@ -164,7 +128,7 @@ DescribedIdentifiability described_identifiability(const DescribedModel& model, 
   out.mechanism = d.name;
   out.error_set = o.error_set.empty() ? "full" : o.error_set;
   out.n_reflectors = static_cast<int>(d.reflectors.size());
-  const std::vector<Eigen::VectorXd> qs = configurations(model, o, &out.configurations);
+  const std::vector<Eigen::VectorXd> qs = described_configurations(model, o.poses, o.n, o.seed, &out.configurations);
   out.n_configurations = static_cast<int>(qs.size());
   std::set<int> breaks;
   const Eigen::MatrixXd H_all = stack(model, qs, cols, &breaks);

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "pdcal/described_kinematics.hpp"
+#include "core/random.hpp"
 
 namespace pdcal {
 
@@ -117,6 +118,39 @@ DescribedWorkspaceCheck check_described_workspace(const DescribedModel& model) {
     w.actuator_max.setZero();
   }
   return w;
+}
+
+std::vector<Eigen::VectorXd> described_configurations(const DescribedModel& model, const Eigen::MatrixXd& poses, int n,
+                                                     unsigned seed, Eigen::MatrixXd* poses_used) {
+  const bool given = poses.size() > 0;
+  const Eigen::MatrixXd grid = given ? poses : described_workspace_grid(model);
+  if (grid.cols() != model.num_commanded())
+    throw Error("configurations: expected N x " + std::to_string(model.num_commanded()) + " commanded coordinates");
+  if (!given && n < 1) throw Error("n: at least one configuration is needed");
+  std::vector<Eigen::Index> order(grid.rows());
+  for (Eigen::Index i = 0; i < grid.rows(); ++i) order[i] = i;
+  if (!given) {
+    Rng rng = Rng::unmixed(seed);
+    for (std::size_t i = 0; i + 1 < order.size(); ++i) std::swap(order[i], order[i + rng.below(order.size() - i)]);
+  }
+  const std::size_t want = given ? order.size() : static_cast<std::size_t>(n);
+  DescribedData data = model.make_data();
+  std::vector<Eigen::VectorXd> qs;
+  std::vector<Eigen::Index> used;
+  for (std::size_t k = 0; k < order.size() && qs.size() < want; ++k) {
+    Eigen::VectorXd q = model.home();
+    const DescribedSolve s = model.ik(grid.row(order[k]).transpose(), q, data);
+    if (!s.converged) {
+      if (given) throw Error("configurations: row " + std::to_string(order[k] + 1) + ": IK did not converge from home");
+      continue;
+    }
+    qs.push_back(q);
+    used.push_back(order[k]);
+  }
+  if (qs.empty()) throw Error(model.description().name + ": no reachable configuration in the workspace grid");
+  poses_used->resize(used.size(), grid.cols());
+  for (std::size_t i = 0; i < used.size(); ++i) poses_used->row(i) = grid.row(used[i]);
+  return qs;
 }
 
 }  // namespace pdcal

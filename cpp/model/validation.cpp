@@ -32,6 +32,41 @@ std::vector<Vec3> validation_positions(const Mechanism& m) {
   return p;
 }
 
+void fill_deviations(ValidationRow& r) {
+  r.dp_exact = r.exact.head<3>().norm();
+  r.dp_linear = r.linear.head<3>().norm();
+  r.dOmega_exact = r.exact.tail<3>().norm();
+  r.dOmega_linear = r.linear.tail<3>().norm();
+  r.dp_deviation = std::abs(r.dp_exact - r.dp_linear);
+  r.dOmega_deviation = std::abs(r.dOmega_exact - r.dOmega_linear);
+  r.dp_percent = r.dp_exact > 0 ? 100 * r.dp_deviation / r.dp_exact : 0;
+  r.dOmega_percent = r.dOmega_exact > 0 ? 100 * r.dOmega_deviation / r.dOmega_exact : 0;
+  r.dp_vector_deviation = (r.exact.head<3>() - r.linear.head<3>()).norm();
+  r.dOmega_vector_deviation = (r.exact.tail<3>() - r.linear.tail<3>()).norm();
+}
+
+const std::vector<std::string>& validation_error_columns() {
+  static const std::vector<std::string> cols = {
+      "dx_exact_mm", "dy_exact_mm", "dz_exact_mm", "dalpha_exact_deg", "dbeta_exact_deg", "dgamma_exact_deg",
+      "dx_linear_mm", "dy_linear_mm", "dz_linear_mm", "dalpha_linear_deg", "dbeta_linear_deg",
+      "dgamma_linear_deg", "dp_exact_mm", "dp_linear_mm", "dp_deviation_mm", "dp_deviation_percent",
+      "dOmega_exact_deg", "dOmega_linear_deg", "dOmega_deviation_deg", "dOmega_deviation_percent",
+      "dp_vector_deviation_mm", "dOmega_vector_deviation_deg"};
+  return cols;
+}
+
+std::vector<double> validation_error_values(const ValidationRow& r) {
+  std::vector<double> v;
+  for (int a = 0; a < 6; ++a) v.push_back(a < 3 ? r.exact[a] : r.exact[a] / kDeg);
+  for (int a = 0; a < 6; ++a) v.push_back(a < 3 ? r.linear[a] : r.linear[a] / kDeg);
+  for (double x : {r.dp_exact, r.dp_linear, r.dp_deviation, r.dp_percent}) v.push_back(x);
+  for (double x : {r.dOmega_exact / kDeg, r.dOmega_linear / kDeg, r.dOmega_deviation / kDeg}) v.push_back(x);
+  v.push_back(r.dOmega_percent);
+  v.push_back(r.dp_vector_deviation);
+  v.push_back(r.dOmega_vector_deviation / kDeg);
+  return v;
+}
+
 namespace {
 
 void fill_case(ValidationCase* c, const MatrixXdR& targets, const std::vector<Vec6>& exact, const MatrixXdR& J,
@@ -45,16 +80,7 @@ void fill_case(ValidationCase* c, const MatrixXdR& targets, const std::vector<Ve
     r.target = targets.row(i).transpose();
     r.exact = exact[i];
     r.linear = J.block(6 * i, 0, 6, kNumErrors) * e;
-    r.dp_exact = r.exact.head<3>().norm();
-    r.dp_linear = r.linear.head<3>().norm();
-    r.dOmega_exact = r.exact.tail<3>().norm();
-    r.dOmega_linear = r.linear.tail<3>().norm();
-    r.dp_deviation = std::abs(r.dp_exact - r.dp_linear);
-    r.dOmega_deviation = std::abs(r.dOmega_exact - r.dOmega_linear);
-    r.dp_percent = r.dp_exact > 0 ? 100 * r.dp_deviation / r.dp_exact : 0;
-    r.dOmega_percent = r.dOmega_exact > 0 ? 100 * r.dOmega_deviation / r.dOmega_exact : 0;
-    r.dp_vector_deviation = (r.exact.head<3>() - r.linear.head<3>()).norm();
-    r.dOmega_vector_deviation = (r.exact.tail<3>() - r.linear.tail<3>()).norm();
+    fill_deviations(r);
   }
   c->per_pose.clear();
   for (size_t p = 0; p < orient.size(); ++p) {
@@ -180,12 +206,9 @@ std::string ValidationResult::summary() const {
 Table validation_case_table(const ValidationCase& c) {
   Table t;
   t.source = c.name;
-  t.columns = {"pose", "position", "x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg",
-               "dx_exact_mm", "dy_exact_mm", "dz_exact_mm", "dalpha_exact_deg", "dbeta_exact_deg", "dgamma_exact_deg",
-               "dx_linear_mm", "dy_linear_mm", "dz_linear_mm", "dalpha_linear_deg", "dbeta_linear_deg",
-               "dgamma_linear_deg", "dp_exact_mm", "dp_linear_mm", "dp_deviation_mm", "dp_deviation_percent",
-               "dOmega_exact_deg", "dOmega_linear_deg", "dOmega_deviation_deg", "dOmega_deviation_percent",
-               "dp_vector_deviation_mm", "dOmega_vector_deviation_deg"};
+  t.columns = {"pose", "position", "x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg"};
+  const auto& err_cols = validation_error_columns();
+  t.columns.insert(t.columns.end(), err_cols.begin(), err_cols.end());
   const int n = static_cast<int>(c.rows.size());
   t.data.resize(n, static_cast<int>(t.columns.size()));
   for (int i = 0; i < n; ++i) {
@@ -195,18 +218,7 @@ Table validation_case_table(const ValidationCase& c) {
     put(r.pose);
     put(r.position);
     for (int a = 0; a < 5; ++a) put(a < 3 ? r.target[a] : r.target[a] / kDeg);
-    for (int a = 0; a < 6; ++a) put(a < 3 ? r.exact[a] : r.exact[a] / kDeg);
-    for (int a = 0; a < 6; ++a) put(a < 3 ? r.linear[a] : r.linear[a] / kDeg);
-    put(r.dp_exact);
-    put(r.dp_linear);
-    put(r.dp_deviation);
-    put(r.dp_percent);
-    put(r.dOmega_exact / kDeg);
-    put(r.dOmega_linear / kDeg);
-    put(r.dOmega_deviation / kDeg);
-    put(r.dOmega_percent);
-    put(r.dp_vector_deviation);
-    put(r.dOmega_vector_deviation / kDeg);
+    for (double v : validation_error_values(r)) put(v);
   }
   return t;
 }

@@ -68,7 +68,7 @@ def _plan_plots(r: dict[str, Any]) -> None:
 
 
 def _validation_plots(r: dict[str, Any]) -> None:
-    if not r["out_dir"]:
+    if not r["out_dir"] or r["described"]:  # a description's validation: its CSV and JSON alone
         return
     from . import model
     from .mechanism import Mechanism

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "pdcal/described_identifiability.hpp"
+#include "pdcal/described_validation.hpp"
 
 using namespace pdcal;
 
@@ -199,4 +200,37 @@ TEST(DescribedIdentifiability, HexapodClassicIs36) {
   EXPECT_EQ(r6.errors[0], "u6_x.dx_mm");
   EXPECT_EQ(r6.identifiable.size(), 36u);
   EXPECT_NE(std::find(r6.identifiable.begin(), r6.identifiable.end(), "u6_x.dz_mm"), r6.identifiable.end());
+}
+
+// validate-model on a description: the identification Jacobian's first-order prediction against
+// the exact FK of the machine with errors. Within 1 % at the usual error sizes, and the deviation
+// is second order: ten times the errors, about a hundred times the deviation.
+TEST(DescribedValidation, LinearModelWithinAPercentAndSecondOrder) {
+  const DescribedModel m = load_described("hexapod");
+  DescribedValidationOptions o;
+  o.error_set = "classic";
+  o.n = 20;
+  const DescribedValidation v = validate_described_model(m, o);
+  EXPECT_EQ(v.rows.size(), 20u);
+  EXPECT_EQ(v.error_names.size(), 42u);
+  EXPECT_GT(v.mean_dp_exact, 0.1);  // the errors move the tool: the comparison is not of zeros
+  EXPECT_LT(v.max_dp_percent, 1.0);
+  EXPECT_LT(v.max_dOmega_percent, 1.0);
+  o.length_mm *= 10;
+  o.angle_deg *= 10;
+  const DescribedValidation big = validate_described_model(m, o);
+  const double ratio = big.max_dp_vector_deviation / v.max_dp_vector_deviation;
+  EXPECT_GT(ratio, 50) << ratio;
+  EXPECT_LT(ratio, 200) << ratio;
+  // the same seed, the same numbers
+  EXPECT_EQ(validate_described_model(m, o).max_dp_vector_deviation, big.max_dp_vector_deviation);
+}
+
+// The five-bar's out-of-plane errors break its 6d closure: they are not drawn, the rest is checked.
+TEST(DescribedValidation, ErrorsTheLoopsCannotTakeUpAreNotDrawn) {
+  const DescribedValidation v = validate_described_model(load_described("5bar_linkage"));
+  EXPECT_EQ(v.left_out.size(), 18u);
+  EXPECT_EQ(v.error_names.size(), 26u);
+  EXPECT_EQ(v.rows.size(), 25u);  // the whole grid
+  EXPECT_LT(v.max_dp_percent, 1.0);
 }

@@ -9,6 +9,15 @@
 
 using namespace pdcal;
 
+namespace {
+pdcal::ValidateModelArgs validate_args(const std::string& dir) {
+  pdcal::ValidateModelArgs a;
+  a.seed = 1;
+  a.out = dir;
+  return a;
+}
+}  // namespace
+
 TEST(Validation, TwentyPositionsTimesThePapersThreeOrientations) {
   Mechanism m;
   const auto pos = validation_positions(m);
@@ -100,7 +109,7 @@ TEST(Validation, JointAxesMachineAgainstBothLinearModels) {
 TEST(Validation, CsvAndJsonFiles) {
   const std::string dir = testing::TempDir() + "pdcal_validation_out";
   CommonOptions co;
-  const std::string text = command_validate_model(co, 1, dir);
+  const std::string text = command_validate_model(co, validate_args(dir));
   EXPECT_NE(text.find("max deviation"), std::string::npos);
   const Table t = read_table(dir + "/validation_paper.csv");
   EXPECT_EQ(t.data.rows(), 60);

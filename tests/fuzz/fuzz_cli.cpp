@@ -53,7 +53,7 @@ std::string command_import_points(const CommonOptions& o, const ImportPointsComm
   check_common(o);
   return "";
 }
-std::string command_validate_model(const CommonOptions& o, unsigned, const std::string&) {
+std::string command_validate_model(const CommonOptions& o, const ValidateModelArgs&) {
   check_common(o);
   return "";
 }

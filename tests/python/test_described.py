@@ -330,3 +330,28 @@ def test_cli_identifiability_on_a_description(cli: str, tmp_path, name: str, err
     for e in j["redundant_errors"]:
         assert f"    {e['name']}: {e['reason']}" in r.stdout
     assert j["breaks_closure"] == api["breaks_closure"]
+
+
+def test_cli_validate_model_on_a_description(cli: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """validate-model --mechanism: the generic error model within a percent of the exact kinematics
+    with errors, the JSON and CSV written, the numbers the Python API's (same seed)."""
+    import json
+
+    from conftest import run
+
+    out = tmp_path / "val"
+    r = run([cli, "validate-model", "--mechanism", "hexapod", "--error-set", "classic", "--n", "15", "--seed", "3",
+             "--out", str(out)])
+    assert r.returncode == 0, r.stderr
+    assert "validate-model: hexapod, error set classic: 42 errors drawn (seed 3), 15 configurations" in r.stdout
+    j = json.loads((out / "validation.json").read_text())
+    assert j["n_configurations"] == 15 and len(j["errors"]) == 42
+    assert 0 < j["max_dp_deviation_percent"] < 1 and 0 < j["max_dOmega_deviation_percent"] < 1
+    rows = np.genfromtxt(out / "validation_described.csv", delimiter=",", names=True)
+    assert len(rows) == 15 and "gamma_deg" in rows.dtype.names
+    assert np.max(rows["dp_deviation_percent"]) == pytest.approx(j["max_dp_deviation_percent"], rel=1e-12)
+    api = pdcal.DescribedMechanism.from_file("hexapod").validate_model("classic", n=15, seed=3)
+    assert api["max_dp_percent"] == pytest.approx(j["max_dp_deviation_percent"], rel=1e-12)
+    assert api["exact"].shape == (15, 6)
+    assert np.allclose(api["exact"][:, :3], np.column_stack([rows["dx_exact_mm"], rows["dy_exact_mm"], rows["dz_exact_mm"]]))
+    assert not list(out.glob("*.png"))  # the reference's plots are not drawn for a description

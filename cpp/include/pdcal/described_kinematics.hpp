@@ -138,4 +138,11 @@ struct DescribedWorkspaceCheck {
 };
 DescribedWorkspaceCheck check_described_workspace(const DescribedModel& model);
 
+// The configurations of an analysis (identifiability, validation): every row of `poses` (N x
+// commanded, engine units; Error naming a row IK cannot reach), or, when `poses` is empty, up to n
+// reachable configurations of the workspace grid in a random order of `seed` (all of them when the
+// grid has fewer). IK from home; the solutions q, the poses used in *poses_used.
+std::vector<Eigen::VectorXd> described_configurations(const DescribedModel& model, const Eigen::MatrixXd& poses, int n,
+                                                     unsigned seed, Eigen::MatrixXd* poses_used);
+
 }  // namespace pdcal

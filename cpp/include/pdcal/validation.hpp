@@ -48,6 +48,12 @@ struct ValidationRow {
   double dp_vector_deviation = 0, dOmega_vector_deviation = 0;  // |exact - linear| (mm, rad)
 };
 
+// The moduli and deviations of a row (the D-values above) from its exact and linear errors.
+void fill_deviations(ValidationRow& r);
+// The CSV columns of a row's errors and deviations (file units: mm, degrees, %), and its values.
+const std::vector<std::string>& validation_error_columns();
+std::vector<double> validation_error_values(const ValidationRow& r);
+
 // The largest deviations over the positions of one orientation.
 struct ValidationPoseMax {
   int pose = 0;
