@@ -31,13 +31,17 @@ py::dict jacobian_dict(const DescribedModel& d, const Eigen::VectorXd& actuators
 }
 
 py::dict identifiability_dict(const DescribedModel& d, const std::string& set, int n, unsigned seed,
-                              const std::string& scaling, double rtol) {
+                              const std::string& scaling, double rtol, const std::string& prior) {
   DescribedIdentifiabilityOptions o;
   o.error_set = set;
   o.n = n;
   o.seed = seed;
   o.analysis.scaling = column_scaling_from_string(scaling);
   o.analysis.relative_tolerance = rtol;
+  if (!prior.empty()) {
+    o.prior_sigma = read_described_tolerances(d.description(), prior).sigma;
+    o.prior_source = prior;
+  }
   const DescribedIdentifiability r = described_identifiability(d, o);
   using namespace pybind11::literals;
   py::list redundant;
@@ -47,10 +51,13 @@ py::dict identifiability_dict(const DescribedModel& d, const std::string& set, i
     redundant.append(py::dict("name"_a = red.name, "reason"_a = red.reason(), "zero_column"_a = red.zero_column,
                               "classic"_a = red.classic, "depends_on"_a = deps));
   }
+  py::dict held;
+  for (const auto& [name, sigma] : r.held_by_prior) held[py::str(name)] = sigma;
   return py::dict("mechanism"_a = r.mechanism, "error_set"_a = r.error_set, "n_configurations"_a = r.n_configurations,
                   "errors"_a = r.errors, "identifiable"_a = r.identifiable, "redundant"_a = redundant,
                   "breaks_closure"_a = r.breaks_closure, "configurations"_a = r.configurations, "rank"_a = r.result.rank,
-                  "singular_values"_a = r.result.singular_values, "summary"_a = described_identifiability_summary(r));
+                  "singular_values"_a = r.result.singular_values, "held_by_prior"_a = held, "undetermined"_a = r.undetermined,
+                  "summary"_a = described_identifiability_summary(r));
 }
 
 py::dict validation_dict(const DescribedModel& d, const std::string& set, int n, unsigned seed) {
@@ -92,11 +99,13 @@ void BindDescribedErrors(py::module_& m) {
       }, py::arg("values"),
            "The true machine: every error of error_names() given (mm, rad), folded into the joint origins.")
       .def("identifiability", &identifiability_dict, py::arg("error_set") = "full", py::arg("n") = 60,
-           py::arg("seed") = 1, py::arg("scaling") = "none", py::arg("relative_tolerance") = 0.0,
+           py::arg("seed") = 1, py::arg("scaling") = "none", py::arg("relative_tolerance") = 0.0, py::arg("prior") = "",
            "The generic errors' identifiability from the reflector points over n reachable workspace-grid "
            "configurations, the tracker's pose first: a dict of mechanism, error_set, n_configurations, errors, "
            "identifiable, redundant (dicts of name, reason, zero_column, classic, depends_on), breaks_closure, "
-           "configurations, rank, singular_values and summary (the CLI's text).")
+           "configurations, rank, singular_values, held_by_prior and undetermined (with a prior: a tolerances file "
+           "over the generic names, the redundant errors a tolerance holds, name -> sigma in mm or deg, and the "
+           "others) and summary (the CLI's text).")
       .def("validate_model", &validation_dict, py::arg("error_set") = "full", py::arg("n") = 60, py::arg("seed") = 1,
            "The generic error model against the exact perturbed kinematics: errors of the set drawn in +-0.2 mm / "
            "+-0.02 deg (seed), over n reachable workspace-grid configurations; a dict of mechanism, error_set, "

@@ -173,6 +173,9 @@ void add_model(Cli& s) {
   idc->add_option("--error-set", s.ida.error_set,
                   "a described mechanism's errors: full (default: every joint origin's 6 and the actuators' offsets) "
                   "or a set of its pdcal.error_sets (the hexapod's classic)");
+  idc->add_option("--prior", s.ida.prior,
+                  "a described mechanism's tolerances JSON (pdcal-tolerances, its generic names): which redundant errors "
+                  "a tolerance holds");
   add_common(idc, &s.o, false, kDescribedHelp);
   add_closures(idc, &s.o);
 

@@ -37,6 +37,9 @@ void refuse_error_set(const std::string& set) {
 
 ModelIdentifiability run_identifiability(const CommonOptions& o, const IdentifiabilityArgs& a) {
   refuse_error_set(a.error_set);
+  if (!a.prior.empty())
+    throw Error("--prior " + a.prior + ": identifiability takes a prior on a described mechanism's generic errors; the "
+                "reference mechanism's prior goes to identify --prior");
   const Mechanism m = load_mechanism(o);
   ModelIdentifiabilityOptions mo;
   mo.model = structural_model_from_string(o.model);
@@ -80,6 +83,10 @@ DescribedIdentifiability run_described_identifiability(const CommonOptions& o, c
   d.analysis.scaling = column_scaling_from_string(a.scaling);
   if (a.relative_tolerance < 0) throw Error("tolerance: must be >= 0");
   d.analysis.relative_tolerance = a.relative_tolerance;
+  if (!a.prior.empty()) {
+    d.prior_sigma = read_described_tolerances(m.description(), a.prior).sigma;
+    d.prior_source = a.prior;
+  }
   if (!a.configurations.empty()) {
     std::vector<std::string> cols;
     for (int c : m.description().commanded) cols.push_back(pose_column(c));

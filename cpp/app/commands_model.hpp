@@ -21,6 +21,7 @@ struct IdentifiabilityArgs {
   double relative_tolerance = 0;
   std::string output;           // JSON file; empty: none
   std::string error_set;        // a described mechanism's: full (empty) or one of its pdcal.error_sets
+  std::string prior;            // a described mechanism's tolerances file (its generic names); empty: none
 };
 // Parses "b1y,b2y, l2" into names (spaces trimmed); throws Error on an empty name.
 std::vector<std::string> parse_name_list(const std::string& s, const std::string& what);

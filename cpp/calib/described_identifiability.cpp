@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
+#include "calib/tolerances_document.hpp"
 #include "core/decompositions.hpp"
 
 namespace pdcal {
@@ -107,6 +109,28 @@ std::string DescribedRedundancy::reason() const {
   return s;
 }
 
+DescribedPrior described_tolerances_from_json(const Description& d, const std::string& text, const std::string& source) {
+  const nlohmann::ordered_json j = detail::tolerances_document(text, source);
+  if (!j["tolerances"].is_object()) throw Error(source + ": key 'tolerances': expected an object");
+  const std::vector<DescribedError> errors = described_errors(d);
+  DescribedPrior p;
+  p.source = source;
+  p.sigma = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(errors.size()));
+  for (const auto& [key, value] : j["tolerances"].items()) {
+    const std::string where = source + ": key 'tolerances." + key + "'";
+    if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() < 0)
+      throw Error(where + ": expected a finite number >= 0 (mm, or deg for angles)");
+    for (int e : expand_error_entries(d, {key}, source + ": tolerances"))
+      p.sigma[e] = value.get<double>() * (errors[e].angular ? kDeg : 1.0);
+  }
+  if (!(p.sigma.array() > 0).any()) throw Error(source + ": key 'tolerances': no positive tolerance given");
+  return p;
+}
+
+DescribedPrior read_described_tolerances(const Description& d, const std::string& path) {
+  return described_tolerances_from_json(d, read_file(path), path);
+}
+
 const std::vector<std::string>& tracker_pose_names() {
   static const std::vector<std::string> names{"tracker.x_mm",   "tracker.y_mm",   "tracker.z_mm",
                                               "tracker.rx_deg", "tracker.ry_deg", "tracker.rz_deg"};
@@ -162,6 +186,21 @@ DescribedIdentifiability described_identifiability(const DescribedModel& model, 
   for (int j : out.result.identifiable_indices)
     if (j >= 6) out.identifiable.push_back(names[j]);
   out.redundant = reasons(d, H, out.result, errors, analysed, zero);
+  if (o.prior_sigma.size()) {
+    if (o.prior_sigma.size() != static_cast<Eigen::Index>(errors.size()))
+      throw Error("prior: expected " + std::to_string(errors.size()) + " tolerances, got " +
+                  std::to_string(o.prior_sigma.size()));
+    out.prior_source = o.prior_source;
+    std::map<std::string, int> index;
+    for (std::size_t i = 0; i < errors.size(); ++i) index[errors[i].name] = static_cast<int>(i);
+    for (const auto& red : out.redundant) {
+      const int e = index.at(red.name);
+      if (o.prior_sigma[e] > 0)
+        out.held_by_prior.emplace_back(red.name, o.prior_sigma[e] / (errors[e].angular ? kDeg : 1.0));
+      else
+        out.undetermined.push_back(red.name);
+    }
+  }
   return out;
 }
 
@@ -178,6 +217,11 @@ std::string described_identifiability_summary(const DescribedIdentifiability& r)
     s << "  breaking the closures (the loops cannot take them up; left out): " << r.breaks_closure.size() << "\n   ";
     for (const auto& n : r.breaks_closure) s << " " << n;
     s << "\n";
+  }
+  if (!r.prior_source.empty()) {
+    s << "  with the prior " << r.prior_source << ": " << r.held_by_prior.size()
+      << " redundant errors held by their tolerance alone, " << r.undetermined.size() << " undetermined\n";
+    for (const auto& [name, sigma] : r.held_by_prior) s << "    " << name << ": the prior's +-" << sigma << "\n";
   }
   s << "  identifiable errors:";
   for (std::size_t i = 0; i < r.identifiable.size(); ++i) s << (i % 6 == 0 ? "\n    " : " ") << r.identifiable[i];
@@ -219,6 +263,13 @@ std::string described_identifiability_to_json(const DescribedIdentifiability& r)
   }
   j["redundant_errors"] = reds;
   j["breaks_closure"] = r.breaks_closure;
+  if (!r.prior_source.empty()) {
+    j["prior"] = r.prior_source;
+    nlohmann::ordered_json held = nlohmann::ordered_json::object();
+    for (const auto& [name, sigma] : r.held_by_prior) held[name] = sigma;
+    j["held_by_prior"] = held;
+    j["undetermined"] = r.undetermined;
+  }
   return j.dump(2) + "\n";
 }
 

@@ -2,6 +2,7 @@
 // (pdcal/identification.hpp): readers of outside data, without Ceres.
 #include <nlohmann/json.hpp>
 
+#include "calib/tolerances_document.hpp"
 #include "core/json.hpp"
 #include "pdcal/identification.hpp"
 
@@ -45,12 +46,17 @@ ErrorVector section(const json& j, const std::string& key, const std::string& so
 
 }  // namespace
 
-ErrorPrior tolerances_from_json(const std::string& text, const std::string& source) {
+json detail::tolerances_document(const std::string& text, const std::string& source) {
   json j = parse_json(text, source);
   if (!j.is_object() || !j.contains("format") || j["format"] != "pdcal-tolerances")
     throw Error(source + ": key 'format': expected \"pdcal-tolerances\"");
   if (!j.contains("version") || j["version"] != 1) throw Error(source + ": key 'version': expected 1");
   if (!j.contains("tolerances")) throw Error(source + ": missing key 'tolerances'");
+  return j;
+}
+
+ErrorPrior tolerances_from_json(const std::string& text, const std::string& source) {
+  const json j = detail::tolerances_document(text, source);
   ErrorPrior p;
   p.source = source;
   p.sigma = section(j, "tolerances", source);

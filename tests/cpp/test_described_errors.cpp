@@ -234,3 +234,39 @@ TEST(DescribedValidation, ErrorsTheLoopsCannotTakeUpAreNotDrawn) {
   EXPECT_EQ(v.rows.size(), 25u);  // the whole grid
   EXPECT_LT(v.max_dp_percent, 1.0);
 }
+
+// A tolerance prior over the generic names: the data's analysis unchanged, the redundant errors
+// told apart into those a tolerance holds and those nothing determines; bad files name the key.
+TEST(DescribedIdentifiability, PriorHoldsTheRedundantErrorsWithATolerance) {
+  const DescribedModel m = load_described("hexapod");
+  const std::string text = R"({"format": "pdcal-tolerances", "version": 1, "tolerances":
+      {"leg1.dx_mm": 0.05, "leg1.dy_mm": 0.05, "u1_x.rotation": 0.01, "leg2.offset_mm": 0.1, "u1_x.dx_mm": 0.2}})";
+  const DescribedPrior p = described_tolerances_from_json(m.description(), text, "tol.json");
+  DescribedIdentifiabilityOptions o;
+  o.prior_sigma = p.sigma;
+  o.prior_source = "tol.json";
+  const DescribedIdentifiability r = described_identifiability(m, o);
+  const DescribedIdentifiability plain = described_identifiability(m, DescribedIdentifiabilityOptions{});
+  EXPECT_EQ(r.identifiable, plain.identifiable);  // u1_x.dx_mm is identifiable: not "held"
+  std::vector<std::string> held;
+  for (const auto& [name, sigma] : r.held_by_prior) held.push_back(name);
+  std::sort(held.begin(), held.end());
+  const std::vector<std::string> want = {"leg1.dx_mm", "leg1.dy_mm", "leg2.offset_mm", "u1_x.drx_deg", "u1_x.dry_deg",
+                                         "u1_x.drz_deg"};
+  EXPECT_EQ(held, want);
+  EXPECT_EQ(r.undetermined.size(), plain.redundant.size() - 6);
+  for (const auto& [name, sigma] : r.held_by_prior) EXPECT_DOUBLE_EQ(sigma, name[0] == 'u' ? 0.01 : name[3] == '2' ? 0.1 : 0.05);
+  auto message = [&](const std::string& t) {
+    try {
+      described_tolerances_from_json(m.description(), t, "tol.json");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string head = R"({"format": "pdcal-tolerances", "version": 1, "tolerances": )";
+  EXPECT_NE(message(head + R"({"leg9.dx_mm": 0.1}})").find("no joint 'leg9'"), std::string::npos);
+  EXPECT_NE(message(head + R"({"leg1.dx_mm": -1}})").find("key 'tolerances.leg1.dx_mm'"), std::string::npos);
+  EXPECT_NE(message(head + R"({"leg1.dx_mm": 0}})").find("no positive tolerance"), std::string::npos);
+  EXPECT_NE(message(R"({"format": "x"})").find("key 'format'"), std::string::npos);
+}

@@ -355,3 +355,27 @@ def test_cli_validate_model_on_a_description(cli: str, tmp_path) -> None:  # typ
     assert api["exact"].shape == (15, 6)
     assert np.allclose(api["exact"][:, :3], np.column_stack([rows["dx_exact_mm"], rows["dy_exact_mm"], rows["dz_exact_mm"]]))
     assert not list(out.glob("*.png"))  # the reference's plots are not drawn for a description
+
+
+def test_cli_identifiability_with_a_prior_on_generic_names(cli: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """identifiability --mechanism ... --prior: a tolerances file over the generic names (a joint's
+    groups too); the redundant errors it holds are named with their sigma, as in the Python API."""
+    import json
+
+    from conftest import run
+
+    tol = tmp_path / "tol.json"
+    tol.write_text(json.dumps({"format": "pdcal-tolerances", "version": 1,
+                               "tolerances": {"leg1.dx_mm": 0.05, "u1_x.rotation": 0.01}}))
+    out = tmp_path / "ident.json"
+    r = run([cli, "identifiability", "--mechanism", "hexapod", "--prior", str(tol), "-o", str(out)])
+    assert r.returncode == 0, r.stderr
+    assert f"with the prior {tol}: 4 redundant errors held by their tolerance alone, 125 undetermined" in r.stdout
+    j = json.loads(out.read_text())
+    assert j["held_by_prior"] == {"u1_x.drx_deg": 0.01, "u1_x.dry_deg": 0.01, "u1_x.drz_deg": 0.01, "leg1.dx_mm": 0.05}
+    api = pdcal.DescribedMechanism.from_file("hexapod").identifiability(prior=str(tol))
+    assert api["held_by_prior"] == j["held_by_prior"] and api["undetermined"] == j["undetermined"]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "pdcal-tolerances", "version": 1, "tolerances": {"leg9.dx_mm": 0.1}}))
+    r = run([cli, "identifiability", "--mechanism", "hexapod", "--prior", str(bad)])
+    assert r.returncode == 2 and f"{bad}: tolerances: 'leg9.dx_mm': no joint 'leg9'" in r.stderr

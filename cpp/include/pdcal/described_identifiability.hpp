@@ -21,6 +21,18 @@
 
 namespace pdcal {
 
+// A tolerance prior over a description's generic errors: the tolerances file of `identify --prior`
+// (format pdcal-tolerances, version 1), its "tolerances" keyed by the generic names or a joint's
+// groups as error sets write them (u1_x.translation: each of its three), in file units (mm, deg).
+// sigma: one per described_errors(), engine units, 0 where none is given. Error naming the file
+// and the key (an unknown name, a negative or non-finite value, no positive tolerance).
+struct DescribedPrior {
+  Eigen::VectorXd sigma;
+  std::string source;
+};
+DescribedPrior described_tolerances_from_json(const Description& d, const std::string& text, const std::string& source);
+DescribedPrior read_described_tolerances(const Description& d, const std::string& path);
+
 struct DescribedIdentifiabilityOptions {
   std::string error_set = "full";  // "full" or one of the description's pdcal.error_sets
   int n = 60;                      // reachable grid configurations drawn (all of them when fewer)
@@ -31,6 +43,10 @@ struct DescribedIdentifiabilityOptions {
   // set's order); empty: the set's order.
   std::vector<std::string> order;
   IdentifiabilityOptions analysis;
+  // A prior (DescribedPrior::sigma); empty: none. The data's analysis is the same; the redundant
+  // errors are then told apart into those a tolerance holds and those nothing determines.
+  Eigen::VectorXd prior_sigma;
+  std::string prior_source;
 };
 
 struct DescribedDependency {
@@ -54,6 +70,11 @@ struct DescribedIdentifiability {
   std::vector<DescribedRedundancy> redundant;
   std::vector<std::string> breaks_closure;  // left out of the analysis
   Eigen::MatrixXd configurations;           // N x commanded, engine units
+  // With a prior: the redundant errors a tolerance holds (determined by the prior alone: their
+  // estimate stays at the prior's mean, their uncertainty its sigma) and those nothing determines.
+  std::string prior_source;
+  std::vector<std::pair<std::string, double>> held_by_prior;  // name, sigma (file units)
+  std::vector<std::string> undetermined;
   IdentifiabilityResult result;             // the tracker's 6 columns, then the errors analysed
 };
 
