@@ -354,7 +354,7 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
     tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp
-    tests/cpp/test_described_errors.cpp)
+    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
   # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,
