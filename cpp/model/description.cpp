@@ -273,7 +273,7 @@ Description read_description(const std::string& urdf_path, const std::string& cl
   return parse_description(urdf_text, yaml_text, urdf_path, yaml_path);
 }
 
-std::vector<std::string> shipped_mechanisms() { return {"hexapod", "ur5", "5bar_linkage"}; }
+std::vector<std::string> shipped_mechanisms() { return {"hexapod", "ur5", "5bar_linkage", "reference"}; }
 
 std::string resolve_mechanism(const std::string& name_or_path) {
   namespace fs = std::filesystem;
