@@ -28,7 +28,7 @@ void BindDescribed(py::module_& m) {
   py::class_<DescribedModel>(m, "DescribedMechanism",
                              "A mechanism described by a URDF file and its closures' YAML file (docs/mechanisms.md).")
       .def_static("from_file", &load_described, py::arg("path"), py::arg("closures") = "",
-                  "Reads a description: a URDF path or a shipped short name (hexapod, ur5, 5bar_linkage).")
+                  "Reads a description: a URDF path or a shipped short name (reference, hexapod, ur5, 5bar_linkage).")
       .def_property_readonly("name", [](const DescribedModel& d) { return d.description().name; })
       .def_property_readonly("urdf_path", [](const DescribedModel& d) { return d.description().urdf_path; })
       .def_property_readonly("nv", &DescribedModel::nv)

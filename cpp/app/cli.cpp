@@ -78,8 +78,8 @@ void add_mechanism(CLI::App* c, CommonOptions* o, const char* help = nullptr) {
 
 // ik and fk also take a described mechanism (docs/mechanisms.md).
 constexpr const char* kDescribedHelp =
-    "mechanism JSON file, or a description: FILE.urdf (closures in FILE.yaml) or a shipped name (hexapod, ur5, "
-    "5bar_linkage); default: the embedded reference mechanism";
+    "mechanism JSON file, or a description: FILE.urdf (closures in FILE.yaml) or a shipped name (reference, "
+    "hexapod, ur5, 5bar_linkage); default: the embedded reference mechanism";
 
 // A described mechanism's closures file, when it is not the YAML file beside the URDF.
 void add_closures(CLI::App* c, CommonOptions* o) {
