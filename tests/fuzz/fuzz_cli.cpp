@@ -22,6 +22,11 @@ void check_common(const pdcal::CommonOptions& o) { pdcal::structural_model_from_
 
 // ---- the commands: option checks only -----------------------------------------------------
 namespace pdcal {
+// (run_cli records whether --mechanism names a description; the real test is commands.cpp's, whose
+// object would bring the real commands along)
+bool is_description(const std::string& mechanism) {
+  return mechanism.size() > 5 && mechanism.rfind(".urdf") == mechanism.size() - 5;
+}
 void command_ik(const CommonOptions& o, const std::string&, const std::string&) { check_common(o); }
 void command_fk(const CommonOptions& o, const std::string&, const std::string&) { check_common(o); }
 std::string command_workspace(const CommonOptions& o, const std::string&, const std::function<void(double)>&) {
