@@ -10,39 +10,56 @@
 #include "pdcal/kinematics.hpp"
 using namespace pdcal;
 
-// The baseline: the built-in FK of the reference mechanism (nominal, one thread), solves/s.
-static double builtin_fk_rate() {
+// The baselines: the built-in FK and IK of the reference mechanism (nominal, one thread), solves/s.
+struct Baseline {
+  double fk = 0, ik = 0;
+};
+static Baseline builtin_rates() {
   Mechanism m;
   KinematicsOptions o;
   o.threads = 1;
   Kinematics k(m, ErrorVector::Zero(), o);
   const MatrixXdR grid = workspace_grid(m);
-  const MatrixXdR q = k.ik_batch(grid.topRows(std::min<Eigen::Index>(grid.rows(), 20000))).rightCols(5);
-  double best = 0;
+  const MatrixXdR poses = grid.topRows(std::min<Eigen::Index>(grid.rows(), 20000));
+  const MatrixXdR q = k.ik_batch(poses).rightCols(5);
+  Baseline b;
   for (int rep = 0; rep < 5; ++rep) {
-    const auto t0 = std::chrono::steady_clock::now();
+    auto t0 = std::chrono::steady_clock::now();
     const MatrixXdR X = k.fk_batch(q);
-    best = std::max(best, q.rows() / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    b.fk = std::max(b.fk, q.rows() / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    t0 = std::chrono::steady_clock::now();
+    const MatrixXdR Q = k.ik_batch(poses);
+    b.ik = std::max(b.ik, poses.rows() / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  return best;
+  return b;
 }
 
 int main() {
-  const double base = builtin_fk_rate();
-  std::cout << "baseline: the reference mechanism's built-in FK " << base << " solves/s (best of 5 passes)\n";
-  for (const char* name : {"hexapod", "ur5", "5bar_linkage"}) {
+  const Baseline base_rates = builtin_rates();
+  const double base = base_rates.fk;
+  std::cout << "baseline: the reference mechanism's built-in FK " << base << " solves/s, IK " << base_rates.ik
+            << " solves/s (best of 5 passes)\n";
+  for (const char* name : {"reference", "hexapod", "ur5", "5bar_linkage"}) {
     DescribedModel m = load_described(name);
     const Description& d = m.description();
     DescribedData data = m.make_data();
     std::mt19937 rng(3);
     const int n = 400;
-    std::vector<Eigen::VectorXd> acts;
+    std::vector<Eigen::VectorXd> acts, targets;
     Eigen::VectorXd q(m.nv());
     for (int t = 0; t < n; ++t) {
       Eigen::VectorXd x(m.num_commanded());
       for (int i = 0; i < m.num_commanded(); ++i) x[i] = std::uniform_real_distribution<double>(d.workspace[i].lo, d.workspace[i].hi)(rng);
-      q = m.home(); m.ik(x, q, data); acts.push_back(m.actuators(q));
+      q = m.home(); m.ik(x, q, data); acts.push_back(m.actuators(q)); targets.push_back(x);
     }
+    // IK from home of the same poses, against the built-in IK
+    auto ti = std::chrono::steady_clock::now();
+    int ik_ok = 0;
+    for (int rep = 0; rep < 5; ++rep)
+      for (int t = 0; t < n; ++t) { q = m.home(); ik_ok += m.ik(targets[t], q, data).converged; }
+    const double ik_rate = 5 * n / std::chrono::duration<double>(std::chrono::steady_clock::now() - ti).count();
+    std::cout << name << ": IK from home " << ik_rate << " solves/s (" << ik_rate / base_rates.ik
+              << " x the built-in IK), converged " << ik_ok << "/" << 5 * n << "\n";
     int iters = 0, ok = 0;
     auto t0 = std::chrono::steady_clock::now();
     for (int rep = 0; rep < 5; ++rep)

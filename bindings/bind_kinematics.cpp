@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "app/commands.hpp"
+#include "pdcal/described_kinematics.hpp"
 #include "pdcal/kinematics.hpp"
 #include "convert.hpp"
 #include "registry.hpp"
@@ -22,7 +23,12 @@ void BindMechanism(py::module_& m) {
   py::class_<Mechanism>(m, "Mechanism")
       .def(py::init<>(), "The embedded reference mechanism.")
       .def_static("reference", &Mechanism::reference)
-      .def_static("from_file", &Mechanism::from_file, py::arg("path"))
+      .def_static("from_file", [](const std::string& path) {
+        // a description (FILE.urdf or a shipped name) is a DescribedMechanism, as --mechanism reads it
+        return is_description(path) ? py::cast(load_described(path)) : py::cast(Mechanism::from_file(path));
+      }, py::arg("path"),
+           "A mechanism JSON file, or a description (FILE.urdf with its closures' YAML beside it, or a shipped "
+           "name: reference, hexapod, ur5, 5bar_linkage) as a DescribedMechanism.")
       .def_static("from_json", &Mechanism::from_json, py::arg("text"), py::arg("source") = "<string>")
       .def("to_json", &Mechanism::to_json)
       .def("home", &Mechanism::home)

@@ -59,10 +59,10 @@ def _plan_plots(r: dict[str, Any]) -> None:
     if not r["plots"]:
         return
     from . import planning
-    from .mechanism import Mechanism
+    from .mechanism import Mechanism, reference_from_file
 
     p = planning.load_plan(r["plan_csv"], r["plan_json"])
-    mech = Mechanism.from_file(r["mechanism"]) if r["mechanism"] else Mechanism()
+    mech = reference_from_file(r["mechanism"]) if r["mechanism"] else Mechanism()
     paths = planning.plot_plan(p, r["plots"], mech)
     sys.stdout.write(f"wrote {len(paths)} plots: {', '.join(paths)}\n")
 
@@ -71,9 +71,9 @@ def _validation_plots(r: dict[str, Any]) -> None:
     if not r["out_dir"] or r["described"]:  # a description's validation: its CSV and JSON alone
         return
     from . import model
-    from .mechanism import Mechanism
+    from .mechanism import Mechanism, reference_from_file
 
-    mech = Mechanism.from_file(r["mechanism"]) if r["mechanism"] else Mechanism()
+    mech = reference_from_file(r["mechanism"]) if r["mechanism"] else Mechanism()
     result = model.validate_model(r["model"], r["seed"], mechanism=mech, threads=r["threads"])
     paths = model.plot_validation(result, r["out_dir"])
     sys.stdout.write(f"wrote {len(paths)} plots: {', '.join(paths)}\n")

@@ -7,9 +7,9 @@ import sys
 
 def _study(a: argparse.Namespace) -> int:
     from . import campaign
-    from .mechanism import Mechanism
+    from .mechanism import reference_from_file
 
-    mech = Mechanism.from_file(a.mechanism) if a.mechanism else None
+    mech = reference_from_file(a.mechanism) if a.mechanism else None
     if a.second_stage or a.nongeometric:
         from . import second_stage
 

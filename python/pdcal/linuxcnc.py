@@ -40,7 +40,7 @@ from . import _core
 from ._files import atomic_path, write_text
 from .campaign import compensate
 from .kinematics import ik, tool_pose
-from .mechanism import Mechanism
+from .mechanism import Mechanism, reference_from_file
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -317,7 +317,7 @@ def _load_inputs(calibration: Optional[PathLike], mechanism: Optional[PathLike])
         cal_text = cal_path.read_text()
         cal_mech = json.loads(cal_text).get("mechanism")
     if mechanism:
-        mech = Mechanism.from_file(os.fspath(mechanism))
+        mech = reference_from_file(mechanism)
         mech_text = Path(mechanism).read_text()
     elif cal_mech:
         mech = Mechanism.from_json(json.dumps(cal_mech), f"{calibration}: mechanism")

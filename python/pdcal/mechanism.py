@@ -14,6 +14,16 @@ Mechanism = _core.Mechanism
 #: ``DescribedMechanism.from_file("hexapod")`` or ``DescribedMechanism.from_file("x.urdf")``.
 DescribedMechanism = _core.DescribedMechanism
 
+
+
+def reference_from_file(path: Union[str, "os.PathLike[str]"]) -> Mechanism:
+    """A mechanism JSON file (the reference mechanism's kind); a description is a PdcalError."""
+    m = Mechanism.from_file(os.fspath(path))
+    if not isinstance(m, Mechanism):
+        raise _core.PdcalError(f"{os.fspath(path)}: a described mechanism; this takes a mechanism JSON file")
+    return m
+
+
 #: The 44 geometric errors in the paper's order.
 ERROR_NAMES: list[str] = list(_core.error_names())
 _IS_ANGLE: list[bool] = list(_core.error_is_angle())

@@ -358,7 +358,7 @@ TEST(Runtime, CompensateWithASecondStageAllocatesNothing) {
 
 TEST(Runtime, DescribedFkAndIkAllocateNothing) {
   // The generic kinematics of every shipped description, after set-up (docs/mechanisms.md).
-  for (const char* name : {"hexapod", "ur5", "5bar_linkage"}) {
+  for (const char* name : {"reference", "hexapod", "ur5", "5bar_linkage"}) {
     const DescribedModel m = load_described(name);
     DescribedData data = m.make_data();
     Eigen::VectorXd q = m.home(), a = m.actuators(m.home()), x(m.num_commanded());

@@ -379,3 +379,19 @@ def test_cli_identifiability_with_a_prior_on_generic_names(cli: str, tmp_path) -
     bad.write_text(json.dumps({"format": "pdcal-tolerances", "version": 1, "tolerances": {"leg9.dx_mm": 0.1}}))
     r = run([cli, "identifiability", "--mechanism", "hexapod", "--prior", str(bad)])
     assert r.returncode == 2 and f"{bad}: tolerances: 'leg9.dx_mm': no joint 'leg9'" in r.stderr
+
+
+def test_mechanism_from_file_reads_a_description(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """pdcal.Mechanism.from_file takes what --mechanism takes: a URDF path or a shipped name is a
+    DescribedMechanism, a JSON file the reference kind."""
+    from pathlib import Path
+
+    h = pdcal.Mechanism.from_file("hexapod")
+    assert isinstance(h, pdcal.DescribedMechanism) and h.name == "hexapod"
+    urdf = Path(pdcal.DescribedMechanism.from_file("5bar_linkage").urdf_path)
+    assert isinstance(pdcal.Mechanism.from_file(str(urdf)), pdcal.DescribedMechanism)
+    p = tmp_path / "m.json"
+    p.write_text(pdcal.Mechanism().to_json())
+    assert isinstance(pdcal.Mechanism.from_file(str(p)), pdcal.Mechanism)
+    with pytest.raises(pdcal.PdcalError, match="a described mechanism"):
+        pdcal.mechanism.reference_from_file("hexapod")
