@@ -16,8 +16,6 @@ constexpr double kRotScale = kDescribedRotScale;  // mm per rad: rotation rows w
 constexpr double kTolerance = 1e-11;  // mm
 constexpr int kMaxIterations = 60;
 
-double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
-
 double max_abs(const Eigen::Ref<const Eigen::VectorXd>& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 
 }  // namespace
@@ -181,7 +179,7 @@ void DescribedModel::commanded_rows(const DescribedData& data, const Eigen::Vect
       r[i] = x[c] - target[i];
       J.row(i) = lin.row(c);
     } else {
-      r[i] = kRotScale * wrap(x[c] - target[i]);
+      r[i] = kRotScale * wrap_angle(x[c] - target[i]);
       J.row(i) = kRotScale * (Einv.row(c - 3) * ang);
     }
   }

@@ -15,8 +15,6 @@ namespace pdcal {
 
 namespace {
 
-double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
-
 // The set's errors that the loops can take up (breaks_closure at home left out), and their draw.
 void draw_errors(const DescribedModel& model, const DescribedValidationOptions& o, DescribedValidation* v,
                  Eigen::VectorXd* full) {
@@ -68,7 +66,7 @@ DescribedValidation validate_described_model(const DescribedModel& model, const 
     ValidationRow r;
     r.position = static_cast<int>(i) + 1;
     r.exact = truth.tool_pose(tdata) - nominal;
-    for (int k = 3; k < 6; ++k) r.exact[k] = wrap(r.exact[k]);
+    for (int k = 3; k < 6; ++k) r.exact[k] = wrap_angle(r.exact[k]);
     r.linear = described_error_jacobian(model, qs[i], data).tool * e;
     fill_deviations(r);
     v.max_dp_percent = std::max(v.max_dp_percent, r.dp_percent);

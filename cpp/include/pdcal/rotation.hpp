@@ -2,6 +2,7 @@
 // matrix, the cross-product matrix and SO(3) exp/log (rotation vectors). The Euler and skew
 // helpers are templated on the scalar so that Ceres Jets go through them.
 #pragma once
+#include <cmath>
 #include "pdcal/common.hpp"
 
 namespace pdcal {
@@ -49,6 +50,9 @@ Eigen::Matrix<T, 3, 3> skew(const Eigen::Matrix<T, 3, 1>& v) {
 }
 
 // SO(3) exp: the rotation by |w| about w / |w| (identity for w = 0).
+// An angle difference wrapped into (-pi, pi] (rad).
+inline double wrap_angle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
 Mat3 so3_exp(const Vec3& w);
 
 // SO(3) log: the rotation vector w, |w| in [0, pi], with so3_exp(w) = R.
