@@ -114,6 +114,7 @@ set(PDCAL_SOURCES
   cpp/model/described_errors.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/described_identifiability.cpp
+  cpp/calib/described_calibration.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
   cpp/calib/gauge.cpp

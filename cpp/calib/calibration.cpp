@@ -82,15 +82,6 @@ json pose_errors_json(const PoseErrors& e) {
   j["verify"] = stats_json(error_stats(e, "verify"));
   return j;
 }
-json matrix_json(const Eigen::MatrixXd& M) {
-  json a = json::array();
-  for (Eigen::Index r = 0; r < M.rows(); ++r) {
-    json row = json::array();
-    for (Eigen::Index c = 0; c < M.cols(); ++c) row.push_back(M(r, c));
-    a.push_back(row);
-  }
-  return a;
-}
 // The drift section (issue 11b): rates in rad/h and mm/h, the reference per time.
 json drift_json(const DriftEstimate& d) {
   auto v3 = [](const Vec3& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
@@ -242,30 +233,6 @@ std::string calibration_to_json(const Calibration& c) {
 
 namespace {
 struct Reader : JsonReader {
-  Eigen::MatrixXd matrix(const json& j, const std::string& key, Eigen::Index rows = -1, Eigen::Index cols = -1) const {
-    if (!j.is_array()) fail(key, "expected an array of rows");
-    const Eigen::Index r = static_cast<Eigen::Index>(j.size());
-    if (rows >= 0 && r != rows) fail(key, "expected " + std::to_string(rows) + " rows");
-    Eigen::Index c = cols;
-    if (r > 0) {
-      if (!j[0].is_array()) fail(key, "expected an array of rows");
-      if (c < 0) c = static_cast<Eigen::Index>(j[0].size());
-    }
-    if (c < 0) c = 0;
-    Eigen::MatrixXd M(r, c);
-    for (Eigen::Index a = 0; a < r; ++a) {
-      const json& row = j[static_cast<std::size_t>(a)];
-      if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != c)
-        fail(key, "row " + std::to_string(a) + ": expected " + std::to_string(c) + " numbers");
-      for (Eigen::Index b = 0; b < c; ++b)
-        M(a, b) = num(row[static_cast<std::size_t>(b)], item(item(key, static_cast<std::size_t>(a)), static_cast<std::size_t>(b)));
-    }
-    return M;
-  }
-  Eigen::VectorXd vec(const json& j, const std::string& key) const {
-    const std::vector<double> v = numbers(j, key);
-    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-  }
   PoseErrors pose_errors(const json& j, const std::string& key) const {
     PoseErrors e;
     const json& s = at(j, "set", key);
@@ -364,13 +331,7 @@ void read_errors(const Reader& rd, const json& j, Calibration* c) {
 }
 
 void read_tracker_to_base(const Reader& rd, const json& j, Calibration* c) {
-  const Eigen::MatrixXd T = rd.matrix(rd.at(j, "tracker_to_base", ""), "tracker_to_base", 4, 4);
-  const Mat3 R = T.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Mat3::Identity()).norm() > 1e-6 || R.determinant() < 0)
-    rd.fail("tracker_to_base", "the upper-left 3x3 block is not a rotation");
-  if (std::abs(T(3, 0)) + std::abs(T(3, 1)) + std::abs(T(3, 2)) + std::abs(T(3, 3) - 1) > 1e-12)
-    rd.fail("tracker_to_base", "the last row must be 0 0 0 1");
-  c->tracker_to_base.matrix() = T;
+  c->tracker_to_base = rd.rigid_transform(rd.at(j, "tracker_to_base", ""), "tracker_to_base");
 }
 
 void read_covariance(const Reader& rd, const json& cj, Calibration* c) {

@@ -83,4 +83,52 @@ std::vector<double> JsonReader::numbers(const Json& j, const std::string& key) c
   return v;
 }
 
+Eigen::VectorXd JsonReader::vec(const Json& j, const std::string& key) const {
+  const std::vector<double> v = numbers(j, key);
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+Eigen::MatrixXd JsonReader::matrix(const Json& j, const std::string& key, Eigen::Index rows, Eigen::Index cols) const {
+  if (!j.is_array()) fail(key, "expected an array of rows");
+  const Eigen::Index r = static_cast<Eigen::Index>(j.size());
+  if (rows >= 0 && r != rows) fail(key, "expected " + std::to_string(rows) + " rows");
+  Eigen::Index c = cols;
+  if (r > 0) {
+    if (!j[0].is_array()) fail(key, "expected an array of rows");
+    if (c < 0) c = static_cast<Eigen::Index>(j[0].size());
+  }
+  if (c < 0) c = 0;
+  Eigen::MatrixXd M(r, c);
+  for (Eigen::Index a = 0; a < r; ++a) {
+    const Json& row = j[static_cast<std::size_t>(a)];
+    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != c)
+      fail(key, "row " + std::to_string(a) + ": expected " + std::to_string(c) + " numbers");
+    for (Eigen::Index b = 0; b < c; ++b)
+      M(a, b) = num(row[static_cast<std::size_t>(b)], item(item(key, static_cast<std::size_t>(a)), static_cast<std::size_t>(b)));
+  }
+  return M;
+}
+
+Eigen::Isometry3d JsonReader::rigid_transform(const Json& j, const std::string& key) const {
+  const Eigen::MatrixXd T = matrix(j, key, 4, 4);
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+    fail(key, "the upper-left 3x3 block is not a rotation");
+  if (std::abs(T(3, 0)) + std::abs(T(3, 1)) + std::abs(T(3, 2)) + std::abs(T(3, 3) - 1) > 1e-12)
+    fail(key, "the last row must be 0 0 0 1");
+  Eigen::Isometry3d iso;
+  iso.matrix() = T;
+  return iso;
+}
+
+nlohmann::ordered_json matrix_json(const Eigen::MatrixXd& m) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    a.push_back(row);
+  }
+  return a;
+}
+
 }  // namespace pdcal

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 namespace pdcal {
 
 // Deeper nesting is an error: no pdcal file goes past 6 levels, and nlohmann's dump recurses.
@@ -37,6 +39,14 @@ struct JsonReader {
   double num(const Json& j, const std::string& key, double lo, double hi) const;
   // An array of finite numbers.
   std::vector<double> numbers(const Json& j, const std::string& key) const;
+  Eigen::VectorXd vec(const Json& j, const std::string& key) const;
+  // An array of rows of finite numbers; rows, cols >= 0: that shape.
+  Eigen::MatrixXd matrix(const Json& j, const std::string& key, Eigen::Index rows = -1, Eigen::Index cols = -1) const;
+  // A 4 x 4 rigid transform: the upper-left 3 x 3 block a rotation, the last row 0 0 0 1.
+  Eigen::Isometry3d rigid_transform(const Json& j, const std::string& key) const;
 };
+
+// A matrix as an array of rows (what JsonReader::matrix reads).
+nlohmann::ordered_json matrix_json(const Eigen::MatrixXd& m);
 
 }  // namespace pdcal

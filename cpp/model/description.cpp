@@ -12,6 +12,7 @@
 #include <mutex>
 #include <set>
 
+#include "core/sha256.hpp"
 #include "model/description_checks.hpp"
 
 namespace pdcal {
@@ -241,6 +242,8 @@ Description parse_description(const std::string& urdf_text, const std::string& y
   d.name = file_stem(urdf_name);
   d.urdf_path = urdf_name;
   d.yaml_path = yaml_name;
+  d.urdf_sha256 = sha256_hex(urdf_text);
+  d.yaml_sha256 = sha256_hex(yaml_text);
   try {
     Replacement rep = read_replacements(y, yaml_name);
     Builder b{d, urdf_name, yaml_name, {}};

@@ -53,6 +53,7 @@ struct DescribedErrorSet {
 struct Description {
   std::string name;           // the file's stem
   std::string urdf_path, yaml_path;
+  std::string urdf_sha256, yaml_sha256;  // of the two files' texts: a calibration's fingerprint
   std::vector<std::string> links;
   std::vector<DescribedJoint> joints;  // parents before children
   std::vector<DescribedClosure> closures;
