@@ -115,6 +115,10 @@ set(PDCAL_SOURCES
   cpp/calib/identifiability.cpp
   cpp/calib/described_identifiability.cpp
   cpp/calib/described_calibration.cpp
+  cpp/calib/described_measurement.cpp
+  cpp/calib/described_bundle.cpp
+  cpp/calib/described_identification.cpp
+  cpp/calib/csv_fields.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
   cpp/calib/gauge.cpp
@@ -147,6 +151,8 @@ set(PDCAL_SOURCES
   cpp/plan/plan_measurements.cpp
   cpp/plan/plan_files.cpp
   cpp/sim/simulation.cpp
+  cpp/sim/described_simulation.cpp
+  cpp/sim/described_study.cpp
   cpp/sim/compensation_check.cpp
   cpp/sim/nongeometric.cpp
   cpp/sim/second_stage_study.cpp
@@ -155,13 +161,14 @@ set(PDCAL_SOURCES
   cpp/app/commands.cpp
   cpp/app/commands_model.cpp
   cpp/app/commands_campaign.cpp
+  cpp/app/commands_described.cpp
   cpp/app/commands_import.cpp
   cpp/app/commands_identify.cpp
   cpp/app/commands_plan.cpp
   cpp/app/commands_second_stage.cpp)
 
 # The readers of outside data: the sources the fuzz targets reach.
-set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
+set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/csv_fields.cpp cpp/calib/measurement.cpp
     cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
     cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp cpp/model/description.cpp
     cpp/model/description_checks.cpp cpp/model/described_errors.cpp)

@@ -13,6 +13,7 @@
 
 #include "app/build_info.hpp"
 #include "app/commands_campaign.hpp"
+#include "app/commands_described.hpp"
 #include "app/commands_identify.hpp"
 #include "app/commands_import.hpp"
 #include "app/commands_model.hpp"
@@ -62,6 +63,7 @@ struct Cli {
   PlanArgs pla;
   ImportPointsCommand imp;
   SecondStageCommand ss;
+  DescribedStudyCommand dst;
   std::string plots;
   std::vector<std::pair<CLI::App*, std::function<void()>>> commands;
 
@@ -220,9 +222,16 @@ void add_simulate(Cli& s) {
   simc->add_option("--drift-urad-per-h", c.drift_urad_per_h, "tracker drift, rotation rate about its origin: x,y,z (urad/h)");
   simc->add_option("--seconds-per-config", c.seconds_per_config, "campaign clock: moving to the next configuration (s; default: the --nongeometric file's minutes_per_configuration, else 0)");
   simc->add_option("--seconds-per-repeat", c.seconds_per_repeat, "campaign clock: between repeats (s)");
+  simc->add_option("--tolerances", c.tolerances,
+                   "a described mechanism: its errors drawn uniformly within these tolerances (pdcal-tolerances JSON, its "
+                   "generic names; added to --errors)");
+  simc->add_option("--error-set", c.error_set,
+                   "a described mechanism without --errors or --tolerances: the errors drawn within 0.2 mm on the set's "
+                   "joint origins and offsets (0.02 deg on a revolute offset); default full");
   simc->add_option("--nongeometric", c.nongeometric,
                    "non-geometric errors: a pdcal-nongeometric JSON file or the preset paper-experiment (docs/nongeometric.md)");
-  add_common(simc, &s.o);
+  add_common(simc, &s.o, true, kDescribedHelp);
+  add_closures(simc, &s.o);
 
   auto* compc = s.add("compensate", "actuator commands for tool targets with a calibration",
                       [&s] { command_compensate(s.o, s.comp); });
@@ -260,7 +269,11 @@ void add_identify(Cli& s) {
                    "paper x0 z0 tx tz c0 held) or paper (the paper's 35; paper-linear always)")
       ->check(CLI::IsMember({"auto", "physical", "paper"}));
   idfc->add_option("--prior", c.prior, "tolerances JSON (pdcal-tolerances): maximum a posteriori bundle");
-  add_common(idfc, &s.o, false);
+  idfc->add_option("--error-set", c.error_set,
+                   "a described mechanism's errors: full (default) or a set of its pdcal.error_sets; the identifiable "
+                   "ones of the campaign are solved for");
+  add_common(idfc, &s.o, false, kDescribedHelp);
+  add_closures(idfc, &s.o);
 }
 
 void add_import(Cli& s) {
@@ -351,6 +364,24 @@ void add_plan(Cli& s) {
   add_common(plc, &s.o, false);
 }
 
+void add_described_study(Cli& s) {
+  DescribedStudyCommand& c = s.dst;
+  auto* st = s.add("study", "a described mechanism's accuracy study: Monte Carlo over seeds of simulate -> identify, "
+                            "judged on the true machine against the covariance's prediction",
+                   [&s] { std::cout << command_described_study(s.o, s.dst); });
+  st->add_option("--runs", c.runs, "Monte Carlo runs (seeds seed, seed+1, ...)");
+  st->add_option("--seed", c.seed, "first seed");
+  st->add_option("--plan", c.plan, "identification configurations from a plan CSV (its commanded pose columns)");
+  st->add_option("--n-identify", c.n_identify, "random identification configurations (without --plan)");
+  st->add_option("--n-verify", c.n_verify, "random verification configurations");
+  st->add_option("--repeats", c.repeats, "measurements per configuration");
+  st->add_option("--error-set", c.error_set, "the errors drawn (0.2 mm on joint origins and offsets) and identified: full or a set");
+  st->add_option("--tolerances", c.tolerances, "the errors drawn within these tolerances instead (pdcal-tolerances JSON)");
+  st->add_option("--out", c.out, "directory for study.json");
+  add_common(st, &s.o, false, kDescribedHelp);
+  add_closures(st, &s.o);
+}
+
 void add_second_stage(Cli& s) {
   SecondStageCommand& c = s.ss;
   auto* ssc = s.add("second-stage", "fit actuator error tables and a residual field on what the geometric calibration leaves",
@@ -377,8 +408,10 @@ void define(Cli& s, const std::string& prog) {
   add_identify(s);
   add_import(s);
   add_second_stage(s);
+  add_described_study(s);
   for (const auto& [name, help] : s.host.extra_commands)
-    s.add(name, help, [] {})->group("Python subcommands (pdcal only)")->allow_extras()->prefix_command();
+    if (name != "study")  // pdcal study: a description's runs here (cli.py), the reference's in Python
+      s.add(name, help, [] {})->group("Python subcommands (pdcal only)")->allow_extras()->prefix_command();
 }
 
 void record(const Cli& s, CliRun* run) {

@@ -109,8 +109,8 @@ std::string command_workspace(const CommonOptions& o, const std::string& out, co
 
 // ---- ik and fk on a described mechanism: CSV in, CSV out, file units (mm, degrees) ----
 
-DescribedModel load_described_mechanism(const CommonOptions& o) {
-  if (!o.errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + o.mechanism + ")");
+DescribedModel load_described_mechanism(const CommonOptions& o, bool takes_errors) {
+  if (!takes_errors && !o.errors.empty()) throw Error("--errors: not yet supported for a described mechanism (" + o.mechanism + ")");
   if (o.model_given)
     throw Error("--model " + o.model + ": the structural model of the reference mechanism's PUU limb; a described "
                 "mechanism (" + o.mechanism + ") has its joints from its URDF");

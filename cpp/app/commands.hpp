@@ -23,8 +23,8 @@ ErrorVector load_errors(const CommonOptions& o);
 Kinematics load_kinematics(const CommonOptions& o, bool check_limits = true);
 
 // --mechanism's description with --closures' YAML; Error on the reference mechanism's options
-// (--errors, --model) given with it.
-DescribedModel load_described_mechanism(const CommonOptions& o);
+// (--model; --errors unless the command reads a description's errors file itself) given with it.
+DescribedModel load_described_mechanism(const CommonOptions& o, bool takes_errors = false);
 // True when --mechanism names a description (a .urdf path or a shipped short name), not a JSON file.
 bool is_description(const std::string& mechanism);
 // ik: the commanded coordinates' columns (x_mm ... gamma_deg, those commanded) -> adds the

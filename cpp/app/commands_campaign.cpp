@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 
+#include "app/commands_described.hpp"
 #include "core/table.hpp"
 #include "plan/space_filling.hpp"
 
@@ -95,6 +96,9 @@ SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCom
 }
 
 std::string command_simulate(const CommonOptions& o, const SimulateCommand& c) {
+  if (is_description(o.mechanism)) return command_described_simulate(o, c);
+  if (!c.tolerances.empty() || !c.error_set.empty())
+    throw Error("simulate: --tolerances and --error-set belong to a described mechanism (--mechanism FILE.urdf or a shipped name)");
   if (c.output.empty()) throw Error("simulate: an output file (-o) is required");
   SimulationResult r = simulate_from_command(o, c);
   const std::string csv = format_measurements(r.table);

@@ -35,6 +35,11 @@ struct SimulateCommand {
   // non-geometric file's minutes_per_configuration, else 0
   double seconds_per_config = std::numeric_limits<double>::quiet_NaN(), seconds_per_repeat = 0;
   std::string nongeometric;      // non-geometric errors: a pdcal-nongeometric JSON file or a preset name
+  // A described mechanism: its errors drawn within a tolerances file (generic names; with --errors,
+  // added to them), or by default within the study's tolerances over the error set
+  // (default_described_tolerances).
+  std::string tolerances;
+  std::string error_set;         // "" = full
 };
 // Builds the simulation the command describes (reads the files; no output).
 SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c);

@@ -4,6 +4,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "app/commands_described.hpp"
 #include "core/sha256.hpp"
 
 namespace pdcal {
@@ -92,6 +93,8 @@ std::string format_calibration_summary(const Calibration& c) {
 
 std::string command_identify(const CommonOptions& o, const std::string& measurements, const IdentifyCommandOptions& io,
                              const std::string& out) {
+  if (is_description(o.mechanism)) return command_described_identify(o, measurements, io, out);
+  if (!io.error_set.empty()) throw Error("--error-set " + io.error_set + ": error sets belong to a described mechanism");
   if (out.empty()) throw Error("identify: no output file (-o CAL.json)");
   const Mechanism m = load_mechanism(o);
   const IdentifyOptions p = identify_options(o, io);

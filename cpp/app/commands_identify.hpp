@@ -25,6 +25,7 @@ struct IdentifyCommandOptions {
   double drift_warning_mm = DriftOptions{}.warning_mm;  // warn above this drift over the campaign
   std::string fit = to_string(IdentifyOptions{}.fit);  // physical | paper
   std::string prior;                                   // tolerances file ("": none)
+  std::string error_set;  // a described mechanism's errors to identify ("" = full)
 };
 
 // The IdentifyOptions the command uses (model and threads from the common options).

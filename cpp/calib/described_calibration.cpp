@@ -2,11 +2,13 @@
 // version 1): pdcal/described_calibration.hpp.
 #include "pdcal/described_calibration.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
 #include "core/json.hpp"
 #include "pdcal/described_errors.hpp"
+#include "pdcal/rotation.hpp"
 
 namespace pdcal {
 
@@ -102,6 +104,33 @@ void read_covariance(const Reader& rd, const json& j, DescribedCalibration* c) {
 }
 
 }  // namespace
+
+void described_pose_error(const Description& d, const Eigen::VectorXd& reached, const Eigen::VectorXd& target,
+                          double* dp_mm, double* dom_deg) {
+  double p2 = 0, a2 = 0;
+  for (std::size_t i = 0; i < d.commanded.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const double e = reached[k] - target[k];
+    if (d.commanded[i] < 3)
+      p2 += e * e;
+    else
+      a2 += wrap_angle(e) * wrap_angle(e);
+  }
+  *dp_mm = std::sqrt(p2);
+  *dom_deg = std::sqrt(a2) / kDeg;
+}
+
+DescribedErrorStats described_error_stats(const std::vector<double>& dp_mm, const std::vector<double>& dom_deg) {
+  DescribedErrorStats s;
+  s.n = static_cast<int>(dp_mm.size());
+  for (std::size_t i = 0; i < dp_mm.size(); ++i) {
+    s.mean_position_mm += dp_mm[i] / s.n;
+    s.max_position_mm = std::max(s.max_position_mm, dp_mm[i]);
+    s.mean_orientation_deg += dom_deg[i] / s.n;
+    s.max_orientation_deg = std::max(s.max_orientation_deg, dom_deg[i]);
+  }
+  return s;
+}
 
 DescriptionFingerprint description_fingerprint(const Description& d) { return {d.name, d.urdf_sha256, d.yaml_sha256}; }
 

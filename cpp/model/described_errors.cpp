@@ -7,6 +7,7 @@
 #include <map>
 
 #include "core/decompositions.hpp"
+#include "core/json.hpp"
 #include "pdcal/rotation.hpp"
 
 namespace pdcal {
@@ -121,6 +122,40 @@ std::vector<int> described_error_set(const Description& d, const std::string& se
   }
   throw Error("error set '" + set + "': not defined for " + d.name + " (" + known + "; pdcal.error_sets in " +
               d.yaml_path + ")");
+}
+
+Eigen::VectorXd described_errors_from_json(const Description& d, const std::string& text, const std::string& source) {
+  const nlohmann::ordered_json j = parse_json(text, source);
+  JsonReader rd;
+  rd.source = source;
+  if (!j.is_object()) rd.fail("", "expected an object with the key errors");
+  rd.only(j, "", {"errors", "format", "mechanism"});
+  const nlohmann::ordered_json& e = rd.at(j, "errors", "");
+  if (!e.is_object()) rd.fail("errors", "expected an object keyed by error name (" + d.joints.front().name + ".dx_mm, ...)");
+  const std::vector<DescribedError> errors = described_errors(d);
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(errors.size()));
+  for (auto it = e.begin(); it != e.end(); ++it) {
+    const double x = rd.num(it.value(), "errors." + it.key());
+    for (int k : expand_error_entries(d, {it.key()}, source + ": errors")) v[k] = x * (errors[k].angular ? kDeg : 1.0);
+  }
+  return v;
+}
+
+Eigen::VectorXd read_described_errors(const Description& d, const std::string& path) {
+  return described_errors_from_json(d, read_file(path), path);
+}
+
+std::string described_errors_to_json(const Description& d, const Eigen::VectorXd& values) {
+  const std::vector<DescribedError> errors = described_errors(d);
+  if (values.size() != static_cast<Eigen::Index>(errors.size()))
+    throw Error("errors: expected " + std::to_string(errors.size()) + " values, got " + std::to_string(values.size()));
+  nlohmann::ordered_json e = nlohmann::ordered_json::object();
+  for (std::size_t i = 0; i < errors.size(); ++i)
+    e[errors[i].name] = values[static_cast<Eigen::Index>(i)] / (errors[i].angular ? kDeg : 1.0);
+  nlohmann::ordered_json j;
+  j["mechanism"] = d.name;
+  j["errors"] = e;
+  return j.dump(1) + "\n";
 }
 
 Description apply_described_errors(const Description& d, const Eigen::VectorXd& values) {

@@ -31,6 +31,14 @@ struct DescribedErrorStats {
   double mean_position_mm = 0, max_position_mm = 0, mean_orientation_deg = 0, max_orientation_deg = 0;
 };
 
+// The pose error of a reached pose against its target, both in the commanded coordinates
+// (description().commanded's order, engine units): |dp| over the commanded positions (mm) and
+// |dOmega| over the commanded angles (deg, each difference wrapped).
+void described_pose_error(const Description& d, const Eigen::VectorXd& reached, const Eigen::VectorXd& target,
+                          double* dp_mm, double* dom_deg);
+// The statistics of per-configuration errors.
+DescribedErrorStats described_error_stats(const std::vector<double>& dp_mm, const std::vector<double>& dom_deg);
+
 struct DescribedCalibration {
   DescriptionFingerprint mechanism;
   std::string method = "bundle";
@@ -41,7 +49,8 @@ struct DescribedCalibration {
   Eigen::VectorXd stddev;                  // engine units; 0 where held or not computed
   Eigen::MatrixXd covariance;              // over the identified errors in index order; empty: not computed
   Eigen::Isometry3d tracker_to_base = Eigen::Isometry3d::Identity();  // x_base = T x_tracker
-  Eigen::Matrix<double, 6, 6> tracker_covariance = Eigen::Matrix<double, 6, 6>::Zero();  // x y z mm, rx ry rz rad
+  Eigen::Matrix<double, 6, 6> tracker_covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  // ^ of the estimate of the base-to-tracker transform: its translation (mm), then its left rotation (rad)
   std::string noise_model_json;            // the tracker noise model used (tracker_noise_json)
   double rms_point_residual_mm = 0;        // identify set, after
   int n_points = 0, n_rejected_points = 0;  // points used; rejected as outliers

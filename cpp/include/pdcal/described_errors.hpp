@@ -55,6 +55,14 @@ std::vector<int> described_error_set(const Description& d, const std::string& se
 std::vector<int> expand_error_entries(const Description& d, const std::vector<std::string>& entries,
                                       const std::string& where);
 
+// An errors file of a description (JSON: {"errors": {"u1_x.dx_mm": 0.1, "leg1.offset": 0.05}}): the
+// keys generic names or a joint's groups as error sets write them (each of the group's errors gets
+// the value), values in file units (mm, deg); the rest 0. Error naming the file and the key.
+Eigen::VectorXd described_errors_from_json(const Description& d, const std::string& text, const std::string& source);
+Eigen::VectorXd read_described_errors(const Description& d, const std::string& path);
+// The file's text: every error by name, file units.
+std::string described_errors_to_json(const Description& d, const Eigen::VectorXd& values);
+
 // The "true machine": the description with error values (one per described_errors(), engine units)
 // folded into its joint origins, origin * E, and each offset too (origin * motion(offset), so that
 // the same actuator reading gives the joint value plus the offset). Error on a size mismatch or a

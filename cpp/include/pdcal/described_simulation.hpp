@@ -1,0 +1,64 @@
+// The virtual prototype of a described mechanism: a machine with given or random generic errors
+// (pdcal/described_errors.hpp) is commanded to target poses (the commanded coordinates) with the
+// nominal inverse kinematics; the exact FK of the true machine (apply_described_errors) gives where
+// its reflectors are; a laser tracker placed where the user says sees them with its point noise
+// (TrackerNoise: the default anisotropic model), or none. The output is the description's
+// measurement table (pdcal/described_measurement.hpp) and the truth. Deterministic for a seed.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pdcal/described_calibration.hpp"
+#include "pdcal/described_kinematics.hpp"
+#include "pdcal/described_measurement.hpp"
+#include "pdcal/identification.hpp"
+#include "pdcal/simulation.hpp"
+
+namespace pdcal {
+
+struct DescribedSimulationOptions {
+  NoiseKind noise = NoiseKind::Point;  // none or point (the pose-level noise is the reference's)
+  TrackerNoise tracker;
+  int repeats = kDefaultRepeats;
+  std::uint64_t seed = 1;              // the noise's stream
+  Eigen::Isometry3d tracker_pose_in_base = default_tracker_pose();  // x_base = T x_tracker
+  double missing_fraction = 0;         // identify set: each reflector point left empty with this probability
+  int outliers = 0;                    // identify set: points displaced by outlier_mm in a random direction
+  double outlier_mm = 1.0;
+};
+
+struct DescribedSimulation {
+  DescribedMeasurementTable table;   // identify configurations, then verify, repeat-minor
+  Eigen::VectorXd errors;            // the true machine's (engine units)
+  std::vector<std::string> set;      // per configuration
+  std::vector<int> config;
+  Eigen::MatrixXd targets, reached;  // N x commanded: commanded, and the true machine's tool pose there
+  Eigen::MatrixXd actuators;         // N x actuators: the nominal IK's readings
+  DescribedErrorStats identify_before, verify_before;  // reached against targets
+  DescribedSimulationOptions options;
+  int n_missing = 0;
+  std::vector<std::string> outliers;  // "identify config C repeat R reflector K"
+};
+
+// n distinct reachable configurations of the description's workspace grid, seeded (N x commanded,
+// engine units); Error when the grid has fewer.
+Eigen::MatrixXd random_described_configurations(const DescribedModel& m, int n, std::uint64_t seed);
+// The study's tolerances over an error set ("full" or one of pdcal.error_sets): 0.2 mm on every joint
+// origin's translation and every prismatic offset, 0.02 deg on every revolute offset, 0 on the
+// origins' rotations and outside the set (engine units, one per described_errors()).
+Eigen::VectorXd default_described_tolerances(const Description& d, const std::string& error_set);
+// Errors drawn uniformly in [-tolerance, tolerance] (one per described_errors(), engine units), seeded.
+Eigen::VectorXd random_described_errors(const Eigen::VectorXd& tolerance, std::uint64_t seed);
+
+// Simulates the campaign; identify / verify: N x commanded targets. Error naming the set and the
+// configuration when a target is unreachable, outside the actuator limits, or the true machine's FK
+// fails there.
+DescribedSimulation simulate_described(const DescribedModel& nominal, const Eigen::VectorXd& errors,
+                                       const Eigen::MatrixXd& identify, const Eigen::MatrixXd& verify,
+                                       const DescribedSimulationOptions& o);
+// The truth file: mechanism (fingerprint), seed, noise, repeats, errors by name (file units), the
+// tracker pose (4 x 4), and per configuration the target and the reached pose.
+std::string described_truth_to_json(const DescribedModel& nominal, const DescribedSimulation& s);
+
+}  // namespace pdcal

@@ -1,0 +1,213 @@
+// The virtual prototype of a described mechanism: pdcal/described_simulation.hpp.
+#include "pdcal/described_simulation.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "core/json.hpp"
+#include "core/random.hpp"
+#include "pdcal/described_errors.hpp"
+
+namespace pdcal {
+
+namespace {
+
+void check_inputs(const DescribedModel& m, const Eigen::VectorXd& errors, const Eigen::MatrixXd& identify,
+                  const Eigen::MatrixXd& verify, const DescribedSimulationOptions& o) {
+  const Eigen::Index c = m.num_commanded();
+  if ((identify.rows() > 0 && identify.cols() != c) || (verify.rows() > 0 && verify.cols() != c))
+    throw Error("simulate: targets must have " + std::to_string(c) + " columns (" + m.description().name +
+                "'s commanded coordinates)");
+  if (identify.rows() == 0) throw Error("simulate: no identification configurations");
+  if (errors.size() != static_cast<Eigen::Index>(described_errors(m.description()).size()) || !errors.allFinite())
+    throw Error("simulate: the errors must be " + std::to_string(described_errors(m.description()).size()) +
+                " finite values (described_errors)");
+  if (o.repeats < 1 || o.repeats > 100000) throw Error("simulate: repeats must be in 1..100000, got " + std::to_string(o.repeats));
+  validate_tracker_noise(o.tracker, "simulate: tracker noise");
+  if (o.noise == NoiseKind::Pose) throw Error("simulate: --noise pose is the reference mechanism's; a described mechanism takes none or point");
+
+  if (!o.tracker_pose_in_base.matrix().allFinite()) throw Error("simulate: the tracker pose is not finite");
+  if (!(o.missing_fraction >= 0 && o.missing_fraction < 1))
+    throw Error("simulate: missing fraction must be in [0, 1), got " + format_double(o.missing_fraction));
+  if (o.outliers < 0 || !(o.outlier_mm >= 0) || !std::isfinite(o.outlier_mm))
+    throw Error("simulate: outliers must be >= 0 and outlier_mm finite and >= 0");
+}
+
+// The commanded coordinates of a full tool pose.
+Eigen::VectorXd commanded_of(const Description& d, const Vec6& x) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(d.commanded.size()));
+  for (std::size_t i = 0; i < d.commanded.size(); ++i) v[static_cast<Eigen::Index>(i)] = x[d.commanded[i]];
+  return v;
+}
+
+bool within_limits(const Description& d, const Eigen::VectorXd& a, int* which) {
+  for (std::size_t i = 0; i < d.actuator_limits.size(); ++i) {
+    const auto& l = d.actuator_limits[i];
+    if (l[0] == 0 && l[1] == 0) continue;
+    if (a[static_cast<Eigen::Index>(i)] < l[0] - 1e-9 || a[static_cast<Eigen::Index>(i)] > l[1] + 1e-9) {
+      *which = static_cast<int>(i);
+      return false;
+    }
+  }
+  return true;
+}
+
+void spoil(const DescribedSimulationOptions& o, DescribedSimulation* s) {
+  if (o.missing_fraction <= 0 && o.outliers <= 0) return;
+  Rng rng(o.seed, 3);
+  std::vector<std::size_t> rows;
+  for (std::size_t i = 0; i < s->table.rows.size(); ++i)
+    if (s->table.rows[i].set == "identify") rows.push_back(i);
+  const std::uint64_t K = static_cast<std::uint64_t>(s->table.rows.front().points.cols()), n = K * rows.size();
+  if (o.outliers > 0) {
+    if (static_cast<std::uint64_t>(o.outliers) > n)
+      throw Error("simulate: --outliers " + std::to_string(o.outliers) + " exceeds the identify points");
+    for (std::uint64_t idx : distinct_indices(rng, o.outliers, n, IndexDraw::Exact)) {
+      DescribedMeasurementRow& r = s->table.rows[rows[idx / K]];
+      const Vec3 dir(rng.normal(), rng.normal(), rng.normal());
+      r.points.col(static_cast<Eigen::Index>(idx % K)) += o.outlier_mm * dir.normalized();
+      s->outliers.push_back("identify config " + std::to_string(r.config) + " repeat " + std::to_string(r.repeat) +
+                            " reflector " + std::to_string(idx % K + 1));
+    }
+  }
+  for (std::size_t i : rows)
+    for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(K); ++k)
+      if (o.missing_fraction > 0 && rng.uniform() < o.missing_fraction) {
+        s->table.rows[i].points.col(k).setConstant(std::nan(""));
+        ++s->n_missing;
+      }
+}
+
+}  // namespace
+
+Eigen::MatrixXd random_described_configurations(const DescribedModel& m, int n, std::uint64_t seed) {
+  if (n < 0) throw Error("random configurations: n must be >= 0, got " + std::to_string(n));
+  Eigen::MatrixXd used;
+  const std::vector<Eigen::VectorXd> qs = described_configurations(m, Eigen::MatrixXd(), n, static_cast<unsigned>(seed), &used);
+  if (static_cast<int>(qs.size()) < n)
+    throw Error("random configurations: " + m.description().name + "'s workspace grid has " + std::to_string(qs.size()) +
+                " reachable configurations, fewer than " + std::to_string(n));
+  return used;
+}
+
+Eigen::VectorXd default_described_tolerances(const Description& d, const std::string& error_set) {
+  const std::vector<DescribedError> errors = described_errors(d);
+  Eigen::VectorXd t = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(errors.size()));
+  for (int i : described_error_set(d, error_set.empty() ? "full" : error_set)) {
+    const DescribedError& e = errors[static_cast<std::size_t>(i)];
+    if (e.rotation()) continue;
+    t[i] = e.angular ? 0.02 * kDeg : 0.2;
+  }
+  return t;
+}
+
+Eigen::VectorXd random_described_errors(const Eigen::VectorXd& tolerance, std::uint64_t seed) {
+  Rng rng(seed, 2);
+  Eigen::VectorXd e(tolerance.size());
+  for (Eigen::Index i = 0; i < e.size(); ++i) e[i] = tolerance[i] * (2 * rng.uniform() - 1);
+  return e;
+}
+
+DescribedSimulation simulate_described(const DescribedModel& nominal, const Eigen::VectorXd& errors,
+                                       const Eigen::MatrixXd& identify, const Eigen::MatrixXd& verify,
+                                       const DescribedSimulationOptions& o) {
+  check_inputs(nominal, errors, identify, verify, o);
+  const Description& d = nominal.description();
+  const DescribedModel truth(apply_described_errors(d, errors));
+  DescribedData dn = nominal.make_data(), dt = truth.make_data();
+  const Eigen::Isometry3d base_to_tracker = o.tracker_pose_in_base.inverse();
+  const Eigen::Index N = identify.rows() + verify.rows(), K = static_cast<Eigen::Index>(d.reflectors.size());
+  DescribedSimulation s;
+  s.errors = errors;
+  s.options = o;
+  s.table.source = "simulation";
+  s.targets.resize(N, nominal.num_commanded());
+  s.reached.resize(N, nominal.num_commanded());
+  s.actuators.resize(N, nominal.num_actuators());
+  Rng rng(o.seed, 1);
+  std::vector<double> dp[2], dom[2];
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const bool id = i < identify.rows();
+    const std::string set = id ? "identify" : "verify";
+    const int config = static_cast<int>(id ? i : i - identify.rows());
+    const Eigen::VectorXd target = id ? identify.row(i).transpose() : verify.row(i - identify.rows()).transpose();
+    const std::string what = "simulate: " + set + " configuration " + std::to_string(config);
+    Eigen::VectorXd q = nominal.home();
+    if (!nominal.ik(target, q, dn).converged) throw Error(what + ": the nominal inverse kinematics does not reach it");
+    const Eigen::VectorXd a = nominal.actuators(q);
+    int bad = -1;
+    if (!within_limits(d, a, &bad))
+      throw Error(what + ": " + actuator_column(d, bad) + " is outside its limits");
+    if (!truth.fk(a, q, dt).converged) throw Error(what + ": the true machine's forward kinematics does not converge");
+    truth.placements(q, dt);
+    const Eigen::VectorXd reached = commanded_of(d, truth.tool_pose(dt));
+    s.targets.row(i) = target.transpose();
+    s.reached.row(i) = reached.transpose();
+    s.actuators.row(i) = a.transpose();
+    s.set.push_back(set);
+    s.config.push_back(config);
+    double e_p = 0, e_o = 0;
+    described_pose_error(d, reached, target, &e_p, &e_o);
+    dp[id ? 0 : 1].push_back(e_p);
+    dom[id ? 0 : 1].push_back(e_o);
+    const Eigen::Isometry3d& T = dt.oMl[d.tool_link];
+    for (int r = 0; r < o.repeats; ++r) {
+      DescribedMeasurementRow row;
+      row.set = set;
+      row.config = config;
+      row.repeat = r;
+      row.target = target;
+      row.actuators = a;
+      row.points.resize(3, K);
+      for (Eigen::Index k = 0; k < K; ++k) {
+        Vec3 x = base_to_tracker * (T * d.reflectors[static_cast<std::size_t>(k)]);
+        if (o.noise == NoiseKind::Point) {
+          Vec3 n;
+          for (int c = 0; c < 3; ++c) n[c] = rng.normal();
+          x += o.tracker.sqrt_covariance(x) * n;
+        }
+        row.points.col(k) = x;
+      }
+      s.table.rows.push_back(std::move(row));
+    }
+  }
+  s.identify_before = described_error_stats(dp[0], dom[0]);
+  s.verify_before = described_error_stats(dp[1], dom[1]);
+  spoil(o, &s);
+  return s;
+}
+
+std::string described_truth_to_json(const DescribedModel& nominal, const DescribedSimulation& s) {
+  const Description& d = nominal.description();
+  using json = nlohmann::ordered_json;
+  json j;
+  j["format"] = "pdcal-described-truth";
+  const DescriptionFingerprint f = description_fingerprint(d);
+  j["mechanism"] = {{"name", f.name}, {"urdf_sha256", f.urdf_sha256}, {"yaml_sha256", f.yaml_sha256}};
+  j["seed"] = s.options.seed;
+  j["noise"] = to_string(s.options.noise);
+  j["noise_model"] = parse_json(tracker_noise_json(s.options.tracker), "noise model");
+  j["repeats"] = s.options.repeats;
+  j["errors"] = parse_json(described_errors_to_json(d, s.errors), "errors")["errors"];
+  j["tracker_pose_in_base"] = matrix_json(s.options.tracker_pose_in_base.matrix());
+  std::vector<std::string> cols;
+  for (int c : d.commanded) cols.push_back(pose_column(c));
+  j["pose_columns"] = cols;
+  json poses = json::array();
+  for (Eigen::Index i = 0; i < s.targets.rows(); ++i) {
+    std::vector<double> t, r;
+    for (Eigen::Index k = 0; k < s.targets.cols(); ++k) {
+      const double f2 = d.commanded[static_cast<std::size_t>(k)] >= 3 ? 1 / kDeg : 1.0;
+      t.push_back(s.targets(i, k) * f2);
+      r.push_back(s.reached(i, k) * f2);
+    }
+    poses.push_back({{"set", s.set[static_cast<std::size_t>(i)]}, {"config", s.config[static_cast<std::size_t>(i)]},
+                     {"target", t}, {"reached", r}});
+  }
+  j["poses"] = poses;
+  j["before"] = {{"identify_mean_position_mm", s.identify_before.mean_position_mm},
+                 {"verify_mean_position_mm", s.verify_before.mean_position_mm}};
+  return j.dump(1) + "\n";
+}
+
+}  // namespace pdcal
