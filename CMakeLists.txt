@@ -316,7 +316,7 @@ if(PDCAL_BUILD_PYTHON)
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
     bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp
-    bindings/bind_described_errors.cpp)
+    bindings/bind_described_errors.cpp bindings/bind_described_campaign.cpp)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
@@ -363,7 +363,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
     tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp
-    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp)
+    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp
+    tests/cpp/test_described_campaign.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
   # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,

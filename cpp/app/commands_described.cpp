@@ -51,7 +51,7 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   if (!c.tolerances.empty())
     e += random_described_errors(read_described_tolerances(d, c.tolerances).sigma, c.seed);
   else if (o.errors.empty())
-    e = random_described_errors(default_described_tolerances(d, c.error_set), c.seed);
+    e = random_described_errors(default_described_tolerances(m, c.error_set), c.seed);
   const int n_rand = (c.identify.empty() ? c.n_identify : 0) + (c.verify.empty() ? c.n_verify : 0);
   const Eigen::MatrixXd rnd = n_rand > 0 ? random_described_configurations(m, n_rand, c.seed) : Eigen::MatrixXd();
   const Eigen::MatrixXd id = c.identify.empty() ? Eigen::MatrixXd(rnd.topRows(c.n_identify)) : read_described_targets(m, c.identify);

@@ -1,6 +1,7 @@
 // The virtual prototype of a described mechanism: pdcal/described_simulation.hpp.
 #include "pdcal/described_simulation.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -90,12 +91,15 @@ Eigen::MatrixXd random_described_configurations(const DescribedModel& m, int n, 
   return used;
 }
 
-Eigen::VectorXd default_described_tolerances(const Description& d, const std::string& error_set) {
+Eigen::VectorXd default_described_tolerances(const DescribedModel& m, const std::string& error_set) {
+  const Description& d = m.description();
   const std::vector<DescribedError> errors = described_errors(d);
+  DescribedData data = m.make_data();
+  const std::vector<int> breaks = described_error_jacobian(m, m.home(), data).breaks_closure;
   Eigen::VectorXd t = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(errors.size()));
   for (int i : described_error_set(d, error_set.empty() ? "full" : error_set)) {
     const DescribedError& e = errors[static_cast<std::size_t>(i)];
-    if (e.rotation()) continue;
+    if (e.rotation() || std::find(breaks.begin(), breaks.end(), i) != breaks.end()) continue;
     t[i] = e.angular ? 0.02 * kDeg : 0.2;
   }
   return t;
@@ -113,7 +117,14 @@ DescribedSimulation simulate_described(const DescribedModel& nominal, const Eige
                                        const DescribedSimulationOptions& o) {
   check_inputs(nominal, errors, identify, verify, o);
   const Description& d = nominal.description();
-  const DescribedModel truth(apply_described_errors(d, errors));
+  const DescribedModel truth = [&] {
+    try {
+      return DescribedModel(apply_described_errors(d, errors));
+    } catch (const Error& e) {
+      throw Error("simulate: the errors given do not leave " + d.name + "'s loops closable (an error a closure cannot "
+                  "take up, or too large an error?): " + e.what());
+    }
+  }();
   DescribedData dn = nominal.make_data(), dt = truth.make_data();
   const Eigen::Isometry3d base_to_tracker = o.tracker_pose_in_base.inverse();
   const Eigen::Index N = identify.rows() + verify.rows(), K = static_cast<Eigen::Index>(d.reflectors.size());

@@ -52,7 +52,7 @@ DescribedStudyCase described_study_case(const DescribedModel& nominal, const Des
 DescribedStudy run_described_study(const DescribedModel& nominal, const DescribedStudyOptions& o) {
   if (o.seeds < 1) throw Error("study: seeds must be >= 1, got " + std::to_string(o.seeds));
   const Description& d = nominal.description();
-  const Eigen::VectorXd tol = o.tolerance.size() ? o.tolerance : default_described_tolerances(d, o.error_set);
+  const Eigen::VectorXd tol = o.tolerance.size() ? o.tolerance : default_described_tolerances(nominal, o.error_set);
   DescribedStudy s;
   s.mechanism = d.name;
   for (int k = 0; k < o.seeds; ++k) {

@@ -105,8 +105,20 @@ def _run_engine(args: list[str]) -> int:
     return code
 
 
+def _mechanism_arg(args: list[str]) -> str:
+    """The value of --mechanism in args ("" when absent)."""
+    for i, a in enumerate(args):
+        if a == "--mechanism" and i + 1 < len(args):
+            return args[i + 1]
+        if a.startswith("--mechanism="):
+            return a.split("=", 1)[1]
+    return ""
+
+
 def _run(args: list[str]) -> int:
     parser = build_parser()
+    if args and args[0] == "study" and _core.is_description(_mechanism_arg(args)):
+        return _run_engine(args)  # a described mechanism's study is the engine's (pdcal_cpp study)
     if args and args[0] in _PYTHON_COMMANDS:
         a = parser.parse_args(args)
         handler: Handler = a.handler

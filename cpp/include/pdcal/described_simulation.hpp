@@ -46,8 +46,10 @@ struct DescribedSimulation {
 Eigen::MatrixXd random_described_configurations(const DescribedModel& m, int n, std::uint64_t seed);
 // The study's tolerances over an error set ("full" or one of pdcal.error_sets): 0.2 mm on every joint
 // origin's translation and every prismatic offset, 0.02 deg on every revolute offset, 0 on the
-// origins' rotations and outside the set (engine units, one per described_errors()).
-Eigen::VectorXd default_described_tolerances(const Description& d, const std::string& error_set);
+// origins' rotations, outside the set and on the errors the closures cannot take up
+// (DescribedErrorJacobian::breaks_closure at home: a planar loop's out-of-plane errors), engine units,
+// one per described_errors().
+Eigen::VectorXd default_described_tolerances(const DescribedModel& m, const std::string& error_set);
 // Errors drawn uniformly in [-tolerance, tolerance] (one per described_errors(), engine units), seeded.
 Eigen::VectorXd random_described_errors(const Eigen::VectorXd& tolerance, std::uint64_t seed);
 
