@@ -320,16 +320,11 @@ double predicted_verify(const DescribedModel& m, const std::vector<Config>& cs, 
   return n ? sum / n : 0;
 }
 
-}  // namespace
-
-DescribedCalibration identify_described(const DescribedModel& model, const DescribedMeasurementTable& table,
-                                        const DescribedIdentifyOptions& o, DescribedIdentifyReport* report) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const Description& d = model.description();
-  validate_tracker_noise(o.noise, "identify: tracker noise");
-  DescribedIdentifyReport rep;
-  const std::vector<Config> cs = group(model, table);
-  const std::vector<std::string> names = described_error_names(d);
+// The errors solved for: the set's identifiable ones at the identify configurations, those a prior
+// holds, and the gauge's (pdcal/described_identification.hpp); the rest are held (rep->redundant).
+std::vector<int> free_errors(const DescribedModel& model, const std::vector<Config>& cs, const DescribedIdentifyOptions& o,
+                             DescribedIdentifyReport* rep) {
+  const std::vector<std::string> names = described_error_names(model.description());
   // the identifiable errors of the set at the identify configurations
   DescribedIdentifiabilityOptions io;
   io.error_set = o.error_set;
@@ -350,37 +345,20 @@ DescribedCalibration identify_described(const DescribedModel& model, const Descr
     if (gauge && !r.zero_column)
       free_names.push_back(r.name);
     else
-      rep.redundant.push_back(r.name);
+      rep->redundant.push_back(r.name);
   }
-  for (const std::string& b : ident.breaks_closure) rep.redundant.push_back(b);
-  detail::DescribedBundleInput in;
-  in.nominal = &model;
+  for (const std::string& b : ident.breaks_closure) rep->redundant.push_back(b);
+  std::vector<int> free;
   for (std::size_t i = 0; i < names.size(); ++i)
-    if (std::find(free_names.begin(), free_names.end(), names[i]) != free_names.end()) in.free.push_back(static_cast<int>(i));
-  in.e0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
-  in.prior_sigma = o.prior_sigma;
-  in.noise = o.noise;
-  in.max_iterations = o.max_iterations;
-  in.threads = o.threads;
-  in.compute_covariance = o.compute_covariance;
-  for (const Config& c : cs)
-    if (c.set == "identify") in.configs.push_back({c.config, c.actuators, c.q0, c.repeats, c.repeat_ids, c.lines});
-  const Eigen::Isometry3d registration = register_start(model, cs);  // the nominal machine's frame: "before"
-  in.base_to_tracker0 = registration.inverse();
-  linear_start(model, &in);
-  detail::DescribedBundleOutput out = solve_rejecting(&in, o, cs, &rep);
-  const double unknowns = static_cast<double>(in.free.size()) + 6;
-  rep.redundancy = 3.0 * out.n_points + out.n_prior - unknowns;
-  rep.variance_factor = rep.redundancy > 0 ? 2 * out.final_cost / rep.redundancy : 1;
-  for (int it = 0; o.estimate_noise && rep.redundancy > 0 && it < 3; ++it) {
-    const double vf = 2 * out.final_cost / rep.redundancy;
-    if (std::abs(vf - 1) < 0.005) break;
-    rep.noise_scale *= std::sqrt(vf);
-    in.noise = scaled(o.noise, rep.noise_scale);
-    in.e0 = out.e;
-    in.base_to_tracker0 = out.base_to_tracker;
-    out = detail::run_described_bundle(in);
-  }
+    if (std::find(free_names.begin(), free_names.end(), names[i]) != free_names.end()) free.push_back(static_cast<int>(i));
+  return free;
+}
+
+// The calibration of a solution: errors, flags, covariances, residuals, the noise used.
+DescribedCalibration solution(const Description& d, const detail::DescribedBundleInput& in,
+                              const detail::DescribedBundleOutput& out, const DescribedIdentifyOptions& o,
+                              const DescribedIdentifyReport& rep) {
+  const std::vector<std::string> names = described_error_names(d);
   DescribedCalibration c;
   c.mechanism = description_fingerprint(d);
   c.error_set = o.error_set.empty() ? "full" : o.error_set;
@@ -407,6 +385,47 @@ DescribedCalibration identify_described(const DescribedModel& model, const Descr
   c.iterations = out.iterations;
   c.converged = out.converged;
   if (!out.converged) c.warnings.push_back("the bundle stopped before convergence (" + out.termination + ")");
+  return c;
+}
+
+}  // namespace
+
+DescribedCalibration identify_described(const DescribedModel& model, const DescribedMeasurementTable& table,
+                                        const DescribedIdentifyOptions& o, DescribedIdentifyReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Description& d = model.description();
+  validate_tracker_noise(o.noise, "identify: tracker noise");
+  DescribedIdentifyReport rep;
+  const std::vector<Config> cs = group(model, table);
+  const std::vector<std::string> names = described_error_names(d);
+  detail::DescribedBundleInput in;
+  in.nominal = &model;
+  in.free = free_errors(model, cs, o, &rep);
+  in.e0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+  in.prior_sigma = o.prior_sigma;
+  in.noise = o.noise;
+  in.max_iterations = o.max_iterations;
+  in.threads = o.threads;
+  in.compute_covariance = o.compute_covariance;
+  for (const Config& c : cs)
+    if (c.set == "identify") in.configs.push_back({c.config, c.actuators, c.q0, c.repeats, c.repeat_ids, c.lines});
+  const Eigen::Isometry3d registration = register_start(model, cs);  // the nominal machine's frame: "before"
+  in.base_to_tracker0 = registration.inverse();
+  linear_start(model, &in);
+  detail::DescribedBundleOutput out = solve_rejecting(&in, o, cs, &rep);
+  const double unknowns = static_cast<double>(in.free.size()) + 6;
+  rep.redundancy = 3.0 * out.n_points + out.n_prior - unknowns;
+  rep.variance_factor = rep.redundancy > 0 ? 2 * out.final_cost / rep.redundancy : 1;
+  for (int it = 0; o.estimate_noise && rep.redundancy > 0 && it < 3; ++it) {
+    const double vf = 2 * out.final_cost / rep.redundancy;
+    if (std::abs(vf - 1) < 0.005) break;
+    rep.noise_scale *= std::sqrt(vf);
+    in.noise = scaled(o.noise, rep.noise_scale);
+    in.e0 = out.e;
+    in.base_to_tracker0 = out.base_to_tracker;
+    out = detail::run_described_bundle(in);
+  }
+  DescribedCalibration c = solution(d, in, out, o, rep);
   const DescribedModel identified(apply_described_errors(d, out.e));
   c.identify_before = verification(model, cs, "identify", registration);
   c.identify_after = verification(identified, cs, "identify", c.tracker_to_base);
