@@ -17,6 +17,14 @@ def _demo(a: argparse.Namespace) -> int:
 
 def _report(a: argparse.Namespace) -> int:
     from .report import build_report
+    from .report_described import build_described_report, is_described_calibration
+
+    if is_described_calibration(a.calibration):
+        if a.measurements or a.plan or a.map:
+            raise ValueError(f"{a.calibration}: a described mechanism's report takes --truth and --title; "
+                             "--measurements, --plan and --map are the reference mechanism's")
+        sys.stdout.write(f"report: {build_described_report(a.calibration, a.out, truth=a.truth or None, title=a.title)}\n")
+        return 0
 
     p = build_report(a.calibration, a.out, truth=a.truth or None, measurements=a.measurements or None,
                      plan=a.plan or None, title=a.title, map_calibration=a.map or None)
@@ -41,7 +49,7 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.set_defaults(handler=_demo)
 
     p = add_command(sub, "report", "an HTML report (with PNG plots) for a calibration file")
-    p.add_argument("calibration", help="calibration JSON (from pdcal identify)")
+    p.add_argument("calibration", help="calibration JSON (from pdcal identify; a described mechanism's too)")
     p.add_argument("-o", "--out", required=True, help="report folder")
     p.add_argument("--measurements", default="", help="the measurement CSV (adds the singular-value spectrum)")
     p.add_argument("--truth", default="", help="a truth JSON (simulations: identified errors against the truth)")
