@@ -33,6 +33,9 @@ SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.PlannedSetBeatsRandomSetsOnOT
 # The greedy variants of PlanningMatchesNaive (11 to 14 s each there): SFFS on the same blocks makes
 # the same forward steps through the same kernels (and deletions besides), and stays.
 SAN_HEAVY := $(SAN_HEAVY)|Planning/PlanningMatchesNaive.SameSelection/O[T1-5]_Greedy
+# 60 identifications of 40 x 3 campaigns (3.3 s in ctest): the sanitized suite runs the same
+# bundle in the other DescribedIdentification tests.
+SAN_HEAVY := $(SAN_HEAVY)|DescribedStudy.TheCovariancePredictsTheVerificationErrorWithinFifteenPercent
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"
