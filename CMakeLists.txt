@@ -146,6 +146,8 @@ set(PDCAL_SOURCES
   cpp/plan/tour.cpp
   cpp/plan/plan_measurements.cpp
   cpp/plan/plan_files.cpp
+  cpp/plan/described_plan.cpp
+  cpp/plan/described_plan_files.cpp
   cpp/sim/simulation.cpp
   cpp/sim/compensation_check.cpp
   cpp/sim/nongeometric.cpp
@@ -158,6 +160,7 @@ set(PDCAL_SOURCES
   cpp/app/commands_import.cpp
   cpp/app/commands_identify.cpp
   cpp/app/commands_plan.cpp
+  cpp/app/commands_described_plan.cpp
   cpp/app/commands_second_stage.cpp)
 
 # The readers of outside data: the sources the fuzz targets reach.
@@ -195,7 +198,8 @@ if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     cpp/calib/paper_linear.cpp cpp/calib/linear.cpp cpp/calib/drift.cpp cpp/calib/prior.cpp cpp/calib/identification.cpp
     cpp/plan/tour.cpp cpp/plan/plan_files.cpp cpp/sim/compensation_check.cpp cpp/app/commands.cpp
     cpp/app/commands_model.cpp cpp/app/commands_campaign.cpp cpp/app/commands_import.cpp cpp/app/commands_identify.cpp
-    cpp/app/commands_plan.cpp cpp/app/commands_second_stage.cpp)
+    cpp/app/commands_plan.cpp cpp/app/commands_described_plan.cpp cpp/app/commands_second_stage.cpp
+    cpp/plan/described_plan_files.cpp)
   set_property(SOURCE ${PDCAL_SANITIZED_COLD_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O0)
 endif()
 
@@ -309,7 +313,7 @@ if(PDCAL_BUILD_PYTHON)
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
     bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp
-    bindings/bind_described_errors.cpp)
+    bindings/bind_described_errors.cpp bindings/bind_described_plan.cpp)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
@@ -356,7 +360,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
     tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp
-    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp)
+    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp
+    tests/cpp/test_described_plan.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
   # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,
@@ -395,7 +400,7 @@ if(PDCAL_FUZZ)
 endif()
 if(PDCAL_BUILD_BENCH)
   foreach(name bench_kinematics bench_jacobian bench_identification bench_compensation bench_planning bench_plan_grid
-               bench_described)
+               bench_described bench_described_plan)
     add_executable(${name} bench/${name}.cpp)
     target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
     target_link_libraries(${name} PRIVATE pdcal_internal)

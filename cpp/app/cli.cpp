@@ -348,7 +348,13 @@ void add_plan(Cli& s) {
   plc->add_option("-o,--output", a.output, "plan CSV to write")->required();
   plc->add_option("--drift-check-every", a.drift_check_every,
                   "insert the home pose (drift_check 1) every K configurations of the run, first and last");
-  add_common(plc, &s.o, false);
+  plc->add_option("--workspace-n", a.design.workspace_n,
+                  "I index and prediction: workspace configurations the tool-pose error is averaged over");
+  plc->add_option("--error-set", a.error_set,
+                  "a described mechanism's errors: full (default) or a set of its pdcal.error_sets (the hexapod's "
+                  "classic)");
+  add_common(plc, &s.o, false, kDescribedHelp);
+  add_closures(plc, &s.o);
 }
 
 void add_second_stage(Cli& s) {

@@ -22,28 +22,34 @@ std::string upper(std::string s) {
   return s;
 }
 
-// The predicted error, the certificate and the target for the terminal.
-void design_text(const PlanRun& r, std::ostringstream& o) {
+}  // namespace
+
+void format_plan_design(const PredictedError& predicted, int repeats, const TrackerNoise& noise, double lever_mm,
+                        const PlanCertificate& c, std::size_t n, std::ostringstream& o) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "  predicted mean error after calibration: %.4f mm / %.4f deg (workspace RMS; bundle, tracker pose free, "
                 "%d repeats, tracker noise %s, lever %g mm)\n",
-                r.predicted.position_mm, r.predicted.orientation_deg, r.repeats, describe_tracker_noise(r.noise).c_str(),
-                r.lever_mm);
-  if (!std::isfinite(r.predicted.position_mm))
+                predicted.position_mm, predicted.orientation_deg, repeats, describe_tracker_noise(noise).c_str(), lever_mm);
+  if (!std::isfinite(predicted.position_mm))
     std::snprintf(buf, sizeof buf, "  predicted mean error after calibration: none (the bundle, tracker pose free, "
                                    "cannot determine every unknown from these configurations)\n");
   o << buf;
-  const PlanCertificate& c = r.certificate;
   if (c.done) {
     std::snprintf(buf, sizeof buf,
                   "  %s-efficiency %.3f of the best possible design of %zu (certified >= %.3f; relaxation gap %.2g, "
                   "%d rounds)\n",
-                  c.criterion.c_str(), c.efficiency.upper, r.result.selected.size(), c.efficiency.lower,
-                  c.relaxation.gap, c.relaxation.rounds);
+                  c.criterion.c_str(), c.efficiency.upper, n, c.efficiency.lower, c.relaxation.gap, c.relaxation.rounds);
     o << buf;
   }
+}
+
+namespace {
+
+void design_text(const PlanRun& r, std::ostringstream& o) {
+  format_plan_design(r.predicted, r.repeats, r.noise, r.lever_mm, r.certificate, r.result.selected.size(), o);
   if (r.target_error_mm > 0) {
+    char buf[512];
     std::snprintf(buf, sizeof buf, "  target error %g mm: n = %zu (predicted %.4f mm); no design of fewer than %d reaches it\n",
                   r.target_error_mm, r.result.selected.size(), r.predicted.position_mm, r.target_n_min);
     o << buf;
@@ -198,9 +204,16 @@ PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
 
 std::string command_plan(const CommonOptions& o, const PlanArgs& a,
                          const std::function<void(const PlanProgress&)>& progress, const PlanStageFn& stage) {
-  if (lower(a.method) == "maximin") return command_plan_space_filling(o, a);
-  const PlanRun r = run_plan_command(o, a, progress, stage);
-  std::string text = format_plan_summary(r);
+  std::string text;
+  if (is_description(o.mechanism)) {
+    text = format_described_plan_summary(run_described_plan_command(o, a, progress, stage));
+  } else {
+    if (!a.error_set.empty())
+      throw Error("--error-set " + a.error_set + ": error sets belong to a described mechanism (--mechanism FILE.urdf " +
+                  "or a shipped name); the reference mechanism has its 44 errors");
+    if (lower(a.method) == "maximin") return command_plan_space_filling(o, a);
+    text = format_plan_summary(run_plan_command(o, a, progress, stage));
+  }
   const std::string sp = plan_summary_path(a);
   text += "  wrote " + a.output + (sp.empty() ? "" : " and " + sp) + "\n";
   return text;

@@ -4,9 +4,11 @@
 // space-filling plan (plan/space_filling.hpp) instead.
 #pragma once
 #include <functional>
+#include <sstream>
 #include <string>
 
 #include "app/commands.hpp"
+#include "plan/described_plan.hpp"
 #include "plan/plan_files.hpp"
 #include "plan/plan_measurements.hpp"
 
@@ -37,6 +39,7 @@ struct PlanArgs {
   double target_error_mm = 0;      // > 0: choose n for this predicted mean position error
   bool certificate = true;         // O1 and I: the relaxation's efficiency
   bool both_directions = false;    // method maximin: each configuration approached from below and above
+  std::string error_set;           // a described mechanism's errors: empty (full) or one of its pdcal.error_sets
 };
 // Parses the names into a setup (throws Error naming a bad value).
 PlanSetup plan_setup(const CommonOptions& o, const PlanArgs& a);
@@ -53,6 +56,24 @@ PlanRun run_plan_command(const CommonOptions& o, const PlanArgs& a,
 std::string command_plan(const CommonOptions& o, const PlanArgs& a,
                          const std::function<void(const PlanProgress&)>& progress = nullptr,
                          const PlanStageFn& stage = nullptr);
+
+// ---- plan on a described mechanism (--mechanism FILE.urdf or a shipped name; app/commands_described_plan.cpp)
+// The setup from the arguments: Error on an option of the reference mechanism's only (--model,
+// --jacobian, --scaling, --target-error, --noise-from, --drift-check-every, --method maximin,
+// --both-directions).
+DescribedPlanSetup described_plan_setup(const CommonOptions& o, const PlanArgs& a);
+// The candidates of --candidates: the description's commanded pose columns (x_mm ... gamma_deg,
+// those commanded), engine units; errors name the file and the row of a non-finite value.
+Eigen::MatrixXd read_described_plan_candidates(const DescribedModel& m, const std::string& path);
+// Reads the inputs, plans, writes PLAN.csv and the JSON (whole or not at all).
+DescribedPlanRun run_described_plan_command(const CommonOptions& o, const PlanArgs& a,
+                                            const std::function<void(const PlanProgress&)>& progress = nullptr,
+                                            const PlanStageFn& stage = nullptr);
+// The terminal text of a described plan.
+std::string format_described_plan_summary(const DescribedPlanRun& r);
+// The predicted error and the certificate's lines of the terminal text (any plan).
+void format_plan_design(const PredictedError& predicted, int repeats, const TrackerNoise& noise, double lever_mm,
+                        const PlanCertificate& c, std::size_t n, std::ostringstream& o);
 
 // `pdcal plan --method maximin [--both-directions]`: writes the plan and returns the summary text.
 std::string command_plan_space_filling(const CommonOptions& o, const PlanArgs& a);

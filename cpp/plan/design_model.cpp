@@ -82,21 +82,52 @@ MatrixXdR design_blocks(const Mechanism& m, const MatrixXdR& poses, const Matrix
                         const DesignModel& d) {
   const std::vector<int> cols = point_columns(errors);
   const int p = static_cast<int>(cols.size());
-  const double root_repeats = std::sqrt(static_cast<double>(d.repeats));
   MatrixXdR blocks(6 * poses.rows(), p);
   const SensitivityModel sens(m.nominal(), ErrorVector::Zero(), d.model);
   parallel_for(static_cast<std::size_t>(poses.rows()), d.threads, [&](std::size_t i) {
     const auto Jall = whitened_points(m, sens, poses.row(i).transpose(), ik.row(i).transpose(), d);
-    Eigen::Matrix<double, 9, Eigen::Dynamic> J9(9, p);
-    for (int c = 0; c < p; ++c) J9.col(c) = Jall.col(cols[c]) * root_repeats;
-    // J9 has rank 6 (a rigid body), and its first 6 columns (the tracker pose: a rigid motion of
-    // the points) span its range: J9 = Q [R6; 0] (Householder QR, rows 7-9 of R zero to rounding),
-    // so J6 = R6 gives J6^T J6 = J9^T J9.
-    const Eigen::HouseholderQR<Eigen::Matrix<double, 9, Eigen::Dynamic>> qr(J9);
-    blocks.middleRows(6 * static_cast<Eigen::Index>(i), 6) =
-        qr.matrixQR().topRows<6>().triangularView<Eigen::Upper>();
+    Eigen::MatrixXd J9(9, p);
+    for (int c = 0; c < p; ++c) J9.col(c) = Jall.col(cols[c]);
+    information_block(J9, d.repeats, blocks.middleRows(6 * static_cast<Eigen::Index>(i), 6));
   });
   return blocks;
+}
+
+void information_block(const Eigen::Ref<const Eigen::MatrixXd>& J, int repeats, Eigen::Ref<MatrixXdR> block) {
+  const double root_repeats = std::sqrt(static_cast<double>(repeats));
+  block.setZero();
+  if (J.rows() <= 6) {
+    block.topRows(J.rows()) = J * root_repeats;
+    return;
+  }
+  // J = Q [R6; 0] (Householder QR, the rows of R below the 6th zero to rounding), so R6^T R6 = J^T J.
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(J * root_repeats);
+  block = qr.matrixQR().topRows(6).triangularView<Eigen::Upper>();
+}
+
+Eigen::Matrix<double, 6, 6> tracker_pose_tool_columns(const Mat3& Rt, const Vec3& P) {
+  Eigen::Matrix<double, 6, 6> J = Eigen::Matrix<double, 6, 6>::Zero();
+  J.block<3, 3>(0, 0) = -skew<double>(P) * Rt;
+  J.block<3, 3>(0, 3) = Rt;
+  J.block<3, 3>(3, 0) = Rt;
+  return J;
+}
+
+DesignWeights weights_from_tool_jacobians(const std::vector<Eigen::Matrix<double, 6, Eigen::Dynamic>>& jt,
+                                          double lever_mm) {
+  const Eigen::Index p = jt.empty() ? 0 : jt.front().cols();
+  DesignWeights w;
+  w.position = Eigen::MatrixXd::Zero(p, p);
+  w.orientation = Eigen::MatrixXd::Zero(p, p);
+  for (const auto& J : jt) {  // in order: the sums do not depend on the threads
+    w.position += J.topRows<3>().transpose() * J.topRows<3>();
+    w.orientation += J.bottomRows<3>().transpose() * J.bottomRows<3>();
+  }
+  const double n = static_cast<double>(std::max<std::size_t>(jt.size(), 1));
+  w.position /= n;
+  w.orientation /= n;
+  w.total = w.position + lever_mm * lever_mm * w.orientation;
+  return w;
 }
 
 DesignWeights design_weights(const Mechanism& m, const std::vector<int>& errors, const DesignModel& d) {
@@ -116,25 +147,13 @@ DesignWeights design_weights(const Mechanism& m, const std::vector<int>& errors,
     const ExactSensitivity s = sens(X, q);
     Eigen::Matrix<double, 6, Eigen::Dynamic>& J = jt[i];
     J.setZero(6, p);
-    J.block<3, 3>(0, 0) = -skew<double>(s.P) * Rt;
-    J.block<3, 3>(0, 3) = Rt;
-    J.block<3, 3>(3, 0) = Rt;
+    J.leftCols<6>() = tracker_pose_tool_columns(Rt, s.P);
     for (int c = 0; c < k; ++c) {
       J.block<3, 1>(0, 6 + c) = s.dtool.block<3, 1>(0, errors[c]);
       J.block<3, 1>(3, 6 + c) = s.dTheta.col(errors[c]);
     }
   });
-  DesignWeights w;
-  w.position = Eigen::MatrixXd::Zero(p, p);
-  w.orientation = Eigen::MatrixXd::Zero(p, p);
-  for (const auto& J : jt) {  // in order: the sums do not depend on the threads
-    w.position += J.topRows<3>().transpose() * J.topRows<3>();
-    w.orientation += J.bottomRows<3>().transpose() * J.bottomRows<3>();
-  }
-  w.position /= n_ws;
-  w.orientation /= n_ws;
-  w.total = w.position + d.lever_mm * d.lever_mm * w.orientation;
-  return w;
+  return weights_from_tool_jacobians(jt, d.lever_mm);
 }
 
 PredictedError predicted_error(const Eigen::Ref<const MatrixXdR>& blocks, const DesignWeights& w,

@@ -50,6 +50,22 @@ struct DesignWeights {
 };
 DesignWeights design_weights(const Mechanism& m, const std::vector<int>& errors, const DesignModel& d);
 
+// The parts of the design model that any mechanism shares (the reference's above, a described
+// mechanism's in plan/described_plan.hpp):
+// - the 6-row information block of one configuration: J (r x p, the whitened point Jacobian in the
+//   unknowns, tracker pose first) times sqrt(repeats), compressed to R (6 x p) with R^T R = repeats
+//   J^T J: r <= 6 rows are copied (zero-padded); more rows have rank 6 at most (a rigid body), and
+//   the tracker pose's 6 columns, first, span their range, so R is the top of J's Householder QR.
+void information_block(const Eigen::Ref<const Eigen::MatrixXd>& J, int repeats, Eigen::Ref<MatrixXdR> block);
+// - the tracker pose's 6 columns (rotation, translation) of the tool's first-order position and
+//   rotation-vector error in the calibration's base frame, at the tool position P (mm);
+//   Rt = tracker_pose_in_base.linear().
+Eigen::Matrix<double, 6, 6> tracker_pose_tool_columns(const Mat3& Rt, const Vec3& P);
+// - the weights from the tool-error Jacobians of the workspace sample (each 6 x p: position rows,
+//   rotation rows), summed in order (independent of the threads).
+DesignWeights weights_from_tool_jacobians(const std::vector<Eigen::Matrix<double, 6, Eigen::Dynamic>>& jt,
+                                          double lever_mm);
+
 // The predicted mean error after calibration of a set (root of the workspace mean squared
 // position error, mm, and orientation error, deg); NaN when the set does not determine the unknowns.
 struct PredictedError {

@@ -11,22 +11,31 @@ namespace pdcal {
 
 namespace {
 
+void design_json(const PlanRun& r, nlohmann::ordered_json& j) {
+  plan_design_json(r.predicted, r.lever_mm, r.repeats, r.noise, r.design_columns, r.certificate, j);
+  if (r.target_error_mm > 0)
+    j["target_error"] = {{"target_mm", r.target_error_mm}, {"n", r.result.selected.size()}, {"n_min", r.target_n_min}};
+  else
+    j["target_error"] = nullptr;
+}
+
+}  // namespace
+
 nlohmann::ordered_json finite_or_null(double v) {
   if (std::isfinite(v)) return v;
   return nullptr;
 }
 
-// The predicted error, the certificate and the target of the summary JSON.
-void design_json(const PlanRun& r, nlohmann::ordered_json& j) {
+void plan_design_json(const PredictedError& predicted, double lever_mm, int repeats, const TrackerNoise& noise,
+                      const std::vector<std::string>& unknowns, const PlanCertificate& c, nlohmann::ordered_json& j) {
   nlohmann::ordered_json pe;
-  pe["position_mm"] = finite_or_null(r.predicted.position_mm);
-  pe["orientation_deg"] = finite_or_null(r.predicted.orientation_deg);
-  pe["lever_mm"] = r.lever_mm;
-  pe["repeats"] = r.repeats;
-  pe["tracker_noise"] = nlohmann::ordered_json::parse(tracker_noise_json(r.noise));
-  pe["unknowns"] = r.design_columns;
+  pe["position_mm"] = finite_or_null(predicted.position_mm);
+  pe["orientation_deg"] = finite_or_null(predicted.orientation_deg);
+  pe["lever_mm"] = lever_mm;
+  pe["repeats"] = repeats;
+  pe["tracker_noise"] = nlohmann::ordered_json::parse(tracker_noise_json(noise));
+  pe["unknowns"] = unknowns;
   j["predicted_error"] = pe;
-  const PlanCertificate& c = r.certificate;
   if (c.done) {
     const Relaxation& x = c.relaxation;
     nlohmann::ordered_json cj;
@@ -43,13 +52,21 @@ void design_json(const PlanRun& r, nlohmann::ordered_json& j) {
   } else {
     j["certificate"] = nullptr;
   }
-  if (r.target_error_mm > 0)
-    j["target_error"] = {{"target_mm", r.target_error_mm}, {"n", r.result.selected.size()}, {"n_min", r.target_n_min}};
-  else
-    j["target_error"] = nullptr;
 }
 
-}  // namespace
+nlohmann::ordered_json plan_history_json(const PlanResult& res) {
+  nlohmann::ordered_json hist = nlohmann::ordered_json::array();
+  for (const PlanCycle& c : res.cycles) {
+    nlohmann::ordered_json h;
+    h["cycle"] = c.cycle;
+    h["set_size"] = c.set_size;
+    h["index_after_add"] = finite_or_null(c.index_after_add);
+    h["index_best_delete"] = finite_or_null(c.index_best_delete);
+    h["deleted"] = c.deleted;
+    hist.push_back(h);
+  }
+  return hist;
+}
 
 std::string plan_to_csv(const PlanRun& r) {
   Table t;
@@ -90,17 +107,7 @@ std::string plan_to_json(const PlanRun& r) {
   j["scaling"] = sc;
   j["identifiable"] = r.column_keys;
   j["redundant"] = r.redundant;
-  nlohmann::ordered_json hist = nlohmann::ordered_json::array();
-  for (const PlanCycle& c : r.result.cycles) {
-    nlohmann::ordered_json h;
-    h["cycle"] = c.cycle;
-    h["set_size"] = c.set_size;
-    h["index_after_add"] = finite_or_null(c.index_after_add);
-    h["index_best_delete"] = finite_or_null(c.index_best_delete);
-    h["deleted"] = c.deleted;
-    hist.push_back(h);
-  }
-  j["history"] = hist;
+  j["history"] = plan_history_json(r.result);
   j["selected"] = r.result.selected;
   j["run_order"] = r.run_order;
   j["travel_run_order_mm"] = r.travel_run_order_mm;

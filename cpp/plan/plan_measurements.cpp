@@ -66,30 +66,36 @@ int full_rank_size(const MatrixXdR& blocks, int threads) {
   return 0;
 }
 
-// The chosen set below full rank: an error in the user's terms (the equations, the unknowns,
-// how many configurations are needed).
-void check_full_rank(const MatrixXdR& blocks, const PlanSetup& s, const PlanRun& r) {
-  const int p = static_cast<int>(blocks.cols()), rank = r.result.rank;
+}  // namespace
+
+void check_plan_full_rank(const MatrixXdR& blocks, const PlanResult& res, bool by_i, const std::string& index,
+                          const std::string& candidates_source, int threads) {
+  const int p = static_cast<int>(blocks.cols()), rank = res.rank;
   if (rank >= p) return;
-  const int n = static_cast<int>(r.result.selected.size());
+  const int n = static_cast<int>(res.selected.size());
   const std::string unknowns =
-      s.index == ObservabilityIndex::I
-          ? std::to_string(p) + " unknowns (" + std::to_string(p - 6) + " identifiable errors plus the 6 of the tracker pose)"
-          : std::to_string(p) + " identifiable errors (the " + r.index + " index's columns)";
+      by_i ? std::to_string(p) + " unknowns (" + std::to_string(p - 6) + " identifiable errors plus the 6 of the tracker pose)"
+           : std::to_string(p) + " identifiable errors (the " + index + " index's columns)";
   std::string msg = "n: " + std::to_string(n) + " configurations give " + std::to_string(n) + " x 6 = " +
                     std::to_string(6 * n) + " equations, which determine only " + std::to_string(rank) + " of the " +
                     unknowns;
-  const std::string& src = s.candidates_source;
+  const std::string& src = candidates_source;
   const std::string over = src == "workspace grid" ? "the workspace grid"
                            : src == "candidates"   ? "the candidates"
                                                    : "the candidates of " + src;
-  const int need = full_rank_size(blocks, s.threads);
+  const int need = full_rank_size(blocks, threads);
   if (need == 0)
     msg += "; " + over + " together do not determine them: give more varied ones";
   else
     msg += "; at least " + std::to_string(std::max(need, n + 1)) + " configurations are needed (the fewest with " +
            "which the greedy search over " + over + " determines them all)";
   throw Error(msg);
+}
+
+namespace {
+
+void check_full_rank(const MatrixXdR& blocks, const PlanSetup& s, const PlanRun& r) {
+  check_plan_full_rank(blocks, r.result, s.index == ObservabilityIndex::I, r.index, s.candidates_source, s.threads);
 }
 
 // Step 1: the identifiable errors (columns, keys, redundant names) on seeded grid configurations.
@@ -161,34 +167,31 @@ MatrixXdR candidate_blocks(const Mechanism& m, const MatrixXdR& cand, const Plan
   return blocks;
 }
 
-// The seeded baseline: n distinct candidates (Rng::unmixed(seed), index = bits() % N,
-// repeats drawn again), scored by a full SVD.
-PlanResult random_baseline(const MatrixXdR& blocks, const PlanSetup& s, int n_candidates, const PlanOptions& po) {
-  Rng rng = Rng::unmixed(s.seed);
+}  // namespace
+
+PlanResult random_plan(const Eigen::Ref<const MatrixXdR>& blocks, ObservabilityIndex index, const Eigen::MatrixXd& weight,
+                       int n, unsigned seed, double rank_tol) {
+  const int n_candidates = static_cast<int>(blocks.rows() / 6);
+  Rng rng = Rng::unmixed(seed);
   PlanResult res;
-  for (std::uint64_t c : distinct_indices(rng, s.n, static_cast<std::uint64_t>(n_candidates), IndexDraw::Modulo))
+  for (std::uint64_t c : distinct_indices(rng, n, static_cast<std::uint64_t>(n_candidates), IndexDraw::Modulo))
     res.selected.push_back(static_cast<int>(c));
-  const SetScore sc = set_score_svd(blocks, res.selected, s.index, po.rank_tol);
-  res.index_value = s.index == ObservabilityIndex::I ? i_index(blocks, po.weight, res.selected) : sc.value;
+  const SetScore sc = set_score_svd(blocks, res.selected, index, rank_tol);
+  res.index_value = index == ObservabilityIndex::I ? i_index(blocks, weight, res.selected) : sc.value;
   res.rank = sc.rank;
   res.exact_evaluations = 0;
   res.pruned = 0;
   return res;
 }
 
+namespace {
+
 // Step 5: the search (or the baseline); with a target error, the I search up to
 // target_max_n that stops at the first set whose predicted position error reaches it.
 PlanResult search(const MatrixXdR& blocks, const PlanSetup& s, const DesignWeights& w, int n_candidates,
                   const std::function<void(const PlanProgress&)>& progress) {
-  PlanOptions po;
-  po.n = s.n;
-  po.index = s.index;
-  po.method = s.method;
-  po.threads = s.threads;
-  po.max_cycles = s.max_cycles;
-  po.progress = progress;
-  if (s.index == ObservabilityIndex::I) po.weight = w.total;
-  if (s.random) return random_baseline(blocks, s, n_candidates, po);
+  PlanOptions po = plan_search_options(s.n, s.index, s.method, s.threads, s.max_cycles, progress, w.total);
+  if (s.random) return random_plan(blocks, s.index, po.weight, s.n, s.seed, po.rank_tol);
   if (!(s.target_error_mm > 0)) return plan_configurations(blocks, po);
   po.n = std::min(n_candidates, s.target_max_n);
   auto reached = [&](const std::vector<int>& set) {
@@ -284,21 +287,13 @@ PredictedError selection_prediction(const Mechanism& m, const MatrixXdR& cand, c
 void certify(const MatrixXdR& blocks, const PlanSetup& s, const DesignWeights& w, PlanRun* r) {
   const bool by_i = s.index == ObservabilityIndex::I;
   if (!s.certificate || !(by_i || s.index == ObservabilityIndex::O1)) return;
+  r->certificate = plan_certificate(blocks, s.index, w.total, r->result.selected, s.certificate_tolerance, s.threads);
+  if (!(s.target_error_mm > 0)) return;
   RelaxationOptions ro;
-  ro.criterion = by_i ? DesignCriterion::I : DesignCriterion::D;
-  if (by_i) ro.weight = w.total;
+  ro.criterion = DesignCriterion::I;
   ro.tolerance = s.certificate_tolerance;
   ro.start = r->result.selected;
   ro.threads = s.threads;
-  PlanCertificate& c = r->certificate;
-  c.relaxation = relax_design(blocks, ro);
-  c.done = true;
-  c.criterion = to_string(ro.criterion);
-  c.efficiency = design_efficiency(blocks, r->result.selected, c.relaxation, ro.weight);
-  const double n = static_cast<double>(r->result.selected.size());
-  c.bound_per_n = by_i ? c.relaxation.bound : std::exp(c.relaxation.bound / (2.0 * c.relaxation.p));
-  c.best_index = by_i ? c.bound_per_n / n : std::sqrt(n) * c.bound_per_n;
-  if (!(s.target_error_mm > 0)) return;
   ro.weight = w.position;
   const Relaxation pos = relax_design(blocks, ro);
   const int by_count = static_cast<int>((blocks.cols() + 5) / 6);  // 6 equations per configuration
@@ -314,6 +309,40 @@ Kinematics nominal_kinematics(const Mechanism& m, const PlanSetup& s) {
 }
 
 }  // namespace
+
+PlanOptions plan_search_options(int n, ObservabilityIndex index, PlanMethod method, int threads, int max_cycles,
+                                const std::function<void(const PlanProgress&)>& progress, const Eigen::MatrixXd& weight) {
+  PlanOptions po;
+  po.n = n;
+  po.index = index;
+  po.method = method;
+  po.threads = threads;
+  po.max_cycles = max_cycles;
+  po.progress = progress;
+  if (index == ObservabilityIndex::I) po.weight = weight;
+  return po;
+}
+
+PlanCertificate plan_certificate(const Eigen::Ref<const MatrixXdR>& blocks, ObservabilityIndex index,
+                                 const Eigen::MatrixXd& weight, const std::vector<int>& selected, double tolerance,
+                                 int threads) {
+  const bool by_i = index == ObservabilityIndex::I;
+  RelaxationOptions ro;
+  ro.criterion = by_i ? DesignCriterion::I : DesignCriterion::D;
+  if (by_i) ro.weight = weight;
+  ro.tolerance = tolerance;
+  ro.start = selected;
+  ro.threads = threads;
+  PlanCertificate c;
+  c.relaxation = relax_design(blocks, ro);
+  c.done = true;
+  c.criterion = to_string(ro.criterion);
+  c.efficiency = design_efficiency(blocks, selected, c.relaxation, ro.weight);
+  const double n = static_cast<double>(selected.size());
+  c.bound_per_n = by_i ? c.relaxation.bound : std::exp(c.relaxation.bound / (2.0 * c.relaxation.p));
+  c.best_index = by_i ? c.bound_per_n / n : std::sqrt(n) * c.bound_per_n;
+  return c;
+}
 
 JacobianMethod plan_jacobian(const std::string& name, StructuralModel model) {
   if (name == "auto") return model == StructuralModel::Paper ? JacobianMethod::Paper : JacobianMethod::Exact;

@@ -115,6 +115,25 @@ PlanRun plan_measurements(const Mechanism& m, const MatrixXdR* candidates, const
                           const std::function<void(const PlanProgress&)>& progress = nullptr,
                           const PlanStageFn& stage = nullptr);
 
+// What any plan shares (the reference mechanism's here, a described mechanism's in
+// plan/described_plan.hpp):
+// - the search's options (weight: the I index's W, unused by the others);
+PlanOptions plan_search_options(int n, ObservabilityIndex index, PlanMethod method, int threads, int max_cycles,
+                                const std::function<void(const PlanProgress&)>& progress, const Eigen::MatrixXd& weight);
+// - the seeded baseline: n distinct candidates of the blocks (Rng::unmixed(seed), index = bits() % N,
+//   repeats drawn again), scored by a full SVD (index I: i_index with `weight`); method "Random";
+PlanResult random_plan(const Eigen::Ref<const MatrixXdR>& blocks, ObservabilityIndex index, const Eigen::MatrixXd& weight,
+                       int n, unsigned seed, double rank_tol = PlanOptions().rank_tol);
+// - the relaxation of the index's own criterion (O1: D; I: I with `weight`) and the chosen set's
+//   efficiency (call it for O1 and I only);
+PlanCertificate plan_certificate(const Eigen::Ref<const MatrixXdR>& blocks, ObservabilityIndex index,
+                                 const Eigen::MatrixXd& weight, const std::vector<int>& selected, double tolerance,
+                                 int threads);
+// - a chosen set below full rank is an Error in the user's terms: the equations, the unknowns (by_i:
+//   the tracker pose and the errors), and how many configurations the greedy search needs.
+void check_plan_full_rank(const MatrixXdR& blocks, const PlanResult& res, bool by_i, const std::string& index,
+                          const std::string& candidates_source, int threads);
+
 // The Jacobian of the setup's name: auto (the paper's analytic J for the paper model, exact
 // otherwise), paper or exact; throws Error naming an unknown name.
 JacobianMethod plan_jacobian(const std::string& name, StructuralModel model);

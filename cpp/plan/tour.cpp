@@ -6,29 +6,45 @@
 
 namespace pdcal {
 
-double path_length(const MatrixXdR& q, const Vec5& start, const std::vector<int>& order) {
+namespace {
+
+// The path's points: row 0 the start, row 1 + i command i.
+MatrixXdR path_points(const MatrixXdR& q, const Eigen::VectorXd& start) {
+  if (start.size() != q.cols())
+    throw Error("actuator_tour: the start has " + std::to_string(start.size()) + " actuators, the commands " +
+                std::to_string(q.cols()));
+  MatrixXdR p(q.rows() + 1, q.cols());
+  p.row(0) = start.transpose();
+  p.bottomRows(q.rows()) = q;
+  return p;
+}
+
+}  // namespace
+
+double path_length(const MatrixXdR& q, const Eigen::VectorXd& start, const std::vector<int>& order) {
+  const MatrixXdR p = path_points(q, start);
   double len = 0;
-  Vec5 prev = start;
+  int prev = 0;
   for (int i : order) {
-    const Vec5 cur = q.row(i).transpose();
-    len += (cur - prev).norm();
-    prev = cur;
+    len += (p.row(1 + i) - p.row(prev)).norm();
+    prev = 1 + i;
   }
   return len;
 }
 
-std::vector<int> actuator_tour(const MatrixXdR& q, const Vec5& start) {
+std::vector<int> actuator_tour(const MatrixXdR& q, const Eigen::VectorXd& start) {
   const int n = static_cast<int>(q.rows());
-  if (q.cols() != 5) throw Error("actuator_tour: commands must be n x 5");
+  const MatrixXdR p = path_points(q, start);
+  auto dist = [&](int a, int b) { return (p.row(a) - p.row(b)).norm(); };  // rows of p
   std::vector<int> order;
   std::vector<char> used(n, 0);
-  Vec5 cur = start;
+  int cur = 0;
   for (int step = 0; step < n; ++step) {
     int best = -1;
     double bd = std::numeric_limits<double>::infinity();
     for (int i = 0; i < n; ++i) {
       if (used[i]) continue;
-      const double d = (q.row(i).transpose() - cur).norm();
+      const double d = dist(1 + i, cur);
       if (d < bd) {
         bd = d;
         best = i;
@@ -36,22 +52,22 @@ std::vector<int> actuator_tour(const MatrixXdR& q, const Vec5& start) {
     }
     used[best] = 1;
     order.push_back(best);
-    cur = q.row(best).transpose();
+    cur = 1 + best;
   }
-  // 2-opt on the open path with the start (home) fixed: node 0 is the start.
-  auto pt = [&](int pos) -> Vec5 { return pos < 0 ? start : Vec5(q.row(order[pos]).transpose()); };
+  // 2-opt on the open path with the start (home) fixed: position -1 is the start.
+  auto pt = [&](int pos) { return pos < 0 ? 0 : 1 + order[pos]; };
   bool improved = true;
   for (int pass = 0; improved && pass < 100; ++pass) {
     improved = false;
     for (int i = 0; i < n - 1; ++i) {
       for (int j = i + 1; j < n; ++j) {
         // Reverse order[i..j]: edges (i-1, i) and (j, j+1) become (i-1, j) and (i, j+1).
-        const Vec5 a = pt(i - 1), b = pt(i), c = pt(j);
-        double before = (b - a).norm(), after = (c - a).norm();
+        const int a = pt(i - 1), b = pt(i), c = pt(j);
+        double before = dist(b, a), after = dist(c, a);
         if (j + 1 < n) {
-          const Vec5 d = pt(j + 1);
-          before += (d - c).norm();
-          after += (d - b).norm();
+          const int d = pt(j + 1);
+          before += dist(d, c);
+          after += dist(d, b);
         }
         if (after < before - 1e-9) {
           std::reverse(order.begin() + i, order.begin() + j + 1);

@@ -58,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _plan_plots(r: dict[str, Any]) -> None:
     if not r["plots"]:
         return
+    if r["described"]:  # the plots draw the reference mechanism's plan: a description's has its CSV and JSON alone
+        sys.stderr.write(f"{PROG}: --plots: not drawn for a described mechanism's plan (its CSV and JSON are written)\n")
+        return
     from . import planning
     from .mechanism import Mechanism, reference_from_file
 
