@@ -147,6 +147,7 @@ void order_plan(const DescribedModel& m, const DescribedCandidates& c, Described
 DescribedPlanRun begin_run(const DescribedModel& m, const DescribedPlanSetup& s) {
   check_setup(s);
   const Description& d = m.description();
+  described_error_set(d, s.error_set.empty() ? "full" : s.error_set);  // an unknown set: before any work
   DescribedPlanRun r;
   r.mechanism = d.name;
   r.index = to_string(s.index);
@@ -273,8 +274,17 @@ DescribedPlanRun plan_described(const DescribedModel& m, const Eigen::MatrixXd* 
   DesignModel dm = s.design;
   dm.threads = s.threads;
 
-  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations, error set " + r.error_set);
+  say("ik", r.candidates_source);
   auto t0 = Clock::now();
+  const DescribedCandidates c = described_plan_candidates(m, candidates, s.candidates_source, s.threads);
+  r.n_candidates = static_cast<int>(c.rows.size());
+  if (s.n > r.n_candidates)
+    throw Error("n = " + std::to_string(s.n) + " is larger than the number of candidates (" +
+                std::to_string(r.n_candidates) + " in " + s.candidates_source + ")");
+  r.time_candidates_s = seconds_since(t0);
+
+  say("identifiability", std::to_string(s.identifiability_n) + " random grid configurations, error set " + r.error_set);
+  t0 = Clock::now();
   DescribedIdentifiability analysis;
   r.errors = described_plan_errors(m, s, &analysis);
   for (const auto& red : analysis.redundant) r.redundant.push_back(red.name);
@@ -287,15 +297,6 @@ DescribedPlanRun plan_described(const DescribedModel& m, const Eigen::MatrixXd* 
   }
   const DesignWeights w = described_design_weights(m, r.errors, dm);
   r.time_identifiability_s = seconds_since(t0);
-
-  say("ik", r.candidates_source);
-  t0 = Clock::now();
-  const DescribedCandidates c = described_plan_candidates(m, candidates, s.candidates_source, s.threads);
-  r.n_candidates = static_cast<int>(c.rows.size());
-  if (s.n > r.n_candidates)
-    throw Error("n = " + std::to_string(s.n) + " is larger than the number of candidates (" +
-                std::to_string(r.n_candidates) + " in " + s.candidates_source + ")");
-  r.time_candidates_s = seconds_since(t0);
 
   const bool by_i = s.index == ObservabilityIndex::I;
   say("jacobians", std::to_string(r.n_candidates) + " x 6 x " +

@@ -4,11 +4,11 @@
 // design model. One entry, plan_described: a DescribedPlanSetup in, a DescribedPlanRun out.
 //
 // Steps of plan_described:
-//  1. the identifiable errors: described_identifiability on the error set (default full), the
-//     tracker's SE(3) pose first, on identifiability_n seeded reachable grid configurations;
-//  2. the candidates: the workspace grid's configurations that IK reaches from home within the
+//  1. the candidates: the workspace grid's configurations that IK reaches from home within the
 //     actuator limits and away from a singularity (status 0 of check_described_workspace), or the
 //     rows of a CSV (each must be: Error naming the row);
+//  2. the identifiable errors: described_identifiability on the error set (default full), the
+//     tracker's SE(3) pose first, on identifiability_n seeded reachable grid configurations;
 //  3. their blocks: for OT and O1..O5 the 6 x k tool-pose Jacobians (DescribedErrorJacobian::tool
 //     at the k identifiable errors); for I the design model's 6 x p information blocks (p = 6 + k:
 //     the tracker pose, then the errors) from the K reflectors' points in the tracker frame,

@@ -70,7 +70,7 @@ def test_hexapod_plan_is_runnable_and_beats_random(tmp_path: Path) -> None:
         assert chosen["value"] < 0.8 * baseline.result.index_value
 
 
-def test_bad_input_exits_2_naming_it(tmp_path: Path) -> None:
+def test_bad_input_exits_2_naming_it(cli: str, tmp_path: Path) -> None:
     cand, _ = _hexapod_candidates(tmp_path, every=700)
     lines = cand.read_text().splitlines()
     fields = lines[2].split(",")
@@ -83,13 +83,12 @@ def test_bad_input_exits_2_naming_it(tmp_path: Path) -> None:
         (["--mechanism", "5bar_linkage", "-n", "4", "--jacobian", "paper"], "--jacobian paper: the reference"),
         (["--mechanism", "hexapod", "-n", "4", "--error-set", "nonsense"], "nonsense"),
     ]
-    for cli in (cli_path("pdcal"), cli_path("pdcal_cpp")):
-        for args, message in cases:
-            out = tmp_path / "bad.csv"
-            r = run([cli, "plan", *args, "-o", str(out)])
-            assert r.returncode == 2, (args, r.stderr)
-            assert message in r.stderr, r.stderr
-            assert not out.exists()
+    for args, message in cases:
+        out = tmp_path / "bad.csv"
+        r = run([cli, "plan", *args, "-o", str(out)])
+        assert r.returncode == 2, (args, r.stderr)
+        assert message in r.stderr, r.stderr
+        assert not out.exists()
 
 
 def test_plots_are_skipped_for_a_description(tmp_path: Path) -> None:
