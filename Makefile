@@ -30,6 +30,7 @@ SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|Descr
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.IdentifiableSetIsThePapers35|PlanCommand.ChosenSetsIndexEqualsFullSvdOfItsStackedJacobian
 SAN_HEAVY := $(SAN_HEAVY)|SecondStage.BacklashIsFoundAndCompensated|PlanCommand.RandomBaselineIsSeededAndScoredExactly
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.PlannedSetBeatsRandomSetsOnOT
+SAN_HEAVY := $(SAN_HEAVY)|DescribedPlan.HexapodIndexIsTheFullSvdOfTheChosenBlocks|DescribedPlan.HexapodIAndOtPlansBeatRandomSets
 # The greedy variants of PlanningMatchesNaive (11 to 14 s each there): SFFS on the same blocks makes
 # the same forward steps through the same kernels (and deletions besides), and stays.
 SAN_HEAVY := $(SAN_HEAVY)|Planning/PlanningMatchesNaive.SameSelection/O[T1-5]_Greedy

@@ -322,7 +322,9 @@ void add_plan(Cli& s) {
   plc->add_option("--method", a.method,
                   "search: sffs, greedy or exchange; random: the seeded baseline; maximin: space-filling (no index)");
   plc->add_option("--seed", a.seed, "seed of --method random");
-  plc->add_option("--candidates", a.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
+  plc->add_option("--candidates", a.candidates,
+                  "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (a description: its commanded coordinates' columns; "
+                  "default: the workspace grid)");
   plc->add_option("--scaling", a.scaling, "column scaling: none (mm, rad), rms (each column divided by its RMS over the candidates) or expected (0.2 mm, 0.02 deg)");
   plc->add_option("--jacobian", a.jacobian, "auto (paper for --model paper, exact otherwise), paper or exact");
   plc->add_option("--summary", a.summary, "summary JSON (default: the output with .json)");

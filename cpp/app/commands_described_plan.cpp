@@ -89,6 +89,9 @@ std::string format_described_plan_summary(const DescribedPlanRun& r) {
   o << buf;
   std::snprintf(buf, sizeof buf, "  %s = %.6g (rank %d)\n", r.index.c_str(), r.result.index_value, r.result.rank);
   o << buf;
+  if (r.index == "OT")
+    o << "  note: OT weighs the errors' columns in mm and rad as they come; on the UR5 its plan predicts a larger\n"
+         "        error than random sets do (docs/mechanisms.md); --index I minimises the predicted error\n";
   format_plan_design(r.predicted, r.repeats, r.noise, r.lever_mm, r.certificate, r.result.selected.size(), o);
   std::snprintf(buf, sizeof buf, "  cycles: %zu, exact evaluations: %lld, pruned: %lld\n", r.result.cycles.size(),
                 r.result.exact_evaluations, r.result.pruned);
