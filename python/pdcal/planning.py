@@ -22,7 +22,7 @@ import numpy as np
 from . import _core, progress
 from ._convert import Choice, choice, options, rows
 from ._files import write_text
-from .mechanism import Mechanism
+from .mechanism import DescribedMechanism, Mechanism
 from ._plots import pyplot, save
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -172,6 +172,9 @@ def plan(n: Optional[int] = None, *, index: Optional[Choice] = None, method: Opt
     ``pdcal plan --drift-check-every``. See :func:`plan_setup`."""
     if drift_check_every < 0:
         raise _core.PdcalError(f"drift_check_every: must be >= 0, got {drift_check_every}")
+    if isinstance(mechanism, DescribedMechanism):
+        raise _core.PdcalError(f"mechanism: {mechanism.name} is a described mechanism: plan it with "
+                               f"DescribedMechanism.plan(n, index=..., ...) (docs/mechanisms.md)")
     mech = mechanism if mechanism is not None else Mechanism()
     s = plan_setup(n, index=index, method=method, model=model, scaling=scaling, jacobian=jacobian, threads=threads,
                    seed=seed, lever_mm=lever_mm, repeats=repeats, target_error_mm=target_error_mm,

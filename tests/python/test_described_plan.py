@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import pdcal
 from conftest import cli_path, run
@@ -97,3 +98,13 @@ def test_plots_are_skipped_for_a_description(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert "not drawn for a described mechanism's plan" in r.stderr
     assert (tmp_path / "p.csv").exists() and not (tmp_path / "plots").exists()
+
+
+def test_planning_plan_points_a_description_to_its_own_plan() -> None:
+    five = pdcal.DescribedMechanism.from_file("5bar_linkage")
+    with pytest.raises(pdcal.PdcalError, match="is a described mechanism: plan it with DescribedMechanism.plan"):
+        pdcal.planning.plan(8, mechanism=five)  # type: ignore[arg-type]
+    with pytest.raises(pdcal.PdcalError, match=r"n = 30 is larger than the number of candidates \(25"):
+        five.plan(n=30)
+    with pytest.raises(pdcal.PdcalError, match="index: unknown observability index 'O9'"):
+        five.plan(n=8, index="O9")
