@@ -335,7 +335,9 @@ void add_plan(Cli& s) {
   plc->add_option("--method", a.method,
                   "search: sffs, greedy or exchange; random: the seeded baseline; maximin: space-filling (no index)");
   plc->add_option("--seed", a.seed, "seed of --method random");
-  plc->add_option("--candidates", a.candidates, "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (default: the workspace grid)");
+  plc->add_option("--candidates", a.candidates,
+                  "CSV with x_mm,y_mm,z_mm,alpha_deg,beta_deg (a description: its commanded coordinates' columns; "
+                  "default: the workspace grid)");
   plc->add_option("--scaling", a.scaling, "column scaling: none (mm, rad), rms (each column divided by its RMS over the candidates) or expected (0.2 mm, 0.02 deg)");
   plc->add_option("--jacobian", a.jacobian, "auto (paper for --model paper, exact otherwise), paper or exact");
   plc->add_option("--summary", a.summary, "summary JSON (default: the output with .json)");
@@ -361,7 +363,13 @@ void add_plan(Cli& s) {
   plc->add_option("-o,--output", a.output, "plan CSV to write")->required();
   plc->add_option("--drift-check-every", a.drift_check_every,
                   "insert the home pose (drift_check 1) every K configurations of the run, first and last");
-  add_common(plc, &s.o, false);
+  plc->add_option("--workspace-n", a.design.workspace_n,
+                  "I index and prediction: workspace configurations the tool-pose error is averaged over");
+  plc->add_option("--error-set", a.error_set,
+                  "a described mechanism's errors: full (default) or a set of its pdcal.error_sets (the hexapod's "
+                  "classic)");
+  add_common(plc, &s.o, false, kDescribedHelp);
+  add_closures(plc, &s.o);
 }
 
 void add_described_study(Cli& s) {
