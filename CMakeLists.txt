@@ -407,6 +407,7 @@ if(PDCAL_FUZZ)
 endif()
 if(PDCAL_BUILD_BENCH)
   foreach(name bench_kinematics bench_jacobian bench_identification bench_compensation bench_planning bench_plan_grid
+               bench_described bench_described_campaign bench_described_plan)
     add_executable(${name} bench/${name}.cpp)
     target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
     target_link_libraries(${name} PRIVATE pdcal_internal)
