@@ -37,6 +37,7 @@ SAN_HEAVY := $(SAN_HEAVY)|Planning/PlanningMatchesNaive.SameSelection/O[T1-5]_Gr
 # 60 identifications of 40 x 3 campaigns (3.3 s in ctest): the sanitized suite runs the same
 # bundle in the other DescribedIdentification tests.
 SAN_HEAVY := $(SAN_HEAVY)|DescribedStudy.TheCovariancePredictsTheVerificationErrorWithinFifteenPercent
+SAN_HEAVY := $(SAN_HEAVY)|DescribedStudy.TheIPlanBeatsRandomSetsOfTheSameSize
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
 CTEST_SAN_ALL = $(CTEST_SAN_EXCLUDING) consumer_find_package
 CTEST_SAN = $(CTEST_SAN_EXCLUDING) "^(consumer_find_package|$(SAN_HEAVY))$$"

@@ -252,12 +252,19 @@ DesignWeights described_design_weights(const DescribedModel& m, const std::vecto
     const Mat3 E = euler_rate_matrix(pose[3], pose[4]);  // d(alpha beta gamma) -> the rotation vector
     Eigen::Matrix<double, 6, Eigen::Dynamic>& Ji = jt[i];
     Ji.setZero(6, 6 + k);
-    Ji.leftCols<6>() = tracker_pose_tool_columns(Rt, pose.head<3>());
+    // the point the campaign calibrates: the tool's origin, or with fewer than three reflectors the
+    // first reflector, whose orientation nothing measures (described_identification.hpp)
+    const bool origin = m.description().reflectors.size() >= 3;
+    const Vec3 P = origin ? Vec3(pose.head<3>()) : Vec3(data.oMl[m.description().tool_link] * m.description().reflectors[0]);
+    Ji.leftCols<6>() = tracker_pose_tool_columns(Rt, P);
     for (int c = 0; c < k; ++c) {
-      Ji.block<3, 1>(0, 6 + c) = J.tool.block<3, 1>(0, errors[c]);
+      Ji.block<3, 1>(0, 6 + c) = origin ? J.tool.block<3, 1>(0, errors[c]) : J.points.block<3, 1>(0, errors[c]);
       Ji.block<3, 1>(3, 6 + c) = E * J.tool.block<3, 1>(3, errors[c]);
     }
-    if (!angles) Ji.bottomRows<3>().setZero();
+    if (!angles || !origin) Ji.bottomRows<3>().setZero();
+    for (int a = 0; a < 3; ++a)  // a position coordinate the description does not command
+      if (std::find(m.description().commanded.begin(), m.description().commanded.end(), a) == m.description().commanded.end())
+        Ji.row(a).setZero();
   });
   return weights_from_tool_jacobians(jt, d.lever_mm);
 }

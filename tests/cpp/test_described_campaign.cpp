@@ -13,6 +13,7 @@
 #include "pdcal/described_identification.hpp"
 #include "pdcal/described_simulation.hpp"
 #include "pdcal/described_study.hpp"
+#include "plan/described_plan.hpp"
 
 using namespace pdcal;
 
@@ -197,5 +198,25 @@ TEST(DescribedStudy, TheCovariancePredictsTheVerificationErrorWithinFifteenPerce
     const DescribedStudy s = run_described_study(*m, o);
     EXPECT_NEAR(s.ratio, 1.0, 0.15) << m->description().name << " " << m->description().reflectors.size();
     EXPECT_LT(s.mean_verify_mm, 0.1 * s.mean_before_mm);
+  }
+}
+
+TEST(DescribedStudy, TheIPlanBeatsRandomSetsOfTheSameSize) {
+  // 40 configurations planned on the index I against 40 drawn per seed, the same machines and noise
+  for (const auto& [m, set] : {std::make_pair(&hexapod(), std::string("classic")), std::make_pair(&ur5(), std::string("full"))}) {
+    DescribedPlanSetup ps;
+    ps.n = 40;
+    ps.index = ObservabilityIndex::I;
+    ps.error_set = set;
+    ps.certificate = false;
+    const DescribedPlanRun plan = plan_described(*m, nullptr, ps);
+    DescribedStudyOptions o;
+    o.seeds = 8;
+    o.error_set = set;
+    const DescribedStudy random = run_described_study(*m, o);
+    o.identify = plan.poses;
+    const DescribedStudy planned = run_described_study(*m, o);
+    EXPECT_LT(planned.mean_verify_mm, 0.85 * random.mean_verify_mm) << m->description().name;
+    EXPECT_LT(planned.mean_predicted_mm, 0.85 * random.mean_predicted_mm) << m->description().name;
   }
 }
