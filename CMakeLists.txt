@@ -86,7 +86,8 @@ endif()
 
 # ---- the engine: two static, position-independent libraries -------------------
 # pdcal_runtime (pdcal::runtime): what a controller links. Mechanism, kinematics, the paper's
-# error model, the calibration file and the compensator; Eigen and a JSON reader, no Ceres.
+# error model, the calibration file and the compensator, and the same for a described mechanism;
+# Eigen, a JSON reader, urdfdom and yaml-cpp, no Ceres.
 set(PDCAL_RUNTIME_SOURCES
   cpp/core/common.cpp
   cpp/core/random.cpp
@@ -97,24 +98,27 @@ set(PDCAL_RUNTIME_SOURCES
   cpp/model/errormodel.cpp
   cpp/calib/calibration.cpp
   cpp/comp/compensation.cpp
-  cpp/calib/second_stage.cpp)
-# pdcal (pdcal::pdcal): everything else, on Ceres.
-set(PDCAL_SOURCES
-  cpp/core/table.cpp
-  cpp/core/decompositions.cpp
+  cpp/calib/second_stage.cpp
+  # described mechanisms (docs/mechanisms.md): the description (urdfdom, yaml-cpp, sha256 for the
+  # calibration's fingerprint), its kinematics and errors, its calibration file and compensator
   cpp/core/sha256.cpp
-  cpp/model/errormodel_exact.cpp
-  cpp/model/validation.cpp
-  cpp/model/grid_sampling.cpp
+  cpp/core/decompositions.cpp
   cpp/model/description.cpp
   cpp/model/description_checks.cpp
   cpp/model/described_kinematics.cpp
+  cpp/model/described_errors.cpp
+  cpp/calib/described_calibration.cpp
+  cpp/comp/described_compensation.cpp)
+# pdcal (pdcal::pdcal): everything else, on Ceres.
+set(PDCAL_SOURCES
+  cpp/core/table.cpp
+  cpp/model/errormodel_exact.cpp
+  cpp/model/validation.cpp
+  cpp/model/grid_sampling.cpp
   cpp/model/described_workspace.cpp
   cpp/model/described_validation.cpp
-  cpp/model/described_errors.cpp
   cpp/calib/identifiability.cpp
   cpp/calib/described_identifiability.cpp
-  cpp/calib/described_calibration.cpp
   cpp/calib/measurement.cpp
   cpp/calib/problem.cpp
   cpp/calib/gauge.cpp
@@ -163,8 +167,7 @@ set(PDCAL_SOURCES
 # The readers of outside data: the sources the fuzz targets reach.
 set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/measurement.cpp
     cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
-    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp cpp/model/description.cpp
-    cpp/model/description_checks.cpp cpp/model/described_errors.cpp)
+    cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp)
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
 # a call on every comparison) on the readers only: on the rest it would only slow the sanitized
 # suite down.
@@ -260,11 +263,12 @@ if(PDCAL_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND NOT CM
   endif()
 endif()
 target_link_libraries(pdcal_runtime PUBLIC Eigen3::Eigen Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
+# the descriptions' readers: URDF through urdfdom, the closures YAML through yaml-cpp
+target_link_libraries(pdcal_runtime PRIVATE urdfdom::urdfdom_model yaml-cpp)
 
 pdcal_engine_library(pdcal ${PDCAL_SOURCES})
 add_library(pdcal::pdcal ALIAS pdcal)
 target_link_libraries(pdcal PUBLIC pdcal_runtime Ceres::ceres PRIVATE nlohmann_json::nlohmann_json)
-target_link_libraries(pdcal PRIVATE urdfdom::urdfdom_model yaml-cpp)
 # shipped descriptions by short name (pdcal/description.hpp's resolve_mechanism)
 set_property(SOURCE cpp/model/description.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   PDCAL_MECHANISMS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/mechanisms")
@@ -309,7 +313,7 @@ if(PDCAL_BUILD_PYTHON)
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
     bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp
-    bindings/bind_described_errors.cpp)
+    bindings/bind_described_errors.cpp bindings/bind_described_compensation.cpp)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
@@ -356,7 +360,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_readers.cpp tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
     tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp
-    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp)
+    tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp
+    tests/cpp/test_described_compensation.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
   # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,
@@ -400,6 +405,11 @@ if(PDCAL_BUILD_BENCH)
     target_compile_options(${name} PRIVATE ${PDCAL_WARNINGS})
     target_link_libraries(${name} PRIVATE pdcal_internal)
   endforeach()
+  # bench_compensation counts Eigen's mallocs too (the controller calls allocate nothing)
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    target_link_options(bench_compensation PRIVATE -Wl,--wrap=malloc)
+    target_compile_definitions(bench_compensation PRIVATE PDCAL_BENCH_WRAP_MALLOC)
+  endif()
 endif()
 
 # ---- the C API and the LinuxCNC kinematics module ------------------------------

@@ -1,19 +1,35 @@
 // Benchmark of the controller's compensation call (Compensator::compensate): calls per
 // second for the model-based and the paper's method, against the closed-form nominal IK in
 // the same process (the baseline), and a check that the call allocates nothing (a counting
-// global operator new). Also reports the accuracy the call reaches on the true machine.
+// global operator new, and malloc through the linker's --wrap: Eigen's dynamic matrices). Also
+// reports the accuracy the call reaches on the true machine. Then a described mechanism's
+// compensation call (DescribedCompensator::solve on the hexapod with random classic errors): a
+// path seeded with the previous solution (the controller's case) and random workspace targets,
+// as a ratio against the reference's model-based compensation of the same run.
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <new>
 
+#include <random>
+
 #include "pdcal/compensation.hpp"
+#include "pdcal/described_compensation.hpp"
+#include "pdcal/described_errors.hpp"
 #include "pdcal/simulation.hpp"
 
 namespace {
 std::atomic<long long> g_allocations{0};
 }
+
+#ifdef PDCAL_BENCH_WRAP_MALLOC
+extern "C" void* __real_malloc(std::size_t n);
+extern "C" void* __wrap_malloc(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __real_malloc(n);
+}
+#endif
 
 void* operator new(std::size_t n) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
@@ -31,6 +47,72 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 using namespace pdcal;
+
+namespace {
+
+// Calls per second of `call` over n targets, the best of `passes` passes of 0.3 s; the
+// allocations and failures counted over all of them.
+template <class Call>
+double rate_of(Call&& call, int n, int passes, long long* allocs, int* failures) {
+  double best = 0;
+  const long long a0 = g_allocations.load();
+  for (int p = 0; p < passes; ++p) {
+    auto t0 = std::chrono::steady_clock::now();
+    int reps = 0;
+    do {
+      for (int i = 0; i < n; ++i) *failures += !call(i);
+      ++reps;
+    } while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 0.3);
+    best = std::max(best, reps * n / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  *allocs = g_allocations.load() - a0;
+  return best;
+}
+
+bool bench_described(double reference_rate) {
+  const DescribedModel m = load_described("hexapod");
+  const auto all = described_errors(m.description());
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(all.size()));
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  for (int i : described_error_set(m.description(), "classic")) e[i] = u(rng);
+  DescribedCompensator comp(m, e);  // allocations happen here, once
+  const Eigen::MatrixXd grid = described_workspace_grid(m);
+  const int n = 2000;
+  // a path: 200 cycles between consecutive grid poses (a controller's servo cycles), and random grid poses
+  MatrixXdR path(n, 6), random(n, 6);
+  std::uniform_int_distribution<Eigen::Index> pick(0, grid.rows() - 1);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Index r = (i / 200) % grid.rows(), r1 = (r + 1) % grid.rows();
+    const double f = (i % 200) / 200.0;
+    path.row(i) = ((1 - f) * grid.row(r) + f * grid.row(r1));
+    random.row(i) = grid.row(pick(rng));
+  }
+  double a[6];
+  bool ok = true;
+  std::printf("described mechanism: hexapod, classic errors (+-0.2 mm), DescribedCompensator::solve\n");
+  for (int which = 0; which < 2; ++which) {
+    const MatrixXdR& T = which == 0 ? path : random;
+    long long allocs = 0;
+    int failures = 0, iterations = 0, calls = 0;
+    comp.reset();
+    for (int i = 0; i < n; ++i) {
+      DescribedCompensationDetail d;
+      comp.solve(T.row(i).data(), a, &d);
+      iterations += d.iterations;
+      ++calls;
+    }
+    const double rate = rate_of([&](int i) { return comp.solve(T.row(i).data(), a).ok(); }, n, 5, &allocs, &failures);
+    std::printf("  %s: %.0f calls/s (%.1f us/call, %.3f x the reference's model compensation), %.2f Newton "
+                "iterations/call, allocations %lld, failures %d\n",
+                which == 0 ? "seeded, a path (200 cycles between grid poses)" : "seeded, random grid poses   ", rate,
+                1e6 / rate, rate / reference_rate, static_cast<double>(iterations) / calls, allocs, failures);
+    ok = ok && allocs == 0 && failures == 0;
+  }
+  return ok;
+}
+
+}  // namespace
 
 int main() {
   Mechanism m;
@@ -63,6 +145,7 @@ int main() {
                 g_allocations.load() - a0, sink * 0);
   }
   bool ok = true;
+  double reference_rate = 0;  // the model method, paper model: the described call's baseline
   for (CompensationMethod meth : {CompensationMethod::Model, CompensationMethod::Paper}) {
     for (StructuralModel model : {StructuralModel::Paper, StructuralModel::JointAxes}) {
       CompensationOptions o;
@@ -100,8 +183,10 @@ int main() {
       if (model == StructuralModel::Paper) std::printf(", max position error on the true machine %.2e mm", worst);
       std::printf("\n");
       ok = ok && allocs == 0 && failures == 0;
+      if (meth == CompensationMethod::Model && model == StructuralModel::Paper) reference_rate = rate;
     }
   }
+  ok = bench_described(reference_rate) && ok;
   std::printf("%s\n", ok ? "OK: no allocation, no failure in the controller call" : "FAILED: allocation or failure");
   return ok ? 0 : 1;
 }

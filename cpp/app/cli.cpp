@@ -227,12 +227,15 @@ void add_simulate(Cli& s) {
   auto* compc = s.add("compensate", "actuator commands for tool targets with a calibration",
                       [&s] { command_compensate(s.o, s.comp); });
   compc->add_option("--calibration", s.comp.calibration, "calibration JSON")->required();
-  compc->add_option("--targets", s.comp.targets, "CSV with tool_x_mm,tool_y_mm,tool_z_mm,alpha_deg,beta_deg")
+  compc->add_option("--targets", s.comp.targets,
+                    "CSV with tool_x_mm,tool_y_mm,tool_z_mm,alpha_deg,beta_deg (a description: its commanded x_mm ... gamma_deg)")
       ->required();
   compc->add_option("-o,--output", s.comp.output, "output CSV ('-' for stdout)")->required();
   compc->add_option("--method", s.comp.method, "model (exact IK of the identified machine) or paper (Q_a = Q_n - dQ'_n)")
       ->check(CLI::IsMember({"model", "paper"}));
-  compc->add_option("--mechanism", s.o.mechanism, "mechanism JSON file (default: the calibration's)");
+  compc->add_option("--mechanism", s.o.mechanism,
+                    "mechanism JSON file (default: the calibration's), or a description (.urdf path or shipped name)");
+  compc->add_option("--closures", s.o.closures, "a description's closures YAML (default: the URDF's stem beside it)");
 }
 
 void add_identify(Cli& s) {

@@ -117,19 +117,19 @@ DescribedModel load_described_mechanism(const CommonOptions& o) {
   return load_described(o.mechanism, o.closures);
 }
 
-namespace {
-
-std::vector<std::string> pose_columns(const DescribedModel& m) {
+std::vector<std::string> described_pose_columns(const DescribedModel& m) {
   std::vector<std::string> v;
   for (int c : m.description().commanded) v.push_back(pose_column(c));
   return v;
 }
 
-std::vector<std::string> actuator_columns(const DescribedModel& m) {
+std::vector<std::string> described_actuator_columns(const DescribedModel& m) {
   std::vector<std::string> v;
   for (int a = 0; a < m.num_actuators(); ++a) v.push_back(actuator_column(m.description(), a));
   return v;
 }
+
+namespace {
 
 void check_converged(const DescribedBatch& b, const std::string& in, const char* what) {
   for (std::size_t i = 0; i < b.converged.size(); ++i)
@@ -141,8 +141,8 @@ void check_converged(const DescribedBatch& b, const std::string& in, const char*
 void run(const CommonOptions& o, const std::string& in, const std::string& out, bool forward) {
   const DescribedModel m = load_described_mechanism(o);
   Table t = read_table(in);
-  const auto in_cols = forward ? actuator_columns(m) : pose_columns(m);
-  const auto out_cols = forward ? pose_columns(m) : actuator_columns(m);
+  const auto in_cols = forward ? described_actuator_columns(m) : described_pose_columns(m);
+  const auto out_cols = forward ? described_pose_columns(m) : described_actuator_columns(m);
   // table_columns and set_table_columns convert the *_deg columns (degrees in the file, radians here)
   const MatrixXdR x = table_columns(t, in_cols);
   const DescribedBatch b = forward ? described_fk(m, x) : described_ik(m, x);
@@ -162,7 +162,7 @@ bool is_description(const std::string& mechanism) {
 std::string command_described_workspace(const CommonOptions& o, const std::string& out) {
   const DescribedModel m = load_described_mechanism(o);
   const DescribedWorkspaceCheck w = check_described_workspace(m);
-  const auto pose_cols = pose_columns(m), act_cols = actuator_columns(m);
+  const auto pose_cols = described_pose_columns(m), act_cols = described_actuator_columns(m);
   if (!out.empty()) {
     std::vector<std::string> cols = pose_cols;
     cols.insert(cols.end(), act_cols.begin(), act_cols.end());

@@ -25,6 +25,10 @@ Kinematics load_kinematics(const CommonOptions& o, bool check_limits = true);
 // --mechanism's description with --closures' YAML; Error on the reference mechanism's options
 // (--errors, --model) given with it.
 DescribedModel load_described_mechanism(const CommonOptions& o);
+// A description's file columns: its commanded coordinates (x_mm ... gamma_deg, pose_column) and
+// its actuators (<joint>_mm | <joint>_deg, actuator_column).
+std::vector<std::string> described_pose_columns(const DescribedModel& m);
+std::vector<std::string> described_actuator_columns(const DescribedModel& m);
 // True when --mechanism names a description (a .urdf path or a shipped short name), not a JSON file.
 bool is_description(const std::string& mechanism);
 // ik: the commanded coordinates' columns (x_mm ... gamma_deg, those commanded) -> adds the

@@ -6,7 +6,9 @@
 #include <limits>
 #include <sstream>
 
+#include "app/commands.hpp"
 #include "core/table.hpp"
+#include "pdcal/described_compensation.hpp"
 #include "plan/space_filling.hpp"
 
 namespace pdcal {
@@ -114,13 +116,38 @@ std::string command_simulate(const CommonOptions& o, const SimulateCommand& c) {
   return s.str();
 }
 
+namespace {
+
+// compensate on a described mechanism: the commanded coordinates' columns -> adds the actuator
+// columns, on the machine of a described calibration made for that description.
+void command_described_compensate(const CommonOptions& o, const CompensateCommand& c) {
+  if (c.method != "model")
+    throw Error("--method " + c.method + ": the reference mechanism's option; a described mechanism (" + o.mechanism +
+                ") is compensated by the exact IK of its identified machine");
+  const DescribedModel m = load_described_mechanism(o);
+  DescribedCompensator comp(m, read_described_calibration(c.calibration), c.calibration);
+  Table t = read_table(c.targets);
+  if (t.data.rows() == 0) throw Error(c.targets + ": no data rows");
+  const MatrixXdR T = table_columns(t, described_pose_columns(m));  // degrees in the file, radians here
+  set_table_columns(&t, described_actuator_columns(m), comp.compensate_batch(T, c.targets));
+  write_table(c.output, t);
+}
+
+}  // namespace
+
 void command_compensate(const CommonOptions& o, const CompensateCommand& c) {
   if (c.calibration.empty()) throw Error("compensate: a calibration file (--calibration) is required");
   if (c.targets.empty()) throw Error("compensate: a targets file (--targets) is required");
   if (c.output.empty()) throw Error("compensate: an output file (-o) is required");
+  if (is_description(o.mechanism)) return command_described_compensate(o, c);
+  if (!o.closures.empty()) load_mechanism(o);  // the error: closures belong to a description
+  const std::string cal_text = read_file(c.calibration);
+  if (is_described_calibration(cal_text))
+    throw Error(c.calibration + ": a calibration of a described mechanism: give its description in --mechanism "
+                "(a .urdf path or a shipped name)");
   CompensationOptions co;
   co.method = compensation_method_from_string(c.method);
-  Calibration cal = read_calibration(c.calibration);
+  Calibration cal = calibration_from_json(cal_text, c.calibration);
   Mechanism m = !o.mechanism.empty()          ? Mechanism::from_file(o.mechanism)
                 : !cal.mechanism_json.empty() ? Mechanism::from_json(cal.mechanism_json, c.calibration + ": mechanism")
                                               : Mechanism::reference();

@@ -12,7 +12,7 @@ else()
   set(PDCAL_C_ENGINE pdcal)
 endif()
 
-add_library(pdcal_c STATIC pdcal_c.cpp)
+add_library(pdcal_c STATIC pdcal_c.cpp pdcal_c_described.cpp)
 add_library(pdcal::c ALIAS pdcal_c)
 set_target_properties(pdcal_c PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME c)
 target_include_directories(pdcal_c PUBLIC
@@ -41,6 +41,20 @@ if(PDCAL_BUILD_TESTS)
   set_tests_properties(c_api_calibration_second_stage PROPERTIES FIXTURES_SETUP c_api_cal2)
   add_test(NAME c_api COMMAND pdcal_c_test ${CMAKE_BINARY_DIR}/c_api_cal.json ${_c2}/cal1.json ${_c2}/cal2.json)
   set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED "c_api_cal;c_api_cal2")
+  # the described handle (pdcal_described_*): the hexapod and the UR5, a calibration of seeded
+  # random classic errors of the hexapod written by a helper
+  add_executable(pdcal_c_described_cal pdcal_c_described_cal.cpp)
+  target_link_libraries(pdcal_c_described_cal PRIVATE ${PDCAL_C_ENGINE})
+  add_executable(pdcal_c_described_test test_pdcal_c_described.c)
+  set_target_properties(pdcal_c_described_test PROPERTIES LINKER_LANGUAGE CXX)
+  target_link_libraries(pdcal_c_described_test PRIVATE pdcal_c m)
+  set(_m ${PROJECT_SOURCE_DIR}/data/mechanisms)
+  add_test(NAME c_api_described_calibration COMMAND pdcal_c_described_cal ${_m}/hexapod/hexapod.urdf classic 11
+           ${CMAKE_BINARY_DIR}/c_api_described_cal.json)
+  set_tests_properties(c_api_described_calibration PROPERTIES FIXTURES_SETUP c_api_described_cal)
+  add_test(NAME c_api_described COMMAND pdcal_c_described_test ${_m}/hexapod/hexapod.urdf ${_m}/ur5/ur5_robot.urdf
+           ${CMAKE_BINARY_DIR}/c_api_described_cal.json)
+  set_tests_properties(c_api_described PROPERTIES FIXTURES_REQUIRED c_api_described_cal)
   # pdcal_create on one mechanism and calibration file (the errors catalog's C API entries)
   add_executable(pdcal_c_create pdcal_c_create.c)
   set_target_properties(pdcal_c_create PROPERTIES LINKER_LANGUAGE CXX)
@@ -90,6 +104,19 @@ set_property(TARGET pdcalkins APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURC
 target_link_libraries(pdcalkins PRIVATE pdcal_c m)
 install(FILES $<TARGET_FILE:pdcalkins> DESTINATION ${PDCAL_LINUXCNC_MODULE_DIR}
         PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ WORLD_READ COMPONENT linuxcnc EXCLUDE_FROM_ALL)
+
+# A kinematics module's own kinematicsInverse / kinematicsForward run outside rtapi_app (dlopen,
+# a few HAL functions of its own): LinuxCNC's genhexkins against pdcalkins on the hexapod
+# (tests/python/test_linuxcnc_described.py).
+if(PDCAL_BUILD_TESTS)
+  add_executable(kins_harness ${PROJECT_SOURCE_DIR}/tests/linuxcnc/kins_harness.c ${PROJECT_SOURCE_DIR}/bench/linuxcnc/hal_stub.c)
+  set_target_properties(kins_harness PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/linuxcnc
+                        ENABLE_EXPORTS ON)
+  target_include_directories(kins_harness PRIVATE ${LINUXCNC_INCLUDE_DIR})
+  target_compile_definitions(kins_harness PRIVATE ${PDCAL_RTAPI_DEFS})
+  target_link_libraries(kins_harness PRIVATE ${CMAKE_DL_LIBS})
+  add_dependencies(kins_harness pdcalkins)
+endif()
 
 # The per-call benchmark of the module's own kinematicsInverse / kinematicsForward, with the
 # few HAL/RTAPI functions the module calls provided by a stub.

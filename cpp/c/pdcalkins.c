@@ -1,6 +1,15 @@
-/* pdcalkins: a LinuxCNC 2.9 kinematics module for the calibrated PUU-2PR(RPRR)S machine.
+/* pdcalkins: a LinuxCNC 2.9 kinematics module for the calibrated PUU-2PR(RPRR)S machine, or
+ * for any described mechanism (URDF + closures YAML, docs/mechanisms.md) of up to 9 actuators.
  *
  *   loadrt pdcalkins calibration=/abs/path/cal.json [mechanism=/abs/path/mech.json]
+ *   loadrt pdcalkins urdf=/abs/path/m.urdf [closures=/abs/path/m.yaml] [calibration=/abs/cal.json]
+ *
+ * A description (urdf=): world coordinates are its commanded coordinates, x y z alpha beta
+ * gamma mapped to X Y Z A B C (mm, degrees; R = Rx(A) Ry(B) Rz(C)), the tool pose in the
+ * description's base frame; the others are left 0. Joints 0..n-1: its actuators in name_mot's
+ * order (mm, or degrees for a revolute joint). The calibration is a described one, made for that
+ * description (refused otherwise); inverse and forward are the pdcal_described_* calls, each
+ * seeded with its previous solution (motion calls them from its one servo thread).
  *
  * World coordinates X Y Z A B: the tool pose in the calibration's base frame (mm; A = alpha,
  * B = beta in degrees). Joints 0..4: the actuators g1..g5 (mm).
@@ -35,6 +44,10 @@ static char* mechanism = "";
 RTAPI_MP_STRING(mechanism, "pdcal-mechanism JSON file (absolute path); empty: the calibration's own");
 static int tables = 1;
 RTAPI_MP_INT(tables, "1: apply the calibration's actuator error tables (second stage); 0: LinuxCNC's joint compensation files do");
+static char* urdf = "";
+RTAPI_MP_STRING(urdf, "a described mechanism's URDF file (absolute path); empty: the PUU-2PR(RPRR)S");
+static char* closures = "";
+RTAPI_MP_STRING(closures, "the description's closures YAML (absolute path); empty: the URDF's stem beside it");
 
 struct pdcalkins_pins {
   hal_s32_t* last_status;
@@ -46,6 +59,7 @@ struct pdcalkins_pins {
 
 static int comp_id = -1;
 static pdcal_machine* machine = 0;
+static pdcal_described* described = 0;
 static struct pdcalkins_pins* pins = 0;
 static int last_reported = PDCAL_OK;
 
@@ -64,6 +78,74 @@ static void report(msg_level_t level, const char* what, const double* v, const p
                   v[3], v[4], text);
 }
 
+/* ---- a described mechanism: world X Y Z A B C <-> its commanded coordinates ---------------- */
+
+static double* world_slot(EmcPose* w, int coordinate) {
+  switch (coordinate) {
+    case 0: return &w->tran.x;
+    case 1: return &w->tran.y;
+    case 2: return &w->tran.z;
+    case 3: return &w->a;
+    case 4: return &w->b;
+    default: return &w->c;
+  }
+}
+
+static void report_described(msg_level_t level, const char* what, const pdcal_detail* d) {
+  char text[200];
+  if (d->status == last_reported) return;
+  last_reported = d->status;
+  pdcal_described_format_detail(described, d, text, sizeof text);
+  rtapi_print_msg(level, "pdcalkins: %s failed: %s\n", what, text);
+}
+
+static int described_inverse(const EmcPose* world, double* joints) {
+  double x[PDCAL_DESCRIBED_MAX], a[PDCAL_DESCRIBED_MAX];
+  EmcPose w = *world;
+  pdcal_detail d;
+  int i, st;
+  const int nc = pdcal_described_num_commanded(described), na = pdcal_described_num_actuators(described);
+  for (i = 0; i < nc; ++i) {
+    const int c = pdcal_described_commanded(described, i);
+    x[i] = *world_slot(&w, c) * (c >= 3 ? DEG : 1.0);
+  }
+  st = pdcal_described_inverse(described, x, a, &d);
+  if (pins) {
+    *pins->last_status = st;
+    *pins->last_iterations = (hal_u32_t)d.iterations;
+  }
+  if (st != PDCAL_OK) {
+    if (pins) *pins->inverse_failures += 1;
+    report_described(RTAPI_MSG_ERR, "inverse kinematics", &d);
+    return -1;
+  }
+  last_reported = PDCAL_OK;
+  for (i = 0; i < na; ++i) joints[i] = a[i] / (pdcal_described_actuator_is_angular(described, i) ? DEG : 1.0);
+  return 0;
+}
+
+static int described_forward(const double* joints, EmcPose* world) {
+  double x[PDCAL_DESCRIBED_MAX], a[PDCAL_DESCRIBED_MAX];
+  pdcal_detail d;
+  int i, st;
+  const int nc = pdcal_described_num_commanded(described), na = pdcal_described_num_actuators(described);
+  for (i = 0; i < na; ++i) a[i] = joints[i] * (pdcal_described_actuator_is_angular(described, i) ? DEG : 1.0);
+  st = pdcal_described_forward(described, a, x, &d);
+  if (pins) *pins->last_status = st;
+  if (st != PDCAL_OK) {
+    if (pins) *pins->forward_failures += 1;
+    report_described(RTAPI_MSG_INFO, "forward kinematics", &d);
+    return -1;
+  }
+  world->tran.x = world->tran.y = world->tran.z = 0;
+  world->a = world->b = world->c = world->u = world->v = world->w = 0;
+  for (i = 0; i < nc; ++i) {
+    const int c = pdcal_described_commanded(described, i);
+    *world_slot(world, c) = x[i] / (c >= 3 ? DEG : 1.0);
+  }
+  return 0;
+}
+
 int kinematicsInverse(const EmcPose* world, double* joints, const KINEMATICS_INVERSE_FLAGS* iflags,
                       KINEMATICS_FORWARD_FLAGS* fflags) {
   double tool[5], q[5], gamma = 0;
@@ -71,6 +153,7 @@ int kinematicsInverse(const EmcPose* world, double* joints, const KINEMATICS_INV
   int st, k;
   (void)iflags;
   (void)fflags;
+  if (described && world && joints) return described_inverse(world, joints);
   if (!machine || !world || !joints) return -1;
   tool[0] = world->tran.x;
   tool[1] = world->tran.y;
@@ -103,6 +186,7 @@ int kinematicsForward(const double* joints, EmcPose* world, const KINEMATICS_FOR
   int st;
   (void)fflags;
   (void)iflags;
+  if (described && world && joints) return described_forward(joints, world);
   if (!machine || !world || !joints) return -1;
   seed[0] = world->tran.x;
   seed[1] = world->tran.y;
@@ -139,20 +223,45 @@ EXPORT_SYMBOL(kinematicsType);
 EXPORT_SYMBOL(kinematicsForward);
 EXPORT_SYMBOL(kinematicsInverse);
 
+static void destroy_machine(void) {
+  pdcal_destroy(machine);
+  machine = 0;
+  pdcal_described_destroy(described);
+  described = 0;
+}
+
 int rtapi_app_main(void) {
-  char msg[512];
+  char msg[1024];
   int res;
-  machine = pdcal_create_ex(mechanism, calibration, tables ? 0 : PDCAL_NO_TABLES, msg, sizeof msg);
-  if (!machine) {
-    rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: cannot load the machine (calibration=\"%s\", mechanism=\"%s\"): %s\n",
-                    calibration ? calibration : "", mechanism ? mechanism : "", msg);
-    return -EINVAL;
+  if (urdf && *urdf) {
+    if (mechanism && *mechanism) {
+      rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: give urdf= (a described mechanism) or mechanism= (a pdcal-mechanism "
+                      "JSON file), not both\n");
+      return -EINVAL;
+    }
+    described = pdcal_described_create(urdf, closures, calibration, msg, sizeof msg);
+    if (described && pdcal_described_num_actuators(described) > 9) {
+      rtapi_snprintf(msg, sizeof msg, "%d actuators: LinuxCNC's kinematics take at most 9 joints",
+               pdcal_described_num_actuators(described));
+      destroy_machine();
+    }
+    if (!described) {
+      rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: cannot load the machine (urdf=\"%s\", closures=\"%s\", "
+                      "calibration=\"%s\"): %s\n", urdf, closures ? closures : "", calibration ? calibration : "", msg);
+      return -EINVAL;
+    }
+  } else {
+    machine = pdcal_create_ex(mechanism, calibration, tables ? 0 : PDCAL_NO_TABLES, msg, sizeof msg);
+    if (!machine) {
+      rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: cannot load the machine (calibration=\"%s\", mechanism=\"%s\"): %s\n",
+                      calibration ? calibration : "", mechanism ? mechanism : "", msg);
+      return -EINVAL;
+    }
   }
   comp_id = hal_init("pdcalkins");
   if (comp_id < 0) {
     rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: hal_init failed (%d)\n", comp_id);
-    pdcal_destroy(machine);
-    machine = 0;
+    destroy_machine();
     return comp_id;
   }
   pins = hal_malloc(sizeof(struct pdcalkins_pins));
@@ -173,15 +282,14 @@ int rtapi_app_main(void) {
   *pins->forward_failures = 0;
   *pins->last_iterations = 0;
   *pins->gamma_deg = 0;
-  rtapi_print_msg(RTAPI_MSG_INFO, "pdcalkins: %s\n", pdcal_describe(machine));
+  rtapi_print_msg(RTAPI_MSG_INFO, "pdcalkins: %s\n", described ? pdcal_described_describe(described) : pdcal_describe(machine));
   hal_ready(comp_id);
   return 0;
 error:
   rtapi_print_msg(RTAPI_MSG_ERR, "pdcalkins: cannot create its HAL pins (%d)\n", res);
   pins = 0;
   hal_exit(comp_id);
-  pdcal_destroy(machine);
-  machine = 0;
+  destroy_machine();
   return res;
 }
 
@@ -189,6 +297,5 @@ void rtapi_app_exit(void) {
   if (comp_id >= 0) hal_exit(comp_id);
   comp_id = -1;
   pins = 0;
-  pdcal_destroy(machine);
-  machine = 0;
+  destroy_machine();
 }

@@ -13,39 +13,7 @@
 
 #include "pdcal_c.h"
 
-extern void* __libc_malloc(size_t);
-extern void* __libc_calloc(size_t, size_t);
-extern void* __libc_realloc(void*, size_t);
-extern void __libc_free(void*);
-static volatile int counting = 0;
-static volatile long allocations = 0;
-void* malloc(size_t n) {
-  if (counting) ++allocations;
-  return __libc_malloc(n);
-}
-void* calloc(size_t a, size_t b) {
-  if (counting) ++allocations;
-  return __libc_calloc(a, b);
-}
-void* realloc(void* p, size_t n) {
-  if (counting) ++allocations;
-  return __libc_realloc(p, n);
-}
-void free(void* p) {
-  if (counting && p) ++allocations;
-  __libc_free(p);
-}
-
-static int failures = 0;
-#define CHECK(cond, ...)                        \
-  do {                                          \
-    if (!(cond)) {                              \
-      ++failures;                               \
-      fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__); \
-      fprintf(stderr, __VA_ARGS__);             \
-      fprintf(stderr, "\n");                    \
-    }                                           \
-  } while (0)
+#include "test_alloc_count.h"
 
 static const double kDeg = 3.14159265358979323846 / 180.0;
 

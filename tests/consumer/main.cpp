@@ -22,6 +22,7 @@ int move_to(const pdcal::Compensator& comp, const double tool_target[5], double 
 }
 // README:end
 
+#include <pdcal/described_compensation.hpp>
 #include <pdcal/kinematics.hpp>
 
 #include <cmath>
@@ -65,6 +66,20 @@ int check_calibration_file(const pdcal::Mechanism& m, const std::string& path) {
   return 0;
 }
 
+// A described mechanism (argv[2], a URDF with its YAML beside it) through the runtime alone: the
+// readings of a pose 10 mm above home on the nominal machine, and FK of them back.
+int check_description(const std::string& urdf) {
+  const pdcal::DescribedModel d(pdcal::read_description(urdf));
+  pdcal::DescribedCompensator comp(d, Eigen::VectorXd());
+  Eigen::VectorXd x = comp.home_commanded(), a(comp.num_actuators()), back(comp.num_commanded());
+  x[2] += 10;
+  if (comp.compensate(x.data(), a.data()) != 0 || !comp.forward(a.data(), back.data()).ok()) return 10;
+  const double err = (back - x).cwiseAbs().maxCoeff();
+  std::printf("described %s: %d actuators, first reading %.6f, forward(inverse) error %.3g\n",
+              d.description().name.c_str(), comp.num_actuators(), a[0], err);
+  return err < 1e-9 ? 0 : 11;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -91,7 +106,9 @@ int main(int argc, char** argv) {
     return 8;
   }
   try {
-    return check_calibration_file(m, argv[1]);
+    const int rc = check_calibration_file(m, argv[1]);
+    if (rc != 0 || argc < 3) return rc;
+    return check_description(argv[2]);
   } catch (const pdcal::Error& ex) {
     std::printf("calibration file: %s\n", ex.what());
     return 9;

@@ -74,9 +74,10 @@ execute_process(COMMAND ${CMAKE_COMMAND} --build ${PDCAL_BUILD}/consumer/build R
 if(rc)
   message(FATAL_ERROR "building the consumer failed: ${rc}")
 endif()
-execute_process(COMMAND ${PDCAL_BUILD}/consumer/build/consumer ${cal} RESULT_VARIABLE rc OUTPUT_VARIABLE out)
+execute_process(COMMAND ${PDCAL_BUILD}/consumer/build/consumer ${cal} ${PDCAL_SOURCE}/data/mechanisms/hexapod/hexapod.urdf
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out)
 message(STATUS "${out}")
 if(rc OR NOT out MATCHES "q = 202.786405 459.619408 459.619408 237.286971 237.286971"
-   OR NOT out MATCHES "calibration: linear, 35 identified errors")
+   OR NOT out MATCHES "calibration: linear, 35 identified errors" OR NOT out MATCHES "described hexapod: 6 actuators")
   message(FATAL_ERROR "the consumer gave a wrong answer (exit ${rc}): ${out}")
 endif()

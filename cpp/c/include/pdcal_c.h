@@ -90,6 +90,63 @@ void pdcal_actuator_limits(const pdcal_machine* m, double lo[5], double hi[5]) P
 int pdcal_home(const pdcal_machine* m, double tool[5], double joints[5]) PDCAL_NOEXCEPT;
 const char* pdcal_describe(const pdcal_machine* m) PDCAL_NOEXCEPT;
 
+/* ---- a described mechanism (URDF + closures YAML, docs/mechanisms.md) -------------------
+ *
+ * One handle per machine, made once from the description's URDF, its closures YAML (NULL / "":
+ * the YAML of the URDF's stem beside it) and a described calibration (pdcal-described-calibration
+ * JSON; NULL / "": the nominal machine). A calibration made for another description is refused
+ * (the message names both). The numbers of actuators and of commanded coordinates are values of
+ * the handle (pdcal_described_num_actuators, pdcal_described_num_commanded; at most
+ * PDCAL_DESCRIBED_MAX each).
+ *
+ * Units: mm and radians. The commanded coordinates are those of the description's
+ * pdcal.commanded, in their order (a subset of x y z alpha beta gamma, R = Rx Ry Rz), of the tool
+ * frame in the description's base frame; the actuator readings are in name_mot's order (mm for
+ * a prismatic joint, rad for a revolute one).
+ *
+ * The per-cycle calls pdcal_described_inverse (the compensated readings: the exact IK of the
+ * identified machine, the actuator limits checked) and pdcal_described_forward (its FK) are
+ * noexcept, allocate nothing, run a bounded number of iterations, return a pdcal_status (0 =
+ * PDCAL_OK; PDCAL_INVALID_INPUT, PDCAL_NOT_CONVERGED, PDCAL_ACTUATOR_LIMIT, PDCAL_NULL_ARGUMENT)
+ * and leave their outputs unchanged on failure. Each is seeded with its previous solution and
+ * falls back to the home configuration: a handle keeps those seeds, so one thread uses a
+ * handle at a time (a controller's servo thread). */
+#define PDCAL_DESCRIBED_MAX 16
+typedef struct pdcal_described pdcal_described;
+
+/* Makes a handle; on failure returns NULL and writes a message naming the file and the problem
+ * into msg (msg_len bytes, always NUL-terminated when msg_len > 0). */
+pdcal_described* pdcal_described_create(const char* urdf_path, const char* closures_path,
+                                        const char* calibration_path, char* msg, size_t msg_len) PDCAL_NOEXCEPT;
+void pdcal_described_destroy(pdcal_described* m) PDCAL_NOEXCEPT;
+/* The numbers of actuators and of commanded coordinates (0 for a NULL handle). */
+int pdcal_described_num_actuators(const pdcal_described* m) PDCAL_NOEXCEPT;
+int pdcal_described_num_commanded(const pdcal_described* m) PDCAL_NOEXCEPT;
+/* The i-th commanded coordinate: 0..5 for x y z alpha beta gamma; -1 when i is out of range. */
+int pdcal_described_commanded(const pdcal_described* m, int i) PDCAL_NOEXCEPT;
+/* The i-th actuator: 1 when revolute (rad), 0 when prismatic (mm); -1 when i is out of range. */
+int pdcal_described_actuator_is_angular(const pdcal_described* m, int i) PDCAL_NOEXCEPT;
+/* The i-th actuator's joint name ("leg1"); "" when i is out of range. */
+const char* pdcal_described_actuator_name(const pdcal_described* m, int i) PDCAL_NOEXCEPT;
+/* The actuator limits (lo[i] = hi[i] = 0: no limit), and the home configuration's commanded
+ * coordinates and readings on the identified machine; any pointer may be NULL. */
+void pdcal_described_actuator_limits(const pdcal_described* m, double* lo, double* hi) PDCAL_NOEXCEPT;
+int pdcal_described_home(const pdcal_described* m, double* commanded, double* actuators) PDCAL_NOEXCEPT;
+
+/* Inverse: commanded[num_commanded] -> actuators[num_actuators]; detail may be NULL (its limb
+ * is 0; actuator is 1-based for PDCAL_ACTUATOR_LIMIT, value the reading or the residual). */
+int pdcal_described_inverse(pdcal_described* m, const double* commanded, double* actuators,
+                            pdcal_detail* detail) PDCAL_NOEXCEPT;
+/* Forward: actuators[num_actuators] -> commanded[num_commanded], on the identified machine. */
+int pdcal_described_forward(pdcal_described* m, const double* actuators, double* commanded,
+                            pdcal_detail* detail) PDCAL_NOEXCEPT;
+/* A one-line message of a detail ("actuator leg3 = 151.2 mm is outside its limits [-150, 150]
+ * mm"), written into buf (always NUL-terminated when len > 0); no allocation. Returns buf. */
+char* pdcal_described_format_detail(const pdcal_described* m, const pdcal_detail* d, char* buf,
+                                    size_t len) PDCAL_NOEXCEPT;
+/* "hexapod (calibration cal.json, 42 of 174 errors identified)". */
+const char* pdcal_described_describe(const pdcal_described* m) PDCAL_NOEXCEPT;
+
 #ifdef __cplusplus
 }
 #endif
