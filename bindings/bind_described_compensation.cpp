@@ -18,7 +18,7 @@ DescribedCompensator make(const DescribedModel& d, const std::string& calibratio
   if (!calibration.empty() && errors.size())
     throw Error("compensate: give a calibration file or errors, not both");
   DescribedCompensationOptions o;
-  if (!calibration.empty()) return DescribedCompensator(d, read_described_calibration(calibration), calibration, o);
+  if (!calibration.empty()) return DescribedCompensator(d, read_calibration_for(d, calibration), calibration, o);
   return DescribedCompensator(d, errors, o);
 }
 

@@ -125,7 +125,7 @@ void command_described_compensate(const CommonOptions& o, const CompensateComman
     throw Error("--method " + c.method + ": the reference mechanism's option; a described mechanism (" + o.mechanism +
                 ") is compensated by the exact IK of its identified machine");
   const DescribedModel m = load_described_mechanism(o);
-  DescribedCompensator comp(m, read_described_calibration(c.calibration), c.calibration);
+  DescribedCompensator comp(m, read_calibration_for(m, c.calibration), c.calibration);
   Table t = read_table(c.targets);
   if (t.data.rows() == 0) throw Error(c.targets + ": no data rows");
   const MatrixXdR T = table_columns(t, described_pose_columns(m));  // degrees in the file, radians here

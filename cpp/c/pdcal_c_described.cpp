@@ -65,7 +65,7 @@ pdcal_described* pdcal_described_create(const char* urdf_path, const char* closu
     const bool has_cal = calibration_path && *calibration_path;
     m->description = nominal.description().name;
     if (has_cal) {
-      const pdcal::DescribedCalibration cal = pdcal::read_described_calibration(calibration_path);
+      const pdcal::DescribedCalibration cal = pdcal::read_calibration_for(nominal, calibration_path);
       m->comp = std::make_unique<pdcal::DescribedCompensator>(nominal, cal, calibration_path);
       m->description += std::string(" (calibration ") + calibration_path + ", " +
                         std::to_string(cal.identified_names().size()) + " of " + std::to_string(cal.error_names.size()) +

@@ -22,6 +22,16 @@ bool finite(const double* v, int n) noexcept {
 
 }  // namespace
 
+DescribedCalibration read_calibration_for(const DescribedModel& nominal, const std::string& path) {
+  const std::string text = read_file(path);
+  if (!is_described_calibration(text))
+    throw Error(path + ": not a calibration of a described mechanism (format \"pdcal-described-calibration\"), as " +
+                nominal.description().name + " needs: a reference mechanism's calibration?");
+  DescribedCalibration c = described_calibration_from_json(text, path);
+  check_calibration_for(c, nominal.description(), path);
+  return c;
+}
+
 DescribedCompensator::DescribedCompensator(const DescribedModel& nominal, const DescribedCalibration& c,
                                            const std::string& source, const DescribedCompensationOptions& o)
     : DescribedCompensator(nominal, calibration_errors_for(c, nominal.description(), source), o) {}

@@ -260,7 +260,7 @@ def joint_comp_text(table: "_core.ActuatorTable", lo: float, hi: float, actuator
     return "\n".join(lines) + "\n"
 
 
-def _hal_text() -> str:
+def _hal_text(joints: int = 5) -> str:
     lines = [
         "# HAL of the pdcal configuration: the kinematics module, motion, simulated joints.",
         "loadrt [KINS]KINEMATICS",
@@ -269,7 +269,7 @@ def _hal_text() -> str:
         "addf motion-controller servo-thread",
         "# simulated joints: motor command looped back to feedback",
     ]
-    lines += [f"net g{j + 1}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb" for j in range(5)]
+    lines += [f"net g{j + 1}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb" for j in range(joints)]
     lines += [
         "# no E-stop chain and no manual tool change dialog (hal_manualtoolchange needs an X display)",
         "net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
@@ -467,18 +467,48 @@ def install_module(built: PathLike, directory: Optional[PathLike] = None) -> Pat
 
 # ---- the CLI: pdcal linuxcnc-config ------------------------------------------------------
 
+def _described(mechanism: str, closures: str) -> Optional["_core.DescribedMechanism"]:
+    """The description --mechanism names (with --closures), or None for a mechanism JSON file."""
+    m = _core.Mechanism.from_file(mechanism) if mechanism else None  # a DescribedMechanism for a description
+    if closures:
+        if not isinstance(m, _core.DescribedMechanism):
+            raise _core.PdcalError(f"--closures {closures}: closures belong to a described mechanism (--mechanism "
+                                   "FILE.urdf or a shipped name)")
+        return _core.DescribedMechanism.from_file(mechanism, closures)
+    return m if isinstance(m, _core.DescribedMechanism) else None
+
+
 def _command(a: argparse.Namespace) -> int:
+    described = _described(a.mechanism, a.closures)
+    if described is not None:
+        from .linuxcnc_described import write_described_config
+
+        if a.joint_comp or a.axis_limits != AXIS_LIMITS[0]:
+            raise _core.PdcalError("--joint-comp and --axis-limits are the reference mechanism's options, not a "
+                                   f"described mechanism's ({a.mechanism})")
+        dcfg = write_described_config(a.output, described, a.calibration or None, display=a.display)
+        for p in dcfg.files:
+            print(f"wrote {p}")
+        lim = dcfg.axis_limits
+        print("axis limits (the workspace grid's box): "
+              + ", ".join(f"{ax} [{_fmt(float(lim[i, 0]))}, {_fmt(float(lim[i, 1]))}]" for i, ax in enumerate(dcfg.axes)))
+        _print_run(dcfg.ini, dcfg.module_warning)
+        return 0
     cfg = write_config(a.output, a.calibration or None, a.mechanism or None, display=a.display,
                        joint_comp=a.joint_comp, axis_limits=a.axis_limits)
     for p in cfg.files:
         print(f"wrote {p}")
     print(limits_text(cfg))
-    if cfg.module_warning is not None:
-        print(f"pdcal: warning: {cfg.module_warning}", file=sys.stderr)
-        print(f"then run it: linuxcnc {cfg.ini}")
-    else:
-        print(f"run it: linuxcnc {cfg.ini}")
+    _print_run(cfg.ini, cfg.module_warning)
     return 0
+
+
+def _print_run(ini: Path, warning: Optional[str]) -> None:
+    if warning is not None:
+        print(f"pdcal: warning: {warning}", file=sys.stderr)
+        print(f"then run it: linuxcnc {ini}")
+    else:
+        print(f"run it: linuxcnc {ini}")
 
 
 def limits_text(cfg: LinuxcncConfig) -> str:
@@ -502,7 +532,10 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
 
     p = add_command(sub, "linuxcnc-config", "write a LinuxCNC 2.9 configuration (simulated joints) for a calibration")
     p.add_argument("--calibration", default="", help="calibration JSON (default: the nominal machine)")
-    p.add_argument("--mechanism", default="", help="mechanism JSON file (default: the calibration's, or the embedded one)")
+    p.add_argument("--mechanism", default="",
+                   help="mechanism JSON file (default: the calibration's, or the embedded one), or a described "
+                        "mechanism (.urdf path or shipped name: hexapod, ur5, 5bar_linkage) with a described calibration")
+    p.add_argument("--closures", default="", help="a description's closures YAML (default: the URDF's stem beside it)")
     p.add_argument("--display", default="axis", help="[DISPLAY]DISPLAY: axis, or a program (e.g. a Python UI)")
     p.add_argument("-o", "--output", required=True, help="configuration directory to write (one INI file)")
     p.add_argument("--axis-limits", choices=AXIS_LIMITS, default=AXIS_LIMITS[0],

@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "pdcal/calibration.hpp"
 #include "pdcal/described_compensation.hpp"
 #include "pdcal/described_errors.hpp"
 
@@ -95,6 +96,19 @@ TEST(DescribedCompensation, ACalibrationFileGivesTheSameReadingsAnotherDescripti
   ASSERT_TRUE(from_errors.solve(x.data(), a2.data()).ok());
   EXPECT_LT((a1 - a2).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_GT((a1 - from_errors.home_actuators()).cwiseAbs().maxCoeff(), 1e-3);
+
+  // the files: this one read for the hexapod; a reference mechanism's calibration refused by name
+  const std::string dir = ::testing::TempDir();
+  write_file_atomic(dir + "/dcal.json", described_calibration_to_json(c));
+  write_file_atomic(dir + "/refcal.json", calibration_to_json(Calibration()));
+  EXPECT_EQ(read_calibration_for(hexapod, dir + "/dcal.json").errors, e);
+  try {
+    read_calibration_for(hexapod, dir + "/refcal.json");
+    FAIL() << "a reference calibration was read for the hexapod";
+  } catch (const Error& err) {
+    EXPECT_NE(std::string(err.what()).find("refcal.json: not a calibration of a described mechanism"), std::string::npos)
+        << err.what();
+  }
 
   const DescribedModel ur5 = load_described("ur5");
   try {

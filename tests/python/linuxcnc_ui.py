@@ -6,6 +6,10 @@ of the tour's targets by MDI (at-rest samples), runs a program that leaves the w
 checks that LinuxCNC still moves afterwards. Everything it sees goes to the JSON file named by
 PDCAL_UI_OUT; it always exits 0 so that LinuxCNC shuts down cleanly (the test judges).
 
+For a described mechanism (tests/python/test_linuxcnc_described.py): PDCAL_UI_AXES (the
+configuration's axis letters, default XYZAB) and PDCAL_UI_JOINTS (default 5); without
+PDCAL_UI_BAD it stops after the targets at rest, and the tour is run without sampling.
+
 Runs under the system python3 (LinuxCNC's `linuxcnc` module), not the project's venv."""
 import json
 import os
@@ -17,8 +21,11 @@ import linuxcnc
 
 OUT = os.environ["PDCAL_UI_OUT"]
 TOUR = os.environ["PDCAL_UI_TOUR"]
-BAD = os.environ["PDCAL_UI_BAD"]
+BAD = os.environ.get("PDCAL_UI_BAD", "")
 TARGETS = json.loads(os.environ["PDCAL_UI_TARGETS"])  # the tour's targets, X Y Z A B
+AXES = os.environ.get("PDCAL_UI_AXES", "XYZAB")
+NJ = int(os.environ.get("PDCAL_UI_JOINTS", "5"))
+AXIS_INDEX = {a: i for i, a in enumerate("XYZABCUVW")}
 res = {"samples": [], "paused": [], "rest": [], "errors": [], "ok": False}
 
 
@@ -50,8 +57,13 @@ def drain(e):
 
 def snapshot(s):
     s.poll()
-    return {"joints": list(s.joint_actual_position[:5]), "actual": list(s.actual_position[:5]),
-            "commanded": list(s.position[:5])}
+    return {"joints": list(s.joint_actual_position[:NJ]),
+            "actual": [s.actual_position[AXIS_INDEX[a]] for a in AXES],
+            "commanded": [s.position[AXIS_INDEX[a]] for a in AXES]}
+
+
+def move(t):
+    return "G1 " + " ".join("%s%.9f" % (a, v) for a, v in zip(AXES, t)) + " F2400"
 
 
 def paused_sample(c, s):
@@ -120,24 +132,24 @@ def main():
     t0 = time.time()
     while time.time() - t0 < 20:
         s.poll()
-        if all(s.homed[:5]):
+        if all(s.homed[:NJ]):
             break
         time.sleep(0.05)
     else:
-        raise RuntimeError("homing did not finish: homed = %s" % (list(s.homed[:5]),))
+        raise RuntimeError("homing did not finish: homed = %s" % (list(s.homed[:NJ]),))
     time.sleep(0.2)
     res["home"] = snapshot(s)
     drain(e)
 
     # the tour, sampled while it runs
-    run_program(c, s, e, TOUR, 180, sample=True)
+    run_program(c, s, e, TOUR, 180, sample=bool(BAD))
     res["tour_errors"] = list(res["errors"])
 
     # each target at rest, by MDI
     c.mode(linuxcnc.MODE_MDI)
     c.wait_complete()
     for t in TARGETS:
-        c.mdi("G1 X%.9f Y%.9f Z%.9f A%.9f B%.9f F2400" % tuple(t))
+        c.mdi(move(t))
         c.wait_complete(60)
         time.sleep(0.05)
         snap = snapshot(s)
@@ -145,6 +157,9 @@ def main():
         res["rest"].append(snap)
     drain(e)
     n_before = len(res["errors"])
+    if not BAD:
+        res["ok"] = True
+        return
 
     # a program that leaves the workspace: motion refuses the move, the program stops
     run_program(c, s, e, BAD, 60)
@@ -168,7 +183,7 @@ def main():
     c.mode(linuxcnc.MODE_MDI)
     c.wait_complete()
     t = TARGETS[1]
-    c.mdi("G1 X%.9f Y%.9f Z%.9f A%.9f B%.9f F2400" % tuple(t))
+    c.mdi(move(t))
     c.wait_complete(60)
     time.sleep(0.05)
     snap = snapshot(s)

@@ -33,7 +33,8 @@ from pdcal import campaign, linuxcnc
 
 from conftest import ROOT, cli_path, run
 
-BUILT_MODULE = ROOT / "build" / "cpp" / "linuxcnc" / "pdcalkins.so"
+# the module `make linuxcnc-module` builds; $PDCAL_PDCALKINS: another build's
+BUILT_MODULE = Path(os.environ.get("PDCAL_PDCALKINS", str(ROOT / "build" / "cpp" / "linuxcnc" / "pdcalkins.so")))
 UI = Path(__file__).with_name("linuxcnc_ui.py")
 LCNC_PROCS = ("rtapi_app", "milltask", "io", "halui", "linuxcncsvr", "halcmd")
 
@@ -319,11 +320,20 @@ def _run_headless(work: Path, cfg_dir: Path, targets: np.ndarray, timeout: float
         ini.write_text(ini.read_text().replace(str(cfg_dir.resolve()), str(run_dir)))
     hi = float(read_ini(ini)["AXIS_Y"]["MAX_LIMIT"])
     (run_dir / "bad.ngc").write_text(f"G21 G90\nF2400\nG1 X0 Y{hi - 20:.3f}\nG1 X10 Y{hi + 20:.3f}\nG1 X0 Y{hi - 30}\nM2\n")
-    extra = {}
+    extra: dict[str, str] = {}
     if wide_x > 0:
         ini.write_text(_set_axis_limits(ini.read_text(), "X", -wide_x, wide_x))
         (run_dir / "unreach.ngc").write_text(f"G21 G90\nF2400\nG1 X0 Y550 Z580 A0 B0\nG1 X{wide_x - 40:.3f}\nM2\n")
         extra["PDCAL_UI_UNREACH"] = str(run_dir / "unreach.ngc")
+    extra.update({"PDCAL_UI_TOUR": str(run_dir / "workspace-tour.ngc"), "PDCAL_UI_BAD": str(run_dir / "bad.ngc"),
+                  "PDCAL_UI_TARGETS": json.dumps(targets.tolist())})
+    return launch(work, run_dir, ini, ui, extra, timeout)
+
+
+def launch(work: Path, run_dir: Path, ini: Path, ui: Path, ui_env: dict[str, str], timeout: float) -> dict[str, Any]:
+    """Runs `linuxcnc -r ini` (its [DISPLAY] the headless UI `ui`, which writes PDCAL_UI_OUT),
+    as nobody when root, limited in time; ends every LinuxCNC process it started; returns the
+    UI's JSON with the log."""
     for p in run_dir.rglob("*"):
         os.chmod(p, 0o777 if p.is_dir() else 0o666 if p != ui else 0o755)
     os.chmod(run_dir, 0o777)
@@ -331,9 +341,8 @@ def _run_headless(work: Path, cfg_dir: Path, targets: np.ndarray, timeout: float
     fifo_dir = work / "fifo"
     fifo_dir.mkdir()
     env = dict(os.environ)
-    env.update({"PDCAL_UI_OUT": str(out), "PDCAL_UI_TOUR": str(run_dir / "workspace-tour.ngc"),
-                "PDCAL_UI_BAD": str(run_dir / "bad.ngc"), "PDCAL_UI_TARGETS": json.dumps(targets.tolist()),
-                "RTAPI_FIFO_PATH": str(fifo_dir / "rtapi_fifo"), "PYTHONPATH": ""}, **extra)
+    env.update({"PDCAL_UI_OUT": str(out), "RTAPI_FIFO_PATH": str(fifo_dir / "rtapi_fifo"), "PYTHONPATH": ""},
+               **ui_env)
     env.pop("VIRTUAL_ENV", None)
     env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if str(Path(sys.executable).parent) != p)
     if os.getuid() == 0:

@@ -34,6 +34,11 @@ struct DescribedCompensationDetail {
   bool from_home = false;  // the previous solution's seed failed (or was not used): solved from home
 };
 
+// The described calibration file `path` for `nominal`'s description: Error naming the file when it
+// is not a described calibration (a reference mechanism's, say) or was made for another
+// description (check_calibration_for: the message names both).
+DescribedCalibration read_calibration_for(const DescribedModel& nominal, const std::string& path);
+
 class DescribedCompensator {
  public:
   // The identified machine of a calibration: Error unless it was made for `nominal`'s description
