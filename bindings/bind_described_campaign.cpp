@@ -106,6 +106,9 @@ py::dict identify_dict(const DescribedModel& d, const std::string& measurements,
   DescribedIdentifyReport r;
   const DescribedCalibration c =
       identify_described(d, t, identify_options(d, error_set, noise_model, keep_outliers, max_iterations, prior, threads), &r);
+  if (!c.converged)  // as the CLI: no calibration from a solve that did not converge
+    throw Error("identify: " + t.source + ": the bundle did not converge in " + std::to_string(c.iterations) +
+                " iterations (raise max_iterations, or check the data)");
   return calibration_dict(c, r);
 }
 
@@ -131,6 +134,28 @@ py::dict study_dict(const DescribedModel& d, int runs, std::uint64_t seed, int n
                   "summary"_a = described_study_summary(s));
 }
 
+py::dict compensation_check_dict(const DescribedModel& d, const std::string& calibration, const Eigen::VectorXd& errors,
+                                 const Eigen::MatrixXd& targets, const Eigen::MatrixXd& actuators,
+                                 const std::optional<Eigen::Matrix4d>& tracker_pose) {
+  DescribedSimulation sim;
+  sim.errors = errors;
+  sim.targets = targets;
+  sim.actuators = actuators;
+  if (targets.rows() != actuators.rows()) throw Error("compensation_check: targets and actuators: different row counts");
+  for (Eigen::Index i = 0; i < targets.rows(); ++i) {
+    sim.set.push_back("verify");
+    sim.config.push_back(static_cast<int>(i));
+  }
+  if (tracker_pose) sim.options.tracker_pose_in_base.matrix() = *tracker_pose;
+  const DescribedCalibration c = calibration.find('{') != std::string::npos
+                                     ? described_calibration_from_json(calibration, "<calibration>")
+                                     : read_described_calibration(calibration);
+  const DescribedCompensationCheck r = described_compensation_check(d, sim, c);
+  using namespace pybind11::literals;
+  return py::dict("before_mm"_a = r.before_mm, "after_mm"_a = r.after_mm, "before_deg"_a = r.before_deg,
+                  "after_deg"_a = r.after_deg, "before"_a = stats_dict(r.before), "after"_a = stats_dict(r.after));
+}
+
 void BindDescribedCampaign(py::module_& m) {
   m.def("is_description", &is_description, py::arg("mechanism"),
         "True when a --mechanism value names a description (a .urdf path or a shipped short name).");
@@ -152,6 +177,13 @@ void BindDescribedCampaign(py::module_& m) {
            "text. A dict: calibration (the file's JSON text), errors and stddev (file units), identified, held, outliers, "
            "tracker_to_base, converged, rms_point_residual_mm, variance_factor, noise_scale, the before/after "
            "statistics, predicted_verify_position_mm, time_s and summary.")
+      .def("compensation_check", &compensation_check_dict, py::arg("calibration"), py::arg("errors"), py::arg("targets"),
+           py::arg("actuators"), py::arg("tracker_pose") = std::nullopt,
+           "A calibration's compensation judged on a simulated true machine (errors: its every error, mm and rad): "
+           "each target (N x commanded) compensated, commanded on the true machine, seen through the tracker "
+           "(tracker_pose: the simulation's, 4 x 4; default the default one) in the calibration's frame; before: "
+           "the nominal readings (N x actuators) on it. calibration: a file's path or its JSON text. A dict of "
+           "before_mm, after_mm, before_deg, after_deg (per target) and before, after (statistics).")
       .def("study", &study_dict, py::arg("runs") = 20, py::arg("seed") = 1, py::arg("n_identify") = 40,
            py::arg("n_verify") = 20, py::arg("repeats") = 3, py::arg("error_set") = "full", py::arg("identify") = std::nullopt,
            py::arg("tolerances") = "",

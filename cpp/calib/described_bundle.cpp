@@ -271,7 +271,9 @@ DescribedBundleOutput run_described_bundle(const DescribedBundleInput& in) {
   so.linear_solver_type = ceres::DENSE_QR;
   so.initial_trust_region_radius = 1e12;  // start as Gauss-Newton: the start is close
   so.max_num_iterations = in.max_iterations;
-  so.function_tolerance = 1e-10;
+  // relative: 1e-8 of a chi-square cost of ~500 is 5e-6, far below any statistical meaning; a
+  // weakly determined direction (a small campaign) crawls below it for hundreds of iterations
+  so.function_tolerance = 1e-8;
   so.parameter_tolerance = 1e-10;
   so.gradient_tolerance = 1e-12;
   so.logging_type = ceres::SILENT;

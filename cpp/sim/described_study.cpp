@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "pdcal/described_errors.hpp"
+#include "pdcal/rotation.hpp"
 
 namespace pdcal {
 
@@ -46,6 +47,71 @@ DescribedStudyCase described_study_case(const DescribedModel& nominal, const Des
     ++n;
   }
   out.verify_mm = n ? sum / n : 0;
+  return out;
+}
+
+namespace {
+
+// The verification's point of a pose (commanded coordinates, the rest from `full`): the tool pose's
+// commanded coordinates, or the first reflector's position with fewer than three reflectors.
+Eigen::VectorXd point_of(const Description& d, const Eigen::Isometry3d& tool) {
+  if (d.reflectors.size() < 3) return tool * d.reflectors[0];
+  Vec6 x;
+  x << tool.translation(), euler_xyz<double>(tool.linear());
+  Eigen::VectorXd v(static_cast<Eigen::Index>(d.commanded.size()));
+  for (std::size_t i = 0; i < d.commanded.size(); ++i) v[static_cast<Eigen::Index>(i)] = x[d.commanded[i]];
+  return v;
+}
+
+void point_error(const Description& d, const Eigen::VectorXd& a, const Eigen::VectorXd& b, double* dp, double* dom) {
+  if (d.reflectors.size() >= 3) return described_pose_error(d, a, b, dp, dom);
+  double s2 = 0;
+  for (int c : d.commanded)
+    if (c < 3) s2 += (a[c] - b[c]) * (a[c] - b[c]);
+  *dp = std::sqrt(s2);
+  *dom = 0;
+}
+
+}  // namespace
+
+DescribedCompensationCheck described_compensation_check(const DescribedModel& nominal, const DescribedSimulation& sim,
+                                                        const DescribedCalibration& c, const std::string& set) {
+  const Description& d = nominal.description();
+  DescribedCompensator comp(nominal, c, "calibration");
+  const DescribedModel truth(apply_described_errors(d, sim.errors));
+  DescribedData dt = truth.make_data(), dn = nominal.make_data();
+  const Eigen::Isometry3d to_cal = c.tracker_to_base * sim.options.tracker_pose_in_base.inverse();
+  DescribedCompensationCheck out;
+  for (std::size_t i = 0; i < sim.set.size(); ++i) {
+    if (sim.set[i] != set) continue;
+    const Eigen::Index r = static_cast<Eigen::Index>(i);
+    const std::string what = "compensation check: " + set + " configuration " + std::to_string(sim.config[i]);
+    const Eigen::VectorXd target = sim.targets.row(r).transpose();
+    Eigen::VectorXd qn = nominal.home();
+    if (!nominal.ik(target, qn, dn).converged) throw Error(what + ": the nominal IK does not reach it");
+    nominal.placements(qn, dn);
+    const Eigen::VectorXd want = point_of(d, dn.oMl[d.tool_link]);  // the target's point
+    Eigen::VectorXd a(nominal.num_actuators());
+    comp.reset();  // from home: the targets are far apart (a controller's moves seed from the last)
+    const KinStatus st = comp.solve(target.data(), a.data());
+    if (!st.ok()) throw Error(what + ": compensation: " + st.message());
+    double b_p = 0, b_o = 0, a_p = 0, a_o = 0;
+    for (int pass = 0; pass < 2; ++pass) {  // the nominal commands, then the compensated ones
+      Eigen::VectorXd q = qn;
+      const Eigen::VectorXd cmd = pass == 0 ? Eigen::VectorXd(sim.actuators.row(r).transpose()) : a;
+      if (!truth.fk(cmd, q, dt).converged) throw Error(what + ": the true machine's FK fails");
+      truth.placements(q, dt);
+      const Eigen::Isometry3d tool = pass == 0 ? dt.oMl[d.tool_link] : to_cal * dt.oMl[d.tool_link];
+      point_error(d, point_of(d, tool), want, pass == 0 ? &b_p : &a_p, pass == 0 ? &b_o : &a_o);
+    }
+    out.config.push_back(sim.config[i]);
+    out.before_mm.push_back(b_p);
+    out.before_deg.push_back(b_o);
+    out.after_mm.push_back(a_p);
+    out.after_deg.push_back(a_o);
+  }
+  out.before = described_error_stats(out.before_mm, out.before_deg);
+  out.after = described_error_stats(out.after_mm, out.after_deg);
   return out;
 }
 

@@ -8,6 +8,17 @@ import sys
 def _demo(a: argparse.Namespace) -> int:
     from .demo import format_table, run_demo
 
+    if a.mechanism:
+        from .demo_described import format_described_table, run_described_demo
+
+        if a.candidates or a.noise != "point":
+            raise ValueError("demo --mechanism: --candidates and --noise are the reference mechanism's demo")
+        d = run_described_demo(a.out, a.mechanism, seed=a.seed, n=a.n, n_verify=a.n_verify, index=a.index,
+                               error_set=a.error_set or None, threads=a.threads)
+        sys.stdout.write(format_described_table(d["rows"]))
+        sys.stdout.write(f"\nreport: {d['report']}  ({d['seconds']:.0f} s)\n")
+        return 0
+
     s = run_demo(a.out, seed=a.seed, n=a.n, n_verify=a.n_verify, noise=a.noise,
                  candidates=a.candidates if a.candidates > 0 else None, index=a.index, threads=a.threads)
     sys.stdout.write(format_table(s["rows"]))
@@ -46,6 +57,11 @@ def register(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None
     p.add_argument("--index", default="I", choices=["OT", "O1", "O2", "O3", "O4", "O5", "I"],
                    help="index of the planning (default I, the predicted mean error after calibration; OT is the paper's)")
     p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    p.add_argument("--mechanism", default="",
+                   help="a described mechanism (a shipped name such as hexapod, or FILE.urdf): its whole campaign "
+                        "instead of the reference mechanism's")
+    p.add_argument("--error-set", default="",
+                   help="with --mechanism: the errors drawn and identified (default: classic when the description has it)")
     p.set_defaults(handler=_demo)
 
     p = add_command(sub, "report", "an HTML report (with PNG plots) for a calibration file")

@@ -220,3 +220,23 @@ TEST(DescribedStudy, TheIPlanBeatsRandomSetsOfTheSameSize) {
     EXPECT_LT(planned.mean_predicted_mm, 0.85 * random.mean_predicted_mm) << m->description().name;
   }
 }
+
+TEST(DescribedCompensationCheck, NoiseFreeCalibrationPutsTheTrueToolOnTarget) {
+  const DescribedModel& m = hexapod();
+  const Eigen::VectorXd e = random_described_errors(default_described_tolerances(m, "classic"), 5);
+  const DescribedSimulation s = campaign(m, e, 30, 10, NoiseKind::None, 5);
+  DescribedIdentifyOptions o;
+  o.error_set = "classic";
+  o.estimate_noise = false;
+  const DescribedCalibration c = identify_described(m, s.table, o);
+  const DescribedCompensationCheck k = described_compensation_check(m, s, c);
+  ASSERT_EQ(k.after_mm.size(), 10u);
+  EXPECT_GT(k.before.mean_position_mm, 0.05);
+  EXPECT_LT(k.after.max_position_mm, 1e-6);  // commanded on the true machine, seen in the calibration's frame
+  EXPECT_LT(k.after.max_orientation_deg, 1e-7);
+  // the nominal machine's own calibration leaves the errors where they are
+  DescribedCalibration nominal = c;
+  nominal.errors.setZero();
+  EXPECT_NEAR(described_compensation_check(m, s, nominal).after.mean_position_mm, k.before.mean_position_mm,
+              0.5 * k.before.mean_position_mm);
+}

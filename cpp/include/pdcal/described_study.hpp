@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "pdcal/described_compensation.hpp"
 #include "pdcal/described_identification.hpp"
 #include "pdcal/described_simulation.hpp"
 
@@ -27,6 +28,20 @@ struct DescribedStudyCase {
 // Identifies from the simulation and judges the calibration on its truth.
 DescribedStudyCase described_study_case(const DescribedModel& nominal, const DescribedSimulation& sim,
                                         const DescribedIdentifyOptions& io);
+
+// A calibration's compensation judged on the simulated true machine: each target of `set` compensated
+// (DescribedCompensator on the calibration), the readings commanded on the true machine, its tool seen
+// through the tracker and expressed in the calibration's base frame, against the target (the
+// verification's point: the tool frame with three reflectors or more, else the first reflector,
+// position only). Before: the nominal machine's commands (the simulation's readings) on the true
+// machine, in its own base frame.
+struct DescribedCompensationCheck {
+  std::vector<int> config;
+  std::vector<double> before_mm, after_mm, before_deg, after_deg;
+  DescribedErrorStats before, after;
+};
+DescribedCompensationCheck described_compensation_check(const DescribedModel& nominal, const DescribedSimulation& sim,
+                                                        const DescribedCalibration& c, const std::string& set = "verify");
 
 struct DescribedStudyOptions {
   int seeds = 20;
