@@ -5,7 +5,7 @@
   when it has an anchor);
 - the C++ example is, word for word, the part of tests/consumer/main.cpp that ctest builds
   against the installed library and runs (consumer_find_package);
-- the five-step campaign and the Python example run as written.
+- the five-step campaign, the hexapod's and the Python example run as written.
 """
 from __future__ import annotations
 
@@ -90,14 +90,18 @@ def test_readme_campaign_and_python_example_run_as_written(tmp_path: Path) -> No
     """The five steps (the shell block), then the Python example on step 1's plan, in one
     directory: one plan of 30 over the whole grid, the test's cost."""
     blocks = code_blocks(README.read_text(), "sh")
-    assert len(blocks) == 1, "the README has one shell example, the campaign"
-    r = subprocess.run(["bash", "-euo", "pipefail", "-c", blocks[0]], cwd=tmp_path, env=_env(), capture_output=True,
-                       text=True, timeout=900)
-    assert r.returncode == 0, r.stdout + r.stderr
-    for name in ("plan.csv", "plan.json", "meas.csv", "truth.json", "cal.json", "commands.csv", "report/report.html"):
+    assert len(blocks) == 2, "the README has two shell examples: the campaign, then on the hexapod"
+    for block in blocks:
+        r = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=_env(), capture_output=True,
+                           text=True, timeout=900)
+        assert r.returncode == 0, r.stdout + r.stderr
+    for name in ("plan.csv", "plan.json", "meas.csv", "truth.json", "cal.json", "commands.csv", "report/report.html",
+                 "hplan.csv", "hmeas.csv", "hcal.json", "hcommands.csv", "hreport/report.html"):
         assert (tmp_path / name).is_file(), f"the campaign wrote no {name}"
     commands = (tmp_path / "commands.csv").read_text().splitlines()
     assert len(commands) == 3 and "g1_mm" in commands[0]
+    commands = (tmp_path / "hcommands.csv").read_text().splitlines()
+    assert len(commands) == 2 and "leg6_mm" in commands[0]
 
     blocks = code_blocks(README.read_text(), "python")
     assert len(blocks) == 1, "the README has one Python example"
