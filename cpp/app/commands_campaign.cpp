@@ -36,7 +36,10 @@ MatrixXdR read_targets(const std::string& path, int* every = nullptr, std::vecto
   }
   return out;
 }
-// "x,y,z" -> the vector times scale; empty -> zero.
+double mean(const Eigen::VectorXd& v) { return v.size() ? v.mean() : 0.0; }
+double maxv(const Eigen::VectorXd& v) { return v.size() ? v.maxCoeff() : 0.0; }
+}  // namespace
+
 Vec3 parse_vec3(const std::string& text, const std::string& flag, double scale) {
   if (text.empty()) return Vec3::Zero();
   const std::vector<CsvLine> l = csv_lines(text);
@@ -53,9 +56,6 @@ Vec3 parse_vec3(const std::string& text, const std::string& flag, double scale) 
   }
   return v;
 }
-double mean(const Eigen::VectorXd& v) { return v.size() ? v.mean() : 0.0; }
-double maxv(const Eigen::VectorXd& v) { return v.size() ? v.maxCoeff() : 0.0; }
-}  // namespace
 
 SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c) {
   if (c.seed > std::numeric_limits<unsigned>::max())

@@ -41,6 +41,8 @@ struct SimulateCommand {
   std::string tolerances;
   std::string error_set;         // "" = full
 };
+// "x,y,z" (a flag's value) -> the vector times scale; empty -> zero; Error naming the flag otherwise.
+Vec3 parse_vec3(const std::string& text, const std::string& flag, double scale);
 // Builds the simulation the command describes (reads the files; no output).
 SimulationResult simulate_from_command(const CommonOptions& o, const SimulateCommand& c);
 // Runs it and writes the outputs; returns a short summary text.

@@ -1,6 +1,7 @@
 // The campaign's commands on a described mechanism: app/commands_described.hpp.
 #include "app/commands_described.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -32,9 +33,8 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   if (c.identify.empty() && c.n_identify < 1) throw Error("--n-identify: must be >= 1, got " + std::to_string(c.n_identify));
   if (c.verify.empty() && c.n_verify < 0) throw Error("--n-verify: must be >= 0, got " + std::to_string(c.n_verify));
   if (c.repeats < 1 || c.repeats > 1000) throw Error("--repeats: must be in 1..1000, got " + std::to_string(c.repeats));
-  if (!c.nongeometric.empty() || c.drift_check_every != 0 || !c.drift_mm_per_h.empty() || !c.drift_urad_per_h.empty())
-    throw Error("simulate --mechanism " + o.mechanism + ": --nongeometric and the tracker drift options are the reference "
-                "mechanism's; a described mechanism's campaign is geometric");
+  if (!c.nongeometric.empty())
+    throw Error("simulate --mechanism " + o.mechanism + ": --nongeometric is the reference mechanism's");
   const Description& d = m.description();
   DescribedSimulationOptions so;
   so.noise = noise_kind_from_string(c.noise);
@@ -46,6 +46,11 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   so.outliers = c.outliers;
   so.outlier_mm = c.outlier_mm;
   if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
+  so.drift_translation_mm_per_h = parse_vec3(c.drift_mm_per_h, "--drift-mm-per-h", 1.0);
+  so.drift_rotation_rad_per_h = parse_vec3(c.drift_urad_per_h, "--drift-urad-per-h", 1e-6);
+  so.drift_check_every = c.drift_check_every;
+  so.seconds_per_config = std::isnan(c.seconds_per_config) ? 0.0 : c.seconds_per_config;
+  so.seconds_per_repeat = c.seconds_per_repeat;
   Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(described_errors(d).size()));
   if (!o.errors.empty()) e += read_described_errors(d, o.errors);
   if (!c.tolerances.empty())
@@ -97,6 +102,8 @@ DescribedIdentifyOptions described_identify_options(const DescribedModel& m, con
   p.max_iterations = io.max_iterations;
   p.compute_covariance = !io.no_covariance;
   p.threads = o.threads > 0 ? o.threads : 1;
+  p.drift.rotation = io.drift_rotation;
+  p.drift.warning_mm = io.drift_warning_mm;
   if (!io.prior.empty()) {
     const DescribedPrior pr = read_described_tolerances(m.description(), io.prior);
     p.prior_sigma = pr.sigma;

@@ -185,6 +185,12 @@ std::string described_calibration_to_json(const DescribedCalibration& c) {
   j["verification"] = {{"identify_before", stats_json(c.identify_before)}, {"identify_after", stats_json(c.identify_after)},
                        {"verify_before", stats_json(c.verify_before)}, {"verify_after", stats_json(c.verify_after)},
                        {"predicted_verify_position_mm", c.predicted_verify_position_mm}};
+  if (c.drift_estimated) {
+    const auto v3 = [](const Vec3& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
+    j["drift"] = {{"translation_mm_per_h", v3(c.drift_translation_mm_per_h)},
+                  {"rotation_rad_per_h", v3(c.drift_rotation_rad_per_h)},
+                  {"max_displacement_mm", c.drift_max_displacement_mm}, {"warning", c.drift_warning}};
+  }
   j["solver"] = {{"iterations", c.iterations}, {"converged", c.converged}};
   j["provenance"] = {{"input_sha256", c.input_sha256},
                      {"options", c.options_json.empty() ? json::object() : parse_json(c.options_json, "options")},
@@ -206,7 +212,7 @@ DescribedCalibration described_calibration_from_json(const std::string& text, co
   if (!j.is_object()) rd.fail("", "expected a JSON object");
   rd.only(j, "", {"format", "version", "mechanism", "method", "error_set", "errors", "identified", "stddev",
                   "covariance", "tracker_to_base", "tracker_covariance", "noise_model", "residuals", "verification",
-                  "solver", "provenance", "warnings"});
+                  "drift", "solver", "provenance", "warnings"});
   if (rd.str(rd.at(j, "format", ""), "format") != kFormat)
     rd.fail("format", std::string("expected \"") + kFormat + "\" (a calibration of the reference mechanism is read "
             "with --mechanism's reference kind)");
@@ -242,6 +248,20 @@ DescribedCalibration described_calibration_from_json(const std::string& text, co
     c.verify_after = rd.stats(rd.at(v, "verify_after", "verification"), "verification.verify_after");
     c.predicted_verify_position_mm = rd.num(rd.at(v, "predicted_verify_position_mm", "verification"),
                                             "verification.predicted_verify_position_mm", 0, 1e12);
+  }
+  if (j.contains("drift")) {
+    const json& dj = j["drift"];
+    rd.only(dj, "drift", {"translation_mm_per_h", "rotation_rad_per_h", "max_displacement_mm", "warning"});
+    c.drift_estimated = true;
+    const Eigen::VectorXd u = rd.vec(rd.at(dj, "translation_mm_per_h", "drift"), "drift.translation_mm_per_h");
+    const Eigen::VectorXd w = rd.vec(rd.at(dj, "rotation_rad_per_h", "drift"), "drift.rotation_rad_per_h");
+    if (u.size() != 3 || w.size() != 3) rd.fail("drift", "expected rates of 3 numbers");
+    c.drift_translation_mm_per_h = u;
+    c.drift_rotation_rad_per_h = w;
+    c.drift_max_displacement_mm = rd.num(rd.at(dj, "max_displacement_mm", "drift"), "drift.max_displacement_mm", 0, 1e12);
+    const json& warn = rd.at(dj, "warning", "drift");
+    if (!warn.is_boolean()) rd.fail("drift.warning", "expected true or false");
+    c.drift_warning = warn.get<bool>();
   }
   if (j.contains("solver")) {
     const json& s = j["solver"];

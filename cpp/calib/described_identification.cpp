@@ -33,6 +33,40 @@ struct Config {
   std::string name() const { return set + " config " + std::to_string(config); }
 };
 
+// The table without its drift rows, each point moved back by the drift they show (pdcal/drift.hpp).
+DescribedMeasurementTable without_drift(const DescribedMeasurementTable& t, const DriftOptions& o, const TrackerNoise& noise,
+                                        DescribedCalibration* c) {
+  const bool any = std::any_of(t.rows.begin(), t.rows.end(), [](const DescribedMeasurementRow& r) { return r.set == "drift"; });
+  if (!any) return t;
+  const bool timed = std::all_of(t.rows.begin(), t.rows.end(), [](const DescribedMeasurementRow& r) { return r.time_s >= 0; });
+  const auto time_of = [&](std::size_t i) { return timed ? t.rows[i].time_s : static_cast<double>(i); };
+  std::vector<double> ref_t;
+  std::vector<Eigen::Matrix3Xd> ref_p;
+  double t_end = 0;
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    t_end = std::max(t_end, time_of(i));
+    if (t.rows[i].set != "drift") continue;
+    ref_t.push_back(time_of(i));
+    ref_p.push_back(t.rows[i].points);
+  }
+  const DriftEstimate d = estimate_drift_from(ref_t, ref_p, t_end, timed, t.source, o, noise);
+  c->drift_estimated = true;
+  c->drift_translation_mm_per_h = d.translation_mm_per_h;
+  c->drift_rotation_rad_per_h = d.rotation_rad_per_h;
+  c->drift_max_displacement_mm = d.max_displacement_mm;
+  c->drift_warning = d.warning;
+  DescribedMeasurementTable out;
+  out.source = t.source;
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    if (t.rows[i].set == "drift") continue;
+    DescribedMeasurementRow r = t.rows[i];
+    for (Eigen::Index k = 0; k < r.points.cols(); ++k)
+      if (r.points.col(k).allFinite()) r.points.col(k) -= drift_displacement(d, r.points.col(k), time_of(i));
+    out.rows.push_back(std::move(r));
+  }
+  return out;
+}
+
 std::vector<Config> group(const DescribedModel& m, const DescribedMeasurementTable& t) {
   std::map<std::pair<int, int>, std::size_t> at;  // (set 0/1, config) -> index
   std::vector<Config> out;
@@ -396,7 +430,8 @@ DescribedCalibration identify_described(const DescribedModel& model, const Descr
   const Description& d = model.description();
   validate_tracker_noise(o.noise, "identify: tracker noise");
   DescribedIdentifyReport rep;
-  const std::vector<Config> cs = group(model, table);
+  DescribedCalibration drift;  // the drift's fields
+  const std::vector<Config> cs = group(model, without_drift(table, o.drift, o.noise, &drift));
   const std::vector<std::string> names = described_error_names(d);
   detail::DescribedBundleInput in;
   in.nominal = &model;
@@ -426,6 +461,17 @@ DescribedCalibration identify_described(const DescribedModel& model, const Descr
     out = detail::run_described_bundle(in);
   }
   DescribedCalibration c = solution(d, in, out, o, rep);
+  c.drift_estimated = drift.drift_estimated;
+  c.drift_translation_mm_per_h = drift.drift_translation_mm_per_h;
+  c.drift_rotation_rad_per_h = drift.drift_rotation_rad_per_h;
+  c.drift_max_displacement_mm = drift.drift_max_displacement_mm;
+  c.drift_warning = drift.drift_warning;
+  if (c.drift_warning) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "the tracker drifted %.4f mm over the campaign (removed before identifying)",
+                  c.drift_max_displacement_mm);
+    c.warnings.push_back(buf);
+  }
   const DescribedModel identified(apply_described_errors(d, out.e));
   c.identify_before = verification(model, cs, "identify", registration);
   c.identify_after = verification(identified, cs, "identify", c.tracker_to_base);

@@ -14,7 +14,7 @@ namespace pdcal {
 
 namespace {
 
-enum class Kind { Set, Config, Repeat, Target, Actuator, Point };
+enum class Kind { Set, Config, Repeat, Target, Actuator, Point, Time };
 struct Column {
   std::string name;
   Kind kind;
@@ -49,12 +49,18 @@ std::string join(const std::vector<std::string>& v) {
 
 // The field index of each column; Error naming every defect of the header.
 std::vector<int> parse_header(const std::vector<Column>& cols, const CsvLine& l, const std::string& source,
-                              const std::string& mechanism) {
+                              const std::string& mechanism, int* time_field) {
   std::vector<int> field(cols.size(), -1);
+  *time_field = -1;
   std::vector<std::string> errors, unknown;
   std::vector<bool> reported(cols.size(), false);
   for (std::size_t f = 0; f < l.fields.size(); ++f) {
     const std::string& name = l.fields[f];
+    if (name == "time_s") {
+      if (*time_field >= 0) errors.push_back("column time_s: appears twice");
+      *time_field = static_cast<int>(f);
+      continue;
+    }
     auto it = std::find_if(cols.begin(), cols.end(), [&](const Column& c) { return c.name == name; });
     if (it != cols.end()) {
       const auto k = static_cast<std::size_t>(it - cols.begin());
@@ -82,7 +88,7 @@ std::vector<int> parse_header(const std::vector<Column>& cols, const CsvLine& l,
 }
 
 DescribedMeasurementRow parse_row(const Description& d, const std::vector<Column>& cols, const std::vector<int>& field,
-                                  const CsvLine& l, std::size_t n_fields, const std::string& source) {
+                                  int time_field, const CsvLine& l, std::size_t n_fields, const std::string& source) {
   if (l.fields.size() != n_fields)
     throw Error(where(source, l.line) + std::to_string(l.fields.size()) + " fields, the header has " +
                 std::to_string(n_fields));
@@ -97,8 +103,8 @@ DescribedMeasurementRow parse_row(const Description& d, const std::vector<Column
     std::string why;
     const auto fail = [&] { throw Error(where(source, l.line) + "column " + c.name + ": " + why); };
     if (c.kind == Kind::Set) {
-      if (s != "identify" && s != "verify") {
-        why = "'" + s + "' is not a set, expected identify or verify";
+      if (s != "identify" && s != "verify" && s != "drift") {
+        why = "'" + s + "' is not a set, expected identify, verify or drift";
         fail();
       }
       r.set = s;
@@ -118,6 +124,12 @@ DescribedMeasurementRow parse_row(const Description& d, const std::vector<Column
     if (c.kind == Kind::Target) r.target[c.index] = v;
     if (c.kind == Kind::Actuator) r.actuators[c.index] = v;
     if (c.kind == Kind::Point) r.points(c.index % 3, c.index / 3) = v;
+  }
+  if (time_field >= 0) {
+    std::string why;
+    if (!parse_number(l.fields[static_cast<std::size_t>(time_field)], r.time_s, why))
+      throw Error(where(source, l.line) + "column time_s: " + why);
+    if (r.time_s < 0) throw Error(where(source, l.line) + "column time_s: negative (seconds since the campaign's start)");
   }
   for (Eigen::Index k = 0; k < r.points.cols(); ++k) {
     const int missing = static_cast<int>(r.points.col(k).array().isNaN().count());
@@ -141,12 +153,13 @@ DescribedMeasurementTable parse_described_measurements(const Description& d, con
   const std::vector<CsvLine> lines = csv_lines(text);
   if (lines.empty()) throw Error(where(source, 0) + "empty file, expected a header and measurement rows");
   const std::vector<Column> cols = columns(d);
-  const std::vector<int> field = parse_header(cols, lines[0], source, d.name);
+  int time_field = -1;
+  const std::vector<int> field = parse_header(cols, lines[0], source, d.name, &time_field);
   DescribedMeasurementTable t;
   t.source = source;
   std::map<std::tuple<std::string, int, int>, int> seen;
   for (std::size_t i = 1; i < lines.size(); ++i) {
-    DescribedMeasurementRow r = parse_row(d, cols, field, lines[i], lines[0].fields.size(), source);
+    DescribedMeasurementRow r = parse_row(d, cols, field, time_field, lines[i], lines[0].fields.size(), source);
     const auto key = std::make_tuple(r.set, r.config, r.repeat);
     if (auto it = seen.find(key); it != seen.end())
       throw Error(where(source, r.line) + r.set + " config " + std::to_string(r.config) + " repeat " +
@@ -164,9 +177,10 @@ DescribedMeasurementTable read_described_measurements(const Description& d, cons
 
 std::string format_described_measurements(const Description& d, const DescribedMeasurementTable& t) {
   const std::vector<Column> cols = columns(d);
+  const bool timed = std::any_of(t.rows.begin(), t.rows.end(), [](const DescribedMeasurementRow& r) { return r.time_s >= 0; });
   std::string s;
   for (std::size_t k = 0; k < cols.size(); ++k) s += (k ? "," : "") + cols[k].name;
-  s += "\n";
+  s += timed ? ",time_s\n" : "\n";
   for (const DescribedMeasurementRow& r : t.rows) {
     for (std::size_t k = 0; k < cols.size(); ++k) {
       const Column& c = cols[k];
@@ -179,11 +193,13 @@ std::string format_described_measurements(const Description& d, const DescribedM
         case Kind::Target: v = r.target[c.index]; break;
         case Kind::Actuator: v = r.actuators[c.index]; break;
         case Kind::Point: v = r.points(c.index % 3, c.index / 3); break;
+        case Kind::Time: break;
       }
       if (std::isnan(v) && c.kind == Kind::Point) continue;  // not observed: empty
       if (!std::isfinite(v)) throw Error(t.source + ": " + r.set + " config " + std::to_string(r.config) + ": " + c.name + " is not finite");
       s += c.angle ? format_angle(v) : format_double(v);
     }
+    if (timed) s += "," + format_double(std::max(0.0, r.time_s));
     s += "\n";
   }
   return s;

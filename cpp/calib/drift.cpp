@@ -37,32 +37,34 @@ Mat3 skew(const Vec3& a) {
 
 // Weighted least squares of the reference points (each whitened by the tracker's noise at its
 // place; points not observed left out) on time: per reflector an intercept, and the rates (u, w).
-void fit_rates(const std::vector<Mat3>& pts, const std::vector<double>& t_h, const DriftOptions& o,
+void fit_rates(const std::vector<Eigen::Matrix3Xd>& pts, const std::vector<double>& t_h, const DriftOptions& o,
                const TrackerNoise& noise, DriftEstimate* d) {
   const std::size_t n = pts.size();
-  Mat3 mean = Mat3::Zero();
-  Eigen::Vector3d seen = Eigen::Vector3d::Zero();
+  const Eigen::Index K = pts.front().cols();
+  Eigen::Matrix3Xd mean = Eigen::Matrix3Xd::Zero(3, K);
+  Eigen::VectorXd seen = Eigen::VectorXd::Zero(K);
   double tm = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    for (int k = 0; k < 3; ++k)
+    for (Eigen::Index k = 0; k < K; ++k)
       if (pts[i].col(k).allFinite()) {
         mean.col(k) += pts[i].col(k);
         seen[k] += 1;
       }
     tm += t_h[i];
   }
-  for (int k = 0; k < 3; ++k)
+  for (Eigen::Index k = 0; k < K; ++k)
     if (seen[k] < 2) throw Error("set drift: reflector M" + std::to_string(k + 1) + " is observed in fewer than two reference repeats");
-  for (int k = 0; k < 3; ++k) mean.col(k) /= seen[k];
+  for (Eigen::Index k = 0; k < K; ++k) mean.col(k) /= seen[k];
   tm /= static_cast<double>(n);
   d->centre_mm = mean.rowwise().mean();
   const int nu = o.rotation ? 6 : 3;
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(9 * static_cast<Eigen::Index>(n), nu + 9);
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(9 * static_cast<Eigen::Index>(n));
+  const Eigen::Index per = 3 * K;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(per * static_cast<Eigen::Index>(n), nu + per);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(per * static_cast<Eigen::Index>(n));
   for (std::size_t i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) {
+    for (Eigen::Index k = 0; k < K; ++k) {
       if (!pts[i].col(k).allFinite()) continue;  // zero rows: not observed
-      const Eigen::Index r = static_cast<Eigen::Index>(9 * i + 3 * k);
+      const Eigen::Index r = per * static_cast<Eigen::Index>(i) + 3 * k;
       const double dt = t_h[i] - tm;
       const Mat3 W = noise.whitening(pts[i].col(k));
       A.block(r, 0, 3, 3) = dt * W;
@@ -75,12 +77,12 @@ void fit_rates(const std::vector<Mat3>& pts, const std::vector<double>& t_h, con
   if (o.rotation) d->rotation_rad_per_h = x.segment<3>(3);
   // centroid(t) = centroid(0) + t u (the rotation moves the centroid by w x 0); the centroid of
   // a repeat from the points it observed, each against its own intercept.
-  Mat3 c_k;
-  for (int k = 0; k < 3; ++k) c_k.col(k) = mean.col(k) + x.segment<3>(nu + 3 * k) - tm * d->translation_mm_per_h;
+  Eigen::Matrix3Xd c_k(3, K);
+  for (Eigen::Index k = 0; k < K; ++k) c_k.col(k) = mean.col(k) + x.segment<3>(nu + 3 * k) - tm * d->translation_mm_per_h;
   for (std::size_t i = 0; i < n; ++i) {
     Vec3 disp = Vec3::Zero();
     int m = 0;
-    for (int k = 0; k < 3; ++k)
+    for (Eigen::Index k = 0; k < K; ++k)
       if (pts[i].col(k).allFinite()) {
         disp += pts[i].col(k) - c_k.col(k);
         ++m;
@@ -98,39 +100,54 @@ Vec3 drift_displacement(const DriftEstimate& d, const Vec3& x, double t_s) {
   return (t_s / kSecondsPerHour) * (d.rotation_rad_per_h.cross(x - d.centre_mm) + d.translation_mm_per_h);
 }
 
-DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o, const TrackerNoise& noise) {
+DriftEstimate estimate_drift_from(const std::vector<double>& ref_time_s, const std::vector<Eigen::Matrix3Xd>& ref_points,
+                                  double t_end_s, bool timed, const std::string& source, const DriftOptions& o,
+                                  const TrackerNoise& noise) {
   DriftEstimate d;
   d.warning_mm = o.warning_mm;
-  if (!has_drift_rows(table)) return d;
-  const bool timed = all_timed(table);
   d.estimated = true;
   d.time_basis = timed ? "time_s" : "order";
-  std::vector<std::pair<double, const Mat3*>> ref;
-  double t_end = 0;
-  for (std::size_t i = 0; i < table.rows.size(); ++i) {
-    const double t = row_time_s(table, i, timed);
-    t_end = std::max(t_end, t);
-    if (table.rows[i].set == "drift") ref.emplace_back(t, &table.rows[i].points);
-  }
-  std::stable_sort(ref.begin(), ref.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (ref.size() < 2 || ref.front().first == ref.back().first)
-    throw Error(table.source + ": set drift: the drift needs at least two reference repeats at different times, got " +
-                std::to_string(ref.size()));
-  std::vector<Mat3> pts;
+  std::vector<std::size_t> order(ref_time_s.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ref_time_s[a] < ref_time_s[b]; });
+  if (order.size() < 2 || ref_time_s[order.front()] == ref_time_s[order.back()])
+    throw Error(source + ": set drift: the drift needs at least two reference repeats at different times, got " +
+                std::to_string(order.size()));
+  std::vector<Eigen::Matrix3Xd> pts;
   std::vector<double> t_h;
-  for (const auto& [t, p] : ref) {
-    d.time_s.push_back(t);
-    t_h.push_back(t / kSecondsPerHour);
-    pts.push_back(*p);
+  for (std::size_t i : order) {
+    d.time_s.push_back(ref_time_s[i]);
+    t_h.push_back(ref_time_s[i] / kSecondsPerHour);
+    pts.push_back(ref_points[i]);
   }
   try {
     fit_rates(pts, t_h, o, noise, &d);
   } catch (const Error& e) {
-    throw Error(table.source + ": " + e.what());
+    throw Error(source + ": " + e.what());
   }
-  d.max_displacement_mm = d.translation_mm_per_h.norm() * t_end / kSecondsPerHour;
+  d.max_displacement_mm = d.translation_mm_per_h.norm() * t_end_s / kSecondsPerHour;
   d.warning = d.max_displacement_mm > o.warning_mm;
   return d;
+}
+
+DriftEstimate estimate_drift(const MeasurementTable& table, const DriftOptions& o, const TrackerNoise& noise) {
+  if (!has_drift_rows(table)) {
+    DriftEstimate d;
+    d.warning_mm = o.warning_mm;
+    return d;
+  }
+  const bool timed = all_timed(table);
+  std::vector<double> t;
+  std::vector<Eigen::Matrix3Xd> p;
+  double t_end = 0;
+  for (std::size_t i = 0; i < table.rows.size(); ++i) {
+    const double ti = row_time_s(table, i, timed);
+    t_end = std::max(t_end, ti);
+    if (table.rows[i].set != "drift") continue;
+    t.push_back(ti);
+    p.push_back(table.rows[i].points);
+  }
+  return estimate_drift_from(t, p, t_end, timed, table.source, o, noise);
 }
 
 MeasurementTable remove_drift(const MeasurementTable& table, const DriftEstimate& d) {

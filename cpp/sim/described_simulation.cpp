@@ -32,6 +32,11 @@ void check_inputs(const DescribedModel& m, const Eigen::VectorXd& errors, const 
     throw Error("simulate: missing fraction must be in [0, 1), got " + format_double(o.missing_fraction));
   if (o.outliers < 0 || !(o.outlier_mm >= 0) || !std::isfinite(o.outlier_mm))
     throw Error("simulate: outliers must be >= 0 and outlier_mm finite and >= 0");
+  if (!(o.seconds_per_config >= 0 && o.seconds_per_config < 1e9) || !(o.seconds_per_repeat >= 0 && o.seconds_per_repeat < 1e9))
+    throw Error("simulate: the campaign clock's steps must be finite and >= 0 seconds");
+  if (!o.drift_translation_mm_per_h.allFinite() || !o.drift_rotation_rad_per_h.allFinite())
+    throw Error("simulate: the tracker's drift rates must be finite");
+  if (o.drift_check_every < 0) throw Error("simulate: drift checks every K configurations: K must be >= 0");
 }
 
 // The commanded coordinates of a full tool pose.
@@ -112,6 +117,67 @@ Eigen::VectorXd random_described_errors(const Eigen::VectorXd& tolerance, std::u
   return e;
 }
 
+namespace {
+
+// One campaign: the nominal IK gives the readings, the true machine's FK where they take it, the
+// tracker sees its reflectors with noise (stream 1) and drift, the clock advances.
+class Campaign {
+ public:
+  Campaign(const DescribedModel& nominal, const DescribedModel& truth, const DescribedSimulationOptions& o)
+      : nominal_(nominal), truth_(truth), o_(o), dn_(nominal.make_data()), dt_(truth.make_data()),
+        base_to_tracker_(o.tracker_pose_in_base.inverse()), rng_(o.seed, 1) {}
+  // Measures `target` (commanded coordinates) repeats times; returns the reached pose and the readings.
+  void measure(const std::string& set, int config, const Eigen::VectorXd& target, DescribedSimulation* s,
+               Eigen::VectorXd* reached, Eigen::VectorXd* a) {
+    const Description& d = nominal_.description();
+    const std::string what = "simulate: " + set + " configuration " + std::to_string(config);
+    Eigen::VectorXd q = nominal_.home();
+    if (!nominal_.ik(target, q, dn_).converged) throw Error(what + ": the nominal inverse kinematics does not reach it");
+    *a = nominal_.actuators(q);
+    int bad = -1;
+    if (!within_limits(d, *a, &bad)) throw Error(what + ": " + actuator_column(d, bad) + " is outside its limits");
+    if (!truth_.fk(*a, q, dt_).converged) throw Error(what + ": the true machine's forward kinematics does not converge");
+    truth_.placements(q, dt_);
+    *reached = commanded_of(d, truth_.tool_pose(dt_));
+    const Eigen::Isometry3d& T = dt_.oMl[d.tool_link];
+    const bool timed = o_.seconds_per_config > 0 || o_.seconds_per_repeat > 0;
+    for (int r = 0; r < o_.repeats; ++r) {
+      const double t = clock_s_ + r * o_.seconds_per_repeat;
+      DescribedMeasurementRow row;
+      row.set = set;
+      row.config = config;
+      row.repeat = r;
+      row.target = target;
+      row.actuators = *a;
+      row.time_s = timed ? t : -1;
+      row.points.resize(3, static_cast<Eigen::Index>(d.reflectors.size()));
+      for (std::size_t k = 0; k < d.reflectors.size(); ++k) {
+        Vec3 x = base_to_tracker_ * (T * d.reflectors[k]);
+        x += (t / 3600.0) * (o_.drift_rotation_rad_per_h.cross(x) + o_.drift_translation_mm_per_h);
+        if (o_.noise == NoiseKind::Point) {
+          Vec3 n;
+          for (int c = 0; c < 3; ++c) n[c] = rng_.normal();
+          x += o_.tracker.sqrt_covariance(x) * n;
+        }
+        row.points.col(static_cast<Eigen::Index>(k)) = x;
+      }
+      s->table.rows.push_back(std::move(row));
+    }
+    clock_s_ += (o_.repeats - 1) * o_.seconds_per_repeat + o_.seconds_per_config;
+  }
+
+ private:
+  const DescribedModel& nominal_;
+  const DescribedModel& truth_;
+  const DescribedSimulationOptions& o_;
+  DescribedData dn_, dt_;
+  Eigen::Isometry3d base_to_tracker_;
+  Rng rng_;
+  double clock_s_ = 0;
+};
+
+}  // namespace
+
 DescribedSimulation simulate_described(const DescribedModel& nominal, const Eigen::VectorXd& errors,
                                        const Eigen::MatrixXd& identify, const Eigen::MatrixXd& verify,
                                        const DescribedSimulationOptions& o) {
@@ -125,9 +191,7 @@ DescribedSimulation simulate_described(const DescribedModel& nominal, const Eige
                   "take up, or too large an error?): " + e.what());
     }
   }();
-  DescribedData dn = nominal.make_data(), dt = truth.make_data();
-  const Eigen::Isometry3d base_to_tracker = o.tracker_pose_in_base.inverse();
-  const Eigen::Index N = identify.rows() + verify.rows(), K = static_cast<Eigen::Index>(d.reflectors.size());
+  const Eigen::Index N = identify.rows() + verify.rows();
   DescribedSimulation s;
   s.errors = errors;
   s.options = o;
@@ -135,53 +199,34 @@ DescribedSimulation simulate_described(const DescribedModel& nominal, const Eige
   s.targets.resize(N, nominal.num_commanded());
   s.reached.resize(N, nominal.num_commanded());
   s.actuators.resize(N, nominal.num_actuators());
-  Rng rng(o.seed, 1);
+  Campaign c(nominal, truth, o);
+  const std::vector<int> checks = drift_check_positions(static_cast<int>(N), o.drift_check_every);
+  DescribedData dh = nominal.make_data();
+  nominal.placements(nominal.home(), dh);
+  const Eigen::VectorXd home = commanded_of(d, nominal.tool_pose(dh));
+  int n_checks = 0;
+  Eigen::VectorXd reached, a;
+  auto drift_check = [&](int run) {
+    if (std::find(checks.begin(), checks.end(), run) != checks.end()) c.measure("drift", n_checks++, home, &s, &reached, &a);
+  };
   std::vector<double> dp[2], dom[2];
   for (Eigen::Index i = 0; i < N; ++i) {
     const bool id = i < identify.rows();
-    const std::string set = id ? "identify" : "verify";
     const int config = static_cast<int>(id ? i : i - identify.rows());
     const Eigen::VectorXd target = id ? identify.row(i).transpose() : verify.row(i - identify.rows()).transpose();
-    const std::string what = "simulate: " + set + " configuration " + std::to_string(config);
-    Eigen::VectorXd q = nominal.home();
-    if (!nominal.ik(target, q, dn).converged) throw Error(what + ": the nominal inverse kinematics does not reach it");
-    const Eigen::VectorXd a = nominal.actuators(q);
-    int bad = -1;
-    if (!within_limits(d, a, &bad))
-      throw Error(what + ": " + actuator_column(d, bad) + " is outside its limits");
-    if (!truth.fk(a, q, dt).converged) throw Error(what + ": the true machine's forward kinematics does not converge");
-    truth.placements(q, dt);
-    const Eigen::VectorXd reached = commanded_of(d, truth.tool_pose(dt));
+    drift_check(static_cast<int>(i));
+    c.measure(id ? "identify" : "verify", config, target, &s, &reached, &a);
     s.targets.row(i) = target.transpose();
     s.reached.row(i) = reached.transpose();
     s.actuators.row(i) = a.transpose();
-    s.set.push_back(set);
+    s.set.push_back(id ? "identify" : "verify");
     s.config.push_back(config);
     double e_p = 0, e_o = 0;
     described_pose_error(d, reached, target, &e_p, &e_o);
     dp[id ? 0 : 1].push_back(e_p);
     dom[id ? 0 : 1].push_back(e_o);
-    const Eigen::Isometry3d& T = dt.oMl[d.tool_link];
-    for (int r = 0; r < o.repeats; ++r) {
-      DescribedMeasurementRow row;
-      row.set = set;
-      row.config = config;
-      row.repeat = r;
-      row.target = target;
-      row.actuators = a;
-      row.points.resize(3, K);
-      for (Eigen::Index k = 0; k < K; ++k) {
-        Vec3 x = base_to_tracker * (T * d.reflectors[static_cast<std::size_t>(k)]);
-        if (o.noise == NoiseKind::Point) {
-          Vec3 n;
-          for (int c = 0; c < 3; ++c) n[c] = rng.normal();
-          x += o.tracker.sqrt_covariance(x) * n;
-        }
-        row.points.col(k) = x;
-      }
-      s.table.rows.push_back(std::move(row));
-    }
   }
+  drift_check(static_cast<int>(N));
   s.identify_before = described_error_stats(dp[0], dom[0]);
   s.verify_before = described_error_stats(dp[1], dom[1]);
   spoil(o, &s);

@@ -240,3 +240,37 @@ TEST(DescribedCompensationCheck, NoiseFreeCalibrationPutsTheTrueToolOnTarget) {
   EXPECT_NEAR(described_compensation_check(m, s, nominal).after.mean_position_mm, k.before.mean_position_mm,
               0.5 * k.before.mean_position_mm);
 }
+
+TEST(DescribedIdentification, TheTrackersDriftIsEstimatedFromTheDriftSetAndRemoved) {
+  const DescribedModel& m = hexapod();
+  const Eigen::MatrixXd cfg = random_described_configurations(m, 50, 3);
+  DescribedSimulationOptions so;
+  so.seed = 3;
+  so.seconds_per_config = 60;
+  so.drift_translation_mm_per_h = Vec3(0.2, -0.1, 0.15);
+  so.drift_check_every = 5;
+  const DescribedSimulation s = simulate_described(m, random_described_errors(default_described_tolerances(m, "classic"), 3),
+                                                   cfg.topRows(40), cfg.bottomRows(10), so);
+  // the home configuration measured before configurations 0, 5, ... and after the last
+  int drift_rows = 0;
+  for (const auto& r : s.table.rows) drift_rows += r.set == "drift";
+  EXPECT_EQ(drift_rows, 11 * 3);
+  const std::string text = format_described_measurements(m.description(), s.table);
+  EXPECT_NE(text.find(",time_s\n"), std::string::npos);
+  const DescribedMeasurementTable back = parse_described_measurements(m.description(), text, "d.csv");
+  EXPECT_EQ(format_described_measurements(m.description(), back), text);
+  DescribedIdentifyOptions o;
+  o.error_set = "classic";
+  const DescribedCalibration c = identify_described(m, back, o);
+  ASSERT_TRUE(c.drift_estimated);
+  EXPECT_LT((c.drift_translation_mm_per_h - so.drift_translation_mm_per_h).norm(), 0.04);
+  EXPECT_TRUE(c.drift_warning);
+  DescribedMeasurementTable without = back;  // the same campaign without its drift set
+  without.rows.erase(std::remove_if(without.rows.begin(), without.rows.end(),
+                                    [](const DescribedMeasurementRow& r) { return r.set == "drift"; }),
+                     without.rows.end());
+  const DescribedCalibration w = identify_described(m, without, o);
+  EXPECT_FALSE(w.drift_estimated);
+  EXPECT_LT(c.verify_after.mean_position_mm, 0.03);
+  EXPECT_GT(w.verify_after.mean_position_mm, 3 * c.verify_after.mean_position_mm);
+}

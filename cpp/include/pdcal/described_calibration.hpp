@@ -58,6 +58,12 @@ struct DescribedCalibration {
   // each set; predicted: the covariance's mean position error on the verify set (mm).
   DescribedErrorStats identify_before, identify_after, verify_before, verify_after;
   double predicted_verify_position_mm = 0;
+  // The tracker's drift, estimated from the drift set (the home configuration's repeats) and removed
+  // from every point before identifying (pdcal/drift.hpp); file key "drift", absent without one.
+  bool drift_estimated = false;
+  Vec3 drift_translation_mm_per_h = Vec3::Zero(), drift_rotation_rad_per_h = Vec3::Zero();
+  double drift_max_displacement_mm = 0;
+  bool drift_warning = false;
   std::string input_sha256;                // of the measurement file's rows
   std::string options_json;                // the options as a JSON object
   std::vector<std::string> warnings;

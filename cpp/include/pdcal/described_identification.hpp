@@ -20,6 +20,7 @@
 #include "pdcal/described_calibration.hpp"
 #include "pdcal/described_kinematics.hpp"
 #include "pdcal/described_measurement.hpp"
+#include "pdcal/drift.hpp"
 #include "pdcal/identification.hpp"
 
 namespace pdcal {
@@ -37,6 +38,7 @@ struct DescribedIdentifyOptions {
   int threads = 1;
   Eigen::VectorXd prior_sigma;     // per described_errors() (DescribedPrior); empty: none
   std::string prior_source;
+  DriftOptions drift;              // the tracker's drift from the drift set (pdcal/drift.hpp), when there is one
 };
 
 // What identify_described found beside the calibration.

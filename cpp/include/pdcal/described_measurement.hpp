@@ -3,7 +3,8 @@
 // target (the description's commanded coordinates: x_mm ... gamma_deg, pose_column), the actuator
 // readings commanded (<joint>_mm | <joint>_deg, actuator_column), then the K reflector centres
 // seen by the tracker, m1x_mm m1y_mm m1z_mm ... mKx_mm mKy_mm mKz_mm (K = the description's
-// reflectors); a reflector's three cells empty: not observed. File units mm and degrees; engine
+// reflectors); a reflector's three cells empty: not observed; then, optional, time_s (seconds since
+// the campaign's start: the tracker's drift, pdcal/drift.hpp, is fitted on it). File units mm and degrees; engine
 // units inside. The plan file of a description (plan --mechanism) carries the same target and
 // actuator columns, so a plan is a valid --identify of simulate.
 #pragma once
@@ -15,12 +16,13 @@
 namespace pdcal {
 
 struct DescribedMeasurementRow {
-  std::string set;            // "identify" or "verify"
+  std::string set;            // "identify", "verify" or "drift" (the repeated reference, home, configuration)
   int config = 0, repeat = 0;
   Eigen::VectorXd target;     // commanded coordinates (mm, rad), description().commanded's order
   Eigen::VectorXd actuators;  // actuator readings commanded (mm, rad)
   Eigen::Matrix3Xd points;    // 3 x K, tracker frame (mm); a NaN column: not observed
   int line = 0;               // 1-based line in the source (0: not from a file)
+  double time_s = -1;         // optional column time_s: seconds since the campaign's start (-1: none)
 };
 
 struct DescribedMeasurementTable {

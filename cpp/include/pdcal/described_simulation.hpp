@@ -26,6 +26,12 @@ struct DescribedSimulationOptions {
   double missing_fraction = 0;         // identify set: each reflector point left empty with this probability
   int outliers = 0;                    // identify set: points displaced by outlier_mm in a random direction
   double outlier_mm = 1.0;
+  // The campaign's clock (time stamps when either is > 0) and the tracker's drift, a rigid motion
+  // linear in time (a point x seen at x + t (w x x + u), t in hours, tracker frame), with the home
+  // configuration measured (set drift) every drift_check_every configurations (drift_check_positions).
+  double seconds_per_config = 0, seconds_per_repeat = 0;
+  Vec3 drift_translation_mm_per_h = Vec3::Zero(), drift_rotation_rad_per_h = Vec3::Zero();
+  int drift_check_every = 0;
 };
 
 struct DescribedSimulation {
