@@ -86,23 +86,11 @@ MatrixXdR design_blocks(const Mechanism& m, const MatrixXdR& poses, const Matrix
   const SensitivityModel sens(m.nominal(), ErrorVector::Zero(), d.model);
   parallel_for(static_cast<std::size_t>(poses.rows()), d.threads, [&](std::size_t i) {
     const auto Jall = whitened_points(m, sens, poses.row(i).transpose(), ik.row(i).transpose(), d);
-    Eigen::MatrixXd J9(9, p);
+    Eigen::Matrix<double, 9, Eigen::Dynamic> J9(9, p);
     for (int c = 0; c < p; ++c) J9.col(c) = Jall.col(cols[c]);
     information_block(J9, d.repeats, blocks.middleRows(6 * static_cast<Eigen::Index>(i), 6));
   });
   return blocks;
-}
-
-void information_block(const Eigen::Ref<const Eigen::MatrixXd>& J, int repeats, Eigen::Ref<MatrixXdR> block) {
-  const double root_repeats = std::sqrt(static_cast<double>(repeats));
-  block.setZero();
-  if (J.rows() <= 6) {
-    block.topRows(J.rows()) = J * root_repeats;
-    return;
-  }
-  // J = Q [R6; 0] (Householder QR, the rows of R below the 6th zero to rounding), so R6^T R6 = J^T J.
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(J * root_repeats);
-  block = qr.matrixQR().topRows(6).triangularView<Eigen::Upper>();
 }
 
 Eigen::Matrix<double, 6, 6> tracker_pose_tool_columns(const Mat3& Rt, const Vec3& P) {

@@ -8,6 +8,8 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <Eigen/QR>
+#include <cmath>
 
 #include "pdcal/identification.hpp"
 #include "pdcal/kinematics.hpp"
@@ -56,7 +58,19 @@ DesignWeights design_weights(const Mechanism& m, const std::vector<int>& errors,
 //   unknowns, tracker pose first) times sqrt(repeats), compressed to R (6 x p) with R^T R = repeats
 //   J^T J: r <= 6 rows are copied (zero-padded); more rows have rank 6 at most (a rigid body), and
 //   the tracker pose's 6 columns, first, span their range, so R is the top of J's Householder QR.
-void information_block(const Eigen::Ref<const Eigen::MatrixXd>& J, int repeats, Eigen::Ref<MatrixXdR> block);
+//   (A template: the reference's 9-row J keeps its fixed-size QR.)
+template <class Derived>
+void information_block(const Eigen::MatrixBase<Derived>& J, int repeats, Eigen::Ref<MatrixXdR> block) {
+  const double root_repeats = std::sqrt(static_cast<double>(repeats));
+  block.setZero();
+  if (J.rows() <= 6) {
+    block.topRows(J.rows()) = J * root_repeats;
+    return;
+  }
+  // J = Q [R6; 0] (Householder QR, the rows of R below the 6th zero to rounding), so R6^T R6 = J^T J.
+  const Eigen::HouseholderQR<typename Derived::PlainObject> qr(J * root_repeats);
+  block = qr.matrixQR().topRows(6).template triangularView<Eigen::Upper>();
+}
 // - the tracker pose's 6 columns (rotation, translation) of the tool's first-order position and
 //   rotation-vector error in the calibration's base frame, at the tool position P (mm);
 //   Rt = tracker_pose_in_base.linear().
