@@ -4,7 +4,8 @@
 // The calibration is identified from data/tracker-sim-A. Targets: tool poses of random
 // workspace configurations; forward is seeded as motion seeds it (its last solution).
 // Reports calls per second, p50, p99 and the maximum of single calls against the 1 ms servo
-// period.
+// period. Then the same module loaded with urdf= (the hexapod, nominal): a path of servo cycles
+// through its workspace grid (50 mm/s: 0.05 mm a cycle), inverse then forward of each.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "pdcal/compensation.hpp"
+#include "pdcal/described_kinematics.hpp"
 #include "pdcal/identification.hpp"
 #include "pdcal/measurement.hpp"
 #include "pdcal/simulation.hpp"
@@ -27,6 +29,7 @@ int kinematicsInverse(const EmcPose* world, double* joint, const KINEMATICS_INVE
 int rtapi_app_main(void);
 void rtapi_app_exit(void);
 extern void* rtapi_info_address_calibration;
+extern void* rtapi_info_address_urdf;
 }
 
 using namespace pdcal;
@@ -41,6 +44,53 @@ Stats stats(std::vector<double> ns, double total_s) {
   const size_t n = ns.size();
   return {n / total_s, ns[n / 2], ns[std::min(n - 1, (n * 99) / 100)], ns.back()};
 }
+// The module on the hexapod's description: per-call times of a path of servo cycles.
+bool bench_described() {
+  static std::string urdf = resolve_mechanism("hexapod"), none;
+  *static_cast<char**>(rtapi_info_address_urdf) = const_cast<char*>(urdf.c_str());
+  *static_cast<char**>(rtapi_info_address_calibration) = const_cast<char*>(none.c_str());
+  if (rtapi_app_main() != 0) return false;
+  const Eigen::MatrixXd grid = described_workspace_grid(load_described("hexapod"));
+  const int n = 20000, per = 200;  // 200 cycles between consecutive grid poses: about 0.05 mm a cycle
+  std::vector<double> ns_inv(n), ns_fwd(n), joints(6);
+  KINEMATICS_FORWARD_FLAGS ff = 0;
+  KINEMATICS_INVERSE_FLAGS ifl = 0;
+  int fails = 0;
+  double worst = 0, t_inv = 0, t_fwd = 0;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Index r = (i / per) % grid.rows(), r1 = (r + 1) % grid.rows();
+    const Eigen::VectorXd x = ((1 - (i % per) / double(per)) * grid.row(r) + (i % per) / double(per) * grid.row(r1)).transpose();
+    EmcPose w{}, back{};
+    w.tran.x = x[0];
+    w.tran.y = x[1];
+    w.tran.z = x[2];
+    w.a = x[3] / kDeg;
+    w.b = x[4] / kDeg;
+    w.c = x[5] / kDeg;
+    auto a = clk::now();
+    fails += kinematicsInverse(&w, joints.data(), &ifl, &ff) != 0;
+    auto b = clk::now();
+    fails += kinematicsForward(joints.data(), &back, &ff, &ifl) != 0;
+    auto c = clk::now();
+    ns_inv[i] = std::chrono::duration<double, std::nano>(b - a).count();
+    ns_fwd[i] = std::chrono::duration<double, std::nano>(c - b).count();
+    t_inv += ns_inv[i] * 1e-9;
+    t_fwd += ns_fwd[i] * 1e-9;
+    worst = std::max({worst, std::abs(back.tran.x - w.tran.x), std::abs(back.tran.y - w.tran.y),
+                      std::abs(back.tran.z - w.tran.z), std::abs(back.c - w.c) * kDeg * 1000});
+  }
+  rtapi_app_exit();
+  const Stats inv = stats(ns_inv, t_inv), fwd = stats(ns_fwd, t_fwd);
+  std::printf("pdcalkins urdf=hexapod (nominal), a path of %d servo cycles through the workspace grid\n", n);
+  std::printf("  kinematicsInverse: %9.0f calls/s, p50 %6.2f us, p99 %6.2f us, max %7.2f us\n", inv.rate,
+              inv.p50 / 1e3, inv.p99 / 1e3, inv.max / 1e3);
+  std::printf("  kinematicsForward: %9.0f calls/s, p50 %6.2f us, p99 %6.2f us, max %7.2f us\n", fwd.rate,
+              fwd.p50 / 1e3, fwd.p99 / 1e3, fwd.max / 1e3);
+  std::printf("  servo period 1000 us: p99 inverse %.2f%%, forward %.2f%% of it\n", inv.p99 / 1e4, fwd.p99 / 1e4);
+  std::printf("  forward(inverse(pose)) - pose: max %.3g (mm; gamma as mrad); failures %d\n", worst, fails);
+  return fails == 0 && worst < 1e-9;
+}
+
 }  // namespace
 
 int main() {
@@ -112,5 +162,6 @@ int main() {
               fwd.p50 / 1e3, fwd.p99 / 1e3, fwd.max / 1e3);
   std::printf("  servo period 1000 us: p99 inverse %.2f%%, forward %.2f%% of it\n", inv.p99 / 1e4, fwd.p99 / 1e4);
   std::printf("  forward(inverse(pose)) - pose: max %.3g (mm; alpha, beta as mrad); failures %d\n", worst, fails);
-  return fails == 0 && worst < 1e-9 ? 0 : 1;
+  const bool described = bench_described();
+  return fails == 0 && worst < 1e-9 && described ? 0 : 1;
 }
