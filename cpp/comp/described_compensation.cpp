@@ -99,6 +99,7 @@ template <class Solve>
 DescribedSolve DescribedCompensator::seeded_solve(Seed& seed, const Solve& solve,
                                                   DescribedCompensationDetail& det) noexcept {
   DescribedSolve s;
+  const bool seed_is_home = o_.seed_previous && !seed.has_before;  // after reset(): last is home
   if (o_.seed_previous) {
     const bool extrapolated = seed.predict(q_);
     s = solve(q_);
@@ -109,7 +110,8 @@ DescribedSolve DescribedCompensator::seeded_solve(Seed& seed, const Solve& solve
       det.iterations += s.iterations;
     }
   }
-  if (!s.converged) {
+  det.from_home = seed_is_home;
+  if (!s.converged && !seed_is_home) {
     det.from_home = true;
     q_ = model_.home();
     s = solve(q_);

@@ -162,7 +162,7 @@ TEST(DescribedCompensation, FailuresLeaveTheOutputsUnchangedAndTheSeedHelps) {
     DescribedCompensationDetail d1, d2;
     ASSERT_TRUE(c.solve(x.data(), a.data(), &d1).ok());
     ASSERT_TRUE(h.solve(x.data(), ah.data(), &d2).ok());
-    EXPECT_FALSE(d1.from_home);
+    EXPECT_EQ(d1.from_home, k == 0);  // no solution yet before the first: home is its seed
     EXPECT_TRUE(d2.from_home);
     seeded += d1.iterations;
     from_home += d2.iterations;
