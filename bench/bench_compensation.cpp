@@ -5,7 +5,7 @@
 // reports the accuracy the call reaches on the true machine. Then a described mechanism's
 // compensation call (DescribedCompensator::solve on the hexapod with random classic errors): a
 // path seeded with the previous solution (the controller's case) and random workspace targets,
-// as a ratio against the reference's model-based compensation of the same run.
+// as a ratio against the reference's model-based compensation measured beside it the same way.
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -69,7 +69,20 @@ double rate_of(Call&& call, int n, int passes, long long* allocs, int* failures)
   return best;
 }
 
-bool bench_described(double reference_rate) {
+// The reference's model-based compensation (paper model, random errors), measured as the
+// described call is (best of 5 passes): the described call's baseline.
+double reference_rate_of() {
+  Mechanism m;
+  const Compensator comp(m, random_errors(1), StructuralModel::Paper);
+  const int n = 2000;
+  const MatrixXdR targets = nominal_tool_targets(m, StructuralModel::Paper, random_grid_configurations(m, n, 7));
+  double q[5], g;
+  long long allocs = 0;
+  int failures = 0;
+  return rate_of([&](int i) { return comp.compensate(targets.row(i).data(), q, &g) == 0; }, n, 5, &allocs, &failures);
+}
+
+bool bench_described() {
   const DescribedModel m = load_described("hexapod");
   const auto all = described_errors(m.description());
   Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(all.size()));
@@ -102,6 +115,7 @@ bool bench_described(double reference_rate) {
       iterations += d.iterations;
       ++calls;
     }
+    const double reference_rate = reference_rate_of();
     const double rate = rate_of([&](int i) { return comp.solve(T.row(i).data(), a).ok(); }, n, 5, &allocs, &failures);
     std::printf("  %s: %.0f calls/s (%.1f us/call, %.3f x the reference's model compensation), %.2f Newton "
                 "iterations/call, allocations %lld, failures %d\n",
@@ -145,7 +159,6 @@ int main() {
                 g_allocations.load() - a0, sink * 0);
   }
   bool ok = true;
-  double reference_rate = 0;  // the model method, paper model: the described call's baseline
   for (CompensationMethod meth : {CompensationMethod::Model, CompensationMethod::Paper}) {
     for (StructuralModel model : {StructuralModel::Paper, StructuralModel::JointAxes}) {
       CompensationOptions o;
@@ -183,10 +196,9 @@ int main() {
       if (model == StructuralModel::Paper) std::printf(", max position error on the true machine %.2e mm", worst);
       std::printf("\n");
       ok = ok && allocs == 0 && failures == 0;
-      if (meth == CompensationMethod::Model && model == StructuralModel::Paper) reference_rate = rate;
     }
   }
-  ok = bench_described(reference_rate) && ok;
+  ok = bench_described() && ok;
   std::printf("%s\n", ok ? "OK: no allocation, no failure in the controller call" : "FAILED: allocation or failure");
   return ok ? 0 : 1;
 }
