@@ -97,6 +97,22 @@ def test_genhexkins_and_pdcalkins_give_the_same_legs() -> None:
     assert float(np.ptp(legs)) > 50  # the grid moves the legs
 
 
+def test_pdcalkins_drives_the_ur5_in_degrees() -> None:
+    """Revolute actuators: pdcalkins' joints are degrees, its world A B C degrees; its inverse is
+    pdcal's compensation of the pose, its forward (seeded with its last solution) the pose back."""
+    ur5 = pdcal.DescribedMechanism.from_file("ur5")
+    grid = np.asarray(ur5.workspace_grid())
+    x = grid[np.linspace(0, len(grid) - 1, 40).astype(int)]
+    lines = []
+    for row in to_world(ur5, x):
+        lines.append("i " + " ".join(repr(float(v)) for v in row))
+    joints = harness(BUILT_MODULE, 6, [f"param:urdf={ur5.urdf_path}"], lines)
+    np.testing.assert_allclose(joints, np.degrees(ur5.compensate(x)), rtol=0, atol=1e-9)
+    back = harness(BUILT_MODULE, 6, [f"param:urdf={ur5.urdf_path}"],
+                   ["f " + " ".join(repr(float(v)) for v in j) for j in joints])
+    np.testing.assert_allclose(back, to_world(ur5, x), rtol=0, atol=1e-8)
+
+
 # ---- the configuration and the headless run on a calibrated hexapod --------------------------
 
 @pytest.fixture(scope="module")
