@@ -8,6 +8,7 @@
 #include "app/cli.hpp"
 #include "app/commands.hpp"
 #include "app/commands_campaign.hpp"
+#include "app/commands_described.hpp"
 #include "app/commands_identify.hpp"
 #include "app/commands_import.hpp"
 #include "app/commands_model.hpp"
@@ -70,6 +71,10 @@ std::string command_plan(const CommonOptions& o, const PlanArgs& a, const std::f
 }
 std::string plan_summary_path(const PlanArgs& a) { return a.summary; }
 std::string command_second_stage(const CommonOptions& o, const SecondStageCommand&) {
+  check_common(o);
+  return "";
+}
+std::string command_described_study(const CommonOptions& o, const DescribedStudyCommand&) {
   check_common(o);
   return "";
 }
