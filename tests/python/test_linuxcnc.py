@@ -14,6 +14,7 @@ in the process environment) is ended by pid afterwards, also on failure."""
 from __future__ import annotations
 
 import configparser
+import fcntl
 import json
 import os
 import shutil
@@ -351,6 +352,11 @@ def launch(work: Path, run_dir: Path, ini: Path, ui: Path, ui_env: dict[str, str
         os.chmod(work, 0o777)
     log = work / "linuxcnc.log"
     marker = str(fifo_dir / "rtapi_fifo")
+    # One LinuxCNC session at a time on a machine: its NML buffers are shared memory of fixed keys,
+    # so two sessions (two pytest workers, test_linuxcnc_described.py beside this file) corrupt each
+    # other's status ("emcStatusBuffer invalid").
+    lock = open(Path(tempfile.gettempdir()) / "pdcal-linuxcnc.lock", "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)
     try:
         with open(log, "w") as lf:
             proc = subprocess.Popen(["linuxcnc", "-r", str(ini)], cwd=run_dir, env=env, stdout=lf,
@@ -364,6 +370,7 @@ def launch(work: Path, run_dir: Path, ini: Path, ui: Path, ui_env: dict[str, str
     finally:
         left = _our_processes(marker)
         _end(left)
+        lock.close()  # the lock goes with its file
     logtext = log.read_text()
     assert out.exists(), f"the UI wrote nothing; log:\n{logtext[-4000:]}"
     res = dict(json.loads(out.read_text()))
