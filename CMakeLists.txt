@@ -99,6 +99,7 @@ set(PDCAL_RUNTIME_SOURCES
   cpp/calib/calibration.cpp
   cpp/comp/compensation.cpp
   cpp/calib/second_stage.cpp
+  cpp/calib/described_second_stage.cpp
   # described mechanisms (docs/mechanisms.md): the description (urdfdom, yaml-cpp, sha256 for the
   # calibration's fingerprint), its kinematics and errors, its calibration file and compensator
   cpp/core/sha256.cpp
@@ -161,6 +162,8 @@ set(PDCAL_SOURCES
   cpp/sim/nongeometric.cpp
   cpp/sim/second_stage_study.cpp
   cpp/calib/second_stage_fit.cpp
+  cpp/calib/second_stage_cv.cpp
+  cpp/calib/described_second_stage_fit.cpp
   cpp/plan/space_filling.cpp
   cpp/app/commands.cpp
   cpp/app/commands_model.cpp
@@ -320,7 +323,8 @@ if(PDCAL_BUILD_PYTHON)
     bindings/module.cpp bindings/bind_kinematics.cpp bindings/bind_errormodel.cpp bindings/bind_model.cpp
     bindings/bind_measurement.cpp bindings/bind_identification.cpp bindings/bind_campaign.cpp
     bindings/bind_planning.cpp bindings/bind_cli.cpp bindings/bind_second_stage.cpp bindings/bind_described.cpp
-    bindings/bind_described_errors.cpp bindings/bind_described_campaign.cpp bindings/bind_described_compensation.cpp)
+    bindings/bind_described_errors.cpp bindings/bind_described_campaign.cpp bindings/bind_described_compensation.cpp
+    bindings/bind_described_second_stage.cpp)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
@@ -368,7 +372,8 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_nongeometric.cpp tests/cpp/test_second_stage.cpp tests/cpp/test_noise_estimation.cpp
     tests/cpp/test_tracker_exports.cpp tests/cpp/test_description.cpp
     tests/cpp/test_described_errors.cpp tests/cpp/test_reference_description.cpp
-    tests/cpp/test_described_campaign.cpp tests/cpp/test_described_compensation.cpp)
+    tests/cpp/test_described_campaign.cpp tests/cpp/test_described_compensation.cpp
+    tests/cpp/test_described_second_stage.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
   # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
   # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,

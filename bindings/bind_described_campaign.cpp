@@ -31,7 +31,7 @@ py::dict simulate_dict(const DescribedModel& d, const std::optional<Eigen::Vecto
                        const std::string& error_set, const std::optional<Eigen::MatrixXd>& identify,
                        const std::optional<Eigen::MatrixXd>& verify, int n_identify, int n_verify, std::uint64_t seed,
                        int repeats, const std::string& noise, const std::optional<Eigen::Matrix4d>& tracker_pose,
-                       double missing_fraction, int outliers, double outlier_mm) {
+                       double missing_fraction, int outliers, double outlier_mm, const std::string& nongeometric) {
   const Description& desc = d.description();
   Eigen::VectorXd e = errors ? *errors : Eigen::VectorXd::Zero(static_cast<Eigen::Index>(described_errors(desc).size()));
   if (!tolerances.empty())
@@ -49,6 +49,10 @@ py::dict simulate_dict(const DescribedModel& d, const std::optional<Eigen::Vecto
   o.missing_fraction = missing_fraction;
   o.outliers = outliers;
   o.outlier_mm = outlier_mm;
+  if (!nongeometric.empty())
+    o.actuator_errors = nongeometric.find('{') != std::string::npos
+                            ? described_actuator_errors_from_json(desc, nongeometric, "<nongeometric>")
+                            : described_actuator_errors_from_json(desc, read_file(nongeometric), nongeometric);
   const DescribedSimulation s = simulate_described(d, e, targets_or_grid(d, identify, rnd, 0, identify ? 0 : n_identify),
                                                    targets_or_grid(d, verify, rnd, identify ? 0 : n_identify, n_verify), o);
   using namespace pybind11::literals;
@@ -139,11 +143,12 @@ void BindDescribedCampaign(py::module_& m) {
           py::arg("error_set") = "full", py::arg("identify") = std::nullopt, py::arg("verify") = std::nullopt,
           py::arg("n_identify") = 30, py::arg("n_verify") = 20, py::arg("seed") = 1, py::arg("repeats") = 3,
           py::arg("noise") = "point", py::arg("tracker_pose") = std::nullopt, py::arg("missing_fraction") = 0.0,
-          py::arg("outliers") = 0, py::arg("outlier_mm") = 1.0,
+          py::arg("outliers") = 0, py::arg("outlier_mm") = 1.0, py::arg("nongeometric") = "",
           "The virtual prototype, as `pdcal simulate --mechanism`: the true machine's errors (every error_names() value, "
           "mm and rad; and/or drawn within a tolerances file; by default drawn within 0.2 mm on the error set's joint "
           "origins and offsets), identify / verify targets (N x commanded, mm and rad; by default drawn from the grid), "
-          "the tracker's point noise. A dict: measurements (the CSV text), truth (JSON text), errors, set, config, "
+          "the tracker's point noise; nongeometric: the actuators' lead errors and backlash (--nongeometric's JSON, a "
+          "path or its text). A dict: measurements (the CSV text), truth (JSON text), errors, set, config, "
           "targets, reached, actuators, identify_before, verify_before, missing, outliers.")
       .def("identify", &identify_dict, py::arg("measurements"), py::arg("error_set") = "full",
            py::arg("noise_model") = "estimated", py::arg("keep_outliers") = false, py::arg("max_iterations") = 50,

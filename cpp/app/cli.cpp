@@ -229,7 +229,8 @@ void add_simulate(Cli& s) {
                    "a described mechanism without --errors or --tolerances: the errors drawn within 0.2 mm on the set's "
                    "joint origins and offsets (0.02 deg on a revolute offset); default full");
   simc->add_option("--nongeometric", c.nongeometric,
-                   "non-geometric errors: a pdcal-nongeometric JSON file or the preset paper-experiment (docs/nongeometric.md)");
+                   "non-geometric errors: a pdcal-nongeometric JSON file or the preset paper-experiment (docs/nongeometric.md); "
+                   "with --mechanism DESCRIPTION, its actuators' lead errors and backlash (docs/mechanisms.md)");
   add_common(simc, &s.o, true, kDescribedHelp);
   add_closures(simc, &s.o);
 
@@ -395,7 +396,9 @@ void add_second_stage(Cli& s) {
   ssc->add_option("--forms", c.forms, "tables, field or tables,field");
   ssc->add_option("--folds", c.folds, "folds of the cross-validation");
   ssc->add_option("--max-degree", c.max_degree, "highest total degree of the field's polynomials");
-  ssc->add_option("--mechanism", s.o.mechanism, "mechanism JSON file (default: the calibration's)");
+  ssc->add_option("--mechanism", s.o.mechanism, "mechanism JSON file (default: the calibration's), or a description (a "
+                  ".urdf or a shipped name) whose described calibration and measurements these are");
+  add_closures(ssc, &s.o);
 }
 
 void define(Cli& s, const std::string& prog) {

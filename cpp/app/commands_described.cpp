@@ -32,9 +32,8 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   if (c.identify.empty() && c.n_identify < 1) throw Error("--n-identify: must be >= 1, got " + std::to_string(c.n_identify));
   if (c.verify.empty() && c.n_verify < 0) throw Error("--n-verify: must be >= 0, got " + std::to_string(c.n_verify));
   if (c.repeats < 1 || c.repeats > 1000) throw Error("--repeats: must be in 1..1000, got " + std::to_string(c.repeats));
-  if (!c.nongeometric.empty() || c.drift_check_every != 0 || !c.drift_mm_per_h.empty() || !c.drift_urad_per_h.empty())
-    throw Error("simulate --mechanism " + o.mechanism + ": --nongeometric and the tracker drift options are the reference "
-                "mechanism's; a described mechanism's campaign is geometric");
+  if (c.drift_check_every != 0 || !c.drift_mm_per_h.empty() || !c.drift_urad_per_h.empty())
+    throw Error("simulate --mechanism " + o.mechanism + ": the tracker drift options are the reference mechanism's");
   const Description& d = m.description();
   DescribedSimulationOptions so;
   so.noise = noise_kind_from_string(c.noise);
@@ -46,6 +45,8 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   so.outliers = c.outliers;
   so.outlier_mm = c.outlier_mm;
   if (!c.tracker_pose.empty()) so.tracker_pose_in_base = parse_tracker_pose(c.tracker_pose);
+  // --nongeometric on a description: its actuators' lead errors and backlash (a small JSON file)
+  if (!c.nongeometric.empty()) so.actuator_errors = described_actuator_errors_from_json(d, read_file(c.nongeometric), c.nongeometric);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(described_errors(d).size()));
   if (!o.errors.empty()) e += read_described_errors(d, o.errors);
   if (!c.tolerances.empty())

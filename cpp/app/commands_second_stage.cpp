@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "pdcal/described_second_stage_fit.hpp"
 #include "pdcal/measurement.hpp"
 
 namespace pdcal {
@@ -48,11 +49,39 @@ std::string format_second_stage_fit(const SecondStageFit& f) {
   return s.str();
 }
 
+std::string format_described_second_stage_fit(const DescribedSecondStageFit& f) {
+  SecondStageFit summary;  // the reference's summary of the same numbers
+  summary.candidates = f.candidates;
+  summary.n_configurations = f.n_configurations;
+  summary.rms_before = f.rms_before;
+  summary.rms_after_tables = f.rms_after_tables;
+  summary.rms_after = f.rms_after;
+  return format_second_stage_fit(summary);
+}
+
+namespace {
+
+// second-stage --mechanism DESCRIPTION: the described calibration with its stage.
+std::string command_described_second_stage(const CommonOptions& o, const SecondStageCommand& c,
+                                           const SecondStageOptions& so) {
+  const DescribedModel m = load_described_mechanism(o);
+  DescribedCalibration cal = read_described_calibration(c.calibration);
+  const DescribedMeasurementTable t = read_described_measurements(m.description(), c.measurements);
+  const DescribedSecondStageFit f = fit_described_second_stage(m, cal, t, so, c.calibration);
+  cal.second_stage = f.stage;
+  write_file_atomic(c.output, described_calibration_to_json(cal));
+  return format_described_second_stage_fit(f) + "  wrote " + c.output +
+         (cal.second_stage.empty() ? " (no terms chosen: no second_stage key)\n" : " (with its second_stage)\n");
+}
+
+}  // namespace
+
 std::string command_second_stage(const CommonOptions& o, const SecondStageCommand& c) {
   if (c.measurements.empty()) throw Error("second-stage: a measurement file is required");
   if (c.calibration.empty()) throw Error("second-stage: a calibration file (--calibration) is required");
   if (c.output.empty()) throw Error("second-stage: an output file (-o) is required");
   const SecondStageOptions so = second_stage_options(c);
+  if (is_description(o.mechanism)) return command_described_second_stage(o, c, so);
   Calibration cal = read_calibration(c.calibration);
   const Mechanism m = !o.mechanism.empty()          ? Mechanism::from_file(o.mechanism)
                       : !cal.mechanism_json.empty() ? Mechanism::from_json(cal.mechanism_json, c.calibration + ": mechanism")

@@ -8,6 +8,7 @@
 
 #include "core/json.hpp"
 #include "pdcal/described_errors.hpp"
+#include "pdcal/described_second_stage.hpp"
 #include "pdcal/rotation.hpp"
 
 namespace pdcal {
@@ -190,6 +191,7 @@ std::string described_calibration_to_json(const DescribedCalibration& c) {
                      {"options", c.options_json.empty() ? json::object() : parse_json(c.options_json, "options")},
                      {"pdcal_version", PDCAL_VERSION}};
   j["warnings"] = c.warnings;
+  if (!c.second_stage.empty()) j["second_stage"] = json::parse(described_second_stage_to_json(c.second_stage));
   return j.dump(1) + "\n";
 }
 
@@ -206,7 +208,7 @@ DescribedCalibration described_calibration_from_json(const std::string& text, co
   if (!j.is_object()) rd.fail("", "expected a JSON object");
   rd.only(j, "", {"format", "version", "mechanism", "method", "error_set", "errors", "identified", "stddev",
                   "covariance", "tracker_to_base", "tracker_covariance", "noise_model", "residuals", "verification",
-                  "solver", "provenance", "warnings"});
+                  "solver", "provenance", "warnings", "second_stage"});
   if (rd.str(rd.at(j, "format", ""), "format") != kFormat)
     rd.fail("format", std::string("expected \"") + kFormat + "\" (a calibration of the reference mechanism is read "
             "with --mechanism's reference kind)");
@@ -260,6 +262,7 @@ DescribedCalibration described_calibration_from_json(const std::string& text, co
     if (!w.is_array()) rd.fail("warnings", "expected an array of strings");
     for (std::size_t i = 0; i < w.size(); ++i) c.warnings.push_back(rd.str(w[i], JsonReader::item("warnings", i)));
   }
+  if (j.contains("second_stage")) c.second_stage = described_second_stage_from_json(j["second_stage"].dump(), source);
   return c;
 }
 
@@ -267,9 +270,36 @@ DescribedCalibration read_described_calibration(const std::string& path) {
   return described_calibration_from_json(read_file(path), path);
 }
 
+namespace {
+
+// The second stage's tables and field name the description's actuators and commanded coordinates.
+void check_second_stage_for(const DescribedSecondStage& s, const Description& d, const std::string& source) {
+  if (!s.tables.empty()) {
+    if (s.tables.size() != d.actuated.size())
+      throw Error(source + ": key 'second_stage.tables': expected " + std::to_string(d.actuated.size()) + " tables (" +
+                  d.name + "'s actuated joints), got " + std::to_string(s.tables.size()));
+    for (std::size_t i = 0; i < s.tables.size(); ++i)
+      if (s.actuators[i] != actuator_column(d, static_cast<int>(i)))
+        throw Error(source + ": key 'second_stage.tables[" + std::to_string(i) + "].actuator': expected \"" +
+                    actuator_column(d, static_cast<int>(i)) + "\", got \"" + s.actuators[i] + "\"");
+  }
+  if (!s.field.empty()) {
+    std::vector<std::string> cols;
+    for (int k : d.commanded) cols.push_back(pose_column(k));
+    if (s.coordinates != cols)
+      throw Error(source + ": key 'second_stage.field.coordinates': expected " + d.name + "'s commanded coordinates (" +
+                  cols.front() + " ... " + cols.back() + ")");
+  }
+}
+
+}  // namespace
+
 void check_calibration_for(const DescribedCalibration& c, const Description& d, const std::string& source) {
   const DescriptionFingerprint f = description_fingerprint(d);
-  if (c.mechanism == f) return;
+  if (c.mechanism == f) {
+    check_second_stage_for(c.second_stage, d, source);
+    return;
+  }
   std::string why = c.mechanism.name != f.name ? "another mechanism"
                     : c.mechanism.urdf_sha256 != f.urdf_sha256 ? "another version of its URDF"
                                                                 : "another version of its closures YAML";

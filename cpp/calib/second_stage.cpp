@@ -3,11 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 
 #include "core/json.hpp"
+#include "pdcal/described_second_stage.hpp"
 
 namespace pdcal {
 
@@ -21,22 +21,7 @@ bool SecondStage::has_tables() const {
 
 std::vector<std::array<int, 5>> monomials(int degree) {
   std::vector<std::array<int, 5>> out;
-  for (int d = 0; d <= degree; ++d) {
-    // all exponent vectors of total degree d, lexicographically descending
-    std::array<int, 5> e{};
-    std::function<void(int, int)> rec = [&](int k, int left) {
-      if (k == 4) {
-        e[4] = left;
-        out.push_back(e);
-        return;
-      }
-      for (int v = left; v >= 0; --v) {
-        e[k] = v;
-        rec(k + 1, left - v);
-      }
-    };
-    rec(0, d);
-  }
+  for (const std::vector<int>& e : monomials_of(5, degree)) out.push_back({{e[0], e[1], e[2], e[3], e[4]}});
   return out;
 }
 
@@ -67,9 +52,7 @@ Vec5 field_residual(const ResidualField& f, const Vec5& tool) noexcept {
   Vec5 u;
   for (int k = 0; k < 5; ++k) u[k] = (tool[k] - f.center[k]) / f.scale[k];
   for (std::size_t t = 0; t < f.exponents.size(); ++t) {
-    double m = 1;
-    for (int k = 0; k < 5; ++k)
-      for (int p = 0; p < f.exponents[t][k]; ++p) m *= u[k];
+    const double m = monomial_value(f.exponents[t].data(), 5, u.data());
     for (int c = 0; c < 5; ++c) r[c] += m * f.coefficients(static_cast<Eigen::Index>(t), c);
   }
   return r;
@@ -80,13 +63,7 @@ Vec5 table_commands(const SecondStage& s, const Vec5& q, const int* dir) noexcep
   for (int i = 0; i < 5; ++i) {
     const ActuatorTable& t = s.tables[i];
     if (t.empty()) continue;
-    const int d = dir ? dir[i] : 0;
-    for (int it = 0; it < 10; ++it) {
-      const double next = q[i] - table_error(t, c[i], d);
-      const double step = std::abs(next - c[i]);
-      c[i] = next;
-      if (step < 1e-13) break;
-    }
+    c[i] = table_command(t, q[i], dir ? dir[i] : 0);
   }
   return c;
 }

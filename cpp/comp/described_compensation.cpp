@@ -24,7 +24,9 @@ bool finite(const double* v, int n) noexcept {
 
 DescribedCompensator::DescribedCompensator(const DescribedModel& nominal, const DescribedCalibration& c,
                                            const std::string& source, const DescribedCompensationOptions& o)
-    : DescribedCompensator(nominal, calibration_errors_for(c, nominal.description(), source), o) {}
+    : DescribedCompensator(nominal, calibration_errors_for(c, nominal.description(), source), o) {
+  stage_ = c.second_stage;
+}
 
 DescribedCompensator::DescribedCompensator(const DescribedModel& nominal, const Eigen::VectorXd& errors,
                                            const DescribedCompensationOptions& o)
@@ -44,6 +46,34 @@ DescribedCompensator::DescribedCompensator(Identified, DescribedModel identified
   model_.placements(model_.home(), data_);
   commanded_of(home_x_.data());
   actuators_of(model_.home(), home_a_.data());
+  aim_.setZero(num_commanded());
+  r_.setZero(num_commanded());
+  last_a_.setZero(num_actuators());
+  a_geo_.setZero(num_actuators());
+  dir_.setOnes(num_actuators());
+  dir_try_.setOnes(num_actuators());
+  reset_approach();
+}
+
+void DescribedCompensator::reset_approach() noexcept {
+  described_approach_start(model_.description(), last_a_.data(), dir_.data());
+}
+
+void DescribedCompensator::aim_field() noexcept {
+  aim_ = x_;
+  for (int it = 0; it < 30; ++it) {
+    described_field_residual(stage_.field, aim_.data(), r_.data());
+    const double step = (x_ - r_ - aim_).cwiseAbs().maxCoeff();
+    aim_ = x_ - r_;
+    if (step < 1e-13) break;
+  }
+  x_ = aim_;
+}
+
+void DescribedCompensator::apply_tables() noexcept {
+  a_geo_ = a_;
+  for (int i = 0; i < num_actuators(); ++i) dir_try_[i] = approach_direction(a_[i], last_a_[i], dir_[i]);
+  described_table_commands(stage_, a_.data(), dir_try_.data(), a_.data());
 }
 
 void DescribedCompensator::commanded_of(double* commanded) const noexcept {
@@ -136,10 +166,15 @@ KinStatus DescribedCompensator::solve(const double* commanded, double* actuators
   if (detail) *detail = det;
   if (!commanded || !actuators || !finite(commanded, num_commanded())) return invalid_input();
   for (int i = 0; i < num_commanded(); ++i) x_[i] = commanded[i];
+  const bool tables = o_.apply_tables && stage_.has_tables();
+  if (o_.apply_field && !stage_.field.empty()) aim_field();
   const DescribedSolve s = seeded_solve(ik_seed_, [this](Eigen::VectorXd& q) { return model_.ik(x_, q, data_); }, det);
   if (detail) *detail = det;
   if (!s.converged) return not_converged(s);
   actuators_of(q_, a_.data());
+  if (tables) {
+    apply_tables();
+  }
   KinStatus st;
   if (o_.check_limits) {
     const auto& lim = model_.description().actuator_limits;
@@ -155,6 +190,10 @@ KinStatus DescribedCompensator::solve(const double* commanded, double* actuators
   }
   if (!finite(a_.data(), num_actuators())) return invalid_input();
   ik_seed_.accept(q_);
+  if (tables) {
+    last_a_ = a_geo_;
+    dir_ = dir_try_;
+  }
   for (int i = 0; i < num_actuators(); ++i) actuators[i] = a_[i];
   return st;
 }
@@ -181,6 +220,7 @@ MatrixXdR DescribedCompensator::compensate_batch(const Eigen::Ref<const MatrixXd
                 std::to_string(targets.rows()) + " x " + std::to_string(targets.cols()));
   MatrixXdR out(targets.rows(), num_actuators());
   Eigen::VectorXd row(num_commanded()), a(num_actuators());
+  reset_approach();
   for (Eigen::Index i = 0; i < targets.rows(); ++i) {
     row = targets.row(i).transpose();
     reset();
@@ -200,6 +240,7 @@ MatrixXdR DescribedCompensator::compensate_batch(const Eigen::Ref<const MatrixXd
     out.row(i) = a.transpose();
   }
   reset();
+  reset_approach();
   return out;
 }
 

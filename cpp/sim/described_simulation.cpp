@@ -32,6 +32,28 @@ void check_inputs(const DescribedModel& m, const Eigen::VectorXd& errors, const 
     throw Error("simulate: missing fraction must be in [0, 1), got " + format_double(o.missing_fraction));
   if (o.outliers < 0 || !(o.outlier_mm >= 0) || !std::isfinite(o.outlier_mm))
     throw Error("simulate: outliers must be >= 0 and outlier_mm finite and >= 0");
+  if (!o.actuator_errors.empty() && static_cast<int>(o.actuator_errors.size()) != m.num_actuators())
+    throw Error("simulate: actuator errors: expected one per actuated joint (" + std::to_string(m.num_actuators()) +
+                "), got " + std::to_string(o.actuator_errors.size()));
+  for (std::size_t i = 0; i < o.actuator_errors.size(); ++i) {
+    const DescribedActuatorError& e = o.actuator_errors[i];
+    if (!std::isfinite(e.scale_ppm) || !std::isfinite(e.amplitude) || !std::isfinite(e.phase_rad) || !(e.period >= 0) ||
+        !std::isfinite(e.period) || !(e.backlash >= 0) || !std::isfinite(e.backlash))
+      throw Error("simulate: actuator errors of " + actuator_column(m.description(), static_cast<int>(i)) +
+                  ": expected finite values, period and backlash >= 0");
+  }
+}
+
+// The readings the machine's joints take: a + e(a, dir), the directions moved on from dir/last.
+Eigen::VectorXd moved(const Description& d, const std::vector<DescribedActuatorError>& ae, const Eigen::VectorXd& a,
+                      Eigen::VectorXd& last, Eigen::VectorXi& dir) {
+  described_approach_move(static_cast<int>(a.size()), a.data(), last.data(), dir.data());
+  Eigen::VectorXd t = a;
+  for (std::size_t i = 0; i < ae.size(); ++i) {
+    const auto& l = d.actuator_limits[i];
+    t[static_cast<Eigen::Index>(i)] += described_actuator_error(ae[i], a[static_cast<Eigen::Index>(i)], l[0], dir[static_cast<Eigen::Index>(i)]);
+  }
+  return t;
 }
 
 // The commanded coordinates of a full tool pose.
@@ -80,6 +102,63 @@ void spoil(const DescribedSimulationOptions& o, DescribedSimulation* s) {
 }
 
 }  // namespace
+
+double described_actuator_error(const DescribedActuatorError& e, double a, double lower, int dir) {
+  double v = e.period > 0 ? lead_screw_error(e.scale_ppm * 1e-3, e.amplitude, e.period, e.phase_rad, a, a - lower)
+                          : lead_screw_error(e.scale_ppm * 1e-3, 0, 1, 0, a, a - lower);
+  v -= dir * 0.5 * e.backlash;
+  return v;
+}
+
+std::vector<DescribedActuatorError> described_actuator_errors_from_json(const Description& d, const std::string& text,
+                                                                        const std::string& source) {
+  const nlohmann::ordered_json j = parse_json(text, source);
+  const JsonReader rd{source};
+  rd.only(j, "", {"actuators"});
+  const auto& acts = rd.at(j, "actuators", "");
+  if (!acts.is_object()) rd.fail("actuators", "expected an object keyed by actuator column (<joint>_mm, <joint>_deg)");
+  std::vector<DescribedActuatorError> out(d.actuated.size());
+  std::vector<std::string> cols;
+  for (std::size_t i = 0; i < d.actuated.size(); ++i) cols.push_back(actuator_column(d, static_cast<int>(i)));
+  for (auto it = acts.begin(); it != acts.end(); ++it) {
+    const std::string k = JsonReader::child("actuators", it.key());
+    const auto at = std::find(cols.begin(), cols.end(), it.key());
+    if (at == cols.end()) rd.fail(k, "not one of " + d.name + "'s actuators (" + cols.front() + " ... " + cols.back() + ")");
+    const bool deg = it.key().size() > 4 && it.key().compare(it.key().size() - 4, 4, "_deg") == 0;
+    const double u = deg ? kDeg : 1.0;  // file -> engine units
+    rd.only(it.value(), k, {"scale_ppm", "amplitude", "period", "phase_deg", "backlash"});
+    DescribedActuatorError& e = out[static_cast<std::size_t>(at - cols.begin())];
+    const auto num = [&](const char* name, double lo, double hi) {
+      return it.value().contains(name) ? rd.num(it.value()[name], JsonReader::child(k, name), lo, hi) : 0.0;
+    };
+    e.scale_ppm = num("scale_ppm", -1e5, 1e5);
+    e.amplitude = num("amplitude", -1e3, 1e3) * u;
+    e.period = num("period", 0, 1e6) * u;
+    e.phase_rad = num("phase_deg", -360, 360) * kDeg;
+    e.backlash = num("backlash", 0, 1e3) * u;
+  }
+  return out;
+}
+
+Eigen::MatrixXd described_machine_reached(const DescribedModel& truth, const std::vector<DescribedActuatorError>& ae,
+                                          const Eigen::MatrixXd& readings) {
+  const Description& d = truth.description();
+  DescribedData data = truth.make_data();
+  Eigen::VectorXd last(truth.num_actuators());
+  Eigen::VectorXi dir(truth.num_actuators());
+  described_approach_start(d, last.data(), dir.data());
+  Eigen::MatrixXd out(readings.rows(), truth.num_commanded());
+  Eigen::VectorXd q = truth.home();
+  for (Eigen::Index i = 0; i < readings.rows(); ++i) {
+    const Eigen::VectorXd a = moved(d, ae, readings.row(i).transpose(), last, dir);
+    q = truth.home();
+    if (!truth.fk(a, q, data).converged)
+      throw Error("machine: row " + std::to_string(i + 1) + ": the forward kinematics does not converge");
+    truth.placements(q, data);
+    out.row(i) = commanded_of(d, truth.tool_pose(data)).transpose();
+  }
+  return out;
+}
 
 Eigen::MatrixXd random_described_configurations(const DescribedModel& m, int n, std::uint64_t seed) {
   if (n < 0) throw Error("random configurations: n must be >= 0, got " + std::to_string(n));
@@ -137,6 +216,9 @@ DescribedSimulation simulate_described(const DescribedModel& nominal, const Eige
   s.actuators.resize(N, nominal.num_actuators());
   Rng rng(o.seed, 1);
   std::vector<double> dp[2], dom[2];
+  Eigen::VectorXd last(nominal.num_actuators());
+  Eigen::VectorXi dir(nominal.num_actuators());
+  described_approach_start(d, last.data(), dir.data());
   for (Eigen::Index i = 0; i < N; ++i) {
     const bool id = i < identify.rows();
     const std::string set = id ? "identify" : "verify";
@@ -149,7 +231,8 @@ DescribedSimulation simulate_described(const DescribedModel& nominal, const Eige
     int bad = -1;
     if (!within_limits(d, a, &bad))
       throw Error(what + ": " + actuator_column(d, bad) + " is outside its limits");
-    if (!truth.fk(a, q, dt).converged) throw Error(what + ": the true machine's forward kinematics does not converge");
+    const Eigen::VectorXd a_true = moved(d, o.actuator_errors, a, last, dir);
+    if (!truth.fk(a_true, q, dt).converged) throw Error(what + ": the true machine's forward kinematics does not converge");
     truth.placements(q, dt);
     const Eigen::VectorXd reached = commanded_of(d, truth.tool_pose(dt));
     s.targets.row(i) = target.transpose();

@@ -199,6 +199,11 @@ double thermal_rise_K(const NonGeometric& n, double t_s) {
   return n.thermal.rise_K * (1 - std::exp(-t_s / n.thermal.time_constant_s));
 }
 
+double lead_screw_error(double pitch_error_mm_per_m, double amplitude, double period, double phase_rad, double s,
+                        double travel) {
+  return pitch_error_mm_per_m * 1e-3 * travel + amplitude * std::sin(2 * kPi * s / period + phase_rad);
+}
+
 double actuator_error_mm(const NonGeometric& n, int i, double q, int dir, double t_s, double lo) {
   double s = q;  // the encoder's position
   if (n.quantisation.on && n.quantisation.resolution_mm[i] > 0) {
@@ -209,7 +214,7 @@ double actuator_error_mm(const NonGeometric& n, int i, double q, int dir, double
   const double travel = s - lo;
   if (n.lead_screw.on) {
     const auto& l = n.lead_screw;
-    e += l.pitch_error_mm_per_m[i] * 1e-3 * travel + l.periodic_amplitude_mm[i] * std::sin(2 * kPi * s / l.period_mm[i] + l.phase_rad[i]);
+    e += lead_screw_error(l.pitch_error_mm_per_m[i], l.periodic_amplitude_mm[i], l.period_mm[i], l.phase_rad[i], s, travel);
   }
   if (n.thermal.on) e += n.thermal.expansion_per_K * thermal_rise_K(n, t_s) * travel;
   if (n.backlash.on) e -= dir * 0.5 * n.backlash.lost_motion_mm[i];

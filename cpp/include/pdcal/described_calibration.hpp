@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "pdcal/described_second_stage.hpp"
 #include "pdcal/description.hpp"
 
 namespace pdcal {
@@ -63,6 +64,9 @@ struct DescribedCalibration {
   std::vector<std::string> warnings;
   int iterations = 0;
   bool converged = false;
+  // The second compensation stage (pdcal/described_second_stage.hpp; key "second_stage", written
+  // when not empty); check_calibration_for checks its actuators and coordinates.
+  DescribedSecondStage second_stage;
   // The identified errors' names.
   std::vector<std::string> identified_names() const;
 };

@@ -25,6 +25,12 @@ namespace pdcal {
 struct DescribedCompensationOptions {
   bool check_limits = true;   // readings outside pdcal.actuator_limits -> KinCode::ActuatorLimit
   bool seed_previous = true;  // seed each call with the previous solution (else always home)
+  // The calibration's second stage (pdcal/described_second_stage.hpp), when it has one: the field
+  // aims the identified machine at T - r(T) (fixed-point steps, at most 30), the tables command
+  // a - e(a, dir) with the approach directions of the calls' order (the first move from the lower
+  // limits; reset_approach). Without a stage both are no-ops: the compensation is the geometric one.
+  bool apply_tables = true;
+  bool apply_field = true;
 };
 
 // The details of one call.
@@ -53,11 +59,15 @@ class DescribedCompensator {
   // Forward kinematics of the identified machine: actuator readings -> the commanded coordinates
   // the tool reaches (no limit check).
   KinStatus forward(const double* actuators, double* commanded, DescribedCompensationDetail* detail = nullptr) noexcept;
-  // Both seeds back to home.
+  // Both seeds back to home (the approach directions kept).
   void reset() noexcept;
+  // The approach directions back to the start: every actuator last at its lower limit.
+  void reset_approach() noexcept;
 
-  // N x commanded targets -> N x actuators readings, each row solved from home (the result does
-  // not depend on the rows' order); Error naming `what` and the first failing row (1-based).
+  // N x commanded targets -> N x actuators readings, each row solved from home; the geometric
+  // result does not depend on the rows' order, a second stage's lost motion does (the approach
+  // directions follow the rows from the lower limits); Error naming `what` and the first failing
+  // row (1-based).
   MatrixXdR compensate_batch(const Eigen::Ref<const MatrixXdR>& targets, const std::string& what = "targets");
 
   const DescribedModel& model() const { return model_; }  // the identified machine
@@ -65,6 +75,7 @@ class DescribedCompensator {
   int num_actuators() const { return model_.num_actuators(); }
   int num_commanded() const { return model_.num_commanded(); }
   const DescribedCompensationOptions& options() const { return o_; }
+  const DescribedSecondStage& second_stage() const { return stage_; }
   // The home configuration's commanded coordinates and actuator readings (identified machine).
   const Eigen::VectorXd& home_commanded() const { return home_x_; }
   const Eigen::VectorXd& home_actuators() const { return home_a_; }
@@ -86,6 +97,8 @@ class DescribedCompensator {
   DescribedSolve seeded_solve(Seed& seed, const Solve& solve, DescribedCompensationDetail& det) noexcept;
   void commanded_of(double* commanded) const noexcept;  // of data_'s last placements
   void actuators_of(const Eigen::VectorXd& q, double* actuators) const noexcept;
+  void aim_field() noexcept;     // x_: the target -> the aim T - r(aim)
+  void apply_tables() noexcept;  // a_: the geometric readings -> the commands; dir_try_ their directions
 
   DescribedModel model_;
   Eigen::VectorXd errors_;
@@ -94,6 +107,9 @@ class DescribedCompensator {
   Seed ik_seed_, fk_seed_;         // all joints
   Eigen::VectorXd q_, x_, a_;      // work: the joints, the commanded coordinates, the readings
   Eigen::VectorXd home_x_, home_a_;
+  DescribedSecondStage stage_;
+  Eigen::VectorXd aim_, r_, last_a_, a_geo_;  // the field's work; the approach's last (geometric) readings
+  Eigen::VectorXi dir_, dir_try_;     // the approach directions
 };
 
 }  // namespace pdcal

@@ -13,9 +13,26 @@
 #include "pdcal/described_kinematics.hpp"
 #include "pdcal/described_measurement.hpp"
 #include "pdcal/identification.hpp"
+#include "pdcal/nongeometric.hpp"
 #include "pdcal/simulation.hpp"
 
 namespace pdcal {
+
+// A non-geometric error of one actuated joint (the actuator's engine units: mm, or rad for a
+// revolute one): when the machine moves, its reading a becomes a + e(a, dir) with
+//   e = scale_ppm 1e-6 (a - lower limit) + amplitude sin(2 pi a / period + phase) - dir backlash / 2
+// (lead_screw_error; period 0: no periodic error; the lower limit 0 without limits), dir +1 when it
+// approaches from below (described_approach_move: the row order, the first move from the lower
+// limits), as the reference's non-geometric actuators (pdcal/nongeometric.hpp).
+struct DescribedActuatorError {
+  double scale_ppm = 0, amplitude = 0, period = 0, phase_rad = 0, backlash = 0;
+};
+double described_actuator_error(const DescribedActuatorError& e, double a, double lower, int dir);
+// The actuator errors of a JSON text {"actuators": {"leg1_mm": {"scale_ppm": 100, "amplitude":
+// 0.005, "period": 5, "phase_deg": 0, "backlash": 0.01}, ...}} (file units of each column: mm or
+// deg; actuators not named have none); Error naming `source` and the key.
+std::vector<DescribedActuatorError> described_actuator_errors_from_json(const Description& d, const std::string& text,
+                                                                        const std::string& source);
 
 struct DescribedSimulationOptions {
   NoiseKind noise = NoiseKind::Point;  // none or point (the pose-level noise is the reference's)
@@ -26,6 +43,7 @@ struct DescribedSimulationOptions {
   double missing_fraction = 0;         // identify set: each reflector point left empty with this probability
   int outliers = 0;                    // identify set: points displaced by outlier_mm in a random direction
   double outlier_mm = 1.0;
+  std::vector<DescribedActuatorError> actuator_errors;  // empty: none; else one per actuated joint
 };
 
 struct DescribedSimulation {
@@ -59,6 +77,12 @@ Eigen::VectorXd random_described_errors(const Eigen::VectorXd& tolerance, std::u
 DescribedSimulation simulate_described(const DescribedModel& nominal, const Eigen::VectorXd& errors,
                                        const Eigen::MatrixXd& identify, const Eigen::MatrixXd& verify,
                                        const DescribedSimulationOptions& o);
+// Where a machine (its errors folded in: `truth`) with actuator errors takes the tool when moved
+// through the readings in order (N x actuators, rows in the order moved): N x commanded. Error
+// naming the row when its FK does not converge.
+Eigen::MatrixXd described_machine_reached(const DescribedModel& truth, const std::vector<DescribedActuatorError>& ae,
+                                          const Eigen::MatrixXd& readings);
+
 // The truth file: mechanism (fingerprint), seed, noise, repeats, errors by name (file units), the
 // tracker pose (4 x 4), and per configuration the target and the reached pose.
 std::string described_truth_to_json(const DescribedModel& nominal, const DescribedSimulation& s);

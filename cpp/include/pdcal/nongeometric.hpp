@@ -84,6 +84,11 @@ std::string nongeometric_to_json(const NonGeometric& n);
 // ---- the model ---------------------------------------------------------------------------
 // The thermal temperature rise after t seconds.
 double thermal_rise_K(const NonGeometric& n, double t_s);
+// A lead screw's error at encoder position s, `travel` from the stroke's lower end: its pitch
+// (scale) error in mm per m of travel and a periodic error amplitude sin(2 pi s / period + phase)
+// (the reference's and a described machine's actuators; period > 0).
+double lead_screw_error(double pitch_error_mm_per_m, double amplitude, double period, double phase_rad, double s,
+                        double travel);
 // The error of actuator i (0..4) at command q (mm), approach direction dir (+1: from below,
 // -1: from above, 0: none, i.e. the mean), t seconds into the campaign: every actuator-level
 // effect but gravity (encoder count, lead screw, thermal growth, backlash). Add it to the
