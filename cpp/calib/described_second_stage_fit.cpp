@@ -97,9 +97,11 @@ std::vector<Eigen::MatrixXd> jacobians(const DescribedModel& m, const DescribedS
       Eigen::VectorXd a = d.actuators.row(static_cast<Eigen::Index>(j)).transpose(), qa = d.q[j], qb = d.q[j];
       a[i] += h;
       const bool ok_a = m.fk(a, qa, data).converged;
+      m.placements(qa, data);
       const Eigen::VectorXd xa = observed(m, data);
       a[i] -= 2 * h;
       const bool ok_b = m.fk(a, qb, data).converged;
+      m.placements(qb, data);
       const Eigen::VectorXd xb = observed(m, data);
       if (!ok_a || !ok_b)
         throw Error(source + ": second stage: the identified machine's FK fails near identify configuration " + std::to_string(j));
@@ -146,6 +148,7 @@ DescribedStageData described_second_stage_data(const DescribedModel& m, const De
     if (!m.fk(a, q, data).converged)
       throw Error(t.source + ": identify configuration " + std::to_string(config) +
                   ": the identified machine's forward kinematics does not converge");
+    m.placements(q, data);
     const Eigen::VectorXd p = observed(m, data);
     Eigen::VectorXd r = Eigen::VectorXd::Zero(nc);
     Vec6 x = Vec6::Zero();
@@ -221,14 +224,11 @@ DescribedSecondStageFit fit_described_second_stage(const DescribedModel& nominal
     chosen_degree = ff.degree;
     if (ff.degree >= 0) {
       DescribedResidualField& f = out.stage.field;
-      f.degree = ff.degree;
-      f.center = ff.center;
-      f.scale = ff.scale;
+      stage_cv::set_field(ff, f);
       const std::vector<std::vector<int>> ex = mono(ff.degree);
       f.exponents.resize(static_cast<Eigen::Index>(ex.size()), nc);
       for (std::size_t r = 0; r < ex.size(); ++r)
         for (int c = 0; c < nc; ++c) f.exponents(static_cast<Eigen::Index>(r), c) = ex[r][static_cast<std::size_t>(c)];
-      f.coefficients = ff.coefficients;
       for (int c = 0; c < nc; ++c) f.coefficients.col(c) *= w[c] > 0 ? 1.0 / w[c] : 0.0;  // back to mm, rad
     }
   }

@@ -194,6 +194,15 @@ FieldFit fit_field(const MatrixXdR& predicted, const SecondStageOptions& o, cons
   return out;
 }
 
+// A fitted field's degree, normalisation and coefficients into a stage's field (f.exponents: the caller's).
+template <class Field>
+void set_field(const FieldFit& ff, Field& f) {
+  f.degree = ff.degree;
+  f.center = ff.center;
+  f.scale = ff.scale;
+  f.coefficients = ff.coefficients;
+}
+
 // The fit's record in the calibration file: the rule, the residuals, the choice and every candidate.
 template <class Fit>
 std::string fit_record(const Fit& out, const SecondStageOptions& o, const TableModel& chosen_table,

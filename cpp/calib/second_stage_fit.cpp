@@ -182,11 +182,8 @@ SecondStageFit fit_second_stage(const Mechanism& m, const Calibration& cal, cons
     chosen_degree = ff.degree;
     if (ff.degree >= 0) {
       ResidualField& f = out.stage.field;
-      f.degree = ff.degree;
-      f.center = ff.center;
-      f.scale = ff.scale;
+      stage_cv::set_field(ff, f);
       f.exponents = monomials(ff.degree);
-      f.coefficients = ff.coefficients;
       f.coefficients.rightCols<2>() /= o.angle_weight_mm;  // back to rad
     }
   }

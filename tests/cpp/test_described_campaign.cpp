@@ -13,8 +13,10 @@
 #include "pdcal/described_identification.hpp"
 #include "pdcal/described_simulation.hpp"
 #include "pdcal/described_study.hpp"
+#include "test_util.hpp"
 
 using namespace pdcal;
+using pdcal_test::expect_error;
 
 namespace {
 
@@ -34,16 +36,6 @@ DescribedSimulation campaign(const DescribedModel& m, const Eigen::VectorXd& err
   o.noise = noise;
   o.seed = seed;
   return simulate_described(m, errors, c.topRows(n_id), c.bottomRows(n_ve), o);
-}
-
-std::string expect_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no Error";
-  return "";
 }
 
 }  // namespace

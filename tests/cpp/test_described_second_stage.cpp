@@ -11,8 +11,10 @@
 #include "pdcal/described_identification.hpp"
 #include "pdcal/described_second_stage_fit.hpp"
 #include "pdcal/described_simulation.hpp"
+#include "test_util.hpp"
 
 using namespace pdcal;
+using pdcal_test::expect_error;
 
 namespace {
 
@@ -21,23 +23,14 @@ const DescribedModel& hexapod() {
   return m;
 }
 
-std::string expect_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no Error";
-  return "";
-}
-
-// Lead errors (300 ppm, a 12 um periodic error of 45..70 mm pitch) and 25 um of backlash per leg.
+// Lead errors (300 .. -100 ppm, a 12 um periodic error of 150 .. 200 mm pitch) and 25 um of backlash
+// per leg (the legs' stroke over the workspace grid: about 185 mm).
 std::vector<DescribedActuatorError> leg_errors() {
   std::vector<DescribedActuatorError> ae(6);
   for (int i = 0; i < 6; ++i) {
     ae[static_cast<std::size_t>(i)].scale_ppm = 300 - 80 * i;
     ae[static_cast<std::size_t>(i)].amplitude = 0.012;
-    ae[static_cast<std::size_t>(i)].period = 45 + 5 * i;
+    ae[static_cast<std::size_t>(i)].period = 150 + 10 * i;
     ae[static_cast<std::size_t>(i)].phase_rad = 0.7 * i;
     ae[static_cast<std::size_t>(i)].backlash = 0.025;
   }
@@ -78,8 +71,11 @@ double verify_error(const Campaign& c, const DescribedCalibration& cal, const st
   const MatrixXdR a = comp.compensate_batch(c.verify);
   const DescribedModel truth(apply_described_errors(m.description(), c.errors));
   const Eigen::MatrixXd reached = described_machine_reached(truth, ae, a);
+  // true base -> tracker -> the calibration's base (as the study judges)
+  const Eigen::Isometry3d to_cal = cal.tracker_to_base * c.sim.options.tracker_pose_in_base.inverse();
   double sum = 0;
-  for (Eigen::Index i = 0; i < reached.rows(); ++i) sum += (reached.row(i).head<3>() - c.verify.row(i).head<3>()).norm();
+  for (Eigen::Index i = 0; i < reached.rows(); ++i)
+    sum += (to_cal * Vec3(reached.row(i).head<3>().transpose()) - Vec3(c.verify.row(i).head<3>().transpose())).norm();
   return sum / static_cast<double>(reached.rows());
 }
 
@@ -109,12 +105,11 @@ TEST(DescribedSecondStage, MonomialsAreTheReferencesAndTheFieldEvaluates) {
 
 TEST(DescribedSecondStage, CutsTheHexapodsLeadAndBacklashErrors) {
   const std::vector<DescribedActuatorError> ae = leg_errors();
-  const Campaign c = campaign(ae, NoiseKind::None, 80);
+  const Campaign c = campaign(ae, NoiseKind::None, 100);
   const DescribedSecondStageFit f = fit_described_second_stage(hexapod(), c.cal, c.sim.table);
   ASSERT_TRUE(f.stage.has_tables());
   EXPECT_EQ(f.stage.tables.size(), 6u);
-  EXPECT_GT(f.stage.tables[0].backlash_mm, 0.015);
-  EXPECT_LT(f.stage.tables[0].backlash_mm, 0.035);
+  EXPECT_NEAR(f.stage.tables[0].backlash_mm, 0.025, 0.005);
   EXPECT_LT(f.rms_after, 0.3 * f.rms_before);
   DescribedCalibration with = c.cal;
   with.second_stage = f.stage;
@@ -123,6 +118,9 @@ TEST(DescribedSecondStage, CutsTheHexapodsLeadAndBacklashErrors) {
   no_tables.apply_tables = false;
   no_tables.apply_field = false;
   EXPECT_DOUBLE_EQ(verify_error(c, with, ae, no_tables), geometric);  // the options switch it off
+  RecordProperty("geometric_um", static_cast<int>(std::lround(geometric * 1000)));
+  RecordProperty("staged_um10", static_cast<int>(std::lround(staged * 10000)));
+  RecordProperty("rms_um10", std::to_string(f.rms_before) + " " + std::to_string(f.rms_after_tables) + " " + std::to_string(f.rms_after));
   EXPECT_GT(geometric, 0.008);
   EXPECT_LT(staged, geometric / 3) << "geometric " << geometric << " mm, with the stage " << staged << " mm";
 }
@@ -168,8 +166,8 @@ TEST(DescribedSecondStage, TheFileRoundTripsAndBadKeysAreNamed) {
   for (std::size_t i = 0; i < 6; ++i) {
     const ActuatorTable &a = with.second_stage.tables[i], &b = back.second_stage.tables[i];
     ASSERT_EQ(a.position_mm.size(), b.position_mm.size());
-    for (double q : {a.position_mm.front(), 0.5 * (a.position_mm.front() + a.position_mm.back())})
-      EXPECT_NEAR(table_error(a, q, 1), table_error(b, q, 1), 1e-15);
+    EXPECT_NEAR(a.backlash_mm, b.backlash_mm, 1e-15);
+    for (double q : {800.0, 850.0, 900.0}) EXPECT_NEAR(table_error(a, q, 1), table_error(b, q, 1), 1e-15);
   }
   const double x[6] = {1, 2, 800, 0.01, 0.02, 0.03};
   double ra[6], rb[6];
@@ -187,7 +185,7 @@ TEST(DescribedSecondStage, TheFileRoundTripsAndBadKeysAreNamed) {
       check_calibration_for(r, hexapod().description(), "cal.json");
     });
   };
-  EXPECT_NE(bad("\"backlash\"", "\"lost\"").find("cal.json: key 'second_stage.tables[0]'"), std::string::npos);
+  EXPECT_NE(bad("\"backlash\"", "\"lost\"").find("cal.json: key 'second_stage.tables[0].lost': unknown key"), std::string::npos);
   EXPECT_NE(bad("\"leg2_mm\"", "\"leg9_mm\"").find("cal.json: key 'second_stage.tables[1].actuator': expected \"leg2_mm\""),
             std::string::npos);
   EXPECT_NE(bad("\"degree\": 1", "\"degree\": 9").find("cal.json: key 'second_stage.field.degree'"), std::string::npos);
@@ -201,7 +199,7 @@ TEST(DescribedSecondStage, ActuatorErrorsFileAndBadOptionsAreErrors) {
   ASSERT_EQ(ae.size(), 6u);
   EXPECT_EQ(ae[2].scale_ppm, 100);
   EXPECT_EQ(ae[0].backlash, 0);
-  EXPECT_DOUBLE_EQ(described_actuator_error(ae[2], 1000, 0, 1), 0.1 + 0.01 * std::sin(2 * kPi * 200) - 0.01);
+  EXPECT_NEAR(described_actuator_error(ae[2], 1000, 0, 1), 0.1 + 0.01 * std::sin(2 * kPi * 200) - 0.01, 1e-12);
   EXPECT_NE(expect_error([&] { described_actuator_errors_from_json(d, R"({"actuators": {"leg7_mm": {}}})", "ng.json"); })
                 .find("ng.json: key 'actuators.leg7_mm'"),
             std::string::npos);

@@ -1,9 +1,11 @@
 // Helpers shared by the C++ tests: a scratch folder per suite, writing files, running pdcal_cpp,
 // central-difference Jacobians.
 #pragma once
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
+#include <functional>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -11,6 +13,17 @@
 #include "pdcal/common.hpp"
 
 namespace pdcal_test {
+
+// The message of the pdcal::Error f throws (a failure, and "", when it throws none).
+inline std::string expect_error(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const pdcal::Error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no Error";
+  return "";
+}
 
 // PDCAL_BINARY_DIR/test_tmp_<name>, created once.
 inline std::string scratch_dir(const std::string& name) {
