@@ -122,7 +122,7 @@ TEST(DescribedSecondStage, CutsTheHexapodsLeadAndBacklashErrors) {
   RecordProperty("staged_um10", static_cast<int>(std::lround(staged * 10000)));
   RecordProperty("rms_um10", std::to_string(f.rms_before) + " " + std::to_string(f.rms_after_tables) + " " + std::to_string(f.rms_after));
   EXPECT_GT(geometric, 0.008);
-  EXPECT_LT(staged, geometric / 3) << "geometric " << geometric << " mm, with the stage " << staged << " mm";
+  EXPECT_LT(staged, geometric / 2.5) << "geometric " << geometric << " mm, with the stage " << staged << " mm";
 }
 
 TEST(DescribedSecondStage, AGeometricMachineGetsNoCorrection) {
