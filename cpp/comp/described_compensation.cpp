@@ -22,6 +22,16 @@ bool finite(const double* v, int n) noexcept {
 
 }  // namespace
 
+DescribedCalibration read_calibration_for(const DescribedModel& nominal, const std::string& path) {
+  const std::string text = read_file(path);
+  if (!is_described_calibration(text))
+    throw Error(path + ": not a calibration of a described mechanism (format \"pdcal-described-calibration\"), as " +
+                nominal.description().name + " needs: a reference mechanism's calibration?");
+  DescribedCalibration c = described_calibration_from_json(text, path);
+  check_calibration_for(c, nominal.description(), path);
+  return c;
+}
+
 DescribedCompensator::DescribedCompensator(const DescribedModel& nominal, const DescribedCalibration& c,
                                            const std::string& source, const DescribedCompensationOptions& o)
     : DescribedCompensator(nominal, calibration_errors_for(c, nominal.description(), source), o) {
@@ -119,6 +129,7 @@ template <class Solve>
 DescribedSolve DescribedCompensator::seeded_solve(Seed& seed, const Solve& solve,
                                                   DescribedCompensationDetail& det) noexcept {
   DescribedSolve s;
+  const bool seed_is_home = o_.seed_previous && !seed.has_before;  // after reset(): last is home
   if (o_.seed_previous) {
     const bool extrapolated = seed.predict(q_);
     s = solve(q_);
@@ -129,7 +140,8 @@ DescribedSolve DescribedCompensator::seeded_solve(Seed& seed, const Solve& solve
       det.iterations += s.iterations;
     }
   }
-  if (!s.converged) {
+  det.from_home = seed_is_home;
+  if (!s.converged && !seed_is_home) {
     det.from_home = true;
     q_ = model_.home();
     s = solve(q_);
