@@ -33,8 +33,6 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   if (c.identify.empty() && c.n_identify < 1) throw Error("--n-identify: must be >= 1, got " + std::to_string(c.n_identify));
   if (c.verify.empty() && c.n_verify < 0) throw Error("--n-verify: must be >= 0, got " + std::to_string(c.n_verify));
   if (c.repeats < 1 || c.repeats > 1000) throw Error("--repeats: must be in 1..1000, got " + std::to_string(c.repeats));
-  if (!c.nongeometric.empty())
-    throw Error("simulate --mechanism " + o.mechanism + ": --nongeometric is the reference mechanism's");
   const Description& d = m.description();
   DescribedSimulationOptions so;
   so.noise = noise_kind_from_string(c.noise);
@@ -51,6 +49,8 @@ DescribedSimulation described_simulation_from_command(const DescribedModel& m, c
   so.drift_check_every = c.drift_check_every;
   so.seconds_per_config = std::isnan(c.seconds_per_config) ? 0.0 : c.seconds_per_config;
   so.seconds_per_repeat = c.seconds_per_repeat;
+  // --nongeometric on a description: its actuators' lead errors and backlash (a small JSON file)
+  if (!c.nongeometric.empty()) so.actuator_errors = described_actuator_errors_from_json(d, read_file(c.nongeometric), c.nongeometric);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(described_errors(d).size()));
   if (!o.errors.empty()) e += read_described_errors(d, o.errors);
   if (!c.tolerances.empty())
