@@ -87,7 +87,7 @@ def test_bad_input_on_a_description(cli: str, tmp_path) -> None:  # type: ignore
     r = run([cli, "identify", "--mechanism", "ur5", "--method", "linear", meas, "-o", str(tmp_path / "cal.json")])
     assert r.returncode == 2 and "identified by the bundle" in r.stderr, r.stderr
     r = run([cli, "simulate", "--mechanism", "ur5", "--nongeometric", "paper-experiment", "-o", str(tmp_path / "x.csv")])
-    assert r.returncode == 2 and "reference mechanism's" in r.stderr, r.stderr
+    assert r.returncode == 2 and "paper-experiment" in r.stderr, r.stderr  # a description's is a file of its own
     # a NaN in a measurement: the file and line
     text = Path(meas).read_text().splitlines()
     text[3] = text[3].rsplit(",", 1)[0] + ",nan"
