@@ -94,10 +94,7 @@ DescribedIdentifyOptions described_identify_options(const DescribedModel& m, con
                 "rejected by their normalised residuals; --keep-outliers keeps them)");
   DescribedIdentifyOptions p;
   p.error_set = io.error_set.empty() ? "full" : io.error_set;
-  p.noise = io.noise;
-  p.estimate_noise = io.noise_model == "estimated";
-  p.noise.kind = p.estimate_noise || io.noise_model == "fixed" ? NoiseModelKind::Anisotropic
-                                                                : noise_model_from_string(io.noise_model);
+  p.noise = command_noise_model(io, &p.estimate_noise);
   p.reject_outliers = !io.keep_outliers;
   p.max_iterations = io.max_iterations;
   p.compute_covariance = !io.no_covariance;

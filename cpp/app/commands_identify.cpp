@@ -17,6 +17,13 @@ std::string f(double v, int prec) {
 }
 }  // namespace
 
+TrackerNoise command_noise_model(const IdentifyCommandOptions& io, bool* estimate) {
+  TrackerNoise n = io.noise;
+  *estimate = io.noise_model == "estimated";
+  n.kind = *estimate || io.noise_model == "fixed" ? NoiseModelKind::Anisotropic : noise_model_from_string(io.noise_model);
+  return n;
+}
+
 IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOptions& io) {
   IdentifyOptions p;
   p.model = structural_model_from_string(o.model);
@@ -25,10 +32,7 @@ IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOp
   p.robust_scale = io.robust_scale;
   p.drop_bad_triangles = io.drop_bad_triangles;
   p.triangle_tolerance_mm = io.triangle_tolerance_mm;
-  p.noise = io.noise;
-  p.estimate_noise = io.noise_model == "estimated";
-  p.noise.kind = p.estimate_noise || io.noise_model == "fixed" ? NoiseModelKind::Anisotropic
-                                                                : noise_model_from_string(io.noise_model);
+  p.noise = command_noise_model(io, &p.estimate_noise);
   p.reject_outliers = !io.keep_outliers;
   p.max_iterations = io.max_iterations;
   p.compute_covariance = !io.no_covariance;

@@ -28,6 +28,8 @@ struct IdentifyCommandOptions {
   std::string error_set;  // a described mechanism's errors to identify ("" = full)
 };
 
+// The tracker noise model of the command's --noise-model and datasheet flags, and whether it is estimated.
+TrackerNoise command_noise_model(const IdentifyCommandOptions& io, bool* estimate);
 // The IdentifyOptions the command uses (model and threads from the common options).
 IdentifyOptions identify_options(const CommonOptions& o, const IdentifyCommandOptions& io);
 
