@@ -178,42 +178,42 @@ set(PDCAL_SOURCES
   cpp/app/commands_second_stage.cpp)
 
 # The readers of outside data: the sources the fuzz targets reach.
-set(PDCAL_READER_SOURCES ${PDCAL_RUNTIME_SOURCES} cpp/core/table.cpp cpp/calib/csv_fields.cpp cpp/calib/measurement.cpp
+set(PDCAL_READER_SOURCES cpp/core/common.cpp cpp/core/json.cpp cpp/model/mechanism.cpp cpp/calib/calibration.cpp
+    cpp/calib/second_stage.cpp cpp/calib/described_second_stage.cpp cpp/model/description.cpp
+    cpp/model/description_checks.cpp cpp/model/described_errors.cpp cpp/calib/described_calibration.cpp
+    cpp/core/table.cpp cpp/calib/csv_fields.cpp cpp/calib/measurement.cpp
     cpp/calib/import_points.cpp cpp/calib/tracker_exports.cpp cpp/calib/tolerances.cpp cpp/calib/noise.cpp
     cpp/sim/nongeometric.cpp cpp/sim/simulation.cpp cpp/app/cli.cpp)
 # The fuzz targets' coverage (-fsanitize=fuzzer-no-link: edge counters and comparison tracing,
-# a call on every comparison) on the readers only: on the rest it would only slow the sanitized
-# suite down.
+# a call on every comparison) on the readers only, not on the kinematics and kernels the runtime
+# holds besides: there it would only slow the sanitized suite down.
 if(PDCAL_FUZZ)
   set_property(SOURCE ${PDCAL_READER_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 endif()
 
 # Optimisation in the sanitized build, by what its suites spend their time in (docs/fuzzing.md).
-# - Hot (-O2): the planning searches (millions of small Eigen products; at -O1, Eigen barely
-#   inlined and its asserts on, they made the sanitized C++ suite 20 times slower than the
-#   ordinary one), the bundle's cost function, the exact error model's Jets, the forward
-#   kinematics and the space-filling planner (SecondStage.GravityIsTakenByTheField: 125 s at -O1,
-#   93 s with these at -O2).
-# - The readers of outside data (-O1, the build's level): the fuzz targets run them, and their
-#   executions per second are what a fuzzing budget buys.
-# - The orchestration and the commands (-O0, still instrumented: PDCAL_SANITIZED_COLD_SOURCES):
-#   run once or a few times a test. At -O0 a source compiles in 0.6 of the time (calib/
-#   covariance.cpp 23.0 s -> 14.2 s); the numerical sources stay at -O1: at -O0 (tried) the
-#   planning and identifiability tests ran 3 to 10 times longer than the compile saved.
-# - The rest at the build's -O1.
+# - Hot (-O2): the numerical sources: the planning searches (millions of small Eigen products), the
+#   bundles' cost functions, the exact error model's Jets, the kinematics (built-in and described),
+#   the identifiability analyses, the second stage's fits, the design model. clang compiles them
+#   at -O2 in the time of -O1 (described_kinematics.cpp 30.8 s against 33.5 s).
+# - The rest at the build's -O1, the readers of outside data among them (the fuzz targets run them).
+# - Nothing of the engine or the tests at -O0. An object at -O0 carries out-of-line, uninlined
+#   copies of every Eigen function it uses (products, evaluators, rows()), and the linker keeps one
+#   copy of each for the whole executable, the first it meets: the -O0 test sources, linked first,
+#   gave the engine their copies. DescribedIdentification.TheTrackersDriftIsEstimatedFromTheDrift-
+#   SetAndRemoved took 39.6 s with the tests' sources at -O0 and 3.5 s at -O1; the sanitized ctest
+#   215 s -> 66 s of wall. The orchestration sources compile at -O1 in about the time of -O0
+#   (app/commands_identify.cpp 2.8 s against 2.5 s).
 if(PDCAL_SANITIZE OR PDCAL_FUZZ)
   set(PDCAL_SANITIZED_HOT_SOURCES cpp/plan/indices.cpp cpp/plan/incremental.cpp cpp/plan/bounds.cpp
     cpp/plan/exact_pass.cpp cpp/plan/lazy_greedy.cpp cpp/plan/search.cpp cpp/plan/planning.cpp cpp/plan/design.cpp
     cpp/plan/gain_state.cpp cpp/plan/relaxation.cpp cpp/plan/space_filling.cpp cpp/calib/bundle.cpp
-    cpp/model/errormodel_exact.cpp cpp/model/kinematics.cpp cpp/core/decompositions.cpp)
+    cpp/model/errormodel_exact.cpp cpp/model/kinematics.cpp cpp/core/decompositions.cpp cpp/plan/design_model.cpp
+    cpp/calib/identifiability.cpp cpp/model/described_kinematics.cpp cpp/model/described_errors.cpp
+    cpp/calib/described_bundle.cpp cpp/calib/described_identifiability.cpp cpp/calib/described_second_stage_fit.cpp
+    cpp/comp/described_compensation.cpp cpp/plan/described_plan.cpp cpp/calib/second_stage_fit.cpp
+    cpp/calib/second_stage_cv.cpp cpp/model/described_workspace.cpp)
   set_property(SOURCE ${PDCAL_SANITIZED_HOT_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O2)
-  set(PDCAL_SANITIZED_COLD_SOURCES cpp/core/sha256.cpp cpp/model/description_checks.cpp
-    cpp/calib/paper_linear.cpp cpp/calib/linear.cpp cpp/calib/drift.cpp cpp/calib/prior.cpp cpp/calib/identification.cpp
-    cpp/plan/tour.cpp cpp/plan/plan_files.cpp cpp/sim/compensation_check.cpp cpp/app/commands.cpp
-    cpp/app/commands_model.cpp cpp/app/commands_campaign.cpp cpp/app/commands_import.cpp cpp/app/commands_identify.cpp
-    cpp/app/commands_plan.cpp cpp/app/commands_described_plan.cpp cpp/app/commands_second_stage.cpp
-    cpp/plan/described_plan_files.cpp)
-  set_property(SOURCE ${PDCAL_SANITIZED_COLD_SOURCES} APPEND PROPERTY COMPILE_OPTIONS -O0)
 endif()
 
 # Precompiled headers for the ordinary builds: Eigen, nlohmann's JSON (and pybind11, GoogleTest)
@@ -332,8 +332,11 @@ if(PDCAL_BUILD_PYTHON)
   pybind11_add_module(_core MODULE ${PDCAL_BINDING_SOURCES})
   if(PDCAL_SANITIZE OR PDCAL_FUZZ)
     # The bindings (pybind11 templates, a third of the sanitized build's compile time) at -O0
-    # there, still instrumented: the sanitized Python tests spend their time in the engine.
-    set_source_files_properties(${PDCAL_BINDING_SOURCES} PROPERTIES COMPILE_OPTIONS -O0)
+    # there, with ASan but not UBSan, and no line tables: the sanitized Python tests spend their
+    # time in the engine, whose objects carry both sanitizers. bind_identification.cpp compiles in
+    # 15.5 s against 24.6 s with UBSan and -g1 (29.9 s at -O1). Linked first, they give the module
+    # their -O0 copies of the Eigen functions they use; the sanitized Python tests take 51 s.
+    set_source_files_properties(${PDCAL_BINDING_SOURCES} PROPERTIES COMPILE_OPTIONS "-O0;-fno-sanitize=undefined;-g0")
   endif()
   target_compile_options(_core PRIVATE ${PDCAL_WARNINGS})
   pdcal_precompile(_core <pybind11/pybind11.h> <pybind11/eigen.h> <pybind11/stl.h>)
@@ -379,19 +382,6 @@ if(PDCAL_BUILD_TESTS)
     tests/cpp/test_described_campaign.cpp tests/cpp/test_described_plan.cpp tests/cpp/test_described_compensation.cpp
     tests/cpp/test_described_second_stage.cpp)
   target_compile_options(pdcal_tests PRIVATE ${PDCAL_WARNINGS})
-  # In the sanitized build, the tests' own code at -O0 where the tests compute little themselves
-  # (half the compile time: test_identification.cpp 31.9 s -> 15.2 s); the planning, kinematics,
-  # description and second-stage tests compute their references themselves and stay at -O1.
-  # Not in the ordinary build: there the tests compare the CLI's output (the engine at -O3) with
-  # the same computation inlined in the test, to the last digit (GCC contracts multiply-adds
-  # differently at -O1).
-  if(PDCAL_SANITIZE OR PDCAL_FUZZ)
-    set_property(SOURCE tests/cpp/test_errormodel.cpp tests/cpp/test_identifiability.cpp tests/cpp/test_validation.cpp
-      tests/cpp/test_measurement.cpp tests/cpp/test_identification.cpp tests/cpp/test_compensation.cpp
-      tests/cpp/test_simulation.cpp tests/cpp/test_runtime.cpp tests/cpp/test_rotation.cpp tests/cpp/test_readers.cpp
-      tests/cpp/test_observations.cpp tests/cpp/test_tracker_import.cpp tests/cpp/test_nongeometric.cpp
-      tests/cpp/test_tracker_exports.cpp APPEND PROPERTY COMPILE_OPTIONS -O0)
-  endif()
   pdcal_precompile(pdcal_tests <gtest/gtest.h> <nlohmann/json.hpp>)
   # test_runtime.cpp counts the mallocs of the engine (Eigen's dynamic matrices) through the linker.
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")

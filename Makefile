@@ -19,23 +19,13 @@ PYTEST_PARALLEL := -n 2 --dist loadfile
 # The suites' commands, for their own targets and for make test's chains alike.
 CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
 # The sanitized C++ suite: all but the install test (CTEST_SAN_ALL, make test-asan); in make test
-# also without SAN_HEAVY, the tests of the ordinary suite that take over 20 s each under the
-# sanitizers (2 to 7 s in ctest: larger campaigns and searches over kernels that the rest of the
-# sanitized suite runs on smaller ones). They run in make test's ordinary ctest and in make test-asan.
-# (Not c_api_calibration_second_stage, 24 s: the fixture of the c_api test.)
-SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
-SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks|DesignSearch.IncrementalMatchesNaive|Planning/PlanningMatchesNaive.SameSelection/O5_SFFS
-SAN_HEAVY := $(SAN_HEAVY)|SecondStage.PurelyGeometricMachinePicksNothingAndChangesNothing|Kinematics.WorkspaceCheckOfTheReferenceGrid
-SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.ThreadCountDoesNotChangeTheResult|DescribedWorkspace.TheHexapodsGrid
-SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.IdentifiableSetIsThePapers35|PlanCommand.ChosenSetsIndexEqualsFullSvdOfItsStackedJacobian
-SAN_HEAVY := $(SAN_HEAVY)|SecondStage.BacklashIsFoundAndCompensated|PlanCommand.RandomBaselineIsSeededAndScoredExactly
-SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.PlannedSetBeatsRandomSetsOnOT
-SAN_HEAVY := $(SAN_HEAVY)|DescribedPlan.HexapodIndexIsTheFullSvdOfTheChosenBlocks|DescribedPlan.HexapodIAndOtPlansBeatRandomSets
-# The greedy variants of PlanningMatchesNaive (11 to 14 s each there): SFFS on the same blocks makes
-# the same forward steps through the same kernels (and deletions besides), and stays.
-SAN_HEAVY := $(SAN_HEAVY)|Planning/PlanningMatchesNaive.SameSelection/O[T1-5]_Greedy
-# 60 identifications of 40 x 3 campaigns (3.3 s in ctest): the sanitized suite runs the same
-# bundle in the other DescribedIdentification tests.
+# also without SAN_HEAVY, the seven tests of the ordinary suite that take over 10 s each under the
+# sanitizers (5 to 15 s in the ordinary ctest: larger campaigns and searches over kernels that the rest of the
+# sanitized suite runs on smaller ones; 186 s of the sanitized suite's 396). They run in make
+# test's ordinary ctest and in make test-asan.
+SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep
+SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
+SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks
 SAN_HEAVY := $(SAN_HEAVY)|DescribedStudy.TheCovariancePredictsTheVerificationErrorWithinFifteenPercent
 SAN_HEAVY := $(SAN_HEAVY)|DescribedStudy.TheIPlanBeatsRandomSetsOfTheSameSize
 CTEST_SAN_EXCLUDING = cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j2 -E
