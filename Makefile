@@ -48,8 +48,11 @@ demo: setup
 
 # build/cpp is the Python package's build tree (scripts/setup.sh): this adds the C++ suite, the
 # benchmarks and the C API to it, on the same objects of the engine.
+# CPP_BENCH=OFF (make test's tests' build): without the benchmarks, which no test runs (make bench
+# builds them into the same tree).
+CPP_BENCH ?= ON
 cpp: setup
-	@cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_BUILD_TESTS=ON -DPDCAL_BUILD_BENCH=ON >/dev/null
+	@cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DPDCAL_BUILD_TESTS=ON -DPDCAL_BUILD_BENCH=$(CPP_BENCH) >/dev/null
 	@MAKEFLAGS= cmake --build $(CPP_BUILD)
 
 test-cpp: cpp
@@ -113,9 +116,9 @@ test:
 
 test-ordinary:
 	@$(STEP) "ordinary: the package build" bash scripts/setup.sh test && \
-	  $(STEP) "ordinary: tests' build (build/cpp)" $(MAKE) --no-print-directory cpp && \
+	  $(STEP) "ordinary: tests' build (build/cpp)" $(MAKE) --no-print-directory cpp CPP_BENCH=OFF && \
 	  $(STEP) "ordinary: ctest" bash -c '$(CTEST_CPP)' && \
-	  $(STEP) "ordinary: LinuxCNC module install" $(MAKE) --no-print-directory linuxcnc-module && \
+	  $(STEP) "ordinary: LinuxCNC module install" $(MAKE) --no-print-directory linuxcnc-module CPP_BENCH=OFF && \
 	  $(STEP) "ordinary: pytest (-n 2)" $(PYTEST) && \
 	  $(STEP) "ordinary: mypy" $(MAKE) --no-print-directory typecheck
 
