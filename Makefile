@@ -20,9 +20,9 @@ PYTEST_PARALLEL := -n 2 --dist loadfile
 CTEST_CPP = cd $(CPP_BUILD) && ctest --output-on-failure -j2
 # The sanitized C++ suite: all but the install test (CTEST_SAN_ALL, make test-asan); in make test
 # also without SAN_HEAVY, the seven tests of the ordinary suite that take over 10 s each under the
-# sanitizers (5 to 15 s in the ordinary ctest: larger campaigns and searches over kernels that the rest of the
-# sanitized suite runs on smaller ones; 186 s of the sanitized suite's 396). They run in make
-# test's ordinary ctest and in make test-asan.
+# sanitizers (5 to 15 s in the ordinary ctest: larger campaigns and searches over kernels that the
+# rest of the sanitized suite runs on smaller ones; 186 s of the sanitized suite's 396). They run
+# in make test's ordinary ctest and in make test-asan.
 SAN_HEAVY := SecondStage.GravityIsTakenByTheField|SecondStage.IdentificationSurvivesAnOvershootingLinearStep
 SAN_HEAVY := $(SAN_HEAVY)|PlanningSearch.FastSearchMatchesExactSearch|PlanningSearch.SffsAtLeastAsGoodAsGreedy
 SAN_HEAVY := $(SAN_HEAVY)|PlanCommand.FastSearchMatchesNaiveOnRealBlocks
